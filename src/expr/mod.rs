@@ -1,0 +1,441 @@
+//! Expressions: a hash-consed DAG of numeric and boolean terms over named
+//! variables (state, input, parameter).
+//!
+//! Invariants:
+//! - Structurally equal terms have the same [`ExprId`] (hash-consing), so
+//!   region formulas of composite nodes share their children's terms and a
+//!   deep tree never re-expands a subformula.
+//! - Every term has one [`Type`]; the constructors never build an ill-typed
+//!   term because the parser type-checks before it constructs.
+//! - Constructors fold only what is exact (boolean absorption, double
+//!   negation, arithmetic on two literals), so printing a built term shows
+//!   what the user wrote, up to those rewrites.
+//!
+//! Nothing here knows JSON, the tree or z3.
+
+mod compile;
+mod diff;
+mod parse;
+mod print;
+
+use std::collections::HashMap;
+
+pub use compile::Program;
+pub use parse::{parse, ParseError, Resolve, Resolved, MAX_NESTING};
+
+/// A term in an [`ExprPool`].
+#[derive(Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Debug)]
+pub struct ExprId(u32);
+
+impl ExprId {
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
+
+/// A variable of the pool's symbol table.
+#[derive(Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Debug)]
+pub struct VarId(pub u32);
+
+impl VarId {
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
+
+/// What a variable stands for.
+#[derive(Clone, Copy, PartialEq, Debug)]
+pub enum VarKind {
+    /// A component of the state x ∈ ℝⁿ.
+    State,
+    /// A component of the control input u ∈ ℝᵐ (only inside controls and dynamics).
+    Input,
+    /// A named constant with its value.
+    Param(f64),
+}
+
+#[derive(Clone, Debug)]
+pub struct VarInfo {
+    pub name: String,
+    pub kind: VarKind,
+}
+
+/// A literal, hashed by its bit pattern (so `0.0` and `-0.0` are distinct).
+#[derive(Clone, Copy, Debug)]
+pub struct Num(pub f64);
+
+impl PartialEq for Num {
+    fn eq(&self, other: &Self) -> bool {
+        self.0.to_bits() == other.0.to_bits()
+    }
+}
+impl Eq for Num {}
+impl std::hash::Hash for Num {
+    fn hash<H: std::hash::Hasher>(&self, state: &mut H) {
+        self.0.to_bits().hash(state)
+    }
+}
+
+/// One-argument operators and functions.
+#[derive(Clone, Copy, PartialEq, Eq, Hash, Debug)]
+pub enum Op1 {
+    Neg,
+    Not,
+    Sin,
+    Cos,
+    Tan,
+    Exp,
+    Log,
+    Sqrt,
+    Abs,
+    Sgn,
+}
+
+/// Two-argument operators and functions.
+#[derive(Clone, Copy, PartialEq, Eq, Hash, Debug)]
+pub enum Op2 {
+    Add,
+    Sub,
+    Mul,
+    Div,
+    Pow,
+    Min,
+    Max,
+    Atan2,
+    /// sat(x, m) = clamp(x, −m, m).
+    Sat,
+    Lt,
+    Le,
+    Gt,
+    Ge,
+    Eq,
+    Ne,
+}
+
+impl Op2 {
+    pub fn is_comparison(self) -> bool {
+        matches!(self, Op2::Lt | Op2::Le | Op2::Gt | Op2::Ge | Op2::Eq | Op2::Ne)
+    }
+}
+
+/// Three-argument forms.
+#[derive(Clone, Copy, PartialEq, Eq, Hash, Debug)]
+pub enum Op3 {
+    /// clamp(x, lo, hi).
+    Clamp,
+    /// if(c, a, b).
+    If,
+}
+
+#[derive(Clone, PartialEq, Eq, Hash, Debug)]
+pub enum Node {
+    Num(Num),
+    Bool(bool),
+    Var(VarId),
+    Unary(Op1, ExprId),
+    Binary(Op2, ExprId, ExprId),
+    Ternary(Op3, ExprId, ExprId, ExprId),
+    /// Conjunction of at least two terms.
+    And(Box<[ExprId]>),
+    /// Disjunction of at least two terms.
+    Or(Box<[ExprId]>),
+}
+
+/// The sort of a term.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+pub enum Type {
+    Number,
+    Boolean,
+}
+
+impl std::fmt::Display for Type {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Type::Number => "a number",
+            Type::Boolean => "a boolean",
+        })
+    }
+}
+
+/// The arena that owns every term and the symbol table.
+#[derive(Clone, Debug, Default)]
+pub struct ExprPool {
+    nodes: Vec<Node>,
+    types: Vec<Type>,
+    interned: HashMap<Node, ExprId>,
+    vars: Vec<VarInfo>,
+}
+
+impl ExprPool {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds a variable to the symbol table. Names are not checked for
+    /// uniqueness here; the spec layer owns the namespace.
+    pub fn add_var(&mut self, name: &str, kind: VarKind) -> VarId {
+        self.vars.push(VarInfo { name: name.to_string(), kind });
+        VarId(self.vars.len() as u32 - 1)
+    }
+
+    pub fn vars(&self) -> &[VarInfo] {
+        &self.vars
+    }
+
+    pub fn var(&self, v: VarId) -> &VarInfo {
+        &self.vars[v.index()]
+    }
+
+    pub fn node(&self, e: ExprId) -> &Node {
+        &self.nodes[e.index()]
+    }
+
+    pub fn ty(&self, e: ExprId) -> Type {
+        self.types[e.index()]
+    }
+
+    /// Number of distinct terms (the DAG size).
+    pub fn len(&self) -> usize {
+        self.nodes.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.nodes.is_empty()
+    }
+
+    fn intern(&mut self, node: Node, ty: Type) -> ExprId {
+        if let Some(&id) = self.interned.get(&node) {
+            return id;
+        }
+        let id = ExprId(self.nodes.len() as u32);
+        self.nodes.push(node.clone());
+        self.types.push(ty);
+        self.interned.insert(node, id);
+        id
+    }
+
+    pub fn num(&mut self, v: f64) -> ExprId {
+        self.intern(Node::Num(Num(v)), Type::Number)
+    }
+
+    pub fn bool(&mut self, b: bool) -> ExprId {
+        self.intern(Node::Bool(b), Type::Boolean)
+    }
+
+    pub fn var_ref(&mut self, v: VarId) -> ExprId {
+        self.intern(Node::Var(v), Type::Number)
+    }
+
+    pub fn as_num(&self, e: ExprId) -> Option<f64> {
+        match self.node(e) {
+            Node::Num(n) => Some(n.0),
+            _ => None,
+        }
+    }
+
+    pub fn as_bool(&self, e: ExprId) -> Option<bool> {
+        match self.node(e) {
+            Node::Bool(b) => Some(*b),
+            _ => None,
+        }
+    }
+
+    pub fn unary(&mut self, op: Op1, a: ExprId) -> ExprId {
+        match (op, self.node(a)) {
+            (Op1::Not, Node::Bool(b)) => return self.bool(!*b),
+            (Op1::Not, Node::Unary(Op1::Not, inner)) => return *inner,
+            (Op1::Neg, Node::Num(n)) => return self.num(-n.0),
+            (Op1::Neg, Node::Unary(Op1::Neg, inner)) => return *inner,
+            _ => {}
+        }
+        let ty = if op == Op1::Not { Type::Boolean } else { Type::Number };
+        self.intern(Node::Unary(op, a), ty)
+    }
+
+    pub fn binary(&mut self, op: Op2, a: ExprId, b: ExprId) -> ExprId {
+        if let (Some(x), Some(y)) = (self.as_num(a), self.as_num(b)) {
+            if let Some(v) = fold_binary(op, x, y) {
+                return v.into_expr(self);
+            }
+        }
+        let ty = if op.is_comparison() { Type::Boolean } else { Type::Number };
+        self.intern(Node::Binary(op, a, b), ty)
+    }
+
+    pub fn ternary(&mut self, op: Op3, a: ExprId, b: ExprId, c: ExprId) -> ExprId {
+        if op == Op3::If {
+            match self.as_bool(a) {
+                Some(true) => return b,
+                Some(false) => return c,
+                None if b == c => return b,
+                None => {}
+            }
+        }
+        let ty = if op == Op3::If { self.ty(b) } else { Type::Number };
+        self.intern(Node::Ternary(op, a, b, c), ty)
+    }
+
+    pub fn not(&mut self, a: ExprId) -> ExprId {
+        self.unary(Op1::Not, a)
+    }
+
+    /// Conjunction; flattens nested conjunctions and absorbs `true`/`false`.
+    pub fn and(&mut self, terms: impl IntoIterator<Item = ExprId>) -> ExprId {
+        self.junction(terms, true)
+    }
+
+    /// Disjunction; flattens nested disjunctions and absorbs `true`/`false`.
+    pub fn or(&mut self, terms: impl IntoIterator<Item = ExprId>) -> ExprId {
+        self.junction(terms, false)
+    }
+
+    fn junction(&mut self, terms: impl IntoIterator<Item = ExprId>, is_and: bool) -> ExprId {
+        let unit = is_and; // true for and, false for or
+        let mut out: Vec<ExprId> = Vec::new();
+        for t in terms {
+            match self.node(t) {
+                Node::Bool(b) if *b == unit => {}
+                Node::Bool(_) => return self.bool(!unit),
+                Node::And(ts) if is_and => out.extend(ts.iter().copied()),
+                Node::Or(ts) if !is_and => out.extend(ts.iter().copied()),
+                _ => out.push(t),
+            }
+        }
+        let mut seen = std::collections::HashSet::new();
+        out.retain(|t| seen.insert(*t));
+        match out.len() {
+            0 => self.bool(unit),
+            1 => out[0],
+            _ => {
+                let node = if is_and { Node::And(out.into()) } else { Node::Or(out.into()) };
+                self.intern(node, Type::Boolean)
+            }
+        }
+    }
+
+    /// The children of a term, in order.
+    pub fn children(&self, e: ExprId) -> Vec<ExprId> {
+        match self.node(e) {
+            Node::Num(_) | Node::Bool(_) | Node::Var(_) => vec![],
+            Node::Unary(_, a) => vec![*a],
+            Node::Binary(_, a, b) => vec![*a, *b],
+            Node::Ternary(_, a, b, c) => vec![*a, *b, *c],
+            Node::And(ts) | Node::Or(ts) => ts.to_vec(),
+        }
+    }
+
+    /// The terms reachable from `roots`, children before parents.
+    pub fn topological(&self, roots: &[ExprId]) -> Vec<ExprId> {
+        let mut seen = vec![false; self.len()];
+        let mut order = Vec::new();
+        // Explicit stack: terms can be deep (long sums from large trees).
+        let mut stack: Vec<(ExprId, bool)> = roots.iter().rev().map(|&r| (r, false)).collect();
+        while let Some((e, expanded)) = stack.pop() {
+            if expanded {
+                order.push(e);
+                continue;
+            }
+            if seen[e.index()] {
+                continue;
+            }
+            seen[e.index()] = true;
+            stack.push((e, true));
+            for c in self.children(e).into_iter().rev() {
+                if !seen[c.index()] {
+                    stack.push((c, false));
+                }
+            }
+        }
+        order
+    }
+
+    /// Rebuilds `e` bottom-up, replacing each variable by `subst(var)` where
+    /// it returns a term. Sharing is preserved.
+    pub fn substitute(&mut self, e: ExprId, subst: &dyn Fn(VarId) -> Option<ExprId>) -> ExprId {
+        let order = self.topological(&[e]);
+        let mut map: HashMap<ExprId, ExprId> = HashMap::new();
+        for t in order {
+            let m = |x: &ExprId| map[x];
+            let new = match self.node(t).clone() {
+                Node::Var(v) => subst(v).unwrap_or(t),
+                Node::Num(_) | Node::Bool(_) => t,
+                Node::Unary(op, a) => self.unary(op, m(&a)),
+                Node::Binary(op, a, b) => self.binary(op, m(&a), m(&b)),
+                Node::Ternary(op, a, b, c) => self.ternary(op, m(&a), m(&b), m(&c)),
+                Node::And(ts) => {
+                    let ts: Vec<_> = ts.iter().map(m).collect();
+                    self.and(ts)
+                }
+                Node::Or(ts) => {
+                    let ts: Vec<_> = ts.iter().map(m).collect();
+                    self.or(ts)
+                }
+            };
+            map.insert(t, new);
+        }
+        map[&e]
+    }
+
+    /// The variables a term mentions, sorted.
+    pub fn free_vars(&self, e: ExprId) -> Vec<VarId> {
+        let mut vs: Vec<VarId> = self
+            .topological(&[e])
+            .into_iter()
+            .filter_map(|t| match self.node(t) {
+                Node::Var(v) => Some(*v),
+                _ => None,
+            })
+            .collect();
+        vs.sort();
+        vs.dedup();
+        vs
+    }
+
+    /// Symbolic partial derivative ∂e/∂v (see `diff.rs` for the rules at
+    /// non-smooth points).
+    pub fn derivative(&mut self, e: ExprId, v: VarId) -> ExprId {
+        diff::derivative(self, e, v)
+    }
+
+    /// Prints `e` in the spec's expression syntax; `parse` reads it back to
+    /// the same term.
+    pub fn display(&self, e: ExprId) -> String {
+        print::to_string(self, e)
+    }
+}
+
+/// The value of folding a literal operation, when it is exact and finite.
+enum Folded {
+    Num(f64),
+    Bool(bool),
+}
+
+impl Folded {
+    fn into_expr(self, pool: &mut ExprPool) -> ExprId {
+        match self {
+            Folded::Num(v) => pool.num(v),
+            Folded::Bool(b) => pool.bool(b),
+        }
+    }
+}
+
+fn fold_binary(op: Op2, x: f64, y: f64) -> Option<Folded> {
+    let v = match op {
+        Op2::Add => x + y,
+        Op2::Sub => x - y,
+        Op2::Mul => x * y,
+        Op2::Lt => return Some(Folded::Bool(x < y)),
+        Op2::Le => return Some(Folded::Bool(x <= y)),
+        Op2::Gt => return Some(Folded::Bool(x > y)),
+        Op2::Ge => return Some(Folded::Bool(x >= y)),
+        Op2::Eq => return Some(Folded::Bool(x == y)),
+        Op2::Ne => return Some(Folded::Bool(x != y)),
+        // Division, powers and the rest are kept symbolic: folding them in
+        // f64 would round, and the SMT layer reads literals as exact rationals.
+        _ => return None,
+    };
+    // Sums and products of literals are folded only when exact in f64:
+    // integers whose result stays below 2^53.
+    let exact = x.fract() == 0.0 && y.fract() == 0.0 && v.abs() < 9_007_199_254_740_992.0;
+    exact.then_some(Folded::Num(v))
+}
