@@ -1,1 +1,7 @@
-fn main(){}
+//! The `ctbt` command: a thin layer over the `ctbt` library.
+
+mod cli;
+
+fn main() {
+    std::process::exit(cli::run());
+}

@@ -1,0 +1,168 @@
+//! The proof obligations of a design and their verdicts.
+//!
+//! This version decides the Theorem 2 obligations: leaf partitions,
+//! non-empty operating regions (the set P), and that the operating regions
+//! partition the state space, checked per composite node (Lemma 3) so the
+//! number of solver queries is linear in the tree size.
+//!
+//! Invariants: a verdict is `Proved` only from an unsat answer or a
+//! validated witness (the solver layer validates every witness in f64);
+//! everything else is `Unknown` with the reason.
+
+mod theorem2;
+
+use crate::design::Design;
+use crate::expr::{ExprId, ExprPool, Program};
+use crate::smt;
+use std::time::{Duration, Instant};
+
+pub use theorem2::NOT_YET_CHECKED;
+
+/// Limits for one analysis run.
+#[derive(Clone, Debug)]
+pub struct Settings {
+    /// Per solver query.
+    pub timeout: Duration,
+    /// Solver threads (one z3 context each).
+    pub jobs: usize,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings { timeout: Duration::from_secs(10), jobs: 1 }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Verdict {
+    Proved,
+    Refuted,
+    Unknown,
+    /// Taken from the spec (exit times only).
+    Assumed,
+}
+
+impl Verdict {
+    pub fn name(self) -> &'static str {
+        match self {
+            Verdict::Proved => "proved",
+            Verdict::Refuted => "refuted",
+            Verdict::Unknown => "unknown",
+            Verdict::Assumed => "assumed",
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Severity {
+    /// Fails the gate when refuted or unknown.
+    Error,
+    /// Reported; fails the gate only with `--strict`.
+    Warning,
+}
+
+/// One decided obligation.
+#[derive(Clone, Debug)]
+pub struct Check {
+    /// Contract name, e.g. `operating.disjoint`.
+    pub name: &'static str,
+    /// Node or leaf names the check is about.
+    pub subject: Vec<String>,
+    pub verdict: Verdict,
+    /// A state (model order) showing the refutation.
+    pub witness: Option<Vec<f64>>,
+    pub detail: String,
+    pub severity: Severity,
+    pub engine: &'static str,
+    pub millis: u64,
+    /// JSON path of the spec element responsible.
+    pub path: String,
+}
+
+/// The result of [`analyse`].
+#[derive(Clone, Debug)]
+pub struct Analysis {
+    pub checks: Vec<Check>,
+    /// P of Theorem 2: leaves whose Ω is non-empty or not shown empty.
+    pub active_leaves: Vec<usize>,
+    /// Solver queries made.
+    pub queries: usize,
+}
+
+/// Runs every obligation this version decides.
+pub fn analyse(design: &mut Design, settings: &Settings) -> Analysis {
+    theorem2::analyse(design, settings)
+}
+
+/// P of Theorem 2 alone: the leaves whose Ω is not shown empty.
+pub fn active_leaves(design: &mut Design, settings: &Settings) -> Vec<usize> {
+    let omegas = design.leaf_operating_predicates();
+    let answers = solve_all(design, &omegas, settings);
+    (0..omegas.len()).filter(|&k| !matches!(answers[k].outcome, smt::SatOutcome::Unsat)).collect()
+}
+
+/// Whether a solver answer proves, refutes or leaves a query open.
+#[derive(Clone, Copy)]
+enum Polarity {
+    /// The obligation holds iff the query is unsat.
+    UnsatProves,
+    /// The obligation holds iff the query is sat (a region is non-empty).
+    SatProves,
+}
+
+struct Answer {
+    outcome: smt::SatOutcome,
+    millis: u64,
+}
+
+/// Decides `formulas` in parallel on `settings.jobs` threads.
+fn solve_all(design: &Design, formulas: &[ExprId], settings: &Settings) -> Vec<Answer> {
+    use rayon::prelude::*;
+    let m = &design.model;
+    let problem = smt::Problem { pool: &m.pool, states: m.states.clone(), domain: m.domain.clone(), periodic: m.periodic.clone(), constraint: m.constraint };
+    let limits = smt::Limits { timeout: settings.timeout };
+    let run = |f: &ExprId| {
+        let start = Instant::now();
+        let outcome = smt::check_sat(&problem, *f, &limits);
+        Answer { outcome, millis: start.elapsed().as_millis() as u64 }
+    };
+    match rayon::ThreadPoolBuilder::new().num_threads(settings.jobs.max(1)).build() {
+        Ok(pool) => pool.install(|| formulas.par_iter().map(run).collect()),
+        Err(_) => formulas.iter().map(run).collect(),
+    }
+}
+
+/// Combines the answers of one obligation's queries into a verdict.
+fn combine(polarity: Polarity, answers: &[&Answer]) -> (Verdict, Option<Vec<f64>>, Option<String>) {
+    let mut unknown = None;
+    for a in answers {
+        match (&a.outcome, polarity) {
+            (smt::SatOutcome::Sat(w), Polarity::UnsatProves) => return (Verdict::Refuted, Some(w.state.clone()), None),
+            (smt::SatOutcome::Unsat, Polarity::SatProves) => return (Verdict::Refuted, None, None),
+            (smt::SatOutcome::Unknown(why), _) => unknown = unknown.or(Some(why.clone())),
+            _ => {}
+        }
+    }
+    match (unknown, polarity) {
+        (Some(why), _) => (Verdict::Unknown, None, Some(why)),
+        (None, Polarity::SatProves) => {
+            let example = answers.iter().find_map(|a| if let smt::SatOutcome::Sat(w) = &a.outcome { Some(w.state.clone()) } else { None });
+            (Verdict::Proved, example, None)
+        }
+        (None, Polarity::UnsatProves) => (Verdict::Proved, None, None),
+    }
+}
+
+/// True if boolean term `e` holds at `state` in f64.
+fn holds(pool: &ExprPool, design: &Design, e: ExprId, state: &[f64]) -> bool {
+    let mut vars = crate::eval::parameter_values(design);
+    for (v, x) in design.model.states.iter().zip(state) {
+        vars[v.index()] = *x;
+    }
+    Program::compile(pool, &[e]).eval(&vars)[0] != 0.0
+}
+
+/// `x = 1, y = 2` for a state.
+pub fn format_state(design: &Design, state: &[f64]) -> String {
+    design.model.state_names().iter().zip(state).map(|(n, x)| format!("{n} = {x}")).collect::<Vec<_>>().join(", ")
+}

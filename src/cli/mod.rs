@@ -1,0 +1,105 @@
+//! Flags are parsed (clap), validated into library settings before any work
+//! starts, and every failure becomes an exit code: 0 the gate passes, 1 a
+//! check is refuted or unknown, 2 bad input or usage.
+
+mod commands;
+
+use clap::{Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+
+#[derive(Parser, Debug)]
+#[command(name = "ctbt", version, about = "Verify continuous-time behavior trees (Sprague & Ögren 2022)")]
+#[command(after_help = "Examples:\n  ctbt check specs/thermostat.json\n  ctbt check specs/*.json --format json -o report.json\n  ctbt regions specs/kitchen.json\n  echo '[{\"x\": 25}]' | ctbt eval specs/thermostat.json --states -\n\nExit codes: 0 every error-severity obligation proved, 1 something refuted or unknown, 2 bad input or usage.")]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
+pub enum Format {
+    Text,
+    Json,
+}
+
+#[derive(clap::Args, Debug, Clone)]
+pub struct Common {
+    /// Output format.
+    #[arg(long, value_enum, default_value = "text")]
+    pub format: Format,
+    /// Write the output to FILE instead of standard output.
+    #[arg(short = 'o', long = "output", value_name = "FILE")]
+    pub output: Option<PathBuf>,
+    /// Time limit per solver query, in seconds.
+    #[arg(long, value_name = "SECONDS", default_value = "10")]
+    pub timeout: f64,
+    /// Solver threads (default: the number of cores).
+    #[arg(long, value_name = "N")]
+    pub jobs: Option<usize>,
+    /// Print nothing but errors; the exit code tells the result.
+    #[arg(long, short = 'q')]
+    pub quiet: bool,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Run every analysis on each spec; the CI gate.
+    Check {
+        #[arg(required = true, value_name = "SPEC")]
+        specs: Vec<PathBuf>,
+        #[command(flatten)]
+        common: Common,
+        /// Warnings fail the gate too.
+        #[arg(long)]
+        strict: bool,
+        /// Unknown verdicts do not fail the gate.
+        #[arg(long)]
+        allow_unknown: bool,
+    },
+    /// Print pathways, influence and operating regions of every node.
+    Regions {
+        #[arg(value_name = "SPEC")]
+        spec: PathBuf,
+        #[command(flatten)]
+        common: Common,
+    },
+    /// Evaluate statuses, the active leaf and Ω membership at given states.
+    Eval {
+        #[arg(value_name = "SPEC")]
+        spec: PathBuf,
+        /// JSON array of objects {state: value}; `-` reads standard input.
+        #[arg(long, value_name = "FILE")]
+        states: PathBuf,
+        #[command(flatten)]
+        common: Common,
+    },
+}
+
+/// A failure that ends the command with exit code 2.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    #[error("{0}")]
+    Usage(String),
+    #[error("{0}")]
+    Spec(#[from] ctbt::spec::SpecError),
+}
+
+pub fn run() -> i32 {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return code;
+        }
+    };
+    match commands::dispatch(cli.command) {
+        Ok(code) => code,
+        Err(e) => {
+            eprint!("{e}");
+            if !e.to_string().ends_with('\n') {
+                eprintln!();
+            }
+            2
+        }
+    }
+}

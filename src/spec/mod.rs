@@ -1,0 +1,62 @@
+//! Reading a spec file: JSON → raw serde types → a validated [`Model`].
+//!
+//! Invariants: only `spec` knows the input JSON; every rejection is a
+//! [`Diagnostic`] that names the file, the line and column, the JSON path
+//! and (inside expressions) the column, with a suggested fix.
+
+mod diag;
+mod model;
+pub mod raw;
+pub mod source;
+mod validate;
+
+pub use diag::{Diagnostic, SpecError, Snippet};
+pub use model::*;
+pub use validate::{MAX_TREE_DEPTH, SPEC_VERSION};
+
+use source::Pos;
+
+/// Reads and validates a spec file.
+pub fn load(path: &std::path::Path) -> Result<Model, SpecError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| SpecError {
+        diagnostics: vec![Diagnostic {
+            file: file.clone(),
+            pos: Pos { line: 0, column: 0 },
+            path: String::new(),
+            message: format!("cannot read the spec: {e}"),
+            help: Some("check the path".into()),
+            snippet: None,
+        }],
+    })?;
+    parse_str(&text, &file)
+}
+
+/// Validates spec text; `file` names it in diagnostics.
+pub fn parse_str(text: &str, file: &str) -> Result<Model, SpecError> {
+    let one = |pos: Pos, path: String, message: String, help: Option<String>| SpecError {
+        diagnostics: vec![Diagnostic { file: file.to_string(), pos, path, message, help, snippet: None }],
+    };
+    let map = source::index(text).map_err(|(pos, msg)| one(pos, String::new(), msg, Some("a behavior tree rarely needs more than a few dozen levels".into())))?;
+    let mut de = serde_json::Deserializer::from_str(text);
+    de.disable_recursion_limit();
+    let raw: raw::RawSpec = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        let path = e.path().to_string();
+        let path = if path == "." { String::new() } else { path };
+        let inner = e.into_inner();
+        let pos = Pos { line: inner.line(), column: inner.column() };
+        let message = inner.to_string();
+        let message = message.split(" at line ").next().unwrap_or(&message).to_string();
+        let help = unknown_field_help(&message);
+        one(pos, path, message, help)
+    })?;
+    validate::validate(raw, file, map).map_err(|diagnostics| SpecError { diagnostics })
+}
+
+/// For serde's "unknown field `x`, expected one of `a`, `b`": the nearest.
+fn unknown_field_help(message: &str) -> Option<String> {
+    let rest = message.strip_prefix("unknown field `")?;
+    let (field, expected) = rest.split_once('`')?;
+    let known: Vec<String> = expected.split('`').skip(1).step_by(2).map(String::from).collect();
+    crate::expr::suggest(field, &known).map(|s| format!("did you mean `{s}`?"))
+}

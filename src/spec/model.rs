@@ -1,0 +1,112 @@
+//! The validated design: names bound, expressions parsed and type-checked.
+//! Later stages read this and never see raw JSON.
+
+use super::diag::Diagnostic;
+use super::source::SourceMap;
+use crate::expr::{ExprId, ExprPool, VarId};
+
+/// A validated spec.
+#[derive(Clone, Debug)]
+pub struct Model {
+    pub name: String,
+    pub description: Option<String>,
+    /// The file it was read from, as given (for diagnostics and reports).
+    pub file: String,
+    pub pool: ExprPool,
+    /// State variables x, in the spec's order.
+    pub states: Vec<VarId>,
+    /// Control inputs u, in the spec's order.
+    pub inputs: Vec<VarId>,
+    /// f(x, u), one term per state (same order as `states`).
+    pub dynamics: Vec<ExprId>,
+    /// The idle controller, one term per input.
+    pub idle: Vec<ExprId>,
+    /// Per state: the domain box, if given.
+    pub domain: Vec<Option<(f64, f64)>>,
+    /// Per state: an angle that wraps around its box.
+    pub periodic: Vec<bool>,
+    pub constraint: Option<ExprId>,
+    /// Leaves in the order the tree uses them (pre-order).
+    pub leaves: Vec<Leaf>,
+    pub tree: NodeSpec,
+    /// A claimed order ≤_f as (before, after) leaf indices.
+    pub prepares: Vec<(usize, usize)>,
+    pub source: SourceMap,
+    /// Non-fatal findings (unused leaves, ...).
+    pub warnings: Vec<Diagnostic>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LeafKind {
+    Action,
+    /// success = e, failure = not e, no running region, idle controller.
+    Condition,
+}
+
+#[derive(Clone, Debug)]
+pub struct Leaf {
+    pub name: String,
+    pub kind: LeafKind,
+    /// u_i, one term per input (idle where the leaf gives none).
+    pub control: Vec<ExprId>,
+    pub success: ExprId,
+    pub failure: ExprId,
+    /// The running predicate when the spec gives one (checked, not trusted).
+    pub running: Option<ExprId>,
+    pub exit_time: Option<ExitTime>,
+    /// JSON path of the leaf's definition (`leaves.heat`).
+    pub path: String,
+}
+
+/// A Lyapunov-like certificate for an exit time.
+#[derive(Clone, Debug)]
+pub struct Certificate {
+    pub v: ExprId,
+    pub rate: f64,
+    pub bounds: Option<(f64, f64)>,
+}
+
+#[derive(Clone, Debug)]
+pub enum ExitTime {
+    Assume(f64),
+    Progress(Certificate),
+    Decay(Certificate),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CompositeKind {
+    Sequence,
+    Fallback,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DecoratorKind {
+    /// Swaps success and failure.
+    Not,
+    /// Failure becomes success.
+    ForceSuccess,
+    /// Success becomes failure.
+    ForceFailure,
+}
+
+/// The tree as the spec describes it (the tree stage numbers it).
+#[derive(Clone, Debug)]
+pub enum NodeSpec {
+    Leaf { leaf: usize, path: String },
+    Composite { kind: CompositeKind, name: Option<String>, children: Vec<NodeSpec>, path: String },
+    Decorator { kind: DecoratorKind, name: Option<String>, child: Box<NodeSpec>, path: String },
+}
+
+impl Model {
+    pub fn state_names(&self) -> Vec<&str> {
+        self.states.iter().map(|v| self.pool.var(*v).name.as_str()).collect()
+    }
+
+    pub fn input_names(&self) -> Vec<&str> {
+        self.inputs.iter().map(|v| self.pool.var(*v).name.as_str()).collect()
+    }
+
+    pub fn leaf_index(&self, name: &str) -> Option<usize> {
+        self.leaves.iter().position(|l| l.name == name)
+    }
+}
