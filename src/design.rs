@@ -19,12 +19,18 @@ impl Design {
         let mut pool = std::mem::take(&mut model.pool);
         let regions = Regions::compute(&model, &tree, &mut pool);
         model.pool = pool;
-        Design { model, tree, regions }
+        Design {
+            model,
+            tree,
+            regions,
+        }
     }
 
     /// Ω of every model leaf as a state-space predicate, in leaf order.
     pub fn leaf_operating_predicates(&mut self) -> Vec<ExprId> {
-        let omegas: Vec<ExprId> = (0..self.tree.leaf_count()).map(|k| self.regions.operating[self.tree.leaf_node(k)]).collect();
+        let omegas: Vec<ExprId> = (0..self.tree.leaf_count())
+            .map(|k| self.regions.operating[self.tree.leaf_node(k)])
+            .collect();
         self.regions.lower_all(&mut self.model.pool, &omegas)
     }
 

@@ -32,14 +32,24 @@ pub struct Point {
 
 impl Point {
     pub fn new(design: &Design) -> Point {
-        Point { leaf_status: vec![Status::Running; design.tree.leaf_count()], node_status: vec![Status::Running; design.tree.len()], active: 0, operating: Vec::with_capacity(4) }
+        Point {
+            leaf_status: vec![Status::Running; design.tree.leaf_count()],
+            node_status: vec![Status::Running; design.tree.len()],
+            active: 0,
+            operating: Vec::with_capacity(4),
+        }
     }
 }
 
 impl PointEvaluator {
     pub fn new(design: &mut Design) -> PointEvaluator {
         let omegas = design.leaf_operating_predicates();
-        let mut roots: Vec<ExprId> = design.model.leaves.iter().flat_map(|l| [l.success, l.failure]).collect();
+        let mut roots: Vec<ExprId> = design
+            .model
+            .leaves
+            .iter()
+            .flat_map(|l| [l.success, l.failure])
+            .collect();
         roots.extend(omegas);
         let pool = &design.model.pool;
         let program = Program::compile(pool, &roots);
@@ -83,7 +93,19 @@ impl PointEvaluator {
 /// A variable vector with every parameter's value in place (states and
 /// flags are filled in later or never read).
 pub fn parameter_values(design: &Design) -> Vec<f64> {
-    design.model.pool.vars().iter().map(|v| if let VarKind::Param(p) = v.kind { p } else { 0.0 }).collect()
+    design
+        .model
+        .pool
+        .vars()
+        .iter()
+        .map(|v| {
+            if let VarKind::Param(p) = v.kind {
+                p
+            } else {
+                0.0
+            }
+        })
+        .collect()
 }
 
 /// Controls u_k(x) and closed-loop fields f(x, u_k(x)) of every leaf.
@@ -127,7 +149,12 @@ impl FieldEvaluator {
 /// Reads a JSON array of objects `{state name: number}` into state vectors
 /// (model order). Errors name the file, the array index and the fix.
 pub fn parse_states(text: &str, file: &str, names: &[&str]) -> Result<Vec<Vec<f64>>, String> {
-    let value: serde_json::Value = serde_json::from_str(text).map_err(|e| format!("error: {file}: not JSON: {e}\n   = help: give an array like [{{\"{}\": 1.0}}]", names.first().unwrap_or(&"x")))?;
+    let value: serde_json::Value = serde_json::from_str(text).map_err(|e| {
+        format!(
+            "error: {file}: not JSON: {e}\n   = help: give an array like [{{\"{}\": 1.0}}]",
+            names.first().unwrap_or(&"x")
+        )
+    })?;
     let serde_json::Value::Array(items) = value else {
         return Err(format!("error: {file}: expected a JSON array of states"));
     };

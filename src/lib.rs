@@ -1,2 +1,38 @@
+//! ctbt verifies continuous-time behavior trees (Sprague & Ögren, IEEE
+//! Control Systems Letters 2022) with proofs or counterexample states.
+//!
+//! The stages, in data-flow order: [`spec`] reads and validates a design,
+//! [`tree`] numbers it and computes the pathways, [`regions`] builds the
+//! operating-region formulas, [`checks`] decides the proof obligations (with
+//! [`smt`] and [`eval`]), and [`report`] presents the verdicts.
+//!
+//! ```
+//! use ctbt::{analyse, Design, Settings, Verdict};
+//!
+//! let spec = r#"{"ctbt": 1, "name": "thermostat", "state": ["x"], "input": ["u"],
+//!   "params": {"T": 20}, "dynamics": {"x": "u"}, "domain": {"x": [0, 40]},
+//!   "tree": {"fallback": [{"sequence": ["too_cold", "heat"]}, "cool"]},
+//!   "leaves": {"too_cold": {"condition": "x <= T"},
+//!              "heat": {"control": {"u": "1"}, "success": "x >= T"},
+//!              "cool": {"control": {"u": "-1"}, "success": "x <= T"}}}"#;
+//! let mut design = Design::new(ctbt::spec::parse_str(spec, "thermostat.json").unwrap());
+//! let analysis = analyse(&mut design, &Settings::default());
+//! assert!(analysis.checks.iter().all(|c| c.verdict == Verdict::Proved));
+//! let p: Vec<&str> = analysis.active_leaves.iter().map(|&k| design.model.leaves[k].name.as_str()).collect();
+//! assert_eq!(p, ["heat", "cool"]);
+//! ```
+
+pub mod checks;
+pub mod design;
+pub mod eval;
 pub mod expr;
+pub mod regions;
+pub mod report;
 pub mod smt;
+pub mod spec;
+pub mod tree;
+
+pub use checks::{analyse, Analysis, Check, Settings, Severity, Verdict};
+pub use design::Design;
+pub use report::Report;
+pub use spec::{load, Model, SpecError};

@@ -29,7 +29,10 @@ pub struct Settings {
 
 impl Default for Settings {
     fn default() -> Self {
-        Settings { timeout: Duration::from_secs(10), jobs: 1 }
+        Settings {
+            timeout: Duration::from_secs(10),
+            jobs: 1,
+        }
     }
 }
 
@@ -98,7 +101,9 @@ pub fn analyse(design: &mut Design, settings: &Settings) -> Analysis {
 pub fn active_leaves(design: &mut Design, settings: &Settings) -> Vec<usize> {
     let omegas = design.leaf_operating_predicates();
     let answers = solve_all(design, &omegas, settings);
-    (0..omegas.len()).filter(|&k| !matches!(answers[k].outcome, smt::SatOutcome::Unsat)).collect()
+    (0..omegas.len())
+        .filter(|&k| !matches!(answers[k].outcome, smt::SatOutcome::Unsat))
+        .collect()
 }
 
 /// Whether a solver answer proves, refutes or leaves a query open.
@@ -119,14 +124,28 @@ struct Answer {
 fn solve_all(design: &Design, formulas: &[ExprId], settings: &Settings) -> Vec<Answer> {
     use rayon::prelude::*;
     let m = &design.model;
-    let problem = smt::Problem { pool: &m.pool, states: m.states.clone(), domain: m.domain.clone(), periodic: m.periodic.clone(), constraint: m.constraint };
-    let limits = smt::Limits { timeout: settings.timeout };
+    let problem = smt::Problem {
+        pool: &m.pool,
+        states: m.states.clone(),
+        domain: m.domain.clone(),
+        periodic: m.periodic.clone(),
+        constraint: m.constraint,
+    };
+    let limits = smt::Limits {
+        timeout: settings.timeout,
+    };
     let run = |f: &ExprId| {
         let start = Instant::now();
         let outcome = smt::check_sat(&problem, *f, &limits);
-        Answer { outcome, millis: start.elapsed().as_millis() as u64 }
+        Answer {
+            outcome,
+            millis: start.elapsed().as_millis() as u64,
+        }
     };
-    match rayon::ThreadPoolBuilder::new().num_threads(settings.jobs.max(1)).build() {
+    match rayon::ThreadPoolBuilder::new()
+        .num_threads(settings.jobs.max(1))
+        .build()
+    {
         Ok(pool) => pool.install(|| formulas.par_iter().map(run).collect()),
         Err(_) => formulas.iter().map(run).collect(),
     }
@@ -137,7 +156,9 @@ fn combine(polarity: Polarity, answers: &[&Answer]) -> (Verdict, Option<Vec<f64>
     let mut unknown = None;
     for a in answers {
         match (&a.outcome, polarity) {
-            (smt::SatOutcome::Sat(w), Polarity::UnsatProves) => return (Verdict::Refuted, Some(w.state.clone()), None),
+            (smt::SatOutcome::Sat(w), Polarity::UnsatProves) => {
+                return (Verdict::Refuted, Some(w.state.clone()), None)
+            }
             (smt::SatOutcome::Unsat, Polarity::SatProves) => return (Verdict::Refuted, None, None),
             (smt::SatOutcome::Unknown(why), _) => unknown = unknown.or(Some(why.clone())),
             _ => {}
@@ -146,7 +167,13 @@ fn combine(polarity: Polarity, answers: &[&Answer]) -> (Verdict, Option<Vec<f64>
     match (unknown, polarity) {
         (Some(why), _) => (Verdict::Unknown, None, Some(why)),
         (None, Polarity::SatProves) => {
-            let example = answers.iter().find_map(|a| if let smt::SatOutcome::Sat(w) = &a.outcome { Some(w.state.clone()) } else { None });
+            let example = answers.iter().find_map(|a| {
+                if let smt::SatOutcome::Sat(w) = &a.outcome {
+                    Some(w.state.clone())
+                } else {
+                    None
+                }
+            });
             (Verdict::Proved, example, None)
         }
         (None, Polarity::UnsatProves) => (Verdict::Proved, None, None),
@@ -164,5 +191,12 @@ fn holds(pool: &ExprPool, design: &Design, e: ExprId, state: &[f64]) -> bool {
 
 /// `x = 1, y = 2` for a state.
 pub fn format_state(design: &Design, state: &[f64]) -> String {
-    design.model.state_names().iter().zip(state).map(|(n, x)| format!("{n} = {x}")).collect::<Vec<_>>().join(", ")
+    design
+        .model
+        .state_names()
+        .iter()
+        .zip(state)
+        .map(|(n, x)| format!("{n} = {x}"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }

@@ -9,28 +9,59 @@
 //! cover queries (parent ⊆ ∪ children, ∪ children ⊆ parent): about
 //! 2·|nodes| queries in all, plus one per leaf for non-emptiness.
 
-use super::{combine, format_state, holds, solve_all, Analysis, Check, Polarity, Settings, Severity, Verdict};
+use super::{
+    combine, format_state, holds, solve_all, Analysis, Check, Polarity, Settings, Severity, Verdict,
+};
 use crate::design::Design;
 use crate::expr::ExprId;
 use crate::spec::LeafKind;
 
-
 /// Contract checks that this version does not decide yet, with the reason.
 pub const NOT_YET_CHECKED: [(&str, &str); 7] = [
-    ("theorem3.surface", "Theorem 3 (Filippov uniqueness) is not checked by this version"),
-    ("theorem3.manifold", "Theorem 3 (Filippov uniqueness) is not checked by this version"),
-    ("theorem4.invariance", "Theorem 4 (convergence) is not checked by this version"),
-    ("theorem4.exit_time", "Theorem 4 (convergence) is not checked by this version"),
-    ("theorem4.acyclic", "Theorem 4 (convergence) is not checked by this version"),
-    ("theorem4.sinks", "Theorem 4 (convergence) is not checked by this version"),
-    ("domain.invariance", "invariance of the domain under the closed loop is not checked by this version"),
+    (
+        "theorem3.surface",
+        "Theorem 3 (Filippov uniqueness) is not checked by this version",
+    ),
+    (
+        "theorem3.manifold",
+        "Theorem 3 (Filippov uniqueness) is not checked by this version",
+    ),
+    (
+        "theorem4.invariance",
+        "Theorem 4 (convergence) is not checked by this version",
+    ),
+    (
+        "theorem4.exit_time",
+        "Theorem 4 (convergence) is not checked by this version",
+    ),
+    (
+        "theorem4.acyclic",
+        "Theorem 4 (convergence) is not checked by this version",
+    ),
+    (
+        "theorem4.sinks",
+        "Theorem 4 (convergence) is not checked by this version",
+    ),
+    (
+        "domain.invariance",
+        "invariance of the domain under the closed loop is not checked by this version",
+    ),
 ];
 
 enum Kind {
-    Partition { leaf: usize, running: Option<ExprId> },
-    Nonempty { leaf: usize },
-    Disjoint { node: usize },
-    Cover { node: usize },
+    Partition {
+        leaf: usize,
+        running: Option<ExprId>,
+    },
+    Nonempty {
+        leaf: usize,
+    },
+    Disjoint {
+        node: usize,
+    },
+    Cover {
+        node: usize,
+    },
 }
 
 struct Obligation {
@@ -54,19 +85,24 @@ pub(super) fn analyse(design: &mut Design, settings: &Settings) -> Analysis {
                 active.push(leaf);
             }
             // An empty condition is normal (it only decides); say nothing.
-            if design.model.leaves[leaf].kind == LeafKind::Condition && verdict == Verdict::Refuted {
+            if design.model.leaves[leaf].kind == LeafKind::Condition && verdict == Verdict::Refuted
+            {
                 continue;
             }
         }
         checks.push(report(design, ob, verdict, witness, why, millis));
     }
-    Analysis { checks, active_leaves: active, queries: formulas.len() }
+    Analysis {
+        checks,
+        active_leaves: active,
+        queries: formulas.len(),
+    }
 }
 
 fn build(design: &mut Design) -> (Vec<Obligation>, Vec<ExprId>) {
     let mut formulas = Vec::new();
     let mut obligations = Vec::new();
-    let mut ask = |formulas: &mut Vec<ExprId>, f: ExprId| {
+    let ask = |formulas: &mut Vec<ExprId>, f: ExprId| {
         formulas.push(f);
         formulas.len() - 1
     };
@@ -85,14 +121,27 @@ fn build(design: &mut Design) -> (Vec<Obligation>, Vec<ExprId>) {
             None => pool.and([leaf.success, leaf.failure]),
         };
         let q = ask(&mut formulas, bad);
-        obligations.push(Obligation { kind: Kind::Partition { leaf: k, running: leaf.running }, polarity: Polarity::UnsatProves, queries: vec![q] });
+        obligations.push(Obligation {
+            kind: Kind::Partition {
+                leaf: k,
+                running: leaf.running,
+            },
+            polarity: Polarity::UnsatProves,
+            queries: vec![q],
+        });
     }
     let node_omegas: Vec<ExprId> = design.regions.operating.clone();
-    let omega = design.regions.lower_all(&mut design.model.pool, &node_omegas);
+    let omega = design
+        .regions
+        .lower_all(&mut design.model.pool, &node_omegas);
     let pool = &mut design.model.pool;
     for k in 0..design.tree.leaf_count() {
         let q = ask(&mut formulas, omega[design.tree.leaf_node(k)]);
-        obligations.push(Obligation { kind: Kind::Nonempty { leaf: k }, polarity: Polarity::SatProves, queries: vec![q] });
+        obligations.push(Obligation {
+            kind: Kind::Nonempty { leaf: k },
+            polarity: Polarity::SatProves,
+            queries: vec![q],
+        });
     }
     for node in 0..design.tree.len() {
         let children = design.tree.node(node).children.clone();
@@ -110,7 +159,11 @@ fn build(design: &mut Design) -> (Vec<Obligation>, Vec<ExprId>) {
             earlier.push(omega[c]);
         }
         if !disjoint.is_empty() {
-            obligations.push(Obligation { kind: Kind::Disjoint { node }, polarity: Polarity::UnsatProves, queries: disjoint });
+            obligations.push(Obligation {
+                kind: Kind::Disjoint { node },
+                polarity: Polarity::UnsatProves,
+                queries: disjoint,
+            });
         }
         let union = pool.or(earlier);
         let not_union = pool.not(union);
@@ -118,7 +171,11 @@ fn build(design: &mut Design) -> (Vec<Obligation>, Vec<ExprId>) {
         let not_parent = pool.not(omega[node]);
         let outside = pool.and([union, not_parent]);
         let cover = vec![ask(&mut formulas, uncovered), ask(&mut formulas, outside)];
-        obligations.push(Obligation { kind: Kind::Cover { node }, polarity: Polarity::UnsatProves, queries: cover });
+        obligations.push(Obligation {
+            kind: Kind::Cover { node },
+            polarity: Polarity::UnsatProves,
+            queries: cover,
+        });
     }
     (obligations, formulas)
 }
@@ -132,54 +189,129 @@ fn exactly_one(pool: &mut crate::expr::ExprPool, [a, b, c]: [ExprId; 3]) -> Expr
     pool.or([only_a, only_b, only_c])
 }
 
-fn report(design: &mut Design, ob: &Obligation, verdict: Verdict, witness: Option<Vec<f64>>, why: Option<String>, millis: u64) -> Check {
+fn report(
+    design: &mut Design,
+    ob: &Obligation,
+    verdict: Verdict,
+    witness: Option<Vec<f64>>,
+    why: Option<String>,
+    millis: u64,
+) -> Check {
     let tree = &design.tree;
     let leaf_name = |k: usize| design.model.leaves[k].name.clone();
     let (name, subject, severity, path) = match ob.kind {
-        Kind::Partition { leaf, .. } => ("leaf.partition", vec![leaf_name(leaf)], Severity::Error, design.model.leaves[leaf].path.clone()),
-        Kind::Nonempty { leaf } => ("operating.nonempty", vec![leaf_name(leaf)], Severity::Warning, design.model.leaves[leaf].path.clone()),
-        Kind::Disjoint { node } => ("operating.disjoint", children_names(design, node), Severity::Error, tree.node(node).path.clone()),
-        Kind::Cover { node } => ("operating.cover", vec![tree.node(node).name.clone()], Severity::Error, tree.node(node).path.clone()),
+        Kind::Partition { leaf, .. } => (
+            "leaf.partition",
+            vec![leaf_name(leaf)],
+            Severity::Error,
+            design.model.leaves[leaf].path.clone(),
+        ),
+        Kind::Nonempty { leaf } => (
+            "operating.nonempty",
+            vec![leaf_name(leaf)],
+            Severity::Warning,
+            design.model.leaves[leaf].path.clone(),
+        ),
+        Kind::Disjoint { node } => (
+            "operating.disjoint",
+            children_names(design, node),
+            Severity::Error,
+            tree.node(node).path.clone(),
+        ),
+        Kind::Cover { node } => (
+            "operating.cover",
+            vec![tree.node(node).name.clone()],
+            Severity::Error,
+            tree.node(node).path.clone(),
+        ),
     };
     let detail = match (&why, &witness) {
         (Some(why), _) => format!("unknown: {why}"),
         (None, w) => describe(design, ob, verdict, w.as_deref()),
     };
-    let witness = if verdict == Verdict::Refuted { witness } else { None };
-    Check { name, subject, verdict, witness, detail, severity, engine: crate::smt::engine_name(), millis, path }
+    let witness = if verdict == Verdict::Refuted {
+        witness
+    } else {
+        None
+    };
+    Check {
+        name,
+        subject,
+        verdict,
+        witness,
+        detail,
+        severity,
+        engine: crate::smt::engine_name(),
+        millis,
+        path,
+    }
 }
 
 fn children_names(design: &Design, node: usize) -> Vec<String> {
-    design.tree.node(node).children.iter().map(|&c| design.tree.node(c).name.clone()).collect()
+    design
+        .tree
+        .node(node)
+        .children
+        .iter()
+        .map(|&c| design.tree.node(c).name.clone())
+        .collect()
 }
 
-fn describe(design: &mut Design, ob: &Obligation, verdict: Verdict, state: Option<&[f64]>) -> String {
+fn describe(
+    design: &mut Design,
+    ob: &Obligation,
+    verdict: Verdict,
+    state: Option<&[f64]>,
+) -> String {
     let at = |d: &Design| state.map(|s| format_state(d, s)).unwrap_or_default();
     let refuted = verdict == Verdict::Refuted;
     match ob.kind {
         Kind::Partition { leaf, running } => {
             let l = design.model.leaves[leaf].clone();
-            let what = if running.is_some() { "running, success and failure partition the domain" } else { "success and failure are disjoint" };
+            let what = if running.is_some() {
+                "running, success and failure partition the domain"
+            } else {
+                "success and failure are disjoint"
+            };
             if !refuted {
                 return what.to_string();
             }
             let s = state.unwrap_or(&[]);
             let pool = design.model.pool.clone();
             let mut hold: Vec<&str> = Vec::new();
-            for (name, e) in [("running", running), ("success", Some(l.success)), ("failure", Some(l.failure))] {
+            for (name, e) in [
+                ("running", running),
+                ("success", Some(l.success)),
+                ("failure", Some(l.failure)),
+            ] {
                 if e.is_some_and(|e| holds(&pool, design, e, s)) {
                     hold.push(name);
                 }
             }
-            let list = if hold.is_empty() { "none of running, success, failure holds".to_string() } else { format!("{} hold", hold.join(" and ")) };
-            format!("at {}: {list} for leaf `{}`; fix its predicates so exactly one holds", at(design), l.name)
+            let list = if hold.is_empty() {
+                "none of running, success, failure holds".to_string()
+            } else {
+                format!("{} hold", hold.join(" and "))
+            };
+            format!(
+                "at {}: {list} for leaf `{}`; fix its predicates so exactly one holds",
+                at(design),
+                l.name
+            )
         }
         Kind::Nonempty { leaf } => {
             let name = &design.model.leaves[leaf].name;
             match (refuted, design.model.leaves[leaf].kind) {
-                (true, _) => format!("Ω({name}) is empty: the controller of `{name}` never runs (a dead leaf)"),
-                (false, LeafKind::Condition) => format!("Ω({name}) is not empty (the idle controller runs there), e.g. at {}", at(design)),
-                (false, LeafKind::Action) => format!("Ω({name}) is not empty, e.g. at {}", at(design)),
+                (true, _) => format!(
+                    "Ω({name}) is empty: the controller of `{name}` never runs (a dead leaf)"
+                ),
+                (false, LeafKind::Condition) => format!(
+                    "Ω({name}) is not empty (the idle controller runs there), e.g. at {}",
+                    at(design)
+                ),
+                (false, LeafKind::Action) => {
+                    format!("Ω({name}) is not empty, e.g. at {}", at(design))
+                }
             }
         }
         Kind::Disjoint { node } => {
@@ -192,10 +324,16 @@ fn describe(design: &mut Design, ob: &Obligation, verdict: Verdict, state: Optio
         Kind::Cover { node } => {
             let name = design.tree.node(node).name.clone();
             if !refuted {
-                return format!("the children's operating regions cover Ω({name}) and lie inside it");
+                return format!(
+                    "the children's operating regions cover Ω({name}) and lie inside it"
+                );
             }
             let inside = children_holding(design, node, state.unwrap_or(&[]));
-            let what = if inside.is_empty() { format!("Ω({name}) holds but no child's does") } else { format!("Ω of {} holds outside Ω({name})", inside.join(", ")) };
+            let what = if inside.is_empty() {
+                format!("Ω({name}) holds but no child's does")
+            } else {
+                format!("Ω of {} holds outside Ω({name})", inside.join(", "))
+            };
             format!("at {}: {what} (Lemma 3 violated: a bug in ctbt's region formulas, please report it)", at(design))
         }
     }
@@ -203,9 +341,16 @@ fn describe(design: &mut Design, ob: &Obligation, verdict: Verdict, state: Optio
 
 fn children_holding(design: &mut Design, node: usize, state: &[f64]) -> Vec<String> {
     let children = design.tree.node(node).children.clone();
-    let omegas: Vec<ExprId> = children.iter().map(|&c| design.regions.operating[c]).collect();
+    let omegas: Vec<ExprId> = children
+        .iter()
+        .map(|&c| design.regions.operating[c])
+        .collect();
     let lowered = design.regions.lower_all(&mut design.model.pool, &omegas);
     let pool = design.model.pool.clone();
-    children.iter().zip(lowered).filter(|(_, e)| holds(&pool, design, *e, state)).map(|(&c, _)| format!("`{}`", design.tree.node(c).name)).collect()
+    children
+        .iter()
+        .zip(lowered)
+        .filter(|(_, e)| holds(&pool, design, *e, state))
+        .map(|(&c, _)| format!("`{}`", design.tree.node(c).name))
+        .collect()
 }
-

@@ -11,34 +11,64 @@ use std::time::Duration;
 
 pub fn dispatch(command: Command) -> Result<i32, CliError> {
     match command {
-        Command::Check { specs, common, strict, allow_unknown } => check(&specs, &common, Gate { strict, allow_unknown }),
+        Command::Check {
+            specs,
+            common,
+            strict,
+            allow_unknown,
+        } => check(
+            &specs,
+            &common,
+            Gate {
+                strict,
+                allow_unknown,
+            },
+        ),
         Command::Regions { spec, common } => regions(&spec, &common),
-        Command::Eval { spec, states, common } => eval(&spec, &states, &common),
+        Command::Eval {
+            spec,
+            states,
+            common,
+        } => eval(&spec, &states, &common),
     }
 }
 
 fn settings(common: &Common) -> Result<Settings, CliError> {
     if !(common.timeout.is_finite() && common.timeout > 0.0 && common.timeout <= 86_400.0) {
-        return Err(CliError::Usage(format!("error: --timeout {} is not a number of seconds in (0, 86400]", common.timeout)));
+        return Err(CliError::Usage(format!(
+            "error: --timeout {} is not a number of seconds in (0, 86400]",
+            common.timeout
+        )));
     }
-    let jobs = common.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let jobs = common
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     if jobs == 0 || jobs > 1024 {
-        return Err(CliError::Usage(format!("error: --jobs {jobs} must be between 1 and 1024")));
+        return Err(CliError::Usage(format!(
+            "error: --jobs {jobs} must be between 1 and 1024"
+        )));
     }
-    Ok(Settings { timeout: Duration::from_secs_f64(common.timeout), jobs })
+    Ok(Settings {
+        timeout: Duration::from_secs_f64(common.timeout),
+        jobs,
+    })
 }
 
 fn load(path: &Path) -> Result<Design, CliError> {
     let model = ctbt::spec::load(path)?;
     for w in &model.warnings {
-        eprintln!("warning: {} ({}:{}:{} at {})", w.message, w.file, w.pos.line, w.pos.column, w.path);
+        eprintln!(
+            "warning: {} ({}:{}:{} at {})",
+            w.message, w.file, w.pos.line, w.pos.column, w.path
+        );
     }
     Ok(Design::new(model))
 }
 
 fn emit(common: &Common, text: &str) -> Result<(), CliError> {
     match &common.output {
-        Some(path) => std::fs::write(path, text).map_err(|e| CliError::Usage(format!("error: cannot write {}: {e}", path.display()))),
+        Some(path) => std::fs::write(path, text)
+            .map_err(|e| CliError::Usage(format!("error: cannot write {}: {e}", path.display()))),
         None => {
             if !common.quiet {
                 print!("{text}");
@@ -65,7 +95,11 @@ fn check(specs: &[std::path::PathBuf], common: &Common, gate: Gate) -> Result<i3
         }
     }
     let out = match common.format {
-        Format::Text => reports.iter().map(render_text).collect::<Vec<_>>().join("\n"),
+        Format::Text => reports
+            .iter()
+            .map(render_text)
+            .collect::<Vec<_>>()
+            .join("\n"),
         Format::Json if reports.len() == 1 => reports[0].to_json() + "\n",
         Format::Json => serde_json::to_string_pretty(&reports).unwrap_or_default() + "\n",
     };
@@ -96,13 +130,21 @@ fn eval(spec: &Path, states: &Path, common: &Common) -> Result<i32, CliError> {
     let mut design = load(spec)?;
     let text = if states.as_os_str() == "-" {
         let mut s = String::new();
-        std::io::stdin().read_to_string(&mut s).map_err(|e| CliError::Usage(format!("error: cannot read standard input: {e}")))?;
+        std::io::stdin()
+            .read_to_string(&mut s)
+            .map_err(|e| CliError::Usage(format!("error: cannot read standard input: {e}")))?;
         s
     } else {
-        std::fs::read_to_string(states).map_err(|e| CliError::Usage(format!("error: cannot read {}: {e}", states.display())))?
+        std::fs::read_to_string(states)
+            .map_err(|e| CliError::Usage(format!("error: cannot read {}: {e}", states.display())))?
     };
-    let file = if states.as_os_str() == "-" { "<stdin>".to_string() } else { states.display().to_string() };
-    let points = ctbt::eval::parse_states(&text, &file, &design.model.state_names()).map_err(CliError::Usage)?;
+    let file = if states.as_os_str() == "-" {
+        "<stdin>".to_string()
+    } else {
+        states.display().to_string()
+    };
+    let points = ctbt::eval::parse_states(&text, &file, &design.model.state_names())
+        .map_err(CliError::Usage)?;
     let mut evaluator = PointEvaluator::new(&mut design);
     let fields = FieldEvaluator::new(&mut design);
     let mut point = Point::new(&design);

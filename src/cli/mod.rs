@@ -8,8 +8,14 @@ use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
 
 #[derive(Parser, Debug)]
-#[command(name = "ctbt", version, about = "Verify continuous-time behavior trees (Sprague & Ögren 2022)")]
-#[command(after_help = "Examples:\n  ctbt check specs/thermostat.json\n  ctbt check specs/*.json --format json -o report.json\n  ctbt regions specs/kitchen.json\n  echo '[{\"x\": 25}]' | ctbt eval specs/thermostat.json --states -\n\nExit codes: 0 every error-severity obligation proved, 1 something refuted or unknown, 2 bad input or usage.")]
+#[command(
+    name = "ctbt",
+    version,
+    about = "Verify continuous-time behavior trees (Sprague & Ögren 2022)"
+)]
+#[command(
+    after_help = "Examples:\n  ctbt check specs/thermostat.json\n  ctbt check specs/*.json --format json -o report.json\n  ctbt regions specs/kitchen.json\n  echo '[{\"x\": 25}]' | ctbt eval specs/thermostat.json --states -\n\nExit codes: 0 every error-severity obligation proved, 1 something refuted or unknown, 2 bad input or usage."
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
@@ -30,7 +36,12 @@ pub struct Common {
     #[arg(short = 'o', long = "output", value_name = "FILE")]
     pub output: Option<PathBuf>,
     /// Time limit per solver query, in seconds.
-    #[arg(long, value_name = "SECONDS", default_value = "10")]
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        default_value = "10",
+        allow_negative_numbers = true
+    )]
     pub timeout: f64,
     /// Solver threads (default: the number of cores).
     #[arg(long, value_name = "N")]

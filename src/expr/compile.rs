@@ -54,7 +54,11 @@ impl Program {
             instrs.push(instr);
         }
         let outputs = roots.iter().map(|r| slot[r]).collect();
-        Program { instrs, args, outputs }
+        Program {
+            instrs,
+            args,
+            outputs,
+        }
     }
 
     /// Slots needed by [`Program::run`].
@@ -77,8 +81,16 @@ impl Program {
                 Instr::Unary(op, a) => apply1(op, r(a)),
                 Instr::Binary(op, a, b) => apply2(op, r(a), r(b)),
                 Instr::Ternary(op, a, b, c) => apply3(op, r(a), r(b), r(c)),
-                Instr::And(start, len) => truth(self.args[start as usize..(start + len) as usize].iter().all(|&k| r(k) != 0.0)),
-                Instr::Or(start, len) => truth(self.args[start as usize..(start + len) as usize].iter().any(|&k| r(k) != 0.0)),
+                Instr::And(start, len) => truth(
+                    self.args[start as usize..(start + len) as usize]
+                        .iter()
+                        .all(|&k| r(k) != 0.0),
+                ),
+                Instr::Or(start, len) => truth(
+                    self.args[start as usize..(start + len) as usize]
+                        .iter()
+                        .any(|&k| r(k) != 0.0),
+                ),
             };
         }
     }

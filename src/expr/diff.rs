@@ -25,7 +25,9 @@ pub(super) fn derivative(pool: &mut ExprPool, e: ExprId, v: super::VarId) -> Exp
             Node::Unary(op, a) => unary(pool, op, a, dt(&a)),
             Node::Binary(op, a, b) => binary(pool, op, a, b, dt(&a), dt(&b)),
             Node::Ternary(Op3::If, c, a, b) => pool.ternary(Op3::If, c, dt(&a), dt(&b)),
-            Node::Ternary(Op3::Clamp, x, lo, hi) => clamp(pool, x, lo, hi, dt(&x), dt(&lo), dt(&hi)),
+            Node::Ternary(Op3::Clamp, x, lo, hi) => {
+                clamp(pool, x, lo, hi, dt(&x), dt(&lo), dt(&hi))
+            }
         };
         d.insert(t, result);
     }
@@ -154,7 +156,11 @@ fn pow(p: &mut ExprPool, a: ExprId, b: ExprId, da: ExprId, db: ExprId) -> ExprId
         }
         let one = p.num(1.0);
         let b1 = p.binary(Op2::Sub, b, one);
-        let power = if p.as_num(b1) == Some(1.0) { a } else { p.binary(Op2::Pow, a, b1) };
+        let power = if p.as_num(b1) == Some(1.0) {
+            a
+        } else {
+            p.binary(Op2::Pow, a, b1)
+        };
         let scaled = mul(p, b, power);
         return mul(p, scaled, da);
     }
@@ -168,9 +174,22 @@ fn pow(p: &mut ExprPool, a: ExprId, b: ExprId, da: ExprId, db: ExprId) -> ExprId
     mul(p, whole, inner)
 }
 
-fn clamp(p: &mut ExprPool, x: ExprId, lo: ExprId, hi: ExprId, dx: ExprId, dlo: ExprId, dhi: ExprId) -> ExprId {
+/// d clamp(x, lo, hi) by the branch min(max(x, lo), hi) takes: with lo > hi
+/// the value is hi whatever x is, so that case joins the `x > hi` branch
+/// (for literal bounds `lo > hi` folds away).
+fn clamp(
+    p: &mut ExprPool,
+    x: ExprId,
+    lo: ExprId,
+    hi: ExprId,
+    dx: ExprId,
+    dlo: ExprId,
+    dhi: ExprId,
+) -> ExprId {
     let below = p.binary(Op2::Lt, x, lo);
     let above = p.binary(Op2::Gt, x, hi);
-    let inner = p.ternary(Op3::If, above, dhi, dx);
-    p.ternary(Op3::If, below, dlo, inner)
+    let empty = p.binary(Op2::Gt, lo, hi);
+    let at_hi = p.or([above, empty]);
+    let inner = p.ternary(Op3::If, below, dlo, dx);
+    p.ternary(Op3::If, at_hi, dhi, inner)
 }

@@ -21,7 +21,12 @@ mod print;
 use std::collections::HashMap;
 
 pub use compile::Program;
-pub use parse::{parse, ParseError, Resolve, Resolved, MAX_NESTING};
+pub use parse::{parse, parse_typed, suggest, ParseError, Resolve, Resolved, MAX_NESTING};
+
+/// True if `name` is a function of the expression language.
+pub fn is_function(name: &str) -> bool {
+    parse::FUNCTIONS.iter().any(|(f, _)| *f == name)
+}
 
 /// A term in an [`ExprPool`].
 #[derive(Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Debug)]
@@ -52,6 +57,10 @@ pub enum VarKind {
     Input,
     /// A named constant with its value.
     Param(f64),
+    /// A boolean placeholder for a region (the regions stage uses one per
+    /// leaf status, R_i, S_i, F_i); substituted away before evaluation in
+    /// the state space or translation to SMT.
+    Flag,
 }
 
 #[derive(Clone, Debug)]
@@ -114,7 +123,10 @@ pub enum Op2 {
 
 impl Op2 {
     pub fn is_comparison(self) -> bool {
-        matches!(self, Op2::Lt | Op2::Le | Op2::Gt | Op2::Ge | Op2::Eq | Op2::Ne)
+        matches!(
+            self,
+            Op2::Lt | Op2::Le | Op2::Gt | Op2::Ge | Op2::Eq | Op2::Ne
+        )
     }
 }
 
@@ -174,7 +186,10 @@ impl ExprPool {
     /// Adds a variable to the symbol table. Names are not checked for
     /// uniqueness here; the spec layer owns the namespace.
     pub fn add_var(&mut self, name: &str, kind: VarKind) -> VarId {
-        self.vars.push(VarInfo { name: name.to_string(), kind });
+        self.vars.push(VarInfo {
+            name: name.to_string(),
+            kind,
+        });
         VarId(self.vars.len() as u32 - 1)
     }
 
@@ -223,7 +238,12 @@ impl ExprPool {
     }
 
     pub fn var_ref(&mut self, v: VarId) -> ExprId {
-        self.intern(Node::Var(v), Type::Number)
+        let ty = if self.var(v).kind == VarKind::Flag {
+            Type::Boolean
+        } else {
+            Type::Number
+        };
+        self.intern(Node::Var(v), ty)
     }
 
     pub fn as_num(&self, e: ExprId) -> Option<f64> {
@@ -248,7 +268,11 @@ impl ExprPool {
             (Op1::Neg, Node::Unary(Op1::Neg, inner)) => return *inner,
             _ => {}
         }
-        let ty = if op == Op1::Not { Type::Boolean } else { Type::Number };
+        let ty = if op == Op1::Not {
+            Type::Boolean
+        } else {
+            Type::Number
+        };
         self.intern(Node::Unary(op, a), ty)
     }
 
@@ -258,7 +282,11 @@ impl ExprPool {
                 return v.into_expr(self);
             }
         }
-        let ty = if op.is_comparison() { Type::Boolean } else { Type::Number };
+        let ty = if op.is_comparison() {
+            Type::Boolean
+        } else {
+            Type::Number
+        };
         self.intern(Node::Binary(op, a, b), ty)
     }
 
@@ -271,7 +299,11 @@ impl ExprPool {
                 None => {}
             }
         }
-        let ty = if op == Op3::If { self.ty(b) } else { Type::Number };
+        let ty = if op == Op3::If {
+            self.ty(b)
+        } else {
+            Type::Number
+        };
         self.intern(Node::Ternary(op, a, b, c), ty)
     }
 
@@ -307,7 +339,11 @@ impl ExprPool {
             0 => self.bool(unit),
             1 => out[0],
             _ => {
-                let node = if is_and { Node::And(out.into()) } else { Node::Or(out.into()) };
+                let node = if is_and {
+                    Node::And(out.into())
+                } else {
+                    Node::Or(out.into())
+                };
                 self.intern(node, Type::Boolean)
             }
         }
@@ -352,7 +388,16 @@ impl ExprPool {
     /// Rebuilds `e` bottom-up, replacing each variable by `subst(var)` where
     /// it returns a term. Sharing is preserved.
     pub fn substitute(&mut self, e: ExprId, subst: &dyn Fn(VarId) -> Option<ExprId>) -> ExprId {
-        let order = self.topological(&[e]);
+        self.substitute_all(&[e], subst)[0]
+    }
+
+    /// [`ExprPool::substitute`] for several terms in one pass.
+    pub fn substitute_all(
+        &mut self,
+        roots: &[ExprId],
+        subst: &dyn Fn(VarId) -> Option<ExprId>,
+    ) -> Vec<ExprId> {
+        let order = self.topological(roots);
         let mut map: HashMap<ExprId, ExprId> = HashMap::new();
         for t in order {
             let m = |x: &ExprId| map[x];
@@ -373,7 +418,7 @@ impl ExprPool {
             };
             map.insert(t, new);
         }
-        map[&e]
+        roots.iter().map(|r| map[r]).collect()
     }
 
     /// The variables a term mentions, sorted.

@@ -3,12 +3,14 @@
 //!
 //! Grammar, loosest first: `or`/`||`, `and`/`&&`, `not`/`!`, one comparison
 //! (`< <= > >= == !=`, not chained), `+ -`, `* /`, unary `-`, `^` (right
-//! associative, binds tighter than unary minus: `-x^2` is `-(x^2)`), atoms.
+//! associative, binds tighter than unary minus: `-x^2` is `-(x^2)`, and its
+//! exponent may carry a sign: `x^-2`), atoms.
 
 use super::{ExprId, ExprPool, Op1, Op2, Op3, Type, VarId};
 
-/// The deepest nesting (parentheses, unary operators, call arguments) the
-/// parser accepts. Deeper input is refused, never a stack overflow.
+/// The deepest nesting the parser accepts: each parenthesis, function call,
+/// unary `-`/`not` and exponent opens one level. Deeper input is refused,
+/// never a stack overflow.
 pub const MAX_NESTING: usize = 256;
 /// The longest expression text accepted, in bytes.
 pub const MAX_LENGTH: usize = 1 << 20;
@@ -60,8 +62,16 @@ struct Token {
     width: usize,
 }
 
-const OPERATORS: [&str; 17] = [
-    "<=", ">=", "==", "!=", "&&", "||", "**", "<", ">", "+", "-", "*", "/", "^", "!", "=", "&",
+/// A stretch of the source, in characters.
+#[derive(Clone, Copy, Debug)]
+struct Span {
+    at: usize,
+    width: usize,
+}
+
+// Longer operators first: the lexer takes the first that matches.
+const OPERATORS: [&str; 18] = [
+    "<=", ">=", "==", "!=", "&&", "||", "**", "<", ">", "+", "-", "*", "/", "^", "!", "=", "&", "|",
 ];
 
 fn lex(src: &str) -> Result<Vec<Token>, ParseError> {
@@ -75,46 +85,103 @@ fn lex(src: &str) -> Result<Vec<Token>, ParseError> {
             continue;
         }
         let start = i;
-        let tok = if c.is_ascii_digit() || (c == '.' && chars.get(i + 1).is_some_and(|d| d.is_ascii_digit())) {
+        let tok = if c.is_ascii_digit()
+            || (c == '.' && chars.get(i + 1).is_some_and(|d| d.is_ascii_digit()))
+        {
             i = scan_number(&chars, i);
-            let text: String = chars[start..i].iter().collect();
-            let v: f64 = text.parse().map_err(|_| err(start, i - start, format!("`{text}` is not a number"), None))?;
-            if !v.is_finite() {
-                return Err(err(start, i - start, format!("`{text}` is too large for a 64-bit float"), Some("use a smaller exponent".into())));
-            }
-            Tok::Num(v)
+            number(&chars[start..i], start)?
         } else if c.is_alphabetic() || c == '_' {
             while i < chars.len() && (chars[i].is_alphanumeric() || chars[i] == '_') {
                 i += 1;
             }
             Tok::Ident(chars[start..i].iter().collect())
-        } else if c == '(' {
+        } else if let Some(tok) = punctuation(c) {
             i += 1;
-            Tok::LParen
-        } else if c == ')' {
-            i += 1;
-            Tok::RParen
-        } else if c == ',' {
-            i += 1;
-            Tok::Comma
+            tok
         } else {
-            let rest: String = chars[i..(i + 2).min(chars.len())].iter().collect();
-            let op = OPERATORS
-                .iter()
-                .find(|op| rest.starts_with(**op))
-                .ok_or_else(|| err(i, 1, format!("unexpected character `{c}`"), None))?;
+            let op = operator(&chars, i)?;
             i += op.chars().count();
-            match *op {
-                "=" => return Err(err(start, 1, "`=` is not an operator".into(), Some("write `==` to compare".into()))),
-                "&" => return Err(err(start, 1, "`&` is not an operator".into(), Some("write `and` or `&&`".into()))),
-                "**" => return Err(err(start, 2, "`**` is not an operator".into(), Some("write `^` for powers".into()))),
-                _ => Tok::Op(op),
-            }
+            Tok::Op(op)
         };
-        out.push(Token { tok, at: start, width: i - start });
+        out.push(Token {
+            tok,
+            at: start,
+            width: i - start,
+        });
     }
-    out.push(Token { tok: Tok::End, at: chars.len(), width: 1 });
+    out.push(Token {
+        tok: Tok::End,
+        at: chars.len(),
+        width: 1,
+    });
     Ok(out)
+}
+
+fn punctuation(c: char) -> Option<Tok> {
+    match c {
+        '(' => Some(Tok::LParen),
+        ')' => Some(Tok::RParen),
+        ',' => Some(Tok::Comma),
+        _ => None,
+    }
+}
+
+/// The operator at `chars[i]`; the look-alikes of other languages are
+/// refused here with the spelling this language uses.
+fn operator(chars: &[char], i: usize) -> Result<&'static str, ParseError> {
+    let rest: String = chars[i..(i + 2).min(chars.len())].iter().collect();
+    let Some(op) = OPERATORS.iter().find(|op| rest.starts_with(**op)) else {
+        return Err(err(
+            i,
+            1,
+            format!("unexpected character `{}`", chars[i]),
+            None,
+        ));
+    };
+    let refuse = |what: &str, help: &str| {
+        Err(err(
+            i,
+            op.chars().count(),
+            format!("`{what}` is not an operator"),
+            Some(help.into()),
+        ))
+    };
+    match *op {
+        "=" => refuse("=", "write `==` to compare"),
+        "&" => refuse("&", "write `and` or `&&`"),
+        "|" => refuse("|", "write `or` or `||`"),
+        "**" => refuse("**", "write `^` for powers"),
+        _ => Ok(op),
+    }
+}
+
+/// The value of a numeric literal. Literals must survive as written: one
+/// that overflows to infinity or underflows to zero is refused rather than
+/// silently changed.
+fn number(text: &[char], at: usize) -> Result<Tok, ParseError> {
+    let s: String = text.iter().collect();
+    let width = text.len();
+    let v: f64 = s
+        .parse()
+        .map_err(|_| err(at, width, format!("`{s}` is not a number"), None))?;
+    if !v.is_finite() {
+        return Err(err(
+            at,
+            width,
+            format!("`{s}` is too large for a 64-bit float"),
+            Some("use a smaller exponent".into()),
+        ));
+    }
+    let mantissa = s.split(['e', 'E']).next().unwrap_or_default();
+    if v == 0.0 && mantissa.chars().any(|c| ('1'..='9').contains(&c)) {
+        return Err(err(
+            at,
+            width,
+            format!("`{s}` is too small for a 64-bit float (it would be 0)"),
+            Some("write `0` or use a larger exponent".into()),
+        ));
+    }
+    Ok(Tok::Num(v))
 }
 
 fn scan_number(chars: &[char], mut i: usize) -> usize {
@@ -142,67 +209,125 @@ fn scan_number(chars: &[char], mut i: usize) -> usize {
 }
 
 fn err(at: usize, width: usize, message: String, help: Option<String>) -> ParseError {
-    ParseError { column: at + 1, width: width.max(1), message, help }
+    ParseError {
+        column: at + 1,
+        width: width.max(1),
+        message,
+        help,
+    }
 }
 
 /// Parses `src` into `pool`, resolving names with `names`, and checks that
 /// the result has type `expect`.
-pub fn parse(src: &str, pool: &mut ExprPool, names: &dyn Resolve, expect: Type) -> Result<ExprId, ParseError> {
-    if src.len() > MAX_LENGTH {
-        return Err(err(0, 1, format!("expression is {} bytes long; the limit is {MAX_LENGTH}", src.len()), None));
-    }
-    let tokens = lex(src)?;
-    let mut p = Parser { tokens, pos: 0, depth: 0, pool, names };
-    let start = p.peek().at;
-    let (e, ty) = p.expr(0)?;
-    if p.peek().tok != Tok::End {
-        let t = p.peek().clone();
-        return Err(err(t.at, t.width, format!("unexpected {} after the end of the expression", describe(&t.tok)), None));
-    }
+pub fn parse(
+    src: &str,
+    pool: &mut ExprPool,
+    names: &dyn Resolve,
+    expect: Type,
+) -> Result<ExprId, ParseError> {
+    let (e, ty) = parse_typed(src, pool, names)?;
     if ty != expect {
-        let width = p.tokens.last().map_or(1, |t| t.at.saturating_sub(start));
+        // Point at the whole expression, leading and trailing blanks excluded.
+        let at = src.chars().take_while(|c| c.is_whitespace()).count();
+        let width = src.trim().chars().count();
         let help = match expect {
             Type::Boolean => "a predicate must be a condition, e.g. `x <= 1`",
             Type::Number => "a control or dynamics must be a number, e.g. `if(x > 0, 1, -1)`",
         };
-        return Err(err(start, width, format!("expected {expect}, found {ty}"), Some(help.into())));
+        return Err(err(
+            at,
+            width,
+            format!("expected {expect}, found {ty}"),
+            Some(help.into()),
+        ));
     }
     Ok(e)
+}
+
+/// Parses `src` into `pool` and returns the term with its type.
+pub fn parse_typed(
+    src: &str,
+    pool: &mut ExprPool,
+    names: &dyn Resolve,
+) -> Result<(ExprId, Type), ParseError> {
+    if src.len() > MAX_LENGTH {
+        return Err(err(
+            0,
+            1,
+            format!(
+                "expression is {} bytes long; the limit is {MAX_LENGTH}",
+                src.len()
+            ),
+            None,
+        ));
+    }
+    let tokens = lex(src)?;
+    if tokens.len() == 1 {
+        return Err(err(
+            0,
+            1,
+            "the expression is empty".into(),
+            Some("write a number, a name or a condition, e.g. `0` or `true`".into()),
+        ));
+    }
+    let mut p = Parser {
+        tokens,
+        pos: 0,
+        depth: 0,
+        pool,
+        names,
+    };
+    let typed = p.expr(0)?;
+    p.finish()?;
+    Ok(typed)
 }
 
 struct Parser<'a> {
     tokens: Vec<Token>,
     pos: usize,
+    /// Open nesting levels (see [`MAX_NESTING`]).
     depth: usize,
     pool: &'a mut ExprPool,
     names: &'a dyn Resolve,
 }
 
-/// Binary operators by binding power (higher binds tighter).
+// Binding powers, loosest first (higher binds tighter); `print.rs` uses the
+// same table.
+const OR: u8 = 1;
+const AND: u8 = 2;
+const NOT: u8 = 3;
+const CMP: u8 = 4;
+const SUM: u8 = 5;
+const PRODUCT: u8 = 6;
+const NEG: u8 = 7;
+const POW: u8 = 8;
+
+/// Binary operators with their binding power.
 fn infix(tok: &Tok) -> Option<(u8, Infix)> {
     let Tok::Op(op) = tok else {
         return match tok {
-            Tok::Ident(w) if w == "or" => Some((1, Infix::Or)),
-            Tok::Ident(w) if w == "and" => Some((2, Infix::And)),
+            Tok::Ident(w) if w == "or" => Some((OR, Infix::Or)),
+            Tok::Ident(w) if w == "and" => Some((AND, Infix::And)),
             _ => None,
         };
     };
-    Some(match *op {
-        "||" => (1, Infix::Or),
-        "&&" => (2, Infix::And),
-        "<" => (4, Infix::Arith(Op2::Lt)),
-        "<=" => (4, Infix::Arith(Op2::Le)),
-        ">" => (4, Infix::Arith(Op2::Gt)),
-        ">=" => (4, Infix::Arith(Op2::Ge)),
-        "==" => (4, Infix::Arith(Op2::Eq)),
-        "!=" => (4, Infix::Arith(Op2::Ne)),
-        "+" => (5, Infix::Arith(Op2::Add)),
-        "-" => (5, Infix::Arith(Op2::Sub)),
-        "*" => (6, Infix::Arith(Op2::Mul)),
-        "/" => (6, Infix::Arith(Op2::Div)),
-        "^" => (8, Infix::Arith(Op2::Pow)),
-        _ => return None,
-    })
+    let arith = |power, op| Some((power, Infix::Arith(op)));
+    match *op {
+        "||" => Some((OR, Infix::Or)),
+        "&&" => Some((AND, Infix::And)),
+        "<" => arith(CMP, Op2::Lt),
+        "<=" => arith(CMP, Op2::Le),
+        ">" => arith(CMP, Op2::Gt),
+        ">=" => arith(CMP, Op2::Ge),
+        "==" => arith(CMP, Op2::Eq),
+        "!=" => arith(CMP, Op2::Ne),
+        "+" => arith(SUM, Op2::Add),
+        "-" => arith(SUM, Op2::Sub),
+        "*" => arith(PRODUCT, Op2::Mul),
+        "/" => arith(PRODUCT, Op2::Div),
+        "^" => arith(POW, Op2::Pow),
+        _ => None,
+    }
 }
 
 #[derive(Clone, Copy)]
@@ -211,10 +336,6 @@ enum Infix {
     And,
     Arith(Op2),
 }
-
-/// Binding power of prefix `not` (above `and`) and unary minus (above `*`).
-const NOT_POWER: u8 = 3;
-const NEG_POWER: u8 = 7;
 
 fn describe(t: &Tok) -> String {
     match t {
@@ -243,111 +364,249 @@ impl Parser<'_> {
         t
     }
 
-    fn enter(&mut self, at: &Token) -> Result<(), ParseError> {
-        self.depth += 1;
-        if self.depth > MAX_NESTING {
-            return Err(err(at.at, at.width, format!("expression nests deeper than {MAX_NESTING} levels"), Some("split it with `define`".into())));
+    /// The source from `first` to the end of the last consumed token.
+    fn span(&self, first: &Token) -> Span {
+        let last = &self.tokens[self.pos.saturating_sub(1)];
+        Span {
+            at: first.at,
+            width: (last.at + last.width).saturating_sub(first.at),
         }
-        Ok(())
     }
 
+    /// Runs `f` one nesting level deeper. Every recursion of the parser
+    /// passes through here at most a fixed number of frames apart, so the
+    /// limit bounds the stack.
+    fn nested<T>(
+        &mut self,
+        at: &Token,
+        f: impl FnOnce(&mut Self) -> Result<T, ParseError>,
+    ) -> Result<T, ParseError> {
+        if self.depth >= MAX_NESTING {
+            return Err(err(
+                at.at,
+                at.width,
+                format!("expression nests deeper than {MAX_NESTING} levels"),
+                Some("split it with `define`".into()),
+            ));
+        }
+        self.depth += 1;
+        let result = f(self);
+        self.depth -= 1;
+        result
+    }
+
+    fn finish(&mut self) -> Result<(), ParseError> {
+        let t = self.peek().clone();
+        if t.tok == Tok::End {
+            return Ok(());
+        }
+        let help = match t.tok {
+            Tok::RParen => Some("no `(` matches it".to_string()),
+            Tok::Num(_) | Tok::Ident(_) | Tok::LParen => {
+                Some("is an operator missing before it?".to_string())
+            }
+            _ => None,
+        };
+        Err(err(
+            t.at,
+            t.width,
+            format!(
+                "unexpected {} after the end of the expression",
+                describe(&t.tok)
+            ),
+            help,
+        ))
+    }
+
+    /// Precedence climbing: parses an operand and then every operator that
+    /// binds tighter than `min_power`.
     fn expr(&mut self, min_power: u8) -> Result<Typed, ParseError> {
         let first = self.peek().clone();
-        self.enter(&first)?;
         let mut lhs = self.prefix()?;
         let mut compared = false;
-        loop {
-            let t = self.peek().clone();
-            let Some((power, op)) = infix(&t.tok) else { break };
-            if power < min_power || (power == min_power && !matches!(op, Infix::Arith(Op2::Pow))) {
+        while let Some((power, op)) = infix(&self.peek().tok) {
+            // Stopping at equal power makes `+ - * /` left associative (the
+            // right operand is parsed at the operator's own power); `^` is
+            // right associative because its exponent is parsed at NEG < POW.
+            if power <= min_power {
                 break;
             }
-            if power == 4 && compared {
-                return Err(err(t.at, t.width, "comparisons cannot be chained".into(), Some("write `a < b and b < c`".into())));
+            if power == CMP && compared {
+                let t = self.peek();
+                return Err(err(
+                    t.at,
+                    t.width,
+                    "comparisons cannot be chained".into(),
+                    Some("write `a < b and b < c`".into()),
+                ));
             }
-            self.next();
-            // `^` is right associative and its exponent may carry a sign.
-            let rhs = if matches!(op, Infix::Arith(Op2::Pow)) { self.expr(NEG_POWER)? } else { self.expr(power + 1)? };
-            lhs = self.apply(op, lhs, rhs, &first, &t)?;
-            compared |= power == 4;
+            let lhs_span = self.span(&first);
+            let at = self.next();
+            let rhs_first = self.peek().clone();
+            let rhs = if power == POW {
+                self.nested(&at, |p| p.expr(NEG))?
+            } else {
+                self.expr(power)?
+            };
+            let rhs_span = self.span(&rhs_first);
+            lhs = self.apply(op, (lhs, lhs_span), (rhs, rhs_span))?;
+            compared |= power == CMP;
         }
-        self.depth -= 1;
         Ok(lhs)
     }
 
-    fn apply(&mut self, op: Infix, lhs: Typed, rhs: Typed, first: &Token, at: &Token) -> Result<Typed, ParseError> {
+    fn apply(
+        &mut self,
+        op: Infix,
+        lhs: (Typed, Span),
+        rhs: (Typed, Span),
+    ) -> Result<Typed, ParseError> {
+        let (l, r) = (lhs.0 .0, rhs.0 .0);
         match op {
             Infix::Or | Infix::And => {
-                self.want(lhs, Type::Boolean, first, "the left side of a logical operator")?;
-                self.want(rhs, Type::Boolean, at, "the right side of a logical operator")?;
-                let e = if matches!(op, Infix::Or) { self.pool.or([lhs.0, rhs.0]) } else { self.pool.and([lhs.0, rhs.0]) };
+                self.want(lhs, Type::Boolean, "the left side of a logical operator")?;
+                self.want(rhs, Type::Boolean, "the right side of a logical operator")?;
+                let e = if matches!(op, Infix::Or) {
+                    self.pool.or([l, r])
+                } else {
+                    self.pool.and([l, r])
+                };
                 Ok((e, Type::Boolean))
             }
             Infix::Arith(o) => {
-                self.want(lhs, Type::Number, first, "the left side of an arithmetic or comparison operator")?;
-                self.want(rhs, Type::Number, at, "the right side of an arithmetic or comparison operator")?;
-                let e = self.pool.binary(o, lhs.0, rhs.0);
-                Ok((e, if o.is_comparison() { Type::Boolean } else { Type::Number }))
+                self.want(
+                    lhs,
+                    Type::Number,
+                    "the left side of an arithmetic or comparison operator",
+                )?;
+                self.want(
+                    rhs,
+                    Type::Number,
+                    "the right side of an arithmetic or comparison operator",
+                )?;
+                let e = self.pool.binary(o, l, r);
+                Ok((
+                    e,
+                    if o.is_comparison() {
+                        Type::Boolean
+                    } else {
+                        Type::Number
+                    },
+                ))
             }
         }
     }
 
-    fn want(&self, got: Typed, ty: Type, at: &Token, role: &str) -> Result<(), ParseError> {
-        if got.1 == ty {
+    fn want(&self, got: (Typed, Span), ty: Type, role: &str) -> Result<(), ParseError> {
+        let ((_, got_ty), span) = got;
+        if got_ty == ty {
             return Ok(());
         }
         let help = match ty {
             Type::Boolean => "compare it, e.g. `x > 0`",
             Type::Number => "use `if(c, a, b)` to turn a condition into a number",
         };
-        Err(err(at.at, at.width, format!("{role} must be {ty}, found {}", got.1), Some(help.into())))
+        Err(err(
+            span.at,
+            span.width,
+            format!("{role} must be {ty}, found {got_ty}"),
+            Some(help.into()),
+        ))
     }
 
     fn prefix(&mut self) -> Result<Typed, ParseError> {
         let t = self.next();
         match &t.tok {
             Tok::Num(v) => Ok((self.pool.num(*v), Type::Number)),
-            Tok::Op("-") => {
-                let a = self.expr(NEG_POWER)?;
-                self.want(a, Type::Number, &t, "the operand of unary `-`")?;
-                Ok((self.pool.unary(Op1::Neg, a.0), Type::Number))
-            }
+            Tok::Op("-") => self.minus(&t),
             Tok::Op("!") => self.negation(&t),
             Tok::Ident(w) if w == "not" => self.negation(&t),
-            Tok::Ident(w) if w == "true" || w == "false" => Ok((self.pool.bool(w == "true"), Type::Boolean)),
-            Tok::Ident(name) if self.peek().tok == Tok::LParen => self.call(name.clone(), &t),
-            Tok::Ident(name) => self.name(name, &t),
-            Tok::LParen => {
-                let inner = self.expr(0)?;
-                self.expect(Tok::RParen, "`)` to close the `(`")?;
-                Ok(inner)
+            Tok::Ident(w) if w == "true" || w == "false" => {
+                Ok((self.pool.bool(w == "true"), Type::Boolean))
             }
-            other => Err(err(t.at, t.width, format!("expected a number, a name or `(`, found {}", describe(other)), None)),
+            Tok::Ident(w) if w == "and" || w == "or" => Err(err(
+                t.at,
+                t.width,
+                format!("`{w}` needs an operand before it"),
+                None,
+            )),
+            Tok::Ident(name) if self.peek().tok == Tok::LParen => {
+                self.nested(&t, |p| p.call(name, &t))
+            }
+            Tok::Ident(name) => self.name(name, &t),
+            Tok::LParen => self.nested(&t, |p| p.group(&t)),
+            other => Err(err(
+                t.at,
+                t.width,
+                format!(
+                    "expected a number, a name or `(`, found {}",
+                    describe(other)
+                ),
+                None,
+            )),
         }
+    }
+
+    fn minus(&mut self, t: &Token) -> Result<Typed, ParseError> {
+        let first = self.peek().clone();
+        let a = self.nested(t, |p| p.expr(NEG))?;
+        self.want(
+            (a, self.span(&first)),
+            Type::Number,
+            "the operand of unary `-`",
+        )?;
+        Ok((self.pool.unary(Op1::Neg, a.0), Type::Number))
     }
 
     fn negation(&mut self, t: &Token) -> Result<Typed, ParseError> {
-        let a = self.expr(NOT_POWER)?;
-        self.want(a, Type::Boolean, t, "the operand of `not`")?;
+        let first = self.peek().clone();
+        let a = self.nested(t, |p| p.expr(NOT))?;
+        self.want(
+            (a, self.span(&first)),
+            Type::Boolean,
+            "the operand of `not`",
+        )?;
         Ok((self.pool.not(a.0), Type::Boolean))
     }
 
-    fn expect(&mut self, tok: Tok, what: &str) -> Result<(), ParseError> {
+    /// `( expr )`, after the `(`.
+    fn group(&mut self, open: &Token) -> Result<Typed, ParseError> {
+        let inner = self.expr(0)?;
         let t = self.next();
-        if t.tok == tok {
-            Ok(())
-        } else {
-            Err(err(t.at, t.width, format!("expected {what}, found {}", describe(&t.tok)), None))
+        if t.tok != Tok::RParen {
+            let message = format!(
+                "expected `)` to close the `(` at column {}, found {}",
+                open.at + 1,
+                describe(&t.tok)
+            );
+            return Err(err(t.at, t.width, message, None));
         }
+        Ok(inner)
     }
 
     fn name(&mut self, name: &str, t: &Token) -> Result<Typed, ParseError> {
         match self.names.resolve(name) {
-            Resolved::Var(v) => Ok((self.pool.var_ref(v), Type::Number)),
+            // A variable's type is the pool's: flags are boolean.
+            Resolved::Var(v) => {
+                let e = self.pool.var_ref(v);
+                Ok((e, self.pool.ty(e)))
+            }
             Resolved::Term(e) => Ok((e, self.pool.ty(e))),
-            Resolved::Forbidden(why) => Err(err(t.at, t.width, format!("`{name}` cannot be used here: {why}"), None)),
+            Resolved::Forbidden(why) => Err(err(
+                t.at,
+                t.width,
+                format!("`{name}` cannot be used here: {why}"),
+                None,
+            )),
+            Resolved::Unknown if super::is_function(name) => Err(err(
+                t.at,
+                t.width,
+                format!("`{name}` is a function"),
+                Some(format!("call it as `{}`", signature(name))),
+            )),
             Resolved::Unknown => {
                 let mut known = self.names.candidates();
+                known.extend(["true", "false"].map(String::from));
                 known.extend(FUNCTIONS.iter().map(|(f, _)| f.to_string()));
                 let help = suggest(name, &known).map(|s| format!("did you mean `{s}`?"));
                 Err(err(t.at, t.width, format!("unknown name `{name}`"), help))
@@ -355,61 +614,121 @@ impl Parser<'_> {
         }
     }
 
-    fn call(&mut self, name: String, t: &Token) -> Result<Typed, ParseError> {
+    /// A call `name(args)`, at the `(`.
+    fn call(&mut self, name: &str, t: &Token) -> Result<Typed, ParseError> {
         let Some(&(_, arity)) = FUNCTIONS.iter().find(|(f, _)| *f == name) else {
-            let known: Vec<String> = FUNCTIONS.iter().map(|(f, _)| f.to_string()).collect();
-            let help = suggest(&name, &known).map(|s| format!("did you mean `{s}`?"));
-            return Err(err(t.at, t.width, format!("unknown function `{name}`"), help));
+            return Err(self.not_a_function(name, t));
         };
-        self.enter(t)?;
         self.next(); // (
-        let mut args = Vec::new();
-        if self.peek().tok != Tok::RParen {
-            loop {
-                args.push((self.expr(0)?, self.peek().clone()));
-                if self.peek().tok == Tok::Comma {
-                    self.next();
-                    continue;
-                }
-                break;
-            }
-        }
-        self.expect(Tok::RParen, "`,` or `)` in the argument list")?;
-        self.depth -= 1;
+        let args = self.arguments()?;
         if args.len() != arity {
-            return Err(err(t.at, t.width, format!("`{name}` takes {arity} argument{}, found {}", if arity == 1 { "" } else { "s" }, args.len()), Some(format!("call it as `{}`", signature(&name)))));
+            let s = if arity == 1 { "" } else { "s" };
+            let message = format!("`{name}` takes {arity} argument{s}, found {}", args.len());
+            return Err(err(
+                t.at,
+                t.width,
+                message,
+                Some(format!("call it as `{}`", signature(name))),
+            ));
         }
-        let is_if = name == "if";
-        for (k, ((_, ty), _)) in args.iter().enumerate() {
-            let want = if is_if && k == 0 { Type::Boolean } else { Type::Number };
-            if !(is_if && k > 0) && *ty != want {
-                return Err(err(t.at, t.width, format!("argument {} of `{name}` must be {want}, found {ty}", k + 1), Some(format!("call it as `{}`", signature(&name)))));
-            }
+        if name == "if" {
+            return self.conditional(&args);
+        }
+        for (k, arg) in args.iter().enumerate() {
+            self.want(
+                *arg,
+                Type::Number,
+                &format!("argument {} of `{name}`", k + 1),
+            )?;
         }
         let a: Vec<ExprId> = args.iter().map(|((e, _), _)| *e).collect();
-        if is_if {
-            let (tb, fb) = (args[1].0 .1, args[2].0 .1);
-            if tb != fb {
-                return Err(err(t.at, t.width, format!("the branches of `if` must have one type, found {tb} and {fb}"), None));
-            }
-            return Ok((self.pool.ternary(Op3::If, a[0], a[1], a[2]), tb));
+        Ok((self.function(name, &a), Type::Number))
+    }
+
+    fn not_a_function(&self, name: &str, t: &Token) -> ParseError {
+        if !matches!(self.names.resolve(name), Resolved::Unknown) {
+            return err(
+                t.at,
+                t.width,
+                format!("`{name}` is not a function"),
+                Some(format!("write `{name} * (...)` to multiply")),
+            );
         }
-        let e = match name.as_str() {
-            "sin" => self.pool.unary(Op1::Sin, a[0]),
-            "cos" => self.pool.unary(Op1::Cos, a[0]),
-            "tan" => self.pool.unary(Op1::Tan, a[0]),
-            "exp" => self.pool.unary(Op1::Exp, a[0]),
-            "log" => self.pool.unary(Op1::Log, a[0]),
-            "sqrt" => self.pool.unary(Op1::Sqrt, a[0]),
-            "abs" => self.pool.unary(Op1::Abs, a[0]),
-            "sgn" => self.pool.unary(Op1::Sgn, a[0]),
-            "min" => self.pool.binary(Op2::Min, a[0], a[1]),
-            "max" => self.pool.binary(Op2::Max, a[0], a[1]),
-            "atan2" => self.pool.binary(Op2::Atan2, a[0], a[1]),
-            "sat" => self.pool.binary(Op2::Sat, a[0], a[1]),
-            _ => self.pool.ternary(Op3::Clamp, a[0], a[1], a[2]),
+        let known: Vec<String> = FUNCTIONS.iter().map(|(f, _)| f.to_string()).collect();
+        let help = suggest(name, &known).map(|s| format!("did you mean `{s}`?"));
+        err(t.at, t.width, format!("unknown function `{name}`"), help)
+    }
+
+    /// Comma-separated arguments up to and including the `)`.
+    fn arguments(&mut self) -> Result<Vec<(Typed, Span)>, ParseError> {
+        let mut args = Vec::new();
+        if self.peek().tok == Tok::RParen {
+            self.next();
+            return Ok(args);
+        }
+        loop {
+            let first = self.peek().clone();
+            let a = self.expr(0)?;
+            args.push((a, self.span(&first)));
+            let t = self.next();
+            match t.tok {
+                Tok::Comma => continue,
+                Tok::RParen => return Ok(args),
+                _ => {
+                    return Err(err(
+                        t.at,
+                        t.width,
+                        format!(
+                            "expected `,` or `)` in the argument list, found {}",
+                            describe(&t.tok)
+                        ),
+                        None,
+                    ))
+                }
+            }
+        }
+    }
+
+    /// `if(c, a, b)`: a boolean condition and two branches of one type
+    /// (numbers or booleans).
+    fn conditional(&mut self, args: &[(Typed, Span)]) -> Result<Typed, ParseError> {
+        self.want(args[0], Type::Boolean, "the condition of `if` (argument 1)")?;
+        let (((c, _), _), ((a, ta), _), ((b, tb), span)) = (args[0], args[1], args[2]);
+        if ta != tb {
+            return Err(err(
+                span.at,
+                span.width,
+                format!("the branches of `if` must have one type, found {ta} and {tb}"),
+                None,
+            ));
+        }
+        Ok((self.pool.ternary(Op3::If, c, a, b), ta))
+    }
+
+    fn function(&mut self, name: &str, a: &[ExprId]) -> ExprId {
+        let unary = |op| (Some(op), None);
+        let binary = |op| (None, Some(op));
+        let (op1, op2) = match name {
+            "sin" => unary(Op1::Sin),
+            "cos" => unary(Op1::Cos),
+            "tan" => unary(Op1::Tan),
+            "exp" => unary(Op1::Exp),
+            "log" => unary(Op1::Log),
+            "sqrt" => unary(Op1::Sqrt),
+            "abs" => unary(Op1::Abs),
+            "sgn" => unary(Op1::Sgn),
+            "min" => binary(Op2::Min),
+            "max" => binary(Op2::Max),
+            "atan2" => binary(Op2::Atan2),
+            "sat" => binary(Op2::Sat),
+            _ => (None, None),
         };
-        Ok((e, Type::Number))
+        match (op1, op2) {
+            (Some(op), _) => self.pool.unary(op, a[0]),
+            (_, Some(op)) => self.pool.binary(op, a[0], a[1]),
+            // `clamp`, the one numeric three-argument function.
+            _ => self.pool.ternary(Op3::Clamp, a[0], a[1], a[2]),
+        }
     }
 }
 

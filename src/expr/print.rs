@@ -1,5 +1,10 @@
 //! Printing in the spec's syntax, with the fewest parentheses that make
 //! `parse` read the same term back.
+//!
+//! The printer walks the term with an explicit stack and writes into one
+//! buffer: terms can be deep (long sums) and, as a DAG printed as a tree,
+//! exponentially large, so it neither recurses nor keeps a string per
+//! subterm, and it stops at [`MAX_PRINTED`].
 
 use super::{ExprId, ExprPool, Node, Op1, Op2, Op3};
 
@@ -18,43 +23,127 @@ const NEG: u8 = 7;
 const POW: u8 = 8;
 const ATOM: u8 = 9;
 
+/// Work for the printer: a term to print where the context needs at least
+/// the given binding power (else it is parenthesised), or fixed text.
+enum Task {
+    Term(ExprId, u8),
+    Text(&'static str),
+}
+
 pub(super) fn to_string(pool: &ExprPool, e: ExprId) -> String {
-    let mut done: std::collections::HashMap<ExprId, (String, u8)> = Default::default();
-    for t in pool.topological(&[e]) {
-        let get = |c: &ExprId, need: u8| -> String {
-            let (s, p) = &done[c];
-            if *p < need {
-                format!("({s})")
-            } else {
-                s.clone()
+    let mut out = String::new();
+    let mut stack = vec![Task::Term(e, 0)];
+    while let Some(task) = stack.pop() {
+        if out.len() > MAX_PRINTED {
+            cut(&mut out);
+            break;
+        }
+        match task {
+            Task::Text(s) => out.push_str(s),
+            Task::Term(t, need) => {
+                if power(pool, t) < need {
+                    out.push('(');
+                    stack.push(Task::Text(")"));
+                }
+                emit(pool, t, &mut out, &mut stack);
             }
-        };
-        let printed = match pool.node(t) {
-            Node::Num(n) => (number(n.0), if n.0.is_sign_negative() { NEG } else { ATOM }),
-            Node::Bool(b) => (b.to_string(), ATOM),
-            Node::Var(v) => (pool.var(*v).name.clone(), ATOM),
-            Node::Unary(Op1::Neg, a) => (format!("-{}", get(a, NEG)), NEG),
-            Node::Unary(Op1::Not, a) => (format!("not {}", get(a, NOT)), NOT),
-            Node::Unary(op, a) => (format!("{}({})", unary_name(*op), get(a, 0)), ATOM),
-            Node::Binary(op, a, b) => binary(*op, get(a, left_need(*op)), get(b, right_need(*op))),
-            Node::Ternary(op, a, b, c) => {
-                let name = if *op == Op3::If { "if" } else { "clamp" };
-                (format!("{name}({}, {}, {})", get(a, 0), get(b, 0), get(c, 0)), ATOM)
-            }
-            Node::And(ts) => (join(ts.iter().map(|c| get(c, NOT)), " and "), AND),
-            Node::Or(ts) => (join(ts.iter().map(|c| get(c, AND)), " or "), OR),
-        };
-        let printed = if printed.0.len() > MAX_PRINTED { (format!("{}…", &printed.0[..printed.0.floor_char_boundary(MAX_PRINTED)]), printed.1) } else { printed };
-        done.insert(t, printed);
+        }
     }
-    done.remove(&e).map(|(s, _)| s).unwrap_or_default()
+    out
 }
 
-fn join(parts: impl Iterator<Item = String>, sep: &str) -> String {
-    parts.collect::<Vec<_>>().join(sep)
+/// Truncates `out` to [`MAX_PRINTED`] bytes at a character boundary.
+fn cut(out: &mut String) {
+    let mut end = MAX_PRINTED;
+    while !out.is_char_boundary(end) {
+        end -= 1;
+    }
+    out.truncate(end);
+    out.push('…');
 }
 
-/// Shortest text that reads back to the same f64.
+/// How tightly the printed form of `t` binds.
+fn power(pool: &ExprPool, t: ExprId) -> u8 {
+    match pool.node(t) {
+        // A negative literal prints with a leading `-` (so does -0.0).
+        Node::Num(n) if n.0.is_sign_negative() => NEG,
+        Node::Num(_) | Node::Bool(_) | Node::Var(_) => ATOM,
+        Node::Unary(Op1::Neg, _) => NEG,
+        Node::Unary(Op1::Not, _) => NOT,
+        Node::Unary(..) | Node::Ternary(..) => ATOM,
+        Node::Binary(op, ..) => binary_power(*op),
+        Node::And(_) => AND,
+        Node::Or(_) => OR,
+    }
+}
+
+fn binary_power(op: Op2) -> u8 {
+    match op {
+        Op2::Add | Op2::Sub => SUM,
+        Op2::Mul | Op2::Div => PRODUCT,
+        Op2::Pow => POW,
+        o if o.is_comparison() => CMP,
+        _ => ATOM,
+    }
+}
+
+/// Writes the head of `t` and schedules its operands; tasks pop in
+/// reverse, so they are pushed last first.
+fn emit(pool: &ExprPool, t: ExprId, out: &mut String, stack: &mut Vec<Task>) {
+    match pool.node(t) {
+        Node::Num(n) => out.push_str(&number(n.0)),
+        Node::Bool(b) => out.push_str(if *b { "true" } else { "false" }),
+        Node::Var(v) => out.push_str(&pool.var(*v).name),
+        Node::Unary(Op1::Neg, a) => {
+            out.push('-');
+            stack.push(Task::Term(*a, NEG));
+        }
+        Node::Unary(Op1::Not, a) => {
+            out.push_str("not ");
+            stack.push(Task::Term(*a, NOT));
+        }
+        Node::Unary(op, a) => call(unary_name(*op), &[*a], out, stack),
+        Node::Binary(op, a, b) => match syntax(*op) {
+            Syntax::Infix(sym) => {
+                let (left, right) = needs(*op);
+                stack.extend([Task::Term(*b, right), Task::Text(sym), Task::Term(*a, left)]);
+            }
+            Syntax::Call(name) => call(name, &[*a, *b], out, stack),
+        },
+        Node::Ternary(op, a, b, c) => call(
+            if *op == Op3::If { "if" } else { "clamp" },
+            &[*a, *b, *c],
+            out,
+            stack,
+        ),
+        Node::And(ts) => junction(ts, " and ", NOT, stack),
+        Node::Or(ts) => junction(ts, " or ", AND, stack),
+    }
+}
+
+fn call(name: &str, args: &[ExprId], out: &mut String, stack: &mut Vec<Task>) {
+    out.push_str(name);
+    out.push('(');
+    stack.push(Task::Text(")"));
+    for (k, a) in args.iter().enumerate().rev() {
+        stack.push(Task::Term(*a, 0));
+        if k > 0 {
+            stack.push(Task::Text(", "));
+        }
+    }
+}
+
+fn junction(terms: &[ExprId], sep: &'static str, need: u8, stack: &mut Vec<Task>) {
+    for (k, t) in terms.iter().enumerate().rev() {
+        stack.push(Task::Term(*t, need));
+        if k > 0 {
+            stack.push(Task::Text(sep));
+        }
+    }
+}
+
+/// Shortest text that reads back to the same f64 (Rust's `{}` and `{:e}`
+/// both print the shortest round-tripping digits).
 fn number(v: f64) -> String {
     let plain = format!("{v}");
     let exp = format!("{v:e}");
@@ -75,47 +164,49 @@ fn unary_name(op: Op1) -> &'static str {
         Op1::Sqrt => "sqrt",
         Op1::Abs => "abs",
         Op1::Sgn => "sgn",
-        Op1::Neg | Op1::Not => unreachable!("printed as operators"),
+        // Printed as prefix operators by `emit`.
+        Op1::Neg => "-",
+        Op1::Not => "not",
     }
 }
 
-fn left_need(op: Op2) -> u8 {
+/// How a binary operator prints: infix (with its spaced symbol) or as a call.
+enum Syntax {
+    Infix(&'static str),
+    Call(&'static str),
+}
+
+fn syntax(op: Op2) -> Syntax {
+    use Syntax::{Call, Infix};
     match op {
-        Op2::Add | Op2::Sub => SUM,
-        Op2::Mul | Op2::Div => PRODUCT,
-        Op2::Pow => ATOM,
-        o if o.is_comparison() => SUM,
-        _ => 0,
+        Op2::Add => Infix(" + "),
+        Op2::Sub => Infix(" - "),
+        Op2::Mul => Infix(" * "),
+        Op2::Div => Infix(" / "),
+        Op2::Pow => Infix("^"),
+        Op2::Lt => Infix(" < "),
+        Op2::Le => Infix(" <= "),
+        Op2::Gt => Infix(" > "),
+        Op2::Ge => Infix(" >= "),
+        Op2::Eq => Infix(" == "),
+        Op2::Ne => Infix(" != "),
+        Op2::Min => Call("min"),
+        Op2::Max => Call("max"),
+        Op2::Atan2 => Call("atan2"),
+        Op2::Sat => Call("sat"),
     }
 }
 
-fn right_need(op: Op2) -> u8 {
+/// The binding power each operand of an infix operator needs: the left one
+/// at the operator's own power (left associative), the right one tighter;
+/// `^` the other way round (right associative, signed exponent).
+fn needs(op: Op2) -> (u8, u8) {
     match op {
-        Op2::Add | Op2::Sub => PRODUCT,
-        Op2::Mul | Op2::Div => NEG,
-        Op2::Pow => NEG,
-        o if o.is_comparison() => SUM,
-        _ => 0,
-    }
-}
-
-fn binary(op: Op2, a: String, b: String) -> (String, u8) {
-    let infix = |sym: &str, p: u8| (format!("{a} {sym} {b}"), p);
-    match op {
-        Op2::Add => infix("+", SUM),
-        Op2::Sub => infix("-", SUM),
-        Op2::Mul => infix("*", PRODUCT),
-        Op2::Div => infix("/", PRODUCT),
-        Op2::Pow => (format!("{a}^{b}"), POW),
-        Op2::Lt => infix("<", CMP),
-        Op2::Le => infix("<=", CMP),
-        Op2::Gt => infix(">", CMP),
-        Op2::Ge => infix(">=", CMP),
-        Op2::Eq => infix("==", CMP),
-        Op2::Ne => infix("!=", CMP),
-        Op2::Min => (format!("min({a}, {b})"), ATOM),
-        Op2::Max => (format!("max({a}, {b})"), ATOM),
-        Op2::Atan2 => (format!("atan2({a}, {b})"), ATOM),
-        Op2::Sat => (format!("sat({a}, {b})"), ATOM),
+        Op2::Pow => (ATOM, NEG),
+        o if o.is_comparison() => (SUM, SUM),
+        o => {
+            let p = binary_power(o);
+            (p, p + 1)
+        }
     }
 }

@@ -48,10 +48,21 @@ impl Regions {
     /// Builds every node's regions in `pool` (which gains the leaf flags).
     pub fn compute(model: &Model, tree: &Tree, pool: &mut ExprPool) -> Regions {
         let mut lowering = HashMap::new();
-        let leaf_regions: Vec<Metadata> = model.leaves.iter().map(|leaf| leaf_metadata(leaf, pool, &mut lowering)).collect();
+        let leaf_regions: Vec<Metadata> = model
+            .leaves
+            .iter()
+            .map(|leaf| leaf_metadata(leaf, pool, &mut lowering))
+            .collect();
         let n = tree.len();
         let placeholder = pool.bool(false);
-        let mut metadata = vec![Metadata { running: placeholder, success: placeholder, failure: placeholder }; n];
+        let mut metadata = vec![
+            Metadata {
+                running: placeholder,
+                success: placeholder,
+                failure: placeholder
+            };
+            n
+        ];
         for i in (0..n).rev() {
             let node = tree.node(i);
             let kids: Vec<Metadata> = node.children.iter().map(|&c| metadata[c]).collect();
@@ -73,12 +84,23 @@ impl Regions {
             let mut prefix = influence[i];
             for &c in &node.children {
                 influence[c] = prefix;
-                let pass = if kind == CompositeKind::Sequence { metadata[c].success } else { metadata[c].failure };
+                let pass = if kind == CompositeKind::Sequence {
+                    metadata[c].success
+                } else {
+                    metadata[c].failure
+                };
                 prefix = pool.and([prefix, pass]);
             }
         }
-        let operating = (0..n).map(|i| operating_region(influence[i], metadata[i], tree.terminal(i), pool)).collect();
-        Regions { metadata, influence, operating, lowering }
+        let operating = (0..n)
+            .map(|i| operating_region(influence[i], metadata[i], tree.terminal(i), pool))
+            .collect();
+        Regions {
+            metadata,
+            influence,
+            operating,
+            lowering,
+        }
     }
 
     /// The state-space predicate of a region formula.
@@ -96,12 +118,23 @@ impl Regions {
 /// R_i, S_i, F_i partition the space (by construction for leaves, by
 /// Lemmas 1–2 above them), so a withheld status whose region is literally
 /// empty restricts nothing; when every withheld one is, Ω_i = I_i.
-fn operating_region(influence: ExprId, m: Metadata, t: crate::tree::Terminal, pool: &mut ExprPool) -> ExprId {
-    let withheld_nonempty = Status::ALL.iter().any(|s| !t.contains(*s) && pool.as_bool(m.get(*s)) != Some(false));
+fn operating_region(
+    influence: ExprId,
+    m: Metadata,
+    t: crate::tree::Terminal,
+    pool: &mut ExprPool,
+) -> ExprId {
+    let withheld_nonempty = Status::ALL
+        .iter()
+        .any(|s| !t.contains(*s) && pool.as_bool(m.get(*s)) != Some(false));
     if !withheld_nonempty {
         return influence;
     }
-    let allowed: Vec<ExprId> = Status::ALL.iter().filter(|s| t.contains(**s)).map(|s| m.get(*s)).collect();
+    let allowed: Vec<ExprId> = Status::ALL
+        .iter()
+        .filter(|s| t.contains(**s))
+        .map(|s| m.get(*s))
+        .collect();
     let allowed = pool.or(allowed);
     pool.and([influence, allowed])
 }
@@ -109,7 +142,11 @@ fn operating_region(influence: ExprId, m: Metadata, t: crate::tree::Terminal, po
 /// Leaf regions: S = success, F = failure ∧ ¬success, R = neither (success
 /// wins where the predicates overlap; `leaf.partition` reports overlaps).
 /// A condition has R = ∅ and F = ¬S.
-fn leaf_metadata(leaf: &crate::spec::Leaf, pool: &mut ExprPool, lowering: &mut HashMap<VarId, ExprId>) -> Metadata {
+fn leaf_metadata(
+    leaf: &crate::spec::Leaf,
+    pool: &mut ExprPool,
+    lowering: &mut HashMap<VarId, ExprId>,
+) -> Metadata {
     let mut flag = |pool: &mut ExprPool, letter: &str, meaning: ExprId| {
         let v = pool.add_var(&format!("{letter}({})", leaf.name), VarKind::Flag);
         lowering.insert(v, meaning);
@@ -123,7 +160,11 @@ fn leaf_metadata(leaf: &crate::spec::Leaf, pool: &mut ExprPool, lowering: &mut H
     };
     if leaf.kind == LeafKind::Condition {
         let failure = pool.not(success);
-        return Metadata { running: pool.bool(false), success, failure };
+        return Metadata {
+            running: pool.bool(false),
+            success,
+            failure,
+        };
     }
     let not_success = pool.not(leaf.success);
     let fail_meaning = pool.and([leaf.failure, not_success]);
@@ -134,14 +175,30 @@ fn leaf_metadata(leaf: &crate::spec::Leaf, pool: &mut ExprPool, lowering: &mut H
     let not_failure = pool.not(leaf.failure);
     let run_meaning = pool.and([not_success, not_failure]);
     let running = flag(pool, "R", run_meaning);
-    Metadata { running, success, failure }
+    Metadata {
+        running,
+        success,
+        failure,
+    }
 }
 
 fn decorate(d: DecoratorKind, c: Metadata, pool: &mut ExprPool) -> Metadata {
     match d {
-        DecoratorKind::Not => Metadata { running: c.running, success: c.failure, failure: c.success },
-        DecoratorKind::ForceSuccess => Metadata { running: c.running, success: pool.or([c.success, c.failure]), failure: pool.bool(false) },
-        DecoratorKind::ForceFailure => Metadata { running: c.running, success: pool.bool(false), failure: pool.or([c.success, c.failure]) },
+        DecoratorKind::Not => Metadata {
+            running: c.running,
+            success: c.failure,
+            failure: c.success,
+        },
+        DecoratorKind::ForceSuccess => Metadata {
+            running: c.running,
+            success: pool.or([c.success, c.failure]),
+            failure: pool.bool(false),
+        },
+        DecoratorKind::ForceFailure => Metadata {
+            running: c.running,
+            success: pool.bool(false),
+            failure: pool.or([c.success, c.failure]),
+        },
     }
 }
 
@@ -161,8 +218,16 @@ fn compose(kind: CompositeKind, kids: &[Metadata], pool: &mut ExprPool) -> Metad
     let running = pool.or(running);
     let stop = pool.or(stop);
     match kind {
-        CompositeKind::Sequence => Metadata { running, success: prefix, failure: stop },
-        CompositeKind::Fallback => Metadata { running, success: stop, failure: prefix },
+        CompositeKind::Sequence => Metadata {
+            running,
+            success: prefix,
+            failure: stop,
+        },
+        CompositeKind::Fallback => Metadata {
+            running,
+            success: stop,
+            failure: prefix,
+        },
     }
 }
 

@@ -2,7 +2,9 @@ use crate::design::Design;
 use crate::spec::parse_str;
 
 fn design(tree: &str, leaves: &str) -> Design {
-    let text = format!(r#"{{"ctbt": 1, "name": "t", "state": ["x"], "dynamics": {{"x": "0"}}, "tree": {tree}, "leaves": {leaves}}}"#);
+    let text = format!(
+        r#"{{"ctbt": 1, "name": "t", "state": ["x"], "dynamics": {{"x": "0"}}, "tree": {tree}, "leaves": {leaves}}}"#
+    );
     Design::new(parse_str(&text, "t.json").unwrap())
 }
 
@@ -20,7 +22,16 @@ fn kitchen_influence_and_operating_regions() {
     let i: Vec<String> = d.regions.influence.iter().map(|&e| show(&d, e)).collect();
     assert_eq!(i, ["true", "true", "S(go)", "S(go)", "S(go) and F(a)"]);
     let o: Vec<String> = d.regions.operating.iter().map(|&e| show(&d, e)).collect();
-    assert_eq!(o, ["true", "R(go) or F(go)", "S(go)", "S(go) and (R(a) or S(a))", "S(go) and F(a)"]);
+    assert_eq!(
+        o,
+        [
+            "true",
+            "R(go) or F(go)",
+            "S(go)",
+            "S(go) and (R(a) or S(a))",
+            "S(go) and F(a)"
+        ]
+    );
 }
 
 /// Lemmas 1–2 as printed formulas, with the shared prefixes.
@@ -40,7 +51,10 @@ fn composite_metadata_follows_lemmas_1_and_2() {
 
 #[test]
 fn decorators_rename_statuses() {
-    let d = design(r#"{"fallback": [{"not": "a"}, {"force_failure": "b"}]}"#, r#"{"a": {"success": "x > 2", "failure": "x < 0"}, "b": {"success": "x > 3", "failure": "x < -1"}}"#);
+    let d = design(
+        r#"{"fallback": [{"not": "a"}, {"force_failure": "b"}]}"#,
+        r#"{"a": {"success": "x > 2", "failure": "x < 0"}, "b": {"success": "x > 3", "failure": "x < -1"}}"#,
+    );
     assert_eq!(show(&d, d.regions.metadata[1].success), "F(a)");
     assert_eq!(show(&d, d.regions.metadata[3].failure), "S(b) or F(b)");
     assert_eq!(show(&d, d.regions.metadata[3].success), "false");
@@ -50,7 +64,10 @@ fn decorators_rename_statuses() {
 
 #[test]
 fn pendulum_operating_regions_are_eq_24() {
-    let d = design(r#"{"sequence": ["swing_up", "balance"]}"#, r#"{"swing_up": {"success": "x < 0.4"}, "balance": {"success": "x < 0.05"}}"#);
+    let d = design(
+        r#"{"sequence": ["swing_up", "balance"]}"#,
+        r#"{"swing_up": {"success": "x < 0.4"}, "balance": {"success": "x < 0.05"}}"#,
+    );
     assert_eq!(show(&d, d.regions.operating[1]), "R(swing_up)");
     // Eq. 24 writes S_1 ∩ (R_2 ∪ S_2), which is S_1 because F_2 = ∅.
     assert_eq!(show(&d, d.regions.operating[2]), "S(swing_up)");
@@ -63,10 +80,17 @@ fn deep_trees_build_linear_size_formulas() {
     for k in 1..150 {
         let kind = if k % 2 == 0 { "sequence" } else { "fallback" };
         tree = format!(r#"{{"{kind}": [{tree}, {{"not": "l{k}"}}]}}"#);
-        leaves.push(format!(r#""l{k}": {{"success": "x > {k}", "failure": "x < -{k}"}}"#));
+        leaves.push(format!(
+            r#""l{k}": {{"success": "x > {k}", "failure": "x < -{k}"}}"#
+        ));
     }
     let d = design(&tree, &format!("{{{}}}", leaves.join(", ")));
     assert_eq!(d.tree.leaf_count(), 150);
     // Hash-consing keeps the pool linear in the tree: a few terms per node.
-    assert!(d.model.pool.len() < 40 * d.tree.len(), "pool has {} terms for {} nodes", d.model.pool.len(), d.tree.len());
+    assert!(
+        d.model.pool.len() < 40 * d.tree.len(),
+        "pool has {} terms for {} nodes",
+        d.model.pool.len(),
+        d.tree.len()
+    );
 }

@@ -79,7 +79,11 @@ pub struct Gate {
 
 /// The overall verdict over the checks that count.
 pub fn overall(checks: &[Check], strict: bool) -> &'static str {
-    let counted = || checks.iter().filter(|c| strict || c.severity == Severity::Error);
+    let counted = || {
+        checks
+            .iter()
+            .filter(|c| strict || c.severity == Severity::Error)
+    };
     if counted().any(|c| c.verdict == Verdict::Refuted) {
         "refuted"
     } else if counted().any(|c| c.verdict == Verdict::Unknown) {
@@ -116,7 +120,13 @@ impl Report {
                 check: c.name.to_string(),
                 subject: c.subject.clone(),
                 verdict: c.verdict.name().to_string(),
-                witness: c.witness.as_ref().map(|w| names.iter().map(|n| n.to_string()).zip(w.iter().copied()).collect()),
+                witness: c.witness.as_ref().map(|w| {
+                    names
+                        .iter()
+                        .map(|n| n.to_string())
+                        .zip(w.iter().copied())
+                        .collect()
+                }),
                 detail: c.detail.clone(),
                 severity: match c.severity {
                     Severity::Error => "error",
@@ -133,11 +143,26 @@ impl Report {
             file: design.model.file.clone(),
             verdict: overall(&analysis.checks, gate.strict).to_string(),
             nodes,
-            active_leaves: analysis.active_leaves.iter().map(|&k| design.model.leaves[k].name.clone()).collect(),
+            active_leaves: analysis
+                .active_leaves
+                .iter()
+                .map(|&k| design.model.leaves[k].name.clone())
+                .collect(),
             checks,
-            not_run: NOT_YET_CHECKED.iter().map(|(c, r)| NotRun { check: c.to_string(), reason: r.to_string() }).collect(),
+            not_run: NOT_YET_CHECKED
+                .iter()
+                .map(|(c, r)| NotRun {
+                    check: c.to_string(),
+                    reason: r.to_string(),
+                })
+                .collect(),
             queries: analysis.queries,
-            spec_warnings: design.model.warnings.iter().map(|w| format!("{}: {}", w.path, w.message)).collect(),
+            spec_warnings: design
+                .model
+                .warnings
+                .iter()
+                .map(|w| format!("{}: {}", w.path, w.message))
+                .collect(),
         }
     }
 
@@ -154,4 +179,3 @@ impl Report {
         serde_json::to_string_pretty(self).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
     }
 }
-

@@ -20,23 +20,59 @@ pub struct PointReport {
 }
 
 impl PointReport {
-    pub fn new(design: &Design, fields: &FieldEvaluator, state: &[f64], point: &Point) -> PointReport {
+    pub fn new(
+        design: &Design,
+        fields: &FieldEvaluator,
+        state: &[f64],
+        point: &Point,
+    ) -> PointReport {
         let leaf = |k: usize| design.model.leaves[k].name.clone();
         let names = design.model.state_names();
         let (control, flow) = fields.evaluate(point.active, state);
         PointReport {
-            state: names.iter().map(|n| n.to_string()).zip(state.iter().copied()).collect(),
-            status: (0..design.tree.len()).map(|i| (design.tree.node(i).name.clone(), point.node_status[i].name().to_string())).collect(),
+            state: names
+                .iter()
+                .map(|n| n.to_string())
+                .zip(state.iter().copied())
+                .collect(),
+            status: (0..design.tree.len())
+                .map(|i| {
+                    (
+                        design.tree.node(i).name.clone(),
+                        point.node_status[i].name().to_string(),
+                    )
+                })
+                .collect(),
             active: leaf(point.active),
             operating: point.operating.iter().map(|&k| leaf(k)).collect(),
-            control: design.model.input_names().iter().map(|n| n.to_string()).zip(control).collect(),
+            control: design
+                .model
+                .input_names()
+                .iter()
+                .map(|n| n.to_string())
+                .zip(control)
+                .collect(),
             flow: names.iter().map(|n| n.to_string()).zip(flow).collect(),
         }
     }
 
     pub fn to_text(&self) -> String {
-        let state: Vec<String> = self.state.iter().map(|(k, v)| format!("{k} = {v}")).collect();
-        let flow: Vec<String> = self.flow.iter().map(|(k, v)| format!("d{k}/dt = {v}")).collect();
-        format!("{}: active {} (Ω holds for: {}); {}", state.join(", "), self.active, self.operating.join(", "), flow.join(", "))
+        let state: Vec<String> = self
+            .state
+            .iter()
+            .map(|(k, v)| format!("{k} = {v}"))
+            .collect();
+        let flow: Vec<String> = self
+            .flow
+            .iter()
+            .map(|(k, v)| format!("d{k}/dt = {v}"))
+            .collect();
+        format!(
+            "{}: active {} (Ω holds for: {}); {}",
+            state.join(", "),
+            self.active,
+            self.operating.join(", "),
+            flow.join(", ")
+        )
     }
 }

@@ -48,7 +48,11 @@ impl RegionsReport {
                 let predicates = match n.kind {
                     crate::tree::NodeKind::Leaf(k, _) => {
                         let l = &design.model.leaves[k];
-                        Some(LeafPredicates { success: show(l.success), failure: show(l.failure), running: l.running.map(show) })
+                        Some(LeafPredicates {
+                            success: show(l.success),
+                            failure: show(l.failure),
+                            running: l.running.map(show),
+                        })
                     }
                     _ => None,
                 };
@@ -67,15 +71,34 @@ impl RegionsReport {
                 }
             })
             .collect();
-        RegionsReport { spec: design.model.name.clone(), nodes, active_leaves: active.iter().map(|&k| design.model.leaves[k].name.clone()).collect() }
+        RegionsReport {
+            spec: design.model.name.clone(),
+            nodes,
+            active_leaves: active
+                .iter()
+                .map(|&k| design.model.leaves[k].name.clone())
+                .collect(),
+        }
     }
 
     pub fn to_text(&self) -> String {
         let mut out = String::new();
-        let _ = writeln!(out, "{}: regions (R(l), S(l), F(l) are leaf l's running, success and failure regions)", self.spec);
+        let _ = writeln!(
+            out,
+            "{}: regions (R(l), S(l), F(l) are leaf l's running, success and failure regions)",
+            self.spec
+        );
         for n in &self.nodes {
             let mark = |b: bool| if b { "yes" } else { "no" };
-            let _ = writeln!(out, "{} {} ({}): success pathway {}, failure pathway {}", n.id, n.name, n.kind, mark(n.success_pathway), mark(n.failure_pathway));
+            let _ = writeln!(
+                out,
+                "{} {} ({}): success pathway {}, failure pathway {}",
+                n.id,
+                n.name,
+                n.kind,
+                mark(n.success_pathway),
+                mark(n.failure_pathway)
+            );
             if let Some(p) = &n.predicates {
                 let _ = writeln!(out, "    success := {}", p.success);
                 let _ = writeln!(out, "    failure := {}", p.failure);
@@ -83,12 +106,20 @@ impl RegionsReport {
                     let _ = writeln!(out, "    running := {r}");
                 }
             } else {
-                let _ = writeln!(out, "    R = {}\n    S = {}\n    F = {}", n.running, n.success, n.failure);
+                let _ = writeln!(
+                    out,
+                    "    R = {}\n    S = {}\n    F = {}",
+                    n.running, n.success, n.failure
+                );
             }
             let _ = writeln!(out, "    I = {}", n.influence);
             let _ = writeln!(out, "    Ω = {}", n.operating);
         }
-        let _ = writeln!(out, "P (leaves with non-empty Ω) = {{{}}}", self.active_leaves.join(", "));
+        let _ = writeln!(
+            out,
+            "P (leaves with non-empty Ω) = {{{}}}",
+            self.active_leaves.join(", ")
+        );
         out
     }
 }

@@ -10,8 +10,17 @@ pub fn render_text(report: &Report) -> String {
     for w in &report.spec_warnings {
         let _ = writeln!(out, "  warning: {w}");
     }
-    let _ = writeln!(out, "  active leaves (P): {}", report.active_leaves.join(", "));
-    let width = report.checks.iter().map(|c| c.check.len()).max().unwrap_or(0);
+    let _ = writeln!(
+        out,
+        "  active leaves (P): {}",
+        report.active_leaves.join(", ")
+    );
+    let width = report
+        .checks
+        .iter()
+        .map(|c| c.check.len())
+        .max()
+        .unwrap_or(0);
     for c in &report.checks {
         let mark = match c.verdict.as_str() {
             "proved" => "ok     ",
@@ -19,8 +28,18 @@ pub fn render_text(report: &Report) -> String {
             "assumed" => "assumed",
             _ => "UNKNOWN",
         };
-        let sev = if c.severity == "warning" && c.verdict != "proved" { " (warning)" } else { "" };
-        let _ = writeln!(out, "  {mark} {:width$}  {}{sev}: {}", c.check, c.subject.join(", "), c.detail);
+        let sev = if c.severity == "warning" && c.verdict != "proved" {
+            " (warning)"
+        } else {
+            ""
+        };
+        let _ = writeln!(
+            out,
+            "  {mark} {:width$}  {}{sev}: {}",
+            c.check,
+            c.subject.join(", "),
+            c.detail
+        );
         if let Some(w) = &c.witness {
             let state: Vec<String> = w.iter().map(|(k, v)| format!("{k} = {v}")).collect();
             let _ = writeln!(out, "          witness: {}", state.join(", "));
@@ -31,6 +50,12 @@ pub fn render_text(report: &Report) -> String {
         let _ = writeln!(out, "  NOT RUN  {} — this version decides the Theorem 2 obligations only; convergence and well-posedness are NOT verified", names.join(", "));
     }
     let millis: u64 = report.checks.iter().map(|c| c.millis).sum();
-    let _ = writeln!(out, "verdict: {} ({} checks, {} solver queries, {millis} ms solver time)", report.verdict, report.checks.len(), report.queries);
+    let _ = writeln!(
+        out,
+        "verdict: {} ({} checks, {} solver queries, {millis} ms solver time)",
+        report.verdict,
+        report.checks.len(),
+        report.queries
+    );
     out
 }

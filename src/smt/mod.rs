@@ -1,1 +1,242 @@
-//! (being written)
+//! The SMT layer: decides "is there a state in the domain satisfying this
+//! formula?" with z3, and is the only module that knows z3.
+//!
+//! # Verdicts
+//! [`check_sat`] answers [`SatOutcome::Unsat`] (a proof: no state in
+//! domain ∩ constraint satisfies the formula), [`SatOutcome::Sat`] with a
+//! witness state that has been re-evaluated in f64 on the original formula,
+//! box and constraint, or [`SatOutcome::Unknown`] with the reason.
+//!
+//! # Semantics
+//! Formulas are read over the reals, with literals and parameters as the
+//! exact binary rationals of their f64 values. Partial operations (sqrt of
+//! a negative, log of a non-positive, division by zero, tan where cos = 0,
+//! fractional powers of negatives) are *undefined* there, and a comparison
+//! with an undefined operand is false — as IEEE comparisons with NaN are
+//! (`a != b` is `not (a == b)`, so it is true). Over such states no claim
+//! beyond this convention is made; f64 quirks there (`min(NaN, 1) = 1`,
+//! `log(0) = -inf`) are not modelled, and a witness relying on them does
+//! not validate.
+//!
+//! # Lifting (everything before z3 is polynomial)
+//! Every rule is a sound over-approximation: each real state satisfying the
+//! original formula maps to a model of the lifted one, so Unsat proves. A
+//! Sat model is mapped back and validated in f64; if that fails the
+//! enclosures are refined once and the query retried, and if the witness
+//! still does not validate the answer is Unknown("spurious witness ...").
+//! - sin a, cos a → a point (c_a, s_a), c² + s² = 1, one per distinct
+//!   argument term. A state θ occurring only as trig argument is dropped:
+//!   its box becomes an outward-rounded arc on the circle (exact up to a
+//!   ~1e-14 margin; none for boxes of width ≥ 2π), and the witness is
+//!   θ = atan2(s, c) wrapped into the box. Otherwise the pair is linked to a
+//!   by the arc of a's interval enclosure and, on refinement, degree-3
+//!   Taylor polynomials with Lagrange remainder (see `lift.rs`).
+//! - tan a → s_a / c_a through the division rule (undefined where c_a = 0).
+//! - sqrt e → r ≥ 0 with (e ≥ 0 → r² = e), defined where e ≥ 0.
+//! - e / d → exact rational division when d is a literal or parameter;
+//!   else q with (d ≠ 0 → q·d = e), defined where d ≠ 0.
+//! - x^n, integer literal |n| ≤ 64 → exact product (negative n: 1/x^|n|);
+//!   other constant exponents → a fresh y with sign, b = 0 / b = 1,
+//!   side-of-1 and Bernoulli-tangent facts; variable exponents → a fresh
+//!   value with unknown definedness. Never a huge product.
+//! - exp a → y > 0, y ≥ 1 + a, tangent at the enclosure midpoint, and on
+//!   a's enclosure [lo, hi]: e^lo ≤ y ≤ e^hi and the chord bound.
+//! - log a → y ≤ a − 1, tangent at the midpoint, and for lo > 0
+//!   log lo ≤ y ≤ log hi and the chord bound; defined where a > 0.
+//! - atan2(y, x) → t ∈ [−π, π] with sign and quadrant facts.
+//! - abs, min, max, sgn, sat(x, m) = clamp(x, −m, m),
+//!   clamp(x, lo, hi) = min(max(x, lo), hi), if → if-then-else.
+//! - Comparisons and and/or/not map directly.
+//!
+//! All constants derived from libm (bounds of exp, log, sin, cos) are
+//! rounded outward by a margin far above glibc's documented < 1 ulp error
+//! (`LIBM_REL` and `TRIG_ABS` in `num.rs`).
+//!
+//! # Time limits and threads
+//! Each query runs in its own z3 context, so queries on different threads
+//! are independent. Time limits are enforced by a watchdog thread that
+//! interrupts z3 (see `watchdog.rs`); z3's own timeout is never used.
+
+mod funcs;
+mod interval;
+mod lift;
+mod num;
+mod translate;
+mod watchdog;
+mod witness;
+
+use std::time::{Duration, Instant};
+
+use z3::{Config, Tactic};
+
+use crate::expr::{ExprId, ExprPool, Type, VarKind};
+use watchdog::Checked;
+
+/// The analysed state space and query limits.
+pub struct Problem<'a> {
+    pub pool: &'a ExprPool,
+    /// The state variables, in order (VarKind::State). Witness vectors follow this order.
+    pub states: Vec<crate::expr::VarId>,
+    /// Per state: the domain box [lo, hi] (finite, lo <= hi), or None if unbounded.
+    pub domain: Vec<Option<(f64, f64)>>,
+    /// Per state: true if the variable is an angle (periodic over its box).
+    /// Informational here: the box is encoded as given, and every state that
+    /// occurs only inside sin/cos/tan is handled as an angle regardless.
+    pub periodic: Vec<bool>,
+    /// Optional extra boolean constraint over the states (the spec's `constraint`).
+    pub constraint: Option<ExprId>,
+}
+
+/// Per-query limits.
+#[derive(Clone, Copy, Debug)]
+pub struct Limits {
+    /// Wall-clock limit for the whole query (all z3 checks together).
+    pub timeout: Duration,
+}
+
+/// The answer to "is the formula satisfiable in domain ∩ constraint?".
+#[derive(Clone, Debug, PartialEq)]
+pub enum SatOutcome {
+    /// No state in domain ∩ constraint satisfies the formula (a proof).
+    Unsat,
+    /// A state, re-evaluated in f64 on the ORIGINAL formula, domain and constraint, that satisfies it.
+    Sat(Witness),
+    /// With the reason (timeout, incomplete theory, spurious witness that did not validate, ...).
+    Unknown(String),
+}
+
+/// A validated state, one value per [`Problem::states`] entry.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Witness {
+    pub state: Vec<f64>,
+}
+
+/// What one query cost.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct QueryStats {
+    /// Wall-clock time of the whole query, in milliseconds.
+    pub millis: u64,
+    /// Number of z3 checks (2 when a spurious witness led to refinement).
+    pub checks: u32,
+}
+
+/// The decision procedure's name, for reports.
+pub fn engine_name() -> &'static str {
+    "z3"
+}
+
+/// Decides whether some state in domain ∩ constraint satisfies `formula`
+/// (a boolean term over states and parameters).
+pub fn check_sat(problem: &Problem, formula: ExprId, limits: &Limits) -> SatOutcome {
+    check_sat_with_stats(problem, formula, limits).0
+}
+
+/// [`check_sat`], also reporting time and number of z3 checks.
+pub fn check_sat_with_stats(
+    problem: &Problem,
+    formula: ExprId,
+    limits: &Limits,
+) -> (SatOutcome, QueryStats) {
+    let start = Instant::now();
+    let mut checks = 0;
+    let outcome = match validate_problem(problem, formula) {
+        Err(why) => SatOutcome::Unknown(format!("invalid query: {why}")),
+        Ok(()) => {
+            let deadline = start.checked_add(limits.timeout);
+            z3::with_z3_config(&Config::new(), || {
+                solve(problem, formula, deadline, limits.timeout, &mut checks)
+            })
+        }
+    };
+    let millis = u64::try_from(start.elapsed().as_millis()).unwrap_or(u64::MAX);
+    (outcome, QueryStats { millis, checks })
+}
+
+/// One fresh context's worth of work: lift, check, validate, refine once.
+fn solve(
+    problem: &Problem,
+    formula: ExprId,
+    deadline: Option<Instant>,
+    limit: Duration,
+    checks: &mut u32,
+) -> SatOutcome {
+    let lifted = match translate::lift(problem, formula) {
+        Ok(l) => l,
+        Err(why) => return SatOutcome::Unknown(why),
+    };
+    let validator = witness::Validator::new(problem, formula);
+    let solver = Tactic::new("qfnra-nlsat").solver();
+    for a in &lifted.assertions {
+        solver.assert(a);
+    }
+    let mut refined = lifted.refinements.is_empty();
+    loop {
+        *checks += 1;
+        let model = match watchdog::check(&solver, deadline, limit) {
+            Checked::Unsat => return SatOutcome::Unsat,
+            Checked::Unknown(why) => return SatOutcome::Unknown(why),
+            Checked::Sat(m) => m,
+        };
+        let spurious = match witness::read(&model, &lifted.states, &problem.domain) {
+            Ok(x) => match validator.validate(x) {
+                Ok(state) => return SatOutcome::Sat(Witness { state }),
+                Err(why) => why,
+            },
+            Err(why) => why,
+        };
+        if refined {
+            return SatOutcome::Unknown(format!("spurious witness: {spurious}"));
+        }
+        for r in &lifted.refinements {
+            solver.assert(r);
+        }
+        refined = true;
+    }
+}
+
+fn validate_problem(p: &Problem, formula: ExprId) -> Result<(), String> {
+    let n = p.states.len();
+    if p.domain.len() != n || p.periodic.len() != n {
+        return Err(format!(
+            "{n} states but {} domain entries and {} periodic flags",
+            p.domain.len(),
+            p.periodic.len()
+        ));
+    }
+    for (name, e) in
+        std::iter::once(("formula", formula)).chain(p.constraint.map(|c| ("constraint", c)))
+    {
+        if e.index() >= p.pool.len() {
+            return Err(format!("the {name} is not a term of this pool"));
+        }
+        if p.pool.ty(e) != Type::Boolean {
+            return Err(format!(
+                "the {name} `{}` is a number, not a condition",
+                p.pool.display(e)
+            ));
+        }
+    }
+    let mut seen = std::collections::HashSet::new();
+    for (v, dom) in p.states.iter().zip(&p.domain) {
+        let info = p
+            .pool
+            .vars()
+            .get(v.index())
+            .ok_or("a state is not a variable of this pool")?;
+        if info.kind != VarKind::State || !seen.insert(*v) {
+            return Err(format!(
+                "`{}` is listed as a state twice or is not a state variable",
+                info.name
+            ));
+        }
+        if let Some((lo, hi)) = *dom {
+            if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+                return Err(format!(
+                    "the box of `{}` is [{lo}, {hi}]; it must be finite with lo <= hi",
+                    info.name
+                ));
+            }
+        }
+    }
+    Ok(())
+}

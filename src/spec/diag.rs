@@ -27,16 +27,33 @@ pub struct Snippet {
 impl fmt::Display for Diagnostic {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(f, "error: {}", self.message)?;
-        let at = if self.path.is_empty() { String::new() } else { format!(" at {}", self.path) };
+        let at = if self.path.is_empty() {
+            String::new()
+        } else {
+            format!(" at {}", self.path)
+        };
         match &self.snippet {
             Some(s) => {
-                writeln!(f, "  --> {}:{}:{}{at}, column {} of the expression", self.file, self.pos.line, self.pos.column, s.column)?;
+                writeln!(
+                    f,
+                    "  --> {}:{}:{}{at}, column {} of the expression",
+                    self.file, self.pos.line, self.pos.column, s.column
+                )?;
                 writeln!(f, "   |")?;
                 writeln!(f, "   | {}", s.text)?;
-                let pad: String = s.text.chars().take(s.column - 1).map(|c| if c == '\t' { '\t' } else { ' ' }).collect();
+                let pad: String = s
+                    .text
+                    .chars()
+                    .take(s.column - 1)
+                    .map(|c| if c == '\t' { '\t' } else { ' ' })
+                    .collect();
                 writeln!(f, "   | {pad}{}", "^".repeat(s.width))?;
             }
-            None => writeln!(f, "  --> {}:{}:{}{at}", self.file, self.pos.line, self.pos.column)?,
+            None => writeln!(
+                f,
+                "  --> {}:{}:{}{at}",
+                self.file, self.pos.line, self.pos.column
+            )?,
         }
         if let Some(h) = &self.help {
             writeln!(f, "   = help: {h}")?;

@@ -10,7 +10,7 @@ pub mod raw;
 pub mod source;
 mod validate;
 
-pub use diag::{Diagnostic, SpecError, Snippet};
+pub use diag::{Diagnostic, Snippet, SpecError};
 pub use model::*;
 pub use validate::{MAX_TREE_DEPTH, SPEC_VERSION};
 
@@ -35,18 +35,39 @@ pub fn load(path: &std::path::Path) -> Result<Model, SpecError> {
 /// Validates spec text; `file` names it in diagnostics.
 pub fn parse_str(text: &str, file: &str) -> Result<Model, SpecError> {
     let one = |pos: Pos, path: String, message: String, help: Option<String>| SpecError {
-        diagnostics: vec![Diagnostic { file: file.to_string(), pos, path, message, help, snippet: None }],
+        diagnostics: vec![Diagnostic {
+            file: file.to_string(),
+            pos,
+            path,
+            message,
+            help,
+            snippet: None,
+        }],
     };
-    let map = source::index(text).map_err(|(pos, msg)| one(pos, String::new(), msg, Some("a behavior tree rarely needs more than a few dozen levels".into())))?;
+    let map = source::index(text).map_err(|(pos, msg)| {
+        one(
+            pos,
+            String::new(),
+            msg,
+            Some("a behavior tree rarely needs more than a few dozen levels".into()),
+        )
+    })?;
     let mut de = serde_json::Deserializer::from_str(text);
     de.disable_recursion_limit();
     let raw: raw::RawSpec = serde_path_to_error::deserialize(&mut de).map_err(|e| {
         let path = e.path().to_string();
         let path = if path == "." { String::new() } else { path };
         let inner = e.into_inner();
-        let pos = Pos { line: inner.line(), column: inner.column() };
+        let pos = Pos {
+            line: inner.line(),
+            column: inner.column(),
+        };
         let message = inner.to_string();
-        let message = message.split(" at line ").next().unwrap_or(&message).to_string();
+        let message = message
+            .split(" at line ")
+            .next()
+            .unwrap_or(&message)
+            .to_string();
         let help = unknown_field_help(&message);
         one(pos, path, message, help)
     })?;
@@ -57,6 +78,11 @@ pub fn parse_str(text: &str, file: &str) -> Result<Model, SpecError> {
 fn unknown_field_help(message: &str) -> Option<String> {
     let rest = message.strip_prefix("unknown field `")?;
     let (field, expected) = rest.split_once('`')?;
-    let known: Vec<String> = expected.split('`').skip(1).step_by(2).map(String::from).collect();
+    let known: Vec<String> = expected
+        .split('`')
+        .skip(1)
+        .step_by(2)
+        .map(String::from)
+        .collect();
     crate::expr::suggest(field, &known).map(|s| format!("did you mean `{s}`?"))
 }

@@ -92,18 +92,37 @@ pub enum DecoratorKind {
 /// The tree as the spec describes it (the tree stage numbers it).
 #[derive(Clone, Debug)]
 pub enum NodeSpec {
-    Leaf { leaf: usize, path: String },
-    Composite { kind: CompositeKind, name: Option<String>, children: Vec<NodeSpec>, path: String },
-    Decorator { kind: DecoratorKind, name: Option<String>, child: Box<NodeSpec>, path: String },
+    Leaf {
+        leaf: usize,
+        path: String,
+    },
+    Composite {
+        kind: CompositeKind,
+        name: Option<String>,
+        children: Vec<NodeSpec>,
+        path: String,
+    },
+    Decorator {
+        kind: DecoratorKind,
+        name: Option<String>,
+        child: Box<NodeSpec>,
+        path: String,
+    },
 }
 
 impl Model {
     pub fn state_names(&self) -> Vec<&str> {
-        self.states.iter().map(|v| self.pool.var(*v).name.as_str()).collect()
+        self.states
+            .iter()
+            .map(|v| self.pool.var(*v).name.as_str())
+            .collect()
     }
 
     pub fn input_names(&self) -> Vec<&str> {
-        self.inputs.iter().map(|v| self.pool.var(*v).name.as_str()).collect()
+        self.inputs
+            .iter()
+            .map(|v| self.pool.var(*v).name.as_str())
+            .collect()
     }
 
     pub fn leaf_index(&self, name: &str) -> Option<usize> {

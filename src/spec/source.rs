@@ -103,9 +103,16 @@ pub fn index(text: &str) -> Result<SourceMap, (Pos, String)> {
                 let path = value_path(&mut stack, &mut pending_key);
                 map.positions.entry(path.clone()).or_insert(here);
                 if stack.len() >= MAX_JSON_DEPTH {
-                    return Err((here, format!("the JSON nests deeper than {MAX_JSON_DEPTH} levels")));
+                    return Err((
+                        here,
+                        format!("the JSON nests deeper than {MAX_JSON_DEPTH} levels"),
+                    ));
                 }
-                stack.push(if c == '{' { Frame::Object { path, key: None } } else { Frame::Array { path, next: 0 } });
+                stack.push(if c == '{' {
+                    Frame::Object { path, key: None }
+                } else {
+                    Frame::Array { path, next: 0 }
+                });
             }
             '}' | ']' => {
                 stack.pop();
@@ -150,7 +157,10 @@ fn scan_string(chars: &mut std::iter::Peekable<std::str::Chars>, column: &mut us
 fn value_path(stack: &mut [Frame], pending_key: &mut Option<String>) -> String {
     match stack.last_mut() {
         None => String::new(),
-        Some(Frame::Object { path, key }) => key_path(path, key.as_deref().or(pending_key.as_deref()).unwrap_or("")),
+        Some(Frame::Object { path, key }) => key_path(
+            path,
+            key.as_deref().or(pending_key.as_deref()).unwrap_or(""),
+        ),
         Some(Frame::Array { path, next }) => {
             *next += 1;
             index_path(path, *next - 1)
@@ -172,10 +182,28 @@ mod tests {
         let text = "{\n  \"a\": 1,\n  \"tree\": {\"sequence\": [\"x\", {\"not\": \"y\"}]},\n  \"s\": \"q\"\n}";
         let m = index(text).unwrap();
         assert_eq!(m.get("a"), Some(Pos { line: 2, column: 8 }));
-        assert_eq!(m.get("tree.sequence[0]"), Some(Pos { line: 3, column: 25 }));
-        assert_eq!(m.get("tree.sequence[1].not"), Some(Pos { line: 3, column: 38 }));
+        assert_eq!(
+            m.get("tree.sequence[0]"),
+            Some(Pos {
+                line: 3,
+                column: 25
+            })
+        );
+        assert_eq!(
+            m.get("tree.sequence[1].not"),
+            Some(Pos {
+                line: 3,
+                column: 38
+            })
+        );
         assert_eq!(m.get("s"), Some(Pos { line: 4, column: 8 }));
-        assert_eq!(m.nearest("tree.sequence[1].not.zzz"), Pos { line: 3, column: 38 });
+        assert_eq!(
+            m.nearest("tree.sequence[1].not.zzz"),
+            Pos {
+                line: 3,
+                column: 38
+            }
+        );
     }
 
     #[test]

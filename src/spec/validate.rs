@@ -41,7 +41,9 @@ impl Resolve for Names<'_> {
             return Resolved::Term(e);
         }
         if self.later.contains(name) {
-            return Resolved::Forbidden("defines are read in order and this one comes later; move it above".into());
+            return Resolved::Forbidden(
+                "defines are read in order and this one comes later; move it above".into(),
+            );
         }
         match (self.vars.get(name), self.kinds.get(name)) {
             (Some(_), Some(VarKind::Input)) if self.scope == Scope::State => Resolved::Forbidden(
@@ -53,7 +55,11 @@ impl Resolve for Names<'_> {
     }
 
     fn candidates(&self) -> Vec<String> {
-        self.vars.keys().chain(self.defines.keys()).cloned().collect()
+        self.vars
+            .keys()
+            .chain(self.defines.keys())
+            .cloned()
+            .collect()
     }
 }
 
@@ -81,7 +87,13 @@ pub fn validate(raw: RawSpec, file: &str, source: SourceMap) -> Result<Model, Ve
         defines: IndexMap::new(),
     };
     if raw.ctbt != SPEC_VERSION {
-        v.error("ctbt", format!("unsupported spec version {}", raw.ctbt), Some(format!("this ctbt reads version {SPEC_VERSION}; write \"ctbt\": {SPEC_VERSION}")));
+        v.error(
+            "ctbt",
+            format!("unsupported spec version {}", raw.ctbt),
+            Some(format!(
+                "this ctbt reads version {SPEC_VERSION}; write \"ctbt\": {SPEC_VERSION}"
+            )),
+        );
     }
     let states = v.declare_all(&raw.state, "state", VarKind::State);
     let inputs = v.declare_all(&raw.input, "input", VarKind::Input);
@@ -92,12 +104,26 @@ pub fn validate(raw: RawSpec, file: &str, source: SourceMap) -> Result<Model, Ve
     let dynamics = v.per_state(&raw.dynamics, &states, "dynamics");
     let idle = v.idle(&raw.idle, &inputs);
     let (domain, periodic) = v.domain(&raw, &states);
-    let constraint = raw.constraint.as_deref().and_then(|c| v.expr(c, "constraint", Scope::State, Type::Boolean));
+    let constraint = raw
+        .constraint
+        .as_deref()
+        .and_then(|c| v.expr(c, "constraint", Scope::State, Type::Boolean));
     let mut leaves = Vec::new();
-    let tree = v.tree(&raw.tree, "tree", 0, &raw.leaves, &inputs, &idle, &mut leaves);
+    let tree = v.tree(
+        &raw.tree,
+        "tree",
+        0,
+        &raw.leaves,
+        &inputs,
+        &idle,
+        &mut leaves,
+    );
     for (name, _) in &raw.leaves {
         if !leaves.iter().any(|l: &Leaf| &l.name == name) {
-            v.warn(&key_path("leaves", name), format!("leaf `{name}` is not used in the tree"));
+            v.warn(
+                &key_path("leaves", name),
+                format!("leaf `{name}` is not used in the tree"),
+            );
         }
     }
     let prepares = v.prepares(&raw.prepares, &leaves);
@@ -128,7 +154,14 @@ pub fn validate(raw: RawSpec, file: &str, source: SourceMap) -> Result<Model, Ve
 
 impl Validator<'_> {
     fn diag(&self, path: &str, message: String, help: Option<String>) -> Diagnostic {
-        Diagnostic { file: self.file.to_string(), pos: self.source.nearest(path), path: path.to_string(), message, help, snippet: None }
+        Diagnostic {
+            file: self.file.to_string(),
+            pos: self.source.nearest(path),
+            path: path.to_string(),
+            message,
+            help,
+            snippet: None,
+        }
     }
 
     fn error(&mut self, path: &str, message: String, help: Option<String>) {
@@ -142,26 +175,50 @@ impl Validator<'_> {
     }
 
     fn declare_all(&mut self, names: &[String], what: &str, kind: VarKind) -> Vec<VarId> {
-        names.iter().enumerate().filter_map(|(i, n)| self.declare(n, &index_path(what, i), kind)).collect()
+        names
+            .iter()
+            .enumerate()
+            .filter_map(|(i, n)| self.declare(n, &index_path(what, i), kind))
+            .collect()
     }
 
     fn declare(&mut self, name: &str, path: &str, kind: VarKind) -> Option<VarId> {
-        let valid = name.chars().next().is_some_and(|c| c.is_alphabetic() || c == '_') && name.chars().all(|c| c.is_alphanumeric() || c == '_');
+        let valid = name
+            .chars()
+            .next()
+            .is_some_and(|c| c.is_alphabetic() || c == '_')
+            && name.chars().all(|c| c.is_alphanumeric() || c == '_');
         if !valid {
-            self.error(path, format!("`{name}` is not a valid name"), Some("names start with a letter or `_` and contain letters, digits and `_`".into()));
+            self.error(
+                path,
+                format!("`{name}` is not a valid name"),
+                Some("names start with a letter or `_` and contain letters, digits and `_`".into()),
+            );
             return None;
         }
         if RESERVED.contains(&name) || expr::is_function(name) {
-            self.error(path, format!("`{name}` is reserved"), Some("choose another name".into()));
+            self.error(
+                path,
+                format!("`{name}` is reserved"),
+                Some("choose another name".into()),
+            );
             return None;
         }
         if self.kinds.contains_key(name) {
-            self.error(path, format!("`{name}` is declared twice"), Some("state, input, parameter and define names share one namespace".into()));
+            self.error(
+                path,
+                format!("`{name}` is declared twice"),
+                Some("state, input, parameter and define names share one namespace".into()),
+            );
             return None;
         }
         if let VarKind::Param(value) = kind {
             if !value.is_finite() {
-                self.error(path, format!("parameter `{name}` is not a finite number"), None);
+                self.error(
+                    path,
+                    format!("parameter `{name}` is not a finite number"),
+                    None,
+                );
             }
         }
         let id = self.pool.add_var(name, kind);
@@ -176,14 +233,28 @@ impl Validator<'_> {
             later.remove(name);
             let path = key_path("define", name);
             if self.kinds.contains_key(name) || self.defines.contains_key(name) {
-                self.error(&path, format!("`{name}` is declared twice"), Some("state, input, parameter and define names share one namespace".into()));
+                self.error(
+                    &path,
+                    format!("`{name}` is declared twice"),
+                    Some("state, input, parameter and define names share one namespace".into()),
+                );
                 continue;
             }
             if RESERVED.contains(&name.as_str()) || expr::is_function(name) {
-                self.error(&path, format!("`{name}` is reserved"), Some("choose another name".into()));
+                self.error(
+                    &path,
+                    format!("`{name}` is reserved"),
+                    Some("choose another name".into()),
+                );
                 continue;
             }
-            let names = Names { vars: &self.vars, kinds: &self.kinds, defines: &self.defines, later: &later, scope: Scope::State };
+            let names = Names {
+                vars: &self.vars,
+                kinds: &self.kinds,
+                defines: &self.defines,
+                later: &later,
+                scope: Scope::State,
+            };
             match expr::parse_typed(text, &mut self.pool, &names) {
                 Ok((e, _)) => {
                     self.defines.insert(name.clone(), e);
@@ -195,14 +266,24 @@ impl Validator<'_> {
 
     fn expr_error(&mut self, path: &str, text: &str, err: expr::ParseError) {
         let mut d = self.diag(path, err.message, err.help);
-        d.snippet = Some(Snippet { text: text.to_string(), column: err.column, width: err.width });
+        d.snippet = Some(Snippet {
+            text: text.to_string(),
+            column: err.column,
+            width: err.width,
+        });
         self.errors.push(d);
     }
 
     /// Parses an expression of type `ty` at JSON path `path`.
     fn expr(&mut self, text: &str, path: &str, scope: Scope, ty: Type) -> Option<ExprId> {
         let none = HashSet::new();
-        let names = Names { vars: &self.vars, kinds: &self.kinds, defines: &self.defines, later: &none, scope };
+        let names = Names {
+            vars: &self.vars,
+            kinds: &self.kinds,
+            defines: &self.defines,
+            later: &none,
+            scope,
+        };
         match expr::parse(text, &mut self.pool, &names, ty) {
             Ok(e) => Some(e),
             Err(err) => {
@@ -213,8 +294,16 @@ impl Validator<'_> {
     }
 
     /// One numeric term per state, from a map keyed by state names.
-    fn per_state(&mut self, raw: &IndexMap<String, String>, states: &[VarId], what: &str) -> Vec<ExprId> {
-        let names: Vec<String> = states.iter().map(|s| self.pool.var(*s).name.clone()).collect();
+    fn per_state(
+        &mut self,
+        raw: &IndexMap<String, String>,
+        states: &[VarId],
+        what: &str,
+    ) -> Vec<ExprId> {
+        let names: Vec<String> = states
+            .iter()
+            .map(|s| self.pool.var(*s).name.clone())
+            .collect();
         self.unknown_keys(raw.keys(), &names, what, "state variable");
         let mut out = Vec::new();
         for name in &names {
@@ -224,17 +313,31 @@ impl Validator<'_> {
                     out.push(e.unwrap_or_else(|| self.pool.num(0.0)));
                 }
                 None => {
-                    self.error(what, format!("state `{name}` has no dynamics"), Some(format!("add \"{name}\": \"...\" to `{what}` (write \"0\" for a constant)")));
+                    self.error(
+                        what,
+                        format!("state `{name}` has no dynamics"),
+                        Some(format!(
+                            "add \"{name}\": \"...\" to `{what}` (write \"0\" for a constant)"
+                        )),
+                    );
                 }
             }
         }
         out
     }
 
-    fn unknown_keys<'k>(&mut self, keys: impl Iterator<Item = &'k String>, known: &[String], what: &str, kind: &str) {
+    fn unknown_keys<'k>(
+        &mut self,
+        keys: impl Iterator<Item = &'k String>,
+        known: &[String],
+        what: &str,
+        kind: &str,
+    ) {
         for k in keys {
             if !known.contains(k) {
-                let help = expr::suggest(k, known).map(|s| format!("did you mean `{s}`?")).or_else(|| Some(format!("known: {}", known.join(", "))));
+                let help = expr::suggest(k, known)
+                    .map(|s| format!("did you mean `{s}`?"))
+                    .or_else(|| Some(format!("known: {}", known.join(", "))));
                 self.error(&key_path(what, k), format!("`{k}` is not a {kind}"), help);
             }
         }
@@ -246,8 +349,17 @@ impl Validator<'_> {
 
     /// One control term per input; `fallback` supplies omitted ones (the
     /// idle controller), else 0.
-    fn controls(&mut self, raw: &IndexMap<String, String>, inputs: &[VarId], path: &str, fallback: Option<&[ExprId]>) -> Vec<ExprId> {
-        let names: Vec<String> = inputs.iter().map(|s| self.pool.var(*s).name.clone()).collect();
+    fn controls(
+        &mut self,
+        raw: &IndexMap<String, String>,
+        inputs: &[VarId],
+        path: &str,
+        fallback: Option<&[ExprId]>,
+    ) -> Vec<ExprId> {
+        let names: Vec<String> = inputs
+            .iter()
+            .map(|s| self.pool.var(*s).name.clone())
+            .collect();
         self.unknown_keys(raw.keys(), &names, path, "input");
         let mut out = Vec::new();
         for (k, name) in names.iter().enumerate() {
@@ -261,14 +373,21 @@ impl Validator<'_> {
     }
 
     fn domain(&mut self, raw: &RawSpec, states: &[VarId]) -> (Vec<Option<(f64, f64)>>, Vec<bool>) {
-        let names: Vec<String> = states.iter().map(|s| self.pool.var(*s).name.clone()).collect();
+        let names: Vec<String> = states
+            .iter()
+            .map(|s| self.pool.var(*s).name.clone())
+            .collect();
         self.unknown_keys(raw.domain.keys(), &names, "domain", "state variable");
         let mut domain = Vec::new();
         for name in &names {
             let b = raw.domain.get(name).map(|[lo, hi]| (*lo, *hi));
             if let Some((lo, hi)) = b {
                 if !(lo.is_finite() && hi.is_finite()) || lo > hi {
-                    self.error(&key_path("domain", name), format!("the domain of `{name}` is [{lo}, {hi}]"), Some("give finite bounds [lo, hi] with lo <= hi".into()));
+                    self.error(
+                        &key_path("domain", name),
+                        format!("the domain of `{name}` is [{lo}, {hi}]"),
+                        Some("give finite bounds [lo, hi] with lo <= hi".into()),
+                    );
                 }
             }
             domain.push(b);
@@ -300,15 +419,25 @@ impl Validator<'_> {
         leaves: &mut Vec<Leaf>,
     ) -> Option<NodeSpec> {
         if depth > MAX_TREE_DEPTH {
-            self.error(path, format!("the tree is deeper than {MAX_TREE_DEPTH} levels"), Some("flatten nested sequences or fallbacks of the same kind".into()));
+            self.error(
+                path,
+                format!("the tree is deeper than {MAX_TREE_DEPTH} levels"),
+                Some("flatten nested sequences or fallbacks of the same kind".into()),
+            );
             return None;
         }
         use serde_json::Value;
         let obj = match node {
-            Value::String(name) => return self.leaf_ref(name, path, raw_leaves, inputs, idle, leaves),
+            Value::String(name) => {
+                return self.leaf_ref(name, path, raw_leaves, inputs, idle, leaves)
+            }
             Value::Object(obj) => obj,
             _ => {
-                self.error(path, "a tree node must be a leaf name or an object".into(), Some(FORMS.into()));
+                self.error(
+                    path,
+                    "a tree node must be a leaf name or an object".into(),
+                    Some(FORMS.into()),
+                );
                 return None;
             }
         };
@@ -316,7 +445,11 @@ impl Validator<'_> {
             None => None,
             Some(Value::String(s)) => Some(s.clone()),
             Some(_) => {
-                self.error(&key_path(path, "name"), "a node name must be a string".into(), None);
+                self.error(
+                    &key_path(path, "name"),
+                    "a node name must be a string".into(),
+                    None,
+                );
                 None
             }
         };
@@ -334,17 +467,43 @@ impl Validator<'_> {
         };
         if let Some(kind) = composite {
             let Value::Array(items) = value else {
-                self.error(&child_path, format!("`{key}` takes an array of child nodes"), None);
+                self.error(
+                    &child_path,
+                    format!("`{key}` takes an array of child nodes"),
+                    None,
+                );
                 return None;
             };
             if items.is_empty() {
-                self.error(&child_path, format!("a `{key}` needs at least one child"), None);
+                self.error(
+                    &child_path,
+                    format!("a `{key}` needs at least one child"),
+                    None,
+                );
                 return None;
             }
-            let children: Vec<Option<NodeSpec>> =
-                items.iter().enumerate().map(|(i, c)| self.tree(c, &index_path(&child_path, i), depth + 1, raw_leaves, inputs, idle, leaves)).collect();
+            let children: Vec<Option<NodeSpec>> = items
+                .iter()
+                .enumerate()
+                .map(|(i, c)| {
+                    self.tree(
+                        c,
+                        &index_path(&child_path, i),
+                        depth + 1,
+                        raw_leaves,
+                        inputs,
+                        idle,
+                        leaves,
+                    )
+                })
+                .collect();
             let children = children.into_iter().collect::<Option<Vec<_>>>()?;
-            return Some(NodeSpec::Composite { kind, name, children, path: path.to_string() });
+            return Some(NodeSpec::Composite {
+                kind,
+                name,
+                children,
+                path: path.to_string(),
+            });
         }
         let decorator = match key.as_str() {
             "not" => DecoratorKind::Not,
@@ -358,47 +517,119 @@ impl Validator<'_> {
                 return self.leaf_ref(leaf, &child_path, raw_leaves, inputs, idle, leaves);
             }
             other => {
-                let forms = ["leaf", "sequence", "fallback", "not", "force_success", "force_failure"].map(String::from);
-                let help = expr::suggest(other, &forms).map(|s| format!("did you mean `{s}`?")).unwrap_or_else(|| FORMS.into());
-                self.error(&child_path, format!("unknown node kind `{other}`"), Some(help));
+                let forms = [
+                    "leaf",
+                    "sequence",
+                    "fallback",
+                    "not",
+                    "force_success",
+                    "force_failure",
+                ]
+                .map(String::from);
+                let help = expr::suggest(other, &forms)
+                    .map(|s| format!("did you mean `{s}`?"))
+                    .unwrap_or_else(|| FORMS.into());
+                self.error(
+                    &child_path,
+                    format!("unknown node kind `{other}`"),
+                    Some(help),
+                );
                 return None;
             }
         };
-        let child = self.tree(value, &child_path, depth + 1, raw_leaves, inputs, idle, leaves)?;
-        Some(NodeSpec::Decorator { kind: decorator, name, child: Box::new(child), path: path.to_string() })
+        let child = self.tree(
+            value,
+            &child_path,
+            depth + 1,
+            raw_leaves,
+            inputs,
+            idle,
+            leaves,
+        )?;
+        Some(NodeSpec::Decorator {
+            kind: decorator,
+            name,
+            child: Box::new(child),
+            path: path.to_string(),
+        })
     }
 
-    fn leaf_ref(&mut self, name: &str, path: &str, raw_leaves: &IndexMap<String, RawLeaf>, inputs: &[VarId], idle: &[ExprId], leaves: &mut Vec<Leaf>) -> Option<NodeSpec> {
+    fn leaf_ref(
+        &mut self,
+        name: &str,
+        path: &str,
+        raw_leaves: &IndexMap<String, RawLeaf>,
+        inputs: &[VarId],
+        idle: &[ExprId],
+        leaves: &mut Vec<Leaf>,
+    ) -> Option<NodeSpec> {
         let Some(raw) = raw_leaves.get(name) else {
             let known: Vec<String> = raw_leaves.keys().cloned().collect();
-            let help = expr::suggest(name, &known).map(|s| format!("did you mean `{s}`?")).unwrap_or_else(|| format!("define it under `leaves`; known leaves: {}", known.join(", ")));
+            let help = expr::suggest(name, &known)
+                .map(|s| format!("did you mean `{s}`?"))
+                .unwrap_or_else(|| {
+                    format!(
+                        "define it under `leaves`; known leaves: {}",
+                        known.join(", ")
+                    )
+                });
             self.error(path, format!("unknown leaf `{name}`"), Some(help));
             return None;
         };
         if leaves.iter().any(|l| l.name == name) {
-            self.error(path, format!("leaf `{name}` is used twice in the tree"), Some("each tree vertex is one node: define a second leaf with its own name".into()));
+            self.error(
+                path,
+                format!("leaf `{name}` is used twice in the tree"),
+                Some("each tree vertex is one node: define a second leaf with its own name".into()),
+            );
             return None;
         }
         let leaf = self.leaf(name, raw, inputs, idle)?;
         leaves.push(leaf);
-        Some(NodeSpec::Leaf { leaf: leaves.len() - 1, path: path.to_string() })
+        Some(NodeSpec::Leaf {
+            leaf: leaves.len() - 1,
+            path: path.to_string(),
+        })
     }
 
-    fn leaf(&mut self, name: &str, raw: &RawLeaf, inputs: &[VarId], idle: &[ExprId]) -> Option<Leaf> {
+    fn leaf(
+        &mut self,
+        name: &str,
+        raw: &RawLeaf,
+        inputs: &[VarId],
+        idle: &[ExprId],
+    ) -> Option<Leaf> {
         let path = key_path("leaves", name);
         let p = |k: &str| key_path(&path, k);
         if let Some(cond) = &raw.condition {
-            let extra = !raw.control.is_empty() || raw.success.is_some() || raw.failure.is_some() || raw.running.is_some() || raw.exit_time.is_some();
+            let extra = !raw.control.is_empty()
+                || raw.success.is_some()
+                || raw.failure.is_some()
+                || raw.running.is_some()
+                || raw.exit_time.is_some();
             if extra {
                 self.error(&path, format!("condition leaf `{name}` also has action fields"), Some("a condition has only `condition`; write an action leaf with `success`/`failure` instead".into()));
             }
             let success = self.expr(cond, &p("condition"), Scope::State, Type::Boolean)?;
             let failure = self.pool.not(success);
-            return Some(Leaf { name: name.into(), kind: LeafKind::Condition, control: idle.to_vec(), success, failure, running: None, exit_time: None, path });
+            return Some(Leaf {
+                name: name.into(),
+                kind: LeafKind::Condition,
+                control: idle.to_vec(),
+                success,
+                failure,
+                running: None,
+                exit_time: None,
+                path,
+            });
         }
         let control = self.controls(&raw.control, inputs, &p("control"), Some(idle));
         let Some(success_text) = &raw.success else {
-            self.error(&path, format!("leaf `{name}` has no `success`"), Some("add \"success\": \"<condition>\" (or make it a `condition` leaf)".into()));
+            self.error(
+                &path,
+                format!("leaf `{name}` has no `success`"),
+                Some("add \"success\": \"<condition>\" (or make it a `condition` leaf)".into()),
+            );
             return None;
         };
         let success = self.expr(success_text, &p("success"), Scope::State, Type::Boolean);
@@ -406,36 +637,73 @@ impl Validator<'_> {
             Some(f) => self.expr(f, &p("failure"), Scope::State, Type::Boolean),
             None => Some(self.pool.bool(false)),
         };
-        let running = raw.running.as_ref().map(|r| self.expr(r, &p("running"), Scope::State, Type::Boolean));
-        let exit_time = raw.exit_time.as_ref().and_then(|e| self.exit_time(e, &p("exit_time")));
-        Some(Leaf { name: name.into(), kind: LeafKind::Action, control, success: success?, failure: failure?, running: running.flatten(), exit_time, path })
+        let running = raw
+            .running
+            .as_ref()
+            .map(|r| self.expr(r, &p("running"), Scope::State, Type::Boolean));
+        let exit_time = raw
+            .exit_time
+            .as_ref()
+            .and_then(|e| self.exit_time(e, &p("exit_time")));
+        Some(Leaf {
+            name: name.into(),
+            kind: LeafKind::Action,
+            control,
+            success: success?,
+            failure: failure?,
+            running: running.flatten(),
+            exit_time,
+            path,
+        })
     }
 
     fn exit_time(&mut self, raw: &RawExitTime, path: &str) -> Option<ExitTime> {
         match raw {
-            RawExitTime::Assume(tau) if tau.is_finite() && *tau > 0.0 => Some(ExitTime::Assume(*tau)),
+            RawExitTime::Assume(tau) if tau.is_finite() && *tau > 0.0 => {
+                Some(ExitTime::Assume(*tau))
+            }
             RawExitTime::Assume(tau) => {
-                self.error(&key_path(path, "assume"), format!("assumed exit time {tau} is not a positive number"), Some("give τ > 0 in seconds".into()));
+                self.error(
+                    &key_path(path, "assume"),
+                    format!("assumed exit time {tau} is not a positive number"),
+                    Some("give τ > 0 in seconds".into()),
+                );
                 None
             }
-            RawExitTime::Progress(c) => self.certificate(c, &key_path(path, "progress")).map(ExitTime::Progress),
-            RawExitTime::Decay(c) => self.certificate(c, &key_path(path, "decay")).map(ExitTime::Decay),
+            RawExitTime::Progress(c) => self
+                .certificate(c, &key_path(path, "progress"))
+                .map(ExitTime::Progress),
+            RawExitTime::Decay(c) => self
+                .certificate(c, &key_path(path, "decay"))
+                .map(ExitTime::Decay),
         }
     }
 
     fn certificate(&mut self, raw: &RawCertificate, path: &str) -> Option<Certificate> {
         let v = self.expr(&raw.v, &key_path(path, "V"), Scope::State, Type::Number);
         if !(raw.rate.is_finite() && raw.rate > 0.0) {
-            self.error(&key_path(path, "rate"), format!("rate {} is not a positive number", raw.rate), None);
+            self.error(
+                &key_path(path, "rate"),
+                format!("rate {} is not a positive number", raw.rate),
+                None,
+            );
             return None;
         }
         let bounds = raw.bounds.map(|[lo, hi]| (lo, hi));
         if let Some((lo, hi)) = bounds {
             if lo > hi {
-                self.error(&key_path(path, "bounds"), format!("bounds [{lo}, {hi}] have lo > hi"), None);
+                self.error(
+                    &key_path(path, "bounds"),
+                    format!("bounds [{lo}, {hi}] have lo > hi"),
+                    None,
+                );
             }
         }
-        Some(Certificate { v: v?, rate: raw.rate, bounds })
+        Some(Certificate {
+            v: v?,
+            rate: raw.rate,
+            bounds,
+        })
     }
 
     fn prepares(&mut self, raw: &[[String; 2]], leaves: &[Leaf]) -> Vec<(usize, usize)> {
@@ -446,7 +714,11 @@ impl Validator<'_> {
                 let found = names.iter().position(|x| x == n);
                 if found.is_none() {
                     let help = expr::suggest(n, &names).map(|s| format!("did you mean `{s}`?"));
-                    self.error(&index_path(&index_path("prepares", i), k), format!("`{n}` is not a leaf of the tree"), help);
+                    self.error(
+                        &index_path(&index_path("prepares", i), k),
+                        format!("`{n}` is not a leaf of the tree"),
+                        help,
+                    );
                 }
                 found
             };

@@ -15,7 +15,11 @@ impl Tree {
                 NodeKind::Decorator(d) => d.map(out[n.children[0]]),
                 NodeKind::Composite(kind) => {
                     let pass = pass_status(kind);
-                    n.children.iter().map(|&c| out[c]).find(|&s| s != pass).unwrap_or(pass)
+                    n.children
+                        .iter()
+                        .map(|&c| out[c])
+                        .find(|&s| s != pass)
+                        .unwrap_or(pass)
                 }
             };
         }
@@ -34,7 +38,11 @@ impl Tree {
                 NodeKind::Composite(kind) => {
                     let pass = pass_status(kind);
                     let last = n.children[n.children.len() - 1];
-                    n.children.iter().copied().find(|&c| node_status[c] != pass).unwrap_or(last)
+                    n.children
+                        .iter()
+                        .copied()
+                        .find(|&c| node_status[c] != pass)
+                        .unwrap_or(last)
                 }
             };
         }

@@ -108,7 +108,10 @@ impl Terminal {
 
 impl Tree {
     pub fn build(model: &Model) -> Tree {
-        let mut tree = Tree { nodes: Vec::new(), leaf_nodes: vec![0; model.leaves.len()] };
+        let mut tree = Tree {
+            nodes: Vec::new(),
+            leaf_nodes: vec![0; model.leaves.len()],
+        };
         tree.add(&model.tree, None, model);
         tree
     }
@@ -116,12 +119,26 @@ impl Tree {
     fn add(&mut self, spec: &NodeSpec, parent: Option<NodeId>, model: &Model) -> NodeId {
         let id = self.nodes.len();
         let (kind, name, path) = match spec {
-            NodeSpec::Leaf { leaf, path } => (NodeKind::Leaf(*leaf, model.leaves[*leaf].kind), Some(model.leaves[*leaf].name.clone()), path),
-            NodeSpec::Composite { kind, name, path, .. } => (NodeKind::Composite(*kind), name.clone(), path),
-            NodeSpec::Decorator { kind, name, path, .. } => (NodeKind::Decorator(*kind), name.clone(), path),
+            NodeSpec::Leaf { leaf, path } => (
+                NodeKind::Leaf(*leaf, model.leaves[*leaf].kind),
+                Some(model.leaves[*leaf].name.clone()),
+                path,
+            ),
+            NodeSpec::Composite {
+                kind, name, path, ..
+            } => (NodeKind::Composite(*kind), name.clone(), path),
+            NodeSpec::Decorator {
+                kind, name, path, ..
+            } => (NodeKind::Decorator(*kind), name.clone(), path),
         };
         let name = name.unwrap_or_else(|| format!("{}#{id}", kind.name()));
-        self.nodes.push(TreeNode { kind, name, parent, children: vec![], path: path.clone() });
+        self.nodes.push(TreeNode {
+            kind,
+            name,
+            parent,
+            children: vec![],
+            path: path.clone(),
+        });
         if let NodeKind::Leaf(k, _) = kind {
             self.leaf_nodes[k] = id;
         }
@@ -198,14 +215,20 @@ impl Tree {
 
     /// { j : j <_LU i }: left siblings of i and of its ancestors (§III-A).
     pub fn left_uncles(&self, i: NodeId) -> Vec<NodeId> {
-        let mut out: Vec<NodeId> = self.ancestors_or_self(i).flat_map(|a| self.left_siblings(a).iter().copied()).collect();
+        let mut out: Vec<NodeId> = self
+            .ancestors_or_self(i)
+            .flat_map(|a| self.left_siblings(a).iter().copied())
+            .collect();
         out.sort_unstable();
         out
     }
 
     /// { j : j >_RU i }: right siblings of i and of its ancestors.
     pub fn right_uncles(&self, i: NodeId) -> Vec<NodeId> {
-        let mut out: Vec<NodeId> = self.ancestors_or_self(i).flat_map(|a| self.right_siblings(a).iter().copied()).collect();
+        let mut out: Vec<NodeId> = self
+            .ancestors_or_self(i)
+            .flat_map(|a| self.right_siblings(a).iter().copied())
+            .collect();
         out.sort_unstable();
         out
     }
@@ -223,15 +246,27 @@ impl Tree {
                 let last = self.right_siblings(node).is_empty();
                 match self.nodes[p].kind {
                     NodeKind::Decorator(d) => status = d.map(status),
-                    NodeKind::Composite(CompositeKind::Sequence) if status == Status::Success && !last => return false,
-                    NodeKind::Composite(CompositeKind::Fallback) if status == Status::Failure && !last => return false,
+                    NodeKind::Composite(CompositeKind::Sequence)
+                        if status == Status::Success && !last =>
+                    {
+                        return false
+                    }
+                    NodeKind::Composite(CompositeKind::Fallback)
+                        if status == Status::Failure && !last =>
+                    {
+                        return false
+                    }
                     _ => {}
                 }
                 node = p;
             }
             true
         };
-        Terminal { running: reaches_root(Status::Running), success: reaches_root(Status::Success), failure: reaches_root(Status::Failure) }
+        Terminal {
+            running: reaches_root(Status::Running),
+            success: reaches_root(Status::Success),
+            failure: reaches_root(Status::Failure),
+        }
     }
 
     /// i ∈ 𝔖 (eq. 10, corrected).

@@ -30,8 +30,22 @@ fn not_swaps_the_pathway_polarity() {
       "leaves": {"a": {"success": "x > 2", "failure": "x < 0"}, "b": {"success": "x > 3"}}}"#;
     let t = Tree::build(&parse_str(text, "n.json").unwrap());
     // a's failure is not's success, which the sequence hands to b.
-    assert_eq!(t.terminal(2), Terminal { running: true, success: true, failure: false });
-    assert_eq!(t.terminal(1), Terminal { running: true, success: false, failure: true });
+    assert_eq!(
+        t.terminal(2),
+        Terminal {
+            running: true,
+            success: true,
+            failure: false
+        }
+    );
+    assert_eq!(
+        t.terminal(1),
+        Terminal {
+            running: true,
+            success: false,
+            failure: true
+        }
+    );
 }
 
 #[test]

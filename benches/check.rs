@@ -1,0 +1,50 @@
+//! `ctbt check` cost on a Sequence of K leaves: the query count is linear
+//! in K (2K + 1 for these leaves) and so, about, is the time. K = 4 is the
+//! same-run baseline for the ratios.
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use ctbt::checks::{analyse, Settings};
+use ctbt::design::Design;
+use std::time::Duration;
+
+fn sequence_of(k: usize) -> Design {
+    let names: Vec<String> = (0..k).map(|i| format!("\"l{i}\"")).collect();
+    let leaves: Vec<String> = (0..k)
+        .map(|i| {
+            format!(
+                r#""l{i}": {{"control": {{"u": "1"}}, "success": "x >= {}"}}"#,
+                i + 1
+            )
+        })
+        .collect();
+    let text = format!(
+        r#"{{"ctbt": 1, "name": "seq", "state": ["x"], "input": ["u"], "dynamics": {{"x": "u"}}, "domain": {{"x": [0, {k}]}},
+            "tree": {{"sequence": [{}]}}, "leaves": {{{}}}}}"#,
+        names.join(", "),
+        leaves.join(", ")
+    );
+    Design::new(ctbt::spec::parse_str(&text, "seq.json").expect("valid spec"))
+}
+
+fn check_scaling(c: &mut Criterion) {
+    let settings = Settings {
+        timeout: Duration::from_secs(30),
+        jobs: 1,
+    };
+    let mut group = c.benchmark_group("check_sequence");
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(5));
+    for k in [4usize, 8, 16, 32] {
+        let design = sequence_of(k);
+        let queries = analyse(&mut design.clone(), &settings).queries;
+        assert_eq!(queries, 2 * k + 1, "query count for K = {k}");
+        group.bench_with_input(BenchmarkId::from_parameter(k), &design, |b, d| {
+            b.iter(|| analyse(&mut d.clone(), &settings).checks.len())
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, check_scaling);
+criterion_main!(benches);

@@ -1,0 +1,224 @@
+//! Sound interval enclosures of numeric terms over the domain box, used to
+//! bound the fresh variables of lifted functions (exp, log, trig arcs).
+//!
+//! Invariant: for every state in the box where a term is defined over the
+//! reals, its value lies in the term's interval. Endpoints may be infinite
+//! (no bound); every rounding goes outward, so the enclosure never shrinks
+//! below the exact one.
+
+use super::num::{lib_down, lib_up, next_down, next_up};
+use crate::expr::{ExprId, ExprPool, Node, Op1, Op2, Op3};
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Iv {
+    pub lo: f64,
+    pub hi: f64,
+}
+
+impl Iv {
+    pub const FULL: Iv = Iv {
+        lo: f64::NEG_INFINITY,
+        hi: f64::INFINITY,
+    };
+
+    pub fn point(v: f64) -> Iv {
+        Iv::new(v, v)
+    }
+
+    /// NaN endpoints (from ∞ − ∞ and the like) widen to no bound.
+    pub fn new(lo: f64, hi: f64) -> Iv {
+        Iv {
+            lo: if lo.is_nan() { f64::NEG_INFINITY } else { lo },
+            hi: if hi.is_nan() { f64::INFINITY } else { hi },
+        }
+    }
+
+    pub fn is_bounded(self) -> bool {
+        self.lo.is_finite() && self.hi.is_finite()
+    }
+
+    fn hull(self, o: Iv) -> Iv {
+        Iv::new(self.lo.min(o.lo), self.hi.max(o.hi))
+    }
+
+    fn neg(self) -> Iv {
+        Iv::new(-self.hi, -self.lo)
+    }
+
+    fn add(self, o: Iv) -> Iv {
+        Iv::new(next_down(self.lo + o.lo), next_up(self.hi + o.hi))
+    }
+
+    fn mul(self, o: Iv) -> Iv {
+        let ps = [
+            prod(self.lo, o.lo),
+            prod(self.lo, o.hi),
+            prod(self.hi, o.lo),
+            prod(self.hi, o.hi),
+        ];
+        let lo = ps.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = ps.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        Iv::new(next_down(lo), next_up(hi))
+    }
+
+    fn recip(self) -> Iv {
+        if self.lo > 0.0 || self.hi < 0.0 {
+            Iv::new(next_down(1.0 / self.hi), next_up(1.0 / self.lo))
+        } else {
+            Iv::FULL
+        }
+    }
+
+    fn max(self, o: Iv) -> Iv {
+        Iv::new(self.lo.max(o.lo), self.hi.max(o.hi))
+    }
+
+    fn min(self, o: Iv) -> Iv {
+        Iv::new(self.lo.min(o.lo), self.hi.min(o.hi))
+    }
+
+    fn abs(self) -> Iv {
+        if self.lo >= 0.0 {
+            self
+        } else if self.hi <= 0.0 {
+            self.neg()
+        } else {
+            Iv::new(0.0, (-self.lo).max(self.hi))
+        }
+    }
+}
+
+/// A product of endpoints where 0 · ∞ is 0: the 0 is an attained value
+/// and the ∞ only means "unbounded".
+fn prod(a: f64, b: f64) -> f64 {
+    if a == 0.0 || b == 0.0 {
+        0.0
+    } else {
+        a * b
+    }
+}
+
+/// sgn is monotone, so the endpoints' signs bound it (NaN never reaches here:
+/// `Iv::new` replaced it by an infinite end).
+fn sgn(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+/// x^n for an integer 0 ≤ n ≤ 64 (monotone for odd n, via |x| for even n).
+pub(crate) fn powi(x: Iv, n: i32) -> Iv {
+    if n == 0 {
+        return Iv::point(1.0);
+    }
+    let (base, odd) = if n % 2 == 1 {
+        (x, true)
+    } else {
+        (x.abs(), false)
+    };
+    let lo = lib_down(base.lo.powi(n));
+    let hi = lib_up(base.hi.powi(n));
+    Iv::new(if odd { lo } else { lo.max(0.0) }, hi)
+}
+
+/// The enclosure of term `e` from its children's enclosures (`of`) and the
+/// variables' boxes (`var`). Boolean terms get FULL (never used).
+pub(crate) fn enclose(
+    pool: &ExprPool,
+    e: ExprId,
+    of: &dyn Fn(ExprId) -> Iv,
+    var: &dyn Fn(crate::expr::VarId) -> Iv,
+) -> Iv {
+    match pool.node(e) {
+        Node::Num(n) => Iv::point(n.0),
+        Node::Var(v) => var(*v),
+        Node::Unary(op, a) => unary(*op, of(*a)),
+        Node::Binary(op, a, b) => binary(pool, *op, of(*a), of(*b), *b),
+        Node::Ternary(Op3::Clamp, x, lo, hi) => of(*x).max(of(*lo)).min(of(*hi)),
+        Node::Ternary(Op3::If, _, a, b) => of(*a).hull(of(*b)),
+        Node::Bool(_) | Node::And(_) | Node::Or(_) => Iv::FULL,
+    }
+}
+
+fn unary(op: Op1, a: Iv) -> Iv {
+    match op {
+        Op1::Neg => a.neg(),
+        Op1::Abs => a.abs(),
+        Op1::Sgn => Iv::new(sgn(a.lo), sgn(a.hi)),
+        Op1::Sin | Op1::Cos => Iv::new(-1.0, 1.0),
+        Op1::Exp => Iv::new(lib_down(a.lo.exp()).max(0.0), lib_up(a.hi.exp())),
+        Op1::Log if a.hi > 0.0 => {
+            let lo = if a.lo > 0.0 {
+                lib_down(a.lo.ln())
+            } else {
+                f64::NEG_INFINITY
+            };
+            Iv::new(lo, lib_up(a.hi.ln()))
+        }
+        Op1::Sqrt if a.hi >= 0.0 => Iv::new(
+            next_down(a.lo.max(0.0).sqrt()).max(0.0),
+            next_up(a.hi.sqrt()),
+        ),
+        Op1::Tan | Op1::Log | Op1::Sqrt | Op1::Not => Iv::FULL,
+    }
+}
+
+fn binary(pool: &ExprPool, op: Op2, a: Iv, b: Iv, b_term: ExprId) -> Iv {
+    match op {
+        Op2::Add => a.add(b),
+        Op2::Sub => a.add(b.neg()),
+        Op2::Mul => a.mul(b),
+        Op2::Div => a.mul(b.recip()),
+        Op2::Pow => match small_int_exponent(pool, b_term) {
+            Some(n) if n >= 0 => powi(a, n),
+            _ => Iv::FULL,
+        },
+        Op2::Min => a.min(b),
+        Op2::Max => a.max(b),
+        Op2::Sat => a.max(b.neg()).min(b),
+        Op2::Atan2 => Iv::new(
+            -next_up(std::f64::consts::PI),
+            next_up(std::f64::consts::PI),
+        ),
+        Op2::Lt | Op2::Le | Op2::Gt | Op2::Ge | Op2::Eq | Op2::Ne => Iv::FULL,
+    }
+}
+
+/// The exponent of `x^n` when it is a literal or parameter integer with
+/// |n| ≤ 64 (the range expanded by exact multiplication).
+pub(crate) fn small_int_exponent(pool: &ExprPool, e: ExprId) -> Option<i32> {
+    let v = super::translate::constant(pool, e)?;
+    (v.fract() == 0.0 && v.abs() <= 64.0).then_some(v as i32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn products_with_infinite_ends_keep_zero() {
+        let z = Iv::new(0.0, 1.0).mul(Iv::new(0.0, f64::INFINITY));
+        assert!(z.lo <= 0.0 && z.hi == f64::INFINITY);
+        assert!(!z.lo.is_nan());
+    }
+
+    #[test]
+    fn even_powers_are_nonnegative() {
+        let p = powi(Iv::new(-2.0, 1.0), 2);
+        assert_eq!(p.lo, 0.0);
+        assert!(p.hi >= 4.0);
+        let q = powi(Iv::new(-2.0, 1.0), 3);
+        assert!(q.lo <= -8.0 && q.hi >= 1.0);
+    }
+
+    #[test]
+    fn reciprocal_straddling_zero_is_unbounded() {
+        assert_eq!(Iv::new(-1.0, 1.0).recip(), Iv::FULL);
+        let r = Iv::new(2.0, 4.0).recip();
+        assert!(r.lo <= 0.25 && r.hi >= 0.5);
+    }
+}

@@ -1,0 +1,133 @@
+//! Time limits. A watchdog thread waits for the check to finish or for the
+//! deadline, whichever is first, and at the deadline interrupts the z3
+//! context; the check then returns unknown.
+//!
+//! Why not z3's `timeout` parameter: in z3 4.8.12 its timer (scoped_timer,
+//! also behind tactics' `try_for`) can deadlock when it fires. So no z3
+//! timer is ever armed (this is also why the solver is built from the
+//! timer-free `qfnra-nlsat` tactic, not the default QF_NRA strategy).
+//!
+//! An interrupt leaves the context cancelled for good (z3 increments a
+//! sticky cancel counter), so every query runs in a fresh context and no
+//! interrupt can leak into the next query.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{self, RecvTimeoutError};
+use std::time::{Duration, Instant};
+
+use z3::{ContextHandle, Model, SatResult, Solver};
+
+pub(crate) enum Checked {
+    Sat(Model),
+    Unsat,
+    Unknown(String),
+}
+
+/// Runs `solver.check()`, interrupted at `deadline` (None: no limit).
+/// `limit` is only used to word the timeout reason.
+pub(crate) fn check(solver: &Solver, deadline: Option<Instant>, limit: Duration) -> Checked {
+    if deadline.is_some_and(|d| Instant::now() >= d) {
+        return Checked::Unknown(timeout_reason(limit));
+    }
+    let ctx = solver.get_context();
+    let handle = ctx.handle();
+    let fired = AtomicBool::new(false);
+    let (done, wait) = mpsc::channel::<()>();
+    let result = std::thread::scope(|scope| {
+        let (handle, fired) = (&handle, &fired);
+        scope.spawn(move || watch(handle, deadline, wait, fired));
+        let r = solver.check();
+        // Dropping the sender wakes the watchdog, also if check() unwinds.
+        drop(done);
+        r
+    });
+    match result {
+        SatResult::Sat => solver.get_model().map_or_else(
+            || Checked::Unknown("z3 reported sat but gave no model".into()),
+            Checked::Sat,
+        ),
+        SatResult::Unsat => Checked::Unsat,
+        SatResult::Unknown if fired.load(Ordering::SeqCst) => {
+            Checked::Unknown(timeout_reason(limit))
+        }
+        SatResult::Unknown => {
+            let why = solver.get_reason_unknown().unwrap_or_default();
+            Checked::Unknown(format!(
+                "z3 returned unknown ({})",
+                if why.is_empty() {
+                    "no reason given"
+                } else {
+                    &why
+                }
+            ))
+        }
+    }
+}
+
+fn watch(
+    handle: &ContextHandle,
+    deadline: Option<Instant>,
+    wait: mpsc::Receiver<()>,
+    fired: &AtomicBool,
+) {
+    let timed_out = match deadline {
+        None => {
+            let _ = wait.recv();
+            false
+        }
+        Some(d) => matches!(
+            wait.recv_timeout(d.saturating_duration_since(Instant::now())),
+            Err(RecvTimeoutError::Timeout)
+        ),
+    };
+    if timed_out {
+        fired.store(true, Ordering::SeqCst);
+        handle.interrupt();
+    }
+}
+
+pub(crate) fn timeout_reason(limit: Duration) -> String {
+    format!("timeout after {} s", limit.as_secs_f64())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use z3::ast::Int;
+    use z3::{Config, Tactic};
+
+    /// Regression: a hard nonlinear integer query (a³ + b³ + c³ = 42 has
+    /// only 17-digit solutions) must come back as a timeout promptly.
+    #[test]
+    fn sum_of_three_cubes_times_out_promptly() {
+        let limit = Duration::from_secs(1);
+        let start = Instant::now();
+        let outcome = z3::with_z3_config(&Config::new(), || {
+            let [a, b, c] = ["a", "b", "c"].map(Int::new_const);
+            let cube = |v: &Int| Int::mul(&[v, v, v]);
+            let solver = Tactic::new("smt").solver();
+            solver.assert(Int::add(&[cube(&a), cube(&b), cube(&c)]).eq(Int::from_i64(42)));
+            match check(&solver, Some(Instant::now() + limit), limit) {
+                Checked::Sat(_) => "sat".to_string(),
+                Checked::Unsat => "unsat".to_string(),
+                Checked::Unknown(why) => why,
+            }
+        });
+        let elapsed = start.elapsed();
+        assert!(outcome.contains("timeout"), "{outcome}");
+        assert!(elapsed < Duration::from_secs(5), "took {elapsed:?}");
+        assert!(
+            elapsed >= Duration::from_millis(900),
+            "stopped early: {elapsed:?}"
+        );
+    }
+
+    #[test]
+    fn reason_names_the_limit() {
+        assert_eq!(timeout_reason(Duration::from_secs(3)), "timeout after 3 s");
+        assert_eq!(
+            timeout_reason(Duration::from_millis(1500)),
+            "timeout after 1.5 s"
+        );
+    }
+}

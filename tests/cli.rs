@@ -1,0 +1,256 @@
+//! The commands end to end: output shapes, exit codes.
+
+mod common;
+use common::*;
+use predicates::prelude::*;
+
+#[test]
+fn check_thermostat_passes_and_says_what_was_not_run() {
+    ctbt()
+        .args(["check"])
+        .arg(spec("thermostat.json"))
+        .assert()
+        .code(0)
+        .stdout(predicate::str::contains("verdict: proved"))
+        .stdout(predicate::str::contains("NOT RUN"))
+        .stdout(predicate::str::contains("theorem4.invariance"));
+}
+
+#[test]
+fn check_json_report_follows_the_contract() {
+    let out = ctbt()
+        .args(["check", "--format", "json"])
+        .arg(spec("kitchen.json"))
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(r["ctbt_report"], 1);
+    assert_eq!(r["spec"], "kitchen-lamps");
+    assert_eq!(r["verdict"], "proved");
+    let nodes = r["nodes"].as_array().unwrap();
+    assert_eq!(nodes.len(), 5);
+    assert_eq!(nodes[2]["name"], "turn_on_a_lamp");
+    assert_eq!(nodes[2]["children"], serde_json::json!([3, 4]));
+    assert_eq!(nodes[1]["success_pathway"], false);
+    assert_eq!(nodes[3]["failure_pathway"], false);
+    assert_eq!(
+        r["active_leaves"],
+        serde_json::json!(["go_to_kitchen", "lamp_a", "lamp_b"])
+    );
+    let names: Vec<&str> = r["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["check"].as_str().unwrap())
+        .collect();
+    for n in [
+        "leaf.partition",
+        "operating.nonempty",
+        "operating.disjoint",
+        "operating.cover",
+    ] {
+        assert!(names.contains(&n), "missing {n} in {names:?}");
+    }
+    for c in r["checks"].as_array().unwrap() {
+        assert_eq!(c["verdict"], "proved", "{c}");
+        assert_eq!(c["engine"], "z3");
+        assert!(c["severity"] == "error" || c["severity"] == "warning");
+    }
+    let not_run: Vec<&str> = r["not_run"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["check"].as_str().unwrap())
+        .collect();
+    assert!(not_run.contains(&"theorem3.surface") && not_run.contains(&"theorem4.sinks"));
+    assert!(
+        !names.iter().any(|n| n.starts_with("theorem")),
+        "theorem checks must not be reported as run"
+    );
+}
+
+#[test]
+fn check_several_specs_gives_a_json_array() {
+    let out = ctbt()
+        .args(["check", "--format", "json"])
+        .arg(spec("thermostat.json"))
+        .arg(spec("kitchen.json"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(r.as_array().unwrap().len(), 2);
+}
+
+#[test]
+fn check_writes_to_a_file_with_o() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r.json");
+    ctbt()
+        .args(["check", "--format", "json", "-o"])
+        .arg(&out)
+        .arg(spec("thermostat.json"))
+        .assert()
+        .code(0)
+        .stdout("");
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out).unwrap()).unwrap();
+    assert_eq!(r["spec"], "thermostat");
+}
+
+#[test]
+fn a_refuted_leaf_partition_fails_the_gate_with_a_witness() {
+    let text = minimal(
+        r#"{"sequence": ["a"]}"#,
+        r#"{"a": {"control": {"u": "1"}, "success": "x > 0", "failure": "x > 5"}}"#,
+    );
+    let (_d, path) = temp_spec(&text);
+    let out = ctbt()
+        .args(["check", "--format", "json"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(r["verdict"], "refuted");
+    let c = r["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["check"] == "leaf.partition")
+        .unwrap();
+    assert_eq!(c["verdict"], "refuted");
+    let x = c["witness"]["x"].as_f64().unwrap();
+    assert!(
+        x > 5.0 && x <= 10.0,
+        "witness x = {x} must lie in both regions and the domain"
+    );
+    assert!(c["detail"]
+        .as_str()
+        .unwrap()
+        .contains("success and failure hold"));
+}
+
+#[test]
+fn a_dead_leaf_is_a_warning_that_fails_only_when_strict() {
+    let text = minimal(
+        r#"{"fallback": ["a", "b"]}"#,
+        r#"{"a": {"control": {"u": "1"}, "success": "true"}, "b": {"control": {"u": "-1"}, "success": "x > 0"}}"#,
+    );
+    let (_d, path) = temp_spec(&text);
+    let out = ctbt()
+        .args(["check", "--format", "json"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let c = r["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["check"] == "operating.nonempty" && c["subject"][0] == "b")
+        .unwrap();
+    assert_eq!(c["verdict"], "refuted");
+    assert_eq!(c["severity"], "warning");
+    assert_eq!(r["active_leaves"], serde_json::json!(["a"]));
+    ctbt()
+        .args(["check", "--strict"])
+        .arg(&path)
+        .assert()
+        .code(1);
+}
+
+#[test]
+fn regions_prints_the_corrected_kitchen_regions() {
+    ctbt()
+        .arg("regions")
+        .arg(spec("kitchen.json"))
+        .assert()
+        .code(0)
+        .stdout(predicate::str::contains(
+            "Ω = S(go_to_kitchen) and F(lamp_a)",
+        ))
+        .stdout(predicate::str::contains(
+            "Ω = S(go_to_kitchen) and (R(lamp_a) or S(lamp_a))",
+        ))
+        .stdout(predicate::str::contains(
+            "P (leaves with non-empty Ω) = {go_to_kitchen, lamp_a, lamp_b}",
+        ));
+}
+
+#[test]
+fn regions_json_has_every_node() {
+    let out = ctbt()
+        .args(["regions", "--format", "json"])
+        .arg(spec("thermostat.json"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(r["nodes"].as_array().unwrap().len(), 5);
+    assert_eq!(r["nodes"][3]["operating"], "S(too_cold)");
+    assert_eq!(r["nodes"][2]["operating"], "false");
+    assert_eq!(r["active_leaves"], serde_json::json!(["heat", "cool"]));
+}
+
+#[test]
+fn eval_reports_active_and_operating_per_state() {
+    let out = ctbt()
+        .args(["eval", "--format", "json", "--states", "-"])
+        .arg(spec("thermostat.json"))
+        .write_stdin(r#"[{"x": 10}, {"x": 20}, {"x": 25}]"#)
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let lines: Vec<serde_json::Value> = String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 3);
+    let expect = [("heat", 1.0), ("heat", 1.0), ("cool", -1.0)];
+    for (l, (leaf, flow)) in lines.iter().zip(expect) {
+        assert_eq!(l["active"], leaf);
+        assert_eq!(l["operating"], serde_json::json!([leaf]));
+        assert_eq!(l["flow"]["x"], flow);
+        assert_eq!(l["control"]["u"], flow);
+    }
+    assert_eq!(lines[0]["status"]["too_cold"], "success");
+    assert_eq!(lines[2]["status"]["too_cold"], "failure");
+    assert_eq!(lines[1]["status"]["heat"], "success");
+}
+
+#[test]
+fn eval_text_reads_a_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let states = dir.path().join("s.json");
+    std::fs::write(&states, r#"[{"theta": 3.0, "omega": 0.0}]"#).unwrap();
+    ctbt()
+        .args(["eval", "--states"])
+        .arg(&states)
+        .arg(spec("pendulum-published.json"))
+        .assert()
+        .code(0)
+        .stdout(predicate::str::contains("active swing_up"));
+}
+
+#[test]
+fn help_lists_examples_and_exit_codes() {
+    ctbt()
+        .arg("--help")
+        .assert()
+        .code(0)
+        .stdout(predicate::str::contains("Exit codes"));
+}
