@@ -338,7 +338,7 @@ fn huge_exponent_returns_promptly() {
     let f = s.f("x^1000000000 > 2");
     match check_sat(&s.problem(None), f, &limits(5)) {
         SatOutcome::Sat(w) => assert_eq!(s.eval(f, &w.state), 1.0),
-        SatOutcome::Unknown(_) => {}
+        SatOutcome::Unknown(why) => eprintln!("x^1e9 > 2: unknown ({why})"),
         SatOutcome::Unsat => panic!("x^1e9 > 2 holds at x = 1.5"),
     }
     assert!(
@@ -407,10 +407,26 @@ fn angle_box_away_from_zero() {
 #[test]
 fn kept_angle_needs_refinement() {
     let mut s = Space::new().state("theta", Some((0.0, 0.5)));
-    s.unsat("theta > 0.1 and sin(theta) < 0.05");
+    let f = s.f("theta > 0.1 and sin(theta) < 0.05");
+    let (out, stats) = check_sat_with_stats(&s.problem(None), f, &limits(10));
+    assert_eq!(out, SatOutcome::Unsat);
+    assert_eq!(
+        stats.checks, 2,
+        "the first, unrefined model should have been spurious"
+    );
     let w = s.sat("theta > 0.3 and sin(theta) > 0.29");
     assert!(w[0] > 0.3);
     s.unsat("theta < 0.4 and tan(theta) > 0.5"); // tan 0.4 ≈ 0.4228
+}
+
+/// A wide box (x ∈ [-2, 2]): the first refinement level splits it into
+/// pieces with their own Taylor enclosures (sin 1.4 ≈ 0.98545).
+#[test]
+fn wide_kept_argument_uses_piecewise_enclosures() {
+    let mut s = x_in(-2.0, 2.0);
+    s.unsat("sin(x) > 0.99 and x < 1.4");
+    let w = s.sat("sin(x) > 0.985 and x < 1.4");
+    assert!(w[0] > 1.39 && w[0] < 1.4, "{w:?}");
 }
 
 #[test]
@@ -428,6 +444,34 @@ fn inputs_are_refused_with_a_reason() {
     let mut s = x_in(0.0, 1.0).input("u");
     let why = unknown_reason(s.check("x + u > 0"));
     assert!(why.contains("input `u`"), "{why}");
+}
+
+#[test]
+fn region_placeholders_are_refused_with_a_reason() {
+    let mut s = x_in(0.0, 1.0);
+    let flag = s.pool.add_var("R_1", VarKind::Flag);
+    let (r, g) = (s.pool.var_ref(flag), s.f("x > 0.5"));
+    let f = s.pool.and([r, g]);
+    let why = unknown_reason(check_sat(&s.problem(None), f, &limits(1)));
+    assert!(why.contains("`R_1`"), "{why}");
+}
+
+#[test]
+fn odd_state_names_reach_z3_safely() {
+    let mut s = Space::new()
+        .state("a\u{0}b ∂", Some((0.0, 1.0)))
+        .angle("\u{0}", 0.0, 1.0);
+    let (x, t) = (s.pool.var_ref(s.states[0]), s.pool.var_ref(s.states[1]));
+    let (half, sin_t) = (s.pool.num(0.5), s.pool.unary(ctbt::expr::Op1::Sin, t));
+    let (g, h) = (
+        s.pool.binary(ctbt::expr::Op2::Gt, x, half),
+        s.pool.binary(ctbt::expr::Op2::Gt, sin_t, half),
+    );
+    let f = s.pool.and([g, h]);
+    assert!(matches!(
+        check_sat(&s.problem(None), f, &limits(5)),
+        SatOutcome::Sat(_)
+    ));
 }
 
 #[test]

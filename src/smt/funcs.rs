@@ -12,7 +12,8 @@ use z3::ast::{Bool, Real};
 
 use super::interval::Iv;
 use super::num::{self, lib_down, lib_up, next_up};
-use super::translate::{and_defs, guard_implies, NumT, Translator};
+use super::term::{and_defs, guard_implies, NumT};
+use super::translate::Translator;
 
 fn zero() -> Real {
     num::int(0)
@@ -25,10 +26,9 @@ fn one() -> Real {
 /// sqrt e = r with r ≥ 0 and (e ≥ 0 → r² = e); defined where e ≥ 0.
 pub(crate) fn sqrt(tr: &mut Translator, e: &NumT) -> NumT {
     let r = Real::fresh_const("sqrt");
-    let nonneg = e.v.ge(&zero());
-    tr.facts.push(r.ge(&zero()));
-    tr.facts
-        .push(nonneg.implies(&Real::mul(&[&r, &r]).eq(&e.v)));
+    let nonneg = e.v.ge(zero());
+    tr.facts.push(r.ge(zero()));
+    tr.facts.push(nonneg.implies(Real::mul(&[&r, &r]).eq(&e.v)));
     NumT {
         v: r,
         def: and_defs(&[&e.def, &Some(nonneg)]),
@@ -49,9 +49,9 @@ pub(crate) fn divide(tr: &mut Translator, e: &NumT, d: &NumT, d_const: Option<f6
 
 pub(crate) fn quotient(tr: &mut Translator, e: &NumT, d: &NumT) -> NumT {
     let q = Real::fresh_const("div");
-    let nonzero = d.v.eq(&zero()).not();
+    let nonzero = d.v.eq(zero()).not();
     tr.facts
-        .push(nonzero.implies(&Real::mul(&[&q, &d.v]).eq(&e.v)));
+        .push(nonzero.implies(Real::mul(&[&q, &d.v]).eq(&e.v)));
     NumT {
         v: q,
         def: and_defs(&[&e.def, &d.def, &Some(nonzero)]),
@@ -133,7 +133,7 @@ fn const_power(tr: &mut Translator, x: &NumT, k: f64) -> Result<NumT, String> {
     let kr = num::exact(k).ok_or("non-finite exponent")?;
     let integer = k.fract() == 0.0;
     let odd = integer && (k / 2.0).fract() != 0.0;
-    let nonneg = x.v.ge(&zero());
+    let nonneg = x.v.ge(zero());
     let (b, z, pre) = if integer {
         let b = nonneg.ite(&x.v, &x.v.unary_minus());
         let z = if odd {
@@ -147,31 +147,31 @@ fn const_power(tr: &mut Translator, x: &NumT, k: f64) -> Result<NumT, String> {
     };
     let tangent = Real::add(&[&one(), &Real::mul(&[&kr, &Real::sub(&[&b, &one()])])]);
     let mut facts = vec![
-        b.gt(&zero()).implies(&z.gt(&zero())),
-        b.eq(&one()).implies(&z.eq(&one())),
+        b.gt(zero()).implies(z.gt(zero())),
+        b.eq(one()).implies(z.eq(one())),
     ];
     if k > 0.0 {
-        facts.push(b.eq(&zero()).implies(&z.eq(&zero())));
-        facts.push(b.le(&one()).implies(&z.le(&one())));
-        facts.push(b.ge(&one()).implies(&z.ge(&one())));
+        facts.push(b.eq(zero()).implies(z.eq(zero())));
+        facts.push(b.le(one()).implies(z.le(one())));
+        facts.push(b.ge(one()).implies(z.ge(one())));
         facts.push(if k >= 1.0 {
             z.ge(&tangent)
         } else {
             z.le(&tangent)
         });
     } else {
-        facts.push(Bool::and(&[b.gt(&zero()), b.le(&one())]).implies(&z.ge(&one())));
-        facts.push(b.ge(&one()).implies(&z.le(&one())));
-        facts.push(b.gt(&zero()).implies(&z.ge(&tangent)));
+        facts.push(Bool::and(&[b.gt(zero()), b.le(one())]).implies(z.ge(one())));
+        facts.push(b.ge(one()).implies(z.le(one())));
+        facts.push(b.gt(zero()).implies(z.ge(&tangent)));
     }
     for f in facts {
         tr.facts.push(pre.implies(&f));
     }
     let domain = match (integer, k > 0.0) {
         (true, true) => None,
-        (true, false) => Some(x.v.eq(&zero()).not()),
+        (true, false) => Some(x.v.eq(zero()).not()),
         (false, true) => Some(nonneg),
-        (false, false) => Some(x.v.gt(&zero())),
+        (false, false) => Some(x.v.gt(zero())),
     };
     Ok(NumT {
         v: y,
@@ -184,8 +184,8 @@ fn const_power(tr: &mut Translator, x: &NumT, k: f64) -> Result<NumT, String> {
 /// e^lo ≤ y ≤ e^hi and y below the chord (convexity), outward-rounded.
 pub(crate) fn exp(tr: &mut Translator, a: &NumT, iv: Iv) -> Result<NumT, String> {
     let y = Real::fresh_const("exp");
-    tr.facts.push(y.gt(&zero()));
-    tr.facts.push(y.ge(&Real::add(&[&one(), &a.v])));
+    tr.facts.push(y.gt(zero()));
+    tr.facts.push(y.ge(Real::add(&[&one(), &a.v])));
     if iv.is_bounded() {
         let m = iv.lo / 2.0 + iv.hi / 2.0;
         // Lowered e^m keeps the tangent below exp where 1 + a − m ≥ 0; where
@@ -240,13 +240,13 @@ fn chord(y: &Real, a: &Real, iv: Iv, f_lo: f64, f_hi: f64, convex: bool) -> Opti
 /// log lo ≤ y ≤ log hi and y above the chord.
 pub(crate) fn log(tr: &mut Translator, a: &NumT, iv: Iv) -> Result<NumT, String> {
     let y = Real::fresh_const("log");
-    let positive = a.v.gt(&zero());
-    tr.facts.push(y.le(&Real::sub(&[&a.v, &one()])));
+    let positive = a.v.gt(zero());
+    tr.facts.push(y.le(Real::sub(&[&a.v, &one()])));
     if iv.is_bounded() && iv.lo > 0.0 {
         let m = iv.lo / 2.0 + iv.hi / 2.0;
         if let (Some(lm), Some(mr)) = (num::exact(lib_up(m.ln())), num::exact(m)) {
             let rhs = Real::add(&[&lm, &Real::sub(&[&a.v, &mr]).div(&mr)]);
-            tr.facts.push(positive.implies(&y.le(&rhs)));
+            tr.facts.push(positive.implies(y.le(&rhs)));
         }
     }
     let def = and_defs(&[&a.def, &Some(positive)]);
@@ -290,14 +290,14 @@ pub(crate) fn atan2(tr: &mut Translator, y: &NumT, x: &NumT) -> Result<NumT, Str
     let (z, neg) = (zero(), |r: &Real| r.unary_minus());
     let facts = [
         t.le(&pi_up),
-        t.ge(&neg(&pi_up)),
-        y.v.gt(&z).implies(&t.gt(&z)),
-        y.v.lt(&z).implies(&t.lt(&z)),
+        t.ge(neg(&pi_up)),
+        y.v.gt(&z).implies(t.gt(&z)),
+        y.v.lt(&z).implies(t.lt(&z)),
         x.v.gt(&z)
-            .implies(&Bool::and(&[t.lt(&half_up), t.gt(&neg(&half_up))])),
-        Bool::and(&[x.v.lt(&z), y.v.gt(&z)]).implies(&t.gt(&half_down)),
-        Bool::and(&[x.v.lt(&z), y.v.lt(&z)]).implies(&t.lt(&neg(&half_down))),
-        Bool::and(&[x.v.gt(&z), y.v.eq(&z)]).implies(&t.eq(&z)),
+            .implies(Bool::and(&[t.lt(&half_up), t.gt(neg(&half_up))])),
+        Bool::and(&[x.v.lt(&z), y.v.gt(&z)]).implies(t.gt(&half_down)),
+        Bool::and(&[x.v.lt(&z), y.v.lt(&z)]).implies(t.lt(neg(&half_down))),
+        Bool::and(&[x.v.gt(&z), y.v.eq(&z)]).implies(t.eq(&z)),
     ];
     tr.facts.extend(facts);
     Ok(NumT {

@@ -21,7 +21,8 @@ use z3::ast::{Bool, Real};
 
 use super::interval::Iv;
 use super::num::{self, lib_up, next_down, next_up, TRIG_ABS};
-use super::translate::{guard_implies, NumT, Translator};
+use super::term::{guard_implies, NumT};
+use super::translate::Translator;
 use crate::expr::{ExprId, ExprPool, Node, Op1, VarId};
 
 /// States whose every occurrence in `order` is the direct argument of sin,
@@ -51,7 +52,7 @@ pub(crate) fn trig_only_states(
 }
 
 fn circle(s: &Real, c: &Real) -> Bool {
-    Real::add(&[&Real::mul(&[s, s]), &Real::mul(&[c, c])]).eq(&num::int(1))
+    Real::add(&[&Real::mul(&[s, s]), &Real::mul(&[c, c])]).eq(num::int(1))
 }
 
 /// The circle point standing for a dropped angle with box `iv`.
@@ -71,20 +72,22 @@ pub(crate) fn trig_pair(tr: &mut Translator, x: &NumT, iv: Iv) -> (Real, Real) {
     if let Some(a) = arc(&s, &c, iv) {
         tr.facts.push(guard_implies(&x.def, a));
     }
-    let taylor = match centered(iv) {
-        Some((m, w)) => taylor_at(&s, &c, &x.v, m, w),
-        None => taylor_at_zero(&s, &c, &x.v),
-    };
-    if !taylor.is_empty() {
-        tr.refinements
-            .push(guard_implies(&x.def, Bool::and(&taylor)));
+    // Refinement levels: Taylor enclosures on pieces of a's enclosure with
+    // half-width ≤ 1/2 (or the global one at 0), then ≤ 1/16.
+    let coarse =
+        piecewise(&s, &c, &x.v, iv, 0.5, 16).unwrap_or_else(|| taylor_at_zero(&s, &c, &x.v));
+    let fine = piecewise(&s, &c, &x.v, iv, 1.0 / 16.0, 64).unwrap_or_default();
+    for (level, facts) in [coarse, fine].into_iter().enumerate() {
+        if !facts.is_empty() {
+            tr.refinements[level].push(guard_implies(&x.def, Bool::and(&facts)));
+        }
     }
     (s, c)
 }
 
 /// Widest half-width for which an arc constraint is emitted; beyond it the
 /// arc is (nearly) the whole circle, and w ≥ π would make it wrong.
-const MAX_ARC_HALF_WIDTH: f64 = 3.14159;
+const MAX_ARC_HALF_WIDTH: f64 = std::f64::consts::PI - 1e-5;
 
 /// Midpoint m and a half-width w with [lo, hi] ⊆ [m − w, m + w].
 fn centered(iv: Iv) -> Option<(f64, f64)> {
@@ -115,6 +118,47 @@ fn arc(s: &Real, c: &Real, iv: Iv) -> Option<Bool> {
 /// Half-widths up to which the degree-3 Taylor enclosure is worth adding
 /// (remainder w⁴/24 ≤ 0.042).
 const MAX_TAYLOR_HALF_WIDTH: f64 = 1.0;
+
+/// Splits a bounded enclosure into n ≤ `max_pieces` equal pieces of
+/// half-width ≤ `max_w` and asserts, per piece, "a in the piece → the
+/// centered Taylor enclosure". The pieces cover [lo, hi] (neighbours share
+/// the same computed boundary), so whichever piece holds a is a true fact.
+fn piecewise(
+    s: &Real,
+    c: &Real,
+    a: &Real,
+    iv: Iv,
+    max_w: f64,
+    max_pieces: usize,
+) -> Option<Vec<Bool>> {
+    if !iv.is_bounded() {
+        return None;
+    }
+    let n = ((iv.hi - iv.lo) / (2.0 * max_w)).ceil().max(1.0);
+    if n.is_nan() || n > max_pieces as f64 {
+        return None;
+    }
+    let n = n as usize;
+    let bound = |k: usize| {
+        if k == n {
+            iv.hi
+        } else {
+            iv.lo + (iv.hi - iv.lo) * (k as f64 / n as f64)
+        }
+    };
+    let mut facts = Vec::new();
+    for k in 0..n {
+        let (lo, hi) = (bound(k), bound(k + 1));
+        let (m, w) = centered(Iv::new(lo, hi))?;
+        let inside = Bool::and(&[a.ge(&num::exact(lo)?), a.le(&num::exact(hi)?)]);
+        let enclosure = taylor_at(s, c, a, m, w);
+        if enclosure.is_empty() {
+            return None;
+        }
+        facts.push(inside.implies(Bool::and(&enclosure)));
+    }
+    Some(facts)
+}
 
 /// |sin(m+d) − P_s(d)| ≤ B and |cos(m+d) − P_c(d)| ≤ B for |d| ≤ w, with
 /// P the degree-3 Taylor polynomials at m, B = w⁴/24 (Lagrange remainder)
@@ -150,8 +194,8 @@ fn taylor_at(s: &Real, c: &Real, a: &Real, m: f64, w: f64) -> Vec<Bool> {
 
 fn within(v: &Real, center: &Real, radius: &Real) -> [Bool; 2] {
     [
-        v.le(&Real::add(&[center, radius])),
-        v.ge(&Real::sub(&[center, radius])),
+        v.le(Real::add(&[center, radius])),
+        v.ge(Real::sub(&[center, radius])),
     ]
 }
 

@@ -22,15 +22,16 @@
 //! Every rule is a sound over-approximation: each real state satisfying the
 //! original formula maps to a model of the lifted one, so Unsat proves. A
 //! Sat model is mapped back and validated in f64; if that fails the
-//! enclosures are refined once and the query retried, and if the witness
-//! still does not validate the answer is Unknown("spurious witness ...").
+//! enclosures are refined (at most twice) and the query retried, and if the
+//! witness still does not validate the answer is Unknown("spurious witness ...").
 //! - sin a, cos a → a point (c_a, s_a), c² + s² = 1, one per distinct
 //!   argument term. A state θ occurring only as trig argument is dropped:
 //!   its box becomes an outward-rounded arc on the circle (exact up to a
 //!   ~1e-14 margin; none for boxes of width ≥ 2π), and the witness is
 //!   θ = atan2(s, c) wrapped into the box. Otherwise the pair is linked to a
 //!   by the arc of a's interval enclosure and, on refinement, degree-3
-//!   Taylor polynomials with Lagrange remainder (see `lift.rs`).
+//!   Taylor polynomials with Lagrange remainder on pieces of that enclosure
+//!   (half-width 1/2, then 1/16; see `lift.rs`).
 //! - tan a → s_a / c_a through the division rule (undefined where c_a = 0).
 //! - sqrt e → r ≥ 0 with (e ≥ 0 → r² = e), defined where e ≥ 0.
 //! - e / d → exact rational division when d is a literal or parameter;
@@ -48,6 +49,16 @@
 //!   clamp(x, lo, hi) = min(max(x, lo), hi), if → if-then-else.
 //! - Comparisons and and/or/not map directly.
 //!
+//! Exact (the lifted formula has the same real solutions): polynomials,
+//! the piecewise functions, sqrt, division, small integer powers, and
+//! trig of dropped angles (up to the arc margin). Over-approximate (Unsat
+//! proves, Sat may be spurious): trig of anything else, exp, log, atan2,
+//! other powers. Even an exact Sat can fail f64 validation when the real
+//! solution has no f64 representative (x² = 0.5): that is Unknown too.
+//!
+//! z3 runs the `qfnra-nlsat` tactic (nlsat, complete for polynomial real
+//! arithmetic) with its SIGINT handler disabled.
+//!
 //! All constants derived from libm (bounds of exp, log, sin, cos) are
 //! rounded outward by a margin far above glibc's documented < 1 ulp error
 //! (`LIBM_REL` and `TRIG_ABS` in `num.rs`).
@@ -61,13 +72,14 @@ mod funcs;
 mod interval;
 mod lift;
 mod num;
+mod term;
 mod translate;
 mod watchdog;
 mod witness;
 
 use std::time::{Duration, Instant};
 
-use z3::{Config, Tactic};
+use z3::{Config, Params, Tactic};
 
 use crate::expr::{ExprId, ExprPool, Type, VarKind};
 use watchdog::Checked;
@@ -116,7 +128,8 @@ pub struct Witness {
 pub struct QueryStats {
     /// Wall-clock time of the whole query, in milliseconds.
     pub millis: u64,
-    /// Number of z3 checks (2 when a spurious witness led to refinement).
+    /// Number of z3 checks (more than 1 when spurious witnesses led to
+    /// refinement).
     pub checks: u32,
 }
 
@@ -166,10 +179,15 @@ fn solve(
     };
     let validator = witness::Validator::new(problem, formula);
     let solver = Tactic::new("qfnra-nlsat").solver();
+    // z3 would otherwise install a process-wide SIGINT handler for each
+    // check (racy across threads, and it swallows the user's Ctrl-C).
+    let mut params = Params::new();
+    params.set_bool("ctrl_c", false);
+    solver.set_params(&params);
     for a in &lifted.assertions {
         solver.assert(a);
     }
-    let mut refined = lifted.refinements.is_empty();
+    let mut levels = lifted.refinements.iter();
     loop {
         *checks += 1;
         let model = match watchdog::check(&solver, deadline, limit) {
@@ -184,13 +202,13 @@ fn solve(
             },
             Err(why) => why,
         };
-        if refined {
+        // Refinement facts are sound, so a later Unsat still proves.
+        let Some(level) = levels.next() else {
             return SatOutcome::Unknown(format!("spurious witness: {spurious}"));
-        }
-        for r in &lifted.refinements {
+        };
+        for r in level {
             solver.assert(r);
         }
-        refined = true;
     }
 }
 

@@ -15,22 +15,9 @@ use std::collections::{HashMap, HashSet};
 use z3::ast::{Bool, Real};
 
 use super::interval::{enclose, Iv};
+use super::term::{and_defs, compare, ite_def, max, min, num_term, NumT, Term};
 use super::{funcs, lift, num, Problem};
 use crate::expr::{ExprId, ExprPool, Node, Op1, Op2, Op3, VarId, VarKind};
-
-/// A translated numeric term.
-#[derive(Clone)]
-pub(crate) struct NumT {
-    pub v: Real,
-    /// None: defined wherever its variables are.
-    pub def: Option<Bool>,
-}
-
-#[derive(Clone)]
-pub(crate) enum Term {
-    Num(NumT),
-    Bool(Bool),
-}
 
 /// How a state variable is represented in z3 (and read back).
 pub(crate) enum StateEnc {
@@ -47,10 +34,14 @@ pub(crate) enum StateEnc {
 pub(crate) struct Lifted {
     /// formula ∧ constraint ∧ box ∧ the lifting facts.
     pub assertions: Vec<Bool>,
-    /// Sound but costlier enclosures, asserted only after a spurious witness.
-    pub refinements: Vec<Bool>,
+    /// Sound but costlier enclosures, by level: level k is asserted only
+    /// after k + 1 spurious witnesses. Empty levels are dropped.
+    pub refinements: Vec<Vec<Bool>>,
     pub states: Vec<StateEnc>,
 }
+
+/// Refinement levels the lifting rules fill (see `lift::trig_pair`).
+const REFINEMENT_LEVELS: usize = 2;
 
 /// The value of a literal or parameter term.
 pub(crate) fn constant(pool: &ExprPool, e: ExprId) -> Option<f64> {
@@ -82,7 +73,11 @@ pub(crate) fn lift(problem: &Problem, formula: ExprId) -> Result<Lifted, String>
     }
     Ok(Lifted {
         assertions: tr.facts,
-        refinements: tr.refinements,
+        refinements: tr
+            .refinements
+            .into_iter()
+            .filter(|l| !l.is_empty())
+            .collect(),
         states: tr.states,
     })
 }
@@ -99,7 +94,7 @@ pub(crate) struct Translator<'p> {
     trig: HashMap<ExprId, (Real, Real)>,
     states: Vec<StateEnc>,
     pub facts: Vec<Bool>,
-    pub refinements: Vec<Bool>,
+    pub refinements: Vec<Vec<Bool>>,
 }
 
 impl<'p> Translator<'p> {
@@ -122,7 +117,7 @@ impl<'p> Translator<'p> {
             trig: HashMap::new(),
             states: Vec::new(),
             facts: Vec::new(),
-            refinements: Vec::new(),
+            refinements: vec![Vec::new(); REFINEMENT_LEVELS],
         };
         tr.declare_states(order)?;
         Ok(tr)
@@ -139,7 +134,7 @@ impl<'p> Translator<'p> {
             })
             .collect();
         for (i, &v) in self.problem.states.iter().enumerate() {
-            let name = &self.pool.var(v).name;
+            let name = &symbol(&self.pool.var(v).name);
             let dom = self.problem.domain[i];
             let iv = dom.map_or(Iv::FULL, |(lo, hi)| Iv::new(lo, hi));
             let enc = match var_terms.get(&v) {
@@ -180,16 +175,25 @@ impl<'p> Translator<'p> {
         self.ivs.get(&e).copied().unwrap_or(Iv::FULL)
     }
 
+    /// A term for messages, cut short (terms can be huge).
+    fn show(&self, e: ExprId) -> String {
+        let text = self.pool.display(e);
+        match text.char_indices().nth(60) {
+            Some((i, _)) => format!("{}...", &text[..i]),
+            None => text,
+        }
+    }
+
     pub fn num(&self, e: ExprId) -> Result<&NumT, String> {
         match self.memo.get(&e) {
             Some(Term::Num(n)) => Ok(n),
             Some(Term::Bool(_)) => Err(format!(
                 "ill-typed term: `{}` is a boolean used as a number",
-                self.pool.display(e)
+                self.show(e)
             )),
             None => Err(format!(
                 "internal: `{}` was not translated before its parent",
-                self.pool.display(e)
+                self.show(e)
             )),
         }
     }
@@ -199,11 +203,11 @@ impl<'p> Translator<'p> {
             Some(Term::Bool(b)) => Ok(b),
             Some(Term::Num(_)) => Err(format!(
                 "ill-typed term: `{}` is a number used as a condition",
-                self.pool.display(e)
+                self.show(e)
             )),
             None => Err(format!(
                 "internal: `{}` was not translated before its parent",
-                self.pool.display(e)
+                self.show(e)
             )),
         }
     }
@@ -269,20 +273,22 @@ impl<'p> Translator<'p> {
                 def: x.def,
             },
             Op1::Abs => NumT {
-                v: x.v.ge(&num::int(0)).ite(&x.v, &x.v.unary_minus()),
+                v: x.v.ge(num::int(0)).ite(&x.v, &x.v.unary_minus()),
                 def: x.def,
             },
             Op1::Sgn => {
-                let neg = x.v.lt(&num::int(0)).ite(&num::int(-1), &num::int(0));
+                let neg = x.v.lt(num::int(0)).ite(&num::int(-1), &num::int(0));
                 NumT {
-                    v: x.v.gt(&num::int(0)).ite(&num::int(1), &neg),
+                    v: x.v.gt(num::int(0)).ite(&num::int(1), &neg),
                     def: x.def,
                 }
             }
             Op1::Exp => funcs::exp(self, &x, iv)?,
             Op1::Log => funcs::log(self, &x, iv)?,
             Op1::Sqrt => funcs::sqrt(self, &x),
-            Op1::Not | Op1::Sin | Op1::Cos | Op1::Tan => unreachable!("handled above"),
+            Op1::Not | Op1::Sin | Op1::Cos | Op1::Tan => {
+                return Err(format!("internal: {op:?} reached the arithmetic rules"))
+            }
         };
         Ok(Term::Num(out))
     }
@@ -327,7 +333,7 @@ impl<'p> Translator<'p> {
             Op2::Div => return Ok(Term::Num(funcs::divide(self, &x, &y, b_const))),
             Op2::Pow => return funcs::power(self, &x, &y, b_const).map(Term::Num),
             Op2::Atan2 => return funcs::atan2(self, &x, &y).map(Term::Num),
-            _ => unreachable!("comparisons handled above"),
+            _ => return Err(format!("internal: {op:?} reached the arithmetic rules")),
         };
         Ok(Term::Num(NumT { v, def }))
     }
@@ -355,70 +361,21 @@ impl<'p> Translator<'p> {
     }
 }
 
+/// A z3 symbol prefix for a user's name: z3's API takes C strings, so a
+/// NUL byte (or anything unusual) must not reach it.
+fn symbol(name: &str) -> String {
+    let clean: String = name
+        .chars()
+        .take(32)
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect();
+    if clean.is_empty() {
+        "x".into()
+    } else {
+        clean
+    }
+}
+
 fn exact(v: f64) -> Result<Real, String> {
     num::exact(v).ok_or_else(|| format!("the literal {v} is not a finite number"))
-}
-
-fn num_term(v: Real) -> Term {
-    Term::Num(NumT { v, def: None })
-}
-
-/// f64 `min`/`max` semantics on defined values (ties pick either: equal).
-fn min(a: &Real, b: &Real) -> Real {
-    a.le(b).ite(a, b)
-}
-
-fn max(a: &Real, b: &Real) -> Real {
-    a.ge(b).ite(a, b)
-}
-
-fn compare(op: Op2, x: &NumT, y: &NumT) -> Bool {
-    let c = match op {
-        Op2::Lt => x.v.lt(&y.v),
-        Op2::Le => x.v.le(&y.v),
-        Op2::Gt => x.v.gt(&y.v),
-        Op2::Ge => x.v.ge(&y.v),
-        _ => x.v.eq(&y.v),
-    };
-    let c = guard_and(&and_defs(&[&x.def, &y.def]), c);
-    if op == Op2::Ne {
-        c.not()
-    } else {
-        c
-    }
-}
-
-/// The conjunction of the present conditions (None if all are absent).
-pub(crate) fn and_defs(ds: &[&Option<Bool>]) -> Option<Bool> {
-    let present: Vec<&Bool> = ds.iter().filter_map(|d| d.as_ref()).collect();
-    match present.len() {
-        0 => None,
-        1 => Some(present[0].clone()),
-        _ => Some(Bool::and(&present)),
-    }
-}
-
-/// def ∧ b.
-pub(crate) fn guard_and(def: &Option<Bool>, b: Bool) -> Bool {
-    match def {
-        None => b,
-        Some(d) => Bool::and(&[d, &b]),
-    }
-}
-
-/// def → fact: facts that rely on an argument's enclosure only hold where
-/// the argument is defined (elsewhere its z3 value is arbitrary).
-pub(crate) fn guard_implies(def: &Option<Bool>, fact: Bool) -> Bool {
-    match def {
-        None => fact,
-        Some(d) => d.implies(&fact),
-    }
-}
-
-fn ite_def(c: &Bool, a: &Option<Bool>, b: &Option<Bool>) -> Option<Bool> {
-    if a.is_none() && b.is_none() {
-        return None;
-    }
-    let t = Bool::from_bool(true);
-    Some(c.ite(a.as_ref().unwrap_or(&t), b.as_ref().unwrap_or(&t)))
 }
