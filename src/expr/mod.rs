@@ -9,7 +9,10 @@
 //!   term because the parser type-checks before it constructs.
 //! - Constructors fold only what is exact (boolean absorption, double
 //!   negation, arithmetic on two literals), so printing a built term shows
-//!   what the user wrote, up to those rewrites.
+//!   what the user wrote, up to those rewrites. The identities with a
+//!   literal 0 or 1 (`ExprPool::identity`: x·0 = 0, x + 0 = x, ...) are
+//!   exact over the reals, the SMT semantics; in f64 they differ only for
+//!   infinities, NaN and the sign of zero (`0·log(-1)` evaluates to 0).
 //!
 //! Nothing here knows JSON, the tree or z3.
 
@@ -282,12 +285,31 @@ impl ExprPool {
                 return v.into_expr(self);
             }
         }
+        if let Some(e) = self.identity(op, a, b) {
+            return e;
+        }
         let ty = if op.is_comparison() {
             Type::Boolean
         } else {
             Type::Number
         };
         self.intern(Node::Binary(op, a, b), ty)
+    }
+
+    /// Real-arithmetic identities with a literal 0 or 1 (x·0 = 0, x·1 = x,
+    /// x + 0 = x, x − 0 = x, x/1 = x, x^1 = x). They keep closed-loop fields
+    /// and Lie derivatives small, and make a conserved quantity's derivative
+    /// literally 0.
+    fn identity(&mut self, op: Op2, a: ExprId, b: ExprId) -> Option<ExprId> {
+        let (x, y) = (self.as_num(a), self.as_num(b));
+        match op {
+            Op2::Mul if x == Some(0.0) || y == Some(0.0) => Some(self.num(0.0)),
+            Op2::Mul if x == Some(1.0) => Some(b),
+            Op2::Mul | Op2::Div | Op2::Pow if y == Some(1.0) => Some(a),
+            Op2::Add if x == Some(0.0) => Some(b),
+            Op2::Add | Op2::Sub if y == Some(0.0) => Some(a),
+            _ => None,
+        }
     }
 
     pub fn ternary(&mut self, op: Op3, a: ExprId, b: ExprId, c: ExprId) -> ExprId {

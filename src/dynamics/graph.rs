@@ -1,0 +1,146 @@
+//! The prepares graph: the abstraction quotiented by active leaf (an edge
+//! i → j when some cell of leaf i can move to a cell of leaf j), its
+//! reachability order, and longest chains (Theorem 4's N and t′).
+
+use super::abstraction::{Abstraction, Target};
+use super::solve::Answer;
+use petgraph::algo::tarjan_scc;
+use petgraph::graph::{DiGraph, NodeIndex};
+
+#[derive(Clone, Debug)]
+pub struct Edge {
+    pub from: usize,
+    pub to: usize,
+    /// A crossing state, when the solver produced one.
+    pub witness: Option<Vec<f64>>,
+}
+
+/// Leaf-level transitions (model leaf indices).
+#[derive(Clone, Debug)]
+pub struct Prepares {
+    pub leaves: Vec<usize>,
+    pub edges: Vec<Edge>,
+}
+
+impl Prepares {
+    pub fn new(abs: &Abstraction, leaves: &[usize]) -> Prepares {
+        let mut edges: Vec<Edge> = Vec::new();
+        for m in &abs.moves {
+            let Target::Cell(to) = m.target else { continue };
+            let (i, j) = (abs.cells[m.from].leaf, abs.cells[to].leaf);
+            if i == j {
+                continue;
+            }
+            let witness = match &m.answer {
+                Answer::Yes(w) => Some(w.clone()),
+                _ => None,
+            };
+            match edges.iter_mut().find(|e| e.from == i && e.to == j) {
+                Some(e) => {
+                    if e.witness.is_none() {
+                        e.witness = witness;
+                    }
+                }
+                None => edges.push(Edge { from: i, to: j, witness }),
+            }
+        }
+        edges.sort_by_key(|e| (e.from, e.to));
+        Prepares { leaves: leaves.to_vec(), edges }
+    }
+
+    fn graph(&self, n: usize) -> DiGraph<usize, ()> {
+        let mut g = DiGraph::new();
+        let nodes: Vec<NodeIndex> = (0..n).map(|k| g.add_node(k)).collect();
+        for e in &self.edges {
+            g.add_edge(nodes[e.from], nodes[e.to], ());
+        }
+        g
+    }
+
+    /// A cycle of leaves (first leaf repeated at the end), if any.
+    pub fn cycle(&self, n: usize) -> Option<Vec<usize>> {
+        let g = self.graph(n);
+        for scc in tarjan_scc(&g) {
+            let members: Vec<usize> = scc.iter().map(|i| g[*i]).collect();
+            let self_loop = members.len() == 1 && self.edges.iter().any(|e| e.from == members[0] && e.to == members[0]);
+            if members.len() > 1 || self_loop {
+                return Some(self.walk_cycle(&members));
+            }
+        }
+        None
+    }
+
+    /// A closed walk through a strongly connected set, found greedily.
+    fn walk_cycle(&self, members: &[usize]) -> Vec<usize> {
+        let start = *members.iter().min().unwrap_or(&0);
+        let mut path = vec![start];
+        let mut at = start;
+        for _ in 0..=members.len() {
+            let next = self.edges.iter().filter(|e| e.from == at && members.contains(&e.to)).map(|e| e.to).find(|t| *t == start || !path.contains(t));
+            match next {
+                Some(t) => {
+                    path.push(t);
+                    if t == start {
+                        return path;
+                    }
+                    at = t;
+                }
+                None => break,
+            }
+        }
+        path.push(start);
+        path
+    }
+
+    /// The edges along a leaf cycle.
+    pub fn cycle_edges(&self, cycle: &[usize]) -> Vec<&Edge> {
+        cycle.windows(2).filter_map(|w| self.edges.iter().find(|e| e.from == w[0] && e.to == w[1])).collect()
+    }
+
+    /// reach[i][j]: j is reachable from i (reflexive).
+    pub fn reachability(&self, n: usize) -> Vec<Vec<bool>> {
+        let mut reach = vec![vec![false; n]; n];
+        for (i, row) in reach.iter_mut().enumerate() {
+            row[i] = true;
+        }
+        for e in &self.edges {
+            reach[e.from][e.to] = true;
+        }
+        for k in 0..n {
+            for i in 0..n {
+                if reach[i][k] {
+                    for j in 0..n {
+                        if reach[k][j] {
+                            reach[i][j] = true;
+                        }
+                    }
+                }
+            }
+        }
+        reach
+    }
+}
+
+/// Longest chain of an acyclic order given as `le[i][j]` (i ≤ j), by
+/// weight: the chain from `start` maximising Σ weight, and its length.
+/// Returns (number of elements, total weight) for each start in `among`.
+pub fn longest_chains(le: &[Vec<bool>], among: &[usize], weight: &dyn Fn(usize) -> f64) -> Vec<(usize, usize, f64)> {
+    let n = le.len();
+    // Longest path in the DAG of strict relations, by memoised DFS in a
+    // topological order (elements with more successors first).
+    let mut order: Vec<usize> = among.to_vec();
+    let successors = |i: usize| among.iter().copied().filter(move |&j| j != i && le[i][j]).collect::<Vec<_>>();
+    order.sort_by_key(|&i| successors(i).len());
+    let mut count = vec![0usize; n];
+    let mut total = vec![0f64; n];
+    for &i in &order {
+        let (mut best_c, mut best_t) = (0usize, 0f64);
+        for j in successors(i) {
+            best_c = best_c.max(count[j]);
+            best_t = best_t.max(total[j]);
+        }
+        count[i] = best_c + 1;
+        total[i] = best_t + weight(i);
+    }
+    among.iter().map(|&i| (i, count[i], total[i])).collect()
+}
