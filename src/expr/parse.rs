@@ -1,5 +1,7 @@
-//! The expression parser: precedence climbing over a hand-written lexer,
-//! type-checking as it builds, so every error has a column.
+//! The expression parser: operator precedence over a hand-written lexer,
+//! type-checking as it builds, so every error has a column. It keeps its
+//! pending operators on a heap stack (`Frame`s) rather than recursing, so
+//! no input can overflow the thread's stack; [`MAX_NESTING`] bounds the work.
 //!
 //! Grammar, loosest first: `or`/`||`, `and`/`&&`, `not`/`!`, one comparison
 //! (`< <= > >= == !=`, not chained), `+ -`, `* /`, unary `-`, `^` (right
@@ -58,13 +60,6 @@ enum Tok {
 struct Token {
     tok: Tok,
     /// Character offset and width.
-    at: usize,
-    width: usize,
-}
-
-/// A stretch of the source, in characters.
-#[derive(Clone, Copy, Debug)]
-struct Span {
     at: usize,
     width: usize,
 }
@@ -273,18 +268,20 @@ pub fn parse_typed(
     let mut p = Parser {
         tokens,
         pos: 0,
+        frames: Vec::new(),
         depth: 0,
         pool,
         names,
     };
-    let typed = p.expr(0)?;
-    p.finish()?;
-    Ok(typed)
+    p.expression()
 }
 
 struct Parser<'a> {
     tokens: Vec<Token>,
     pos: usize,
+    /// Work waiting for the operand being parsed. The parser keeps it on
+    /// the heap instead of recursing, so no input can overflow the stack.
+    frames: Vec<Frame>,
     /// Open nesting levels (see [`MAX_NESTING`]).
     depth: usize,
     pool: &'a mut ExprPool,
@@ -330,7 +327,7 @@ fn infix(tok: &Tok) -> Option<(u8, Infix)> {
     }
 }
 
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, PartialEq)]
 enum Infix {
     Or,
     And,
@@ -351,6 +348,98 @@ fn describe(t: &Tok) -> String {
 
 type Typed = (ExprId, Type);
 
+/// A stretch of the source, in characters.
+#[derive(Clone, Copy, Debug)]
+struct Span {
+    at: usize,
+    width: usize,
+}
+
+impl Span {
+    fn of(t: &Token) -> Span {
+        Span {
+            at: t.at,
+            width: t.width,
+        }
+    }
+
+    /// From the start of `self` to the end of `end`.
+    fn to(self, end: Span) -> Span {
+        Span {
+            at: self.at,
+            width: (end.at + end.width).saturating_sub(self.at),
+        }
+    }
+
+    fn error(self, message: String, help: Option<String>) -> ParseError {
+        err(self.at, self.width, message, help)
+    }
+}
+
+/// A parsed operand: its term, type and source text.
+#[derive(Clone, Copy, Debug)]
+struct Operand {
+    e: ExprId,
+    ty: Type,
+    span: Span,
+    /// A comparison outside parentheses: no comparison may follow it
+    /// (`a < b < c` is refused rather than read as `(a < b) < c`).
+    bare_comparison: bool,
+}
+
+/// An operator or bracket waiting for the operand being parsed.
+enum Frame {
+    /// `lhs op _` for an arithmetic or comparison operator.
+    Infix { op: Op2, power: u8, lhs: Operand },
+    /// `a and b and _` (or `or`): a run of one junction is built in one
+    /// step, as building it pairwise would copy the flattened terms at
+    /// every operator (quadratic in the length of the run).
+    Junction {
+        op: Infix,
+        terms: Vec<ExprId>,
+        first: Span,
+    },
+    /// `- _` or `not _`.
+    Prefix { op: Op1, at: Span },
+    /// `( _ )`.
+    Group { open: Span },
+    /// `name(args, _ )`.
+    Call {
+        name: String,
+        at: Span,
+        args: Vec<Operand>,
+    },
+}
+
+impl Frame {
+    /// Operators binding tighter than this extend the pending operand.
+    fn min_power(&self) -> u8 {
+        match self {
+            // The exponent is parsed below `^` itself: `2^3^2` is `2^(3^2)`,
+            // and it may carry a sign: `x^-2`.
+            Frame::Infix { power: POW, .. } => NEG,
+            // At the operator's own power: `a - b - c` is `(a - b) - c`.
+            Frame::Infix { power, .. } => *power,
+            Frame::Junction { op: Infix::Or, .. } => OR,
+            Frame::Junction { .. } => AND,
+            Frame::Prefix { op: Op1::Neg, .. } => NEG,
+            Frame::Prefix { .. } => NOT,
+            Frame::Group { .. } | Frame::Call { .. } => 0,
+        }
+    }
+
+    /// Whether the frame opens a nesting level. Other infix frames need no
+    /// count: between two levels they stack only in strictly rising power,
+    /// so the frame stack stays within a constant factor of the limit.
+    fn nests(&self) -> bool {
+        match self {
+            Frame::Infix { power, .. } => *power == POW,
+            Frame::Junction { .. } => false,
+            _ => true,
+        }
+    }
+}
+
 impl Parser<'_> {
     fn peek(&self) -> &Token {
         &self.tokens[self.pos]
@@ -364,52 +453,210 @@ impl Parser<'_> {
         t
     }
 
-    /// The source from `first` to the end of the last consumed token.
-    fn span(&self, first: &Token) -> Span {
-        let last = &self.tokens[self.pos.saturating_sub(1)];
-        Span {
-            at: first.at,
-            width: (last.at + last.width).saturating_sub(first.at),
+    fn push(&mut self, frame: Frame, at: Span) -> Result<(), ParseError> {
+        if frame.nests() {
+            if self.depth >= MAX_NESTING {
+                return Err(at.error(
+                    format!("expression nests deeper than {MAX_NESTING} levels"),
+                    Some("split it with `define`".into()),
+                ));
+            }
+            self.depth += 1;
+        }
+        self.frames.push(frame);
+        Ok(())
+    }
+
+    fn pop(&mut self) -> Option<Frame> {
+        let frame = self.frames.pop()?;
+        if frame.nests() {
+            self.depth -= 1;
+        }
+        Some(frame)
+    }
+
+    /// The whole expression: operands alternate with the operators and
+    /// brackets they complete.
+    fn expression(&mut self) -> Result<Typed, ParseError> {
+        loop {
+            let a = self.operand()?;
+            if let Some(done) = self.reduce(a)? {
+                return Ok((done.e, done.ty));
+            }
         }
     }
 
-    /// Runs `f` one nesting level deeper. Every recursion of the parser
-    /// passes through here at most a fixed number of frames apart, so the
-    /// limit bounds the stack.
-    fn nested<T>(
-        &mut self,
-        at: &Token,
-        f: impl FnOnce(&mut Self) -> Result<T, ParseError>,
-    ) -> Result<T, ParseError> {
-        if self.depth >= MAX_NESTING {
-            return Err(err(
-                at.at,
-                at.width,
-                format!("expression nests deeper than {MAX_NESTING} levels"),
-                Some("split it with `define`".into()),
+    /// Reads prefix operators, `(` and `name(` (pushing a frame for each)
+    /// up to the first atom.
+    fn operand(&mut self) -> Result<Operand, ParseError> {
+        loop {
+            let t = self.next();
+            let at = Span::of(&t);
+            let frame = match &t.tok {
+                Tok::Op("-") => Frame::Prefix { op: Op1::Neg, at },
+                Tok::Op("!") => Frame::Prefix { op: Op1::Not, at },
+                Tok::Ident(w) if w == "not" => Frame::Prefix { op: Op1::Not, at },
+                Tok::LParen => Frame::Group { open: at },
+                Tok::Ident(name) if self.peek().tok == Tok::LParen => self.open_call(name, at)?,
+                _ => return self.atom(&t),
+            };
+            self.push(frame, at)?;
+        }
+    }
+
+    fn atom(&mut self, t: &Token) -> Result<Operand, ParseError> {
+        let at = Span::of(t);
+        let (e, ty) = match &t.tok {
+            Tok::Num(v) => (self.pool.num(*v), Type::Number),
+            Tok::Ident(w) if w == "true" || w == "false" => {
+                (self.pool.bool(w == "true"), Type::Boolean)
+            }
+            Tok::Ident(w) if w == "and" || w == "or" => {
+                return Err(at.error(format!("`{w}` needs an operand before it"), None))
+            }
+            Tok::Ident(name) => self.name(name, at)?,
+            other => {
+                return Err(at.error(
+                    format!(
+                        "expected a number, a name or `(`, found {}",
+                        describe(other)
+                    ),
+                    None,
+                ))
+            }
+        };
+        Ok(Operand {
+            e,
+            ty,
+            span: at,
+            bare_comparison: false,
+        })
+    }
+
+    /// Completes frames with `operand` while the next token does not bind
+    /// tighter. Returns the whole expression at its end, or `None` when an
+    /// operator or `,` calls for another operand.
+    fn reduce(&mut self, mut operand: Operand) -> Result<Option<Operand>, ParseError> {
+        loop {
+            if self.extend_junction(operand)? {
+                return Ok(None);
+            }
+            let min = self.frames.last().map_or(0, Frame::min_power);
+            if let Some((power, op)) = infix(&self.peek().tok).filter(|(p, _)| *p > min) {
+                self.shift(op, power, operand)?;
+                return Ok(None);
+            }
+            let Some(frame) = self.pop() else {
+                self.finish()?;
+                return Ok(Some(operand));
+            };
+            operand = match frame {
+                Frame::Infix { op, lhs, .. } => self.apply(op, lhs, operand)?,
+                Frame::Junction { op, terms, first } => self.junction(op, terms, first, operand)?,
+                Frame::Prefix { op, at } => self.prefix(op, at, operand)?,
+                Frame::Group { open } => self.close_group(open, operand)?,
+                Frame::Call { name, at, mut args } => {
+                    args.push(operand);
+                    let t = self.next();
+                    match t.tok {
+                        Tok::Comma => {
+                            self.push(Frame::Call { name, at, args }, at)?;
+                            return Ok(None);
+                        }
+                        Tok::RParen => self.call(&name, at.to(Span::of(&t)), &args)?,
+                        _ => {
+                            return Err(Span::of(&t).error(
+                                format!(
+                                    "expected `,` or `)` in the argument list, found {}",
+                                    describe(&t.tok)
+                                ),
+                                None,
+                            ))
+                        }
+                    }
+                }
+            };
+        }
+    }
+
+    /// Consumes an infix operator and waits for its right operand.
+    fn shift(&mut self, op: Infix, power: u8, lhs: Operand) -> Result<(), ParseError> {
+        let t = self.next();
+        if power == CMP && lhs.bare_comparison {
+            return Err(Span::of(&t).error(
+                "comparisons cannot be chained".into(),
+                Some("write `a < b and b < c`".into()),
             ));
         }
-        self.depth += 1;
-        let result = f(self);
-        self.depth -= 1;
-        result
+        let frame = match op {
+            Infix::Arith(op) => Frame::Infix { op, power, lhs },
+            Infix::Or | Infix::And => {
+                self.want(lhs, Type::Boolean, "the left side of a logical operator")?;
+                Frame::Junction {
+                    op,
+                    terms: vec![lhs.e],
+                    first: lhs.span,
+                }
+            }
+        };
+        self.push(frame, Span::of(&t))
+    }
+
+    /// `operand` followed by the operator of the junction it belongs to:
+    /// adds it as one more term and consumes the operator.
+    fn extend_junction(&mut self, operand: Operand) -> Result<bool, ParseError> {
+        let next = infix(&self.peek().tok).map(|(_, op)| op);
+        let Some(Frame::Junction { op, .. }) = self.frames.last() else {
+            return Ok(false);
+        };
+        if next != Some(*op) {
+            return Ok(false);
+        }
+        self.want(
+            operand,
+            Type::Boolean,
+            "the right side of a logical operator",
+        )?;
+        if let Some(Frame::Junction { terms, .. }) = self.frames.last_mut() {
+            terms.push(operand.e);
+        }
+        self.next();
+        Ok(true)
+    }
+
+    fn junction(
+        &mut self,
+        op: Infix,
+        mut terms: Vec<ExprId>,
+        first: Span,
+        last: Operand,
+    ) -> Result<Operand, ParseError> {
+        self.want(last, Type::Boolean, "the right side of a logical operator")?;
+        terms.push(last.e);
+        let e = if op == Infix::Or {
+            self.pool.or(terms)
+        } else {
+            self.pool.and(terms)
+        };
+        Ok(Operand {
+            e,
+            ty: Type::Boolean,
+            span: first.to(last.span),
+            bare_comparison: false,
+        })
     }
 
     fn finish(&mut self) -> Result<(), ParseError> {
         let t = self.peek().clone();
-        if t.tok == Tok::End {
-            return Ok(());
-        }
         let help = match t.tok {
+            Tok::End => return Ok(()),
             Tok::RParen => Some("no `(` matches it".to_string()),
             Tok::Num(_) | Tok::Ident(_) | Tok::LParen => {
                 Some("is an operator missing before it?".to_string())
             }
             _ => None,
         };
-        Err(err(
-            t.at,
-            t.width,
+        Err(Span::of(&t).error(
             format!(
                 "unexpected {} after the end of the expression",
                 describe(&t.tok)
@@ -418,160 +665,53 @@ impl Parser<'_> {
         ))
     }
 
-    /// Precedence climbing: parses an operand and then every operator that
-    /// binds tighter than `min_power`.
-    fn expr(&mut self, min_power: u8) -> Result<Typed, ParseError> {
-        let first = self.peek().clone();
-        let mut lhs = self.prefix()?;
-        let mut compared = false;
-        while let Some((power, op)) = infix(&self.peek().tok) {
-            // Stopping at equal power makes `+ - * /` left associative (the
-            // right operand is parsed at the operator's own power); `^` is
-            // right associative because its exponent is parsed at NEG < POW.
-            if power <= min_power {
-                break;
-            }
-            if power == CMP && compared {
-                let t = self.peek();
-                return Err(err(
-                    t.at,
-                    t.width,
-                    "comparisons cannot be chained".into(),
-                    Some("write `a < b and b < c`".into()),
-                ));
-            }
-            let lhs_span = self.span(&first);
-            let at = self.next();
-            let rhs_first = self.peek().clone();
-            let rhs = if power == POW {
-                self.nested(&at, |p| p.expr(NEG))?
-            } else {
-                self.expr(power)?
-            };
-            let rhs_span = self.span(&rhs_first);
-            lhs = self.apply(op, (lhs, lhs_span), (rhs, rhs_span))?;
-            compared |= power == CMP;
-        }
-        Ok(lhs)
-    }
-
-    fn apply(
-        &mut self,
-        op: Infix,
-        lhs: (Typed, Span),
-        rhs: (Typed, Span),
-    ) -> Result<Typed, ParseError> {
-        let (l, r) = (lhs.0 .0, rhs.0 .0);
-        match op {
-            Infix::Or | Infix::And => {
-                self.want(lhs, Type::Boolean, "the left side of a logical operator")?;
-                self.want(rhs, Type::Boolean, "the right side of a logical operator")?;
-                let e = if matches!(op, Infix::Or) {
-                    self.pool.or([l, r])
-                } else {
-                    self.pool.and([l, r])
-                };
-                Ok((e, Type::Boolean))
-            }
-            Infix::Arith(o) => {
-                self.want(
-                    lhs,
-                    Type::Number,
-                    "the left side of an arithmetic or comparison operator",
-                )?;
-                self.want(
-                    rhs,
-                    Type::Number,
-                    "the right side of an arithmetic or comparison operator",
-                )?;
-                let e = self.pool.binary(o, l, r);
-                Ok((
-                    e,
-                    if o.is_comparison() {
-                        Type::Boolean
-                    } else {
-                        Type::Number
-                    },
-                ))
-            }
-        }
-    }
-
-    fn want(&self, got: (Typed, Span), ty: Type, role: &str) -> Result<(), ParseError> {
-        let ((_, got_ty), span) = got;
-        if got_ty == ty {
-            return Ok(());
-        }
-        let help = match ty {
-            Type::Boolean => "compare it, e.g. `x > 0`",
-            Type::Number => "use `if(c, a, b)` to turn a condition into a number",
-        };
-        Err(err(
-            span.at,
-            span.width,
-            format!("{role} must be {ty}, found {got_ty}"),
-            Some(help.into()),
-        ))
-    }
-
-    fn prefix(&mut self) -> Result<Typed, ParseError> {
-        let t = self.next();
-        match &t.tok {
-            Tok::Num(v) => Ok((self.pool.num(*v), Type::Number)),
-            Tok::Op("-") => self.minus(&t),
-            Tok::Op("!") => self.negation(&t),
-            Tok::Ident(w) if w == "not" => self.negation(&t),
-            Tok::Ident(w) if w == "true" || w == "false" => {
-                Ok((self.pool.bool(w == "true"), Type::Boolean))
-            }
-            Tok::Ident(w) if w == "and" || w == "or" => Err(err(
-                t.at,
-                t.width,
-                format!("`{w}` needs an operand before it"),
-                None,
-            )),
-            Tok::Ident(name) if self.peek().tok == Tok::LParen => {
-                self.nested(&t, |p| p.call(name, &t))
-            }
-            Tok::Ident(name) => self.name(name, &t),
-            Tok::LParen => self.nested(&t, |p| p.group(&t)),
-            other => Err(err(
-                t.at,
-                t.width,
-                format!(
-                    "expected a number, a name or `(`, found {}",
-                    describe(other)
-                ),
-                None,
-            )),
-        }
-    }
-
-    fn minus(&mut self, t: &Token) -> Result<Typed, ParseError> {
-        let first = self.peek().clone();
-        let a = self.nested(t, |p| p.expr(NEG))?;
+    /// `lhs o rhs` for an arithmetic or comparison operator.
+    fn apply(&mut self, o: Op2, lhs: Operand, rhs: Operand) -> Result<Operand, ParseError> {
         self.want(
-            (a, self.span(&first)),
+            lhs,
             Type::Number,
-            "the operand of unary `-`",
+            "the left side of an arithmetic or comparison operator",
         )?;
-        Ok((self.pool.unary(Op1::Neg, a.0), Type::Number))
-    }
-
-    fn negation(&mut self, t: &Token) -> Result<Typed, ParseError> {
-        let first = self.peek().clone();
-        let a = self.nested(t, |p| p.expr(NOT))?;
         self.want(
-            (a, self.span(&first)),
-            Type::Boolean,
-            "the operand of `not`",
+            rhs,
+            Type::Number,
+            "the right side of an arithmetic or comparison operator",
         )?;
-        Ok((self.pool.not(a.0), Type::Boolean))
+        let ty = if o.is_comparison() {
+            Type::Boolean
+        } else {
+            Type::Number
+        };
+        let e = self.pool.binary(o, lhs.e, rhs.e);
+        Ok(Operand {
+            e,
+            ty,
+            span: lhs.span.to(rhs.span),
+            bare_comparison: o.is_comparison(),
+        })
     }
 
-    /// `( expr )`, after the `(`.
-    fn group(&mut self, open: &Token) -> Result<Typed, ParseError> {
-        let inner = self.expr(0)?;
+    fn prefix(&mut self, op: Op1, at: Span, a: Operand) -> Result<Operand, ParseError> {
+        let ty = if op == Op1::Neg {
+            Type::Number
+        } else {
+            Type::Boolean
+        };
+        let role = if op == Op1::Neg {
+            "the operand of unary `-`"
+        } else {
+            "the operand of `not`"
+        };
+        self.want(a, ty, role)?;
+        Ok(Operand {
+            e: self.pool.unary(op, a.e),
+            ty,
+            span: at.to(a.span),
+            bare_comparison: false,
+        })
+    }
+
+    fn close_group(&mut self, open: Span, inner: Operand) -> Result<Operand, ParseError> {
         let t = self.next();
         if t.tok != Tok::RParen {
             let message = format!(
@@ -579,12 +719,30 @@ impl Parser<'_> {
                 open.at + 1,
                 describe(&t.tok)
             );
-            return Err(err(t.at, t.width, message, None));
+            return Err(Span::of(&t).error(message, None));
         }
-        Ok(inner)
+        Ok(Operand {
+            span: open.to(Span::of(&t)),
+            bare_comparison: false,
+            ..inner
+        })
     }
 
-    fn name(&mut self, name: &str, t: &Token) -> Result<Typed, ParseError> {
+    fn want(&self, got: Operand, ty: Type, role: &str) -> Result<(), ParseError> {
+        if got.ty == ty {
+            return Ok(());
+        }
+        let help = match ty {
+            Type::Boolean => "compare it, e.g. `x > 0`",
+            Type::Number => "use `if(c, a, b)` to turn a condition into a number",
+        };
+        Err(got.span.error(
+            format!("{role} must be {ty}, found {}", got.ty),
+            Some(help.into()),
+        ))
+    }
+
+    fn name(&mut self, name: &str, at: Span) -> Result<Typed, ParseError> {
         match self.names.resolve(name) {
             // A variable's type is the pool's: flags are boolean.
             Resolved::Var(v) => {
@@ -592,15 +750,10 @@ impl Parser<'_> {
                 Ok((e, self.pool.ty(e)))
             }
             Resolved::Term(e) => Ok((e, self.pool.ty(e))),
-            Resolved::Forbidden(why) => Err(err(
-                t.at,
-                t.width,
-                format!("`{name}` cannot be used here: {why}"),
-                None,
-            )),
-            Resolved::Unknown if super::is_function(name) => Err(err(
-                t.at,
-                t.width,
+            Resolved::Forbidden(why) => {
+                Err(at.error(format!("`{name}` cannot be used here: {why}"), None))
+            }
+            Resolved::Unknown if super::is_function(name) => Err(at.error(
                 format!("`{name}` is a function"),
                 Some(format!("call it as `{}`", signature(name))),
             )),
@@ -609,119 +762,100 @@ impl Parser<'_> {
                 known.extend(["true", "false"].map(String::from));
                 known.extend(FUNCTIONS.iter().map(|(f, _)| f.to_string()));
                 let help = suggest(name, &known).map(|s| format!("did you mean `{s}`?"));
-                Err(err(t.at, t.width, format!("unknown name `{name}`"), help))
+                Err(at.error(format!("unknown name `{name}`"), help))
             }
         }
     }
 
-    /// A call `name(args)`, at the `(`.
-    fn call(&mut self, name: &str, t: &Token) -> Result<Typed, ParseError> {
+    /// `name(`, with the `(` next: the frame that collects the arguments.
+    fn open_call(&mut self, name: &str, at: Span) -> Result<Frame, ParseError> {
         let Some(&(_, arity)) = FUNCTIONS.iter().find(|(f, _)| *f == name) else {
-            return Err(self.not_a_function(name, t));
+            return Err(self.not_a_function(name, at));
         };
         self.next(); // (
-        let args = self.arguments()?;
-        if args.len() != arity {
-            let s = if arity == 1 { "" } else { "s" };
-            let message = format!("`{name}` takes {arity} argument{s}, found {}", args.len());
-            return Err(err(
-                t.at,
-                t.width,
-                message,
-                Some(format!("call it as `{}`", signature(name))),
-            ));
+        if self.peek().tok == Tok::RParen {
+            return Err(arity_error(name, arity, 0, at));
         }
-        if name == "if" {
-            return self.conditional(&args);
-        }
-        for (k, arg) in args.iter().enumerate() {
-            self.want(
-                *arg,
-                Type::Number,
-                &format!("argument {} of `{name}`", k + 1),
-            )?;
-        }
-        let a: Vec<ExprId> = args.iter().map(|((e, _), _)| *e).collect();
-        Ok((self.function(name, &a), Type::Number))
+        Ok(Frame::Call {
+            name: name.to_string(),
+            at,
+            args: Vec::with_capacity(arity),
+        })
     }
 
-    fn not_a_function(&self, name: &str, t: &Token) -> ParseError {
+    fn not_a_function(&self, name: &str, at: Span) -> ParseError {
         if !matches!(self.names.resolve(name), Resolved::Unknown) {
-            return err(
-                t.at,
-                t.width,
+            return at.error(
                 format!("`{name}` is not a function"),
                 Some(format!("write `{name} * (...)` to multiply")),
             );
         }
         let known: Vec<String> = FUNCTIONS.iter().map(|(f, _)| f.to_string()).collect();
         let help = suggest(name, &known).map(|s| format!("did you mean `{s}`?"));
-        err(t.at, t.width, format!("unknown function `{name}`"), help)
+        at.error(format!("unknown function `{name}`"), help)
     }
 
-    /// Comma-separated arguments up to and including the `)`.
-    fn arguments(&mut self) -> Result<Vec<(Typed, Span)>, ParseError> {
-        let mut args = Vec::new();
-        if self.peek().tok == Tok::RParen {
-            self.next();
-            return Ok(args);
+    /// A complete call `name(args)` spanning `at`.
+    fn call(&mut self, name: &str, at: Span, args: &[Operand]) -> Result<Operand, ParseError> {
+        let arity = FUNCTIONS
+            .iter()
+            .find(|(f, _)| *f == name)
+            .map_or(0, |(_, n)| *n);
+        if args.len() != arity {
+            return Err(arity_error(name, arity, args.len(), at));
         }
-        loop {
-            let first = self.peek().clone();
-            let a = self.expr(0)?;
-            args.push((a, self.span(&first)));
-            let t = self.next();
-            match t.tok {
-                Tok::Comma => continue,
-                Tok::RParen => return Ok(args),
-                _ => {
-                    return Err(err(
-                        t.at,
-                        t.width,
-                        format!(
-                            "expected `,` or `)` in the argument list, found {}",
-                            describe(&t.tok)
-                        ),
-                        None,
-                    ))
-                }
+        let (e, ty) = if name == "if" {
+            self.conditional(args)?
+        } else {
+            for (k, a) in args.iter().enumerate() {
+                self.want(*a, Type::Number, &format!("argument {} of `{name}`", k + 1))?;
             }
-        }
+            let a: Vec<ExprId> = args.iter().map(|a| a.e).collect();
+            (self.function(name, &a), Type::Number)
+        };
+        Ok(Operand {
+            e,
+            ty,
+            span: at,
+            bare_comparison: false,
+        })
     }
 
     /// `if(c, a, b)`: a boolean condition and two branches of one type
     /// (numbers or booleans).
-    fn conditional(&mut self, args: &[(Typed, Span)]) -> Result<Typed, ParseError> {
-        self.want(args[0], Type::Boolean, "the condition of `if` (argument 1)")?;
-        let (((c, _), _), ((a, ta), _), ((b, tb), span)) = (args[0], args[1], args[2]);
-        if ta != tb {
-            return Err(err(
-                span.at,
-                span.width,
-                format!("the branches of `if` must have one type, found {ta} and {tb}"),
+    fn conditional(&mut self, args: &[Operand]) -> Result<Typed, ParseError> {
+        let (c, a, b) = (args[0], args[1], args[2]);
+        self.want(c, Type::Boolean, "the condition of `if` (argument 1)")?;
+        if a.ty != b.ty {
+            return Err(b.span.error(
+                format!(
+                    "the branches of `if` must have one type, found {} and {}",
+                    a.ty, b.ty
+                ),
                 None,
             ));
         }
-        Ok((self.pool.ternary(Op3::If, c, a, b), ta))
+        Ok((self.pool.ternary(Op3::If, c.e, a.e, b.e), a.ty))
     }
 
     fn function(&mut self, name: &str, a: &[ExprId]) -> ExprId {
-        let unary = |op| (Some(op), None);
-        let binary = |op| (None, Some(op));
-        let (op1, op2) = match name {
-            "sin" => unary(Op1::Sin),
-            "cos" => unary(Op1::Cos),
-            "tan" => unary(Op1::Tan),
-            "exp" => unary(Op1::Exp),
-            "log" => unary(Op1::Log),
-            "sqrt" => unary(Op1::Sqrt),
-            "abs" => unary(Op1::Abs),
-            "sgn" => unary(Op1::Sgn),
-            "min" => binary(Op2::Min),
-            "max" => binary(Op2::Max),
-            "atan2" => binary(Op2::Atan2),
-            "sat" => binary(Op2::Sat),
-            _ => (None, None),
+        let op1 = match name {
+            "sin" => Some(Op1::Sin),
+            "cos" => Some(Op1::Cos),
+            "tan" => Some(Op1::Tan),
+            "exp" => Some(Op1::Exp),
+            "log" => Some(Op1::Log),
+            "sqrt" => Some(Op1::Sqrt),
+            "abs" => Some(Op1::Abs),
+            "sgn" => Some(Op1::Sgn),
+            _ => None,
+        };
+        let op2 = match name {
+            "min" => Some(Op2::Min),
+            "max" => Some(Op2::Max),
+            "atan2" => Some(Op2::Atan2),
+            "sat" => Some(Op2::Sat),
+            _ => None,
         };
         match (op1, op2) {
             (Some(op), _) => self.pool.unary(op, a[0]),
@@ -730,6 +864,14 @@ impl Parser<'_> {
             _ => self.pool.ternary(Op3::Clamp, a[0], a[1], a[2]),
         }
     }
+}
+
+fn arity_error(name: &str, arity: usize, found: usize, at: Span) -> ParseError {
+    let s = if arity == 1 { "" } else { "s" };
+    at.error(
+        format!("`{name}` takes {arity} argument{s}, found {found}"),
+        Some(format!("call it as `{}`", signature(name))),
+    )
 }
 
 /// The functions of the expression language and their arities.
