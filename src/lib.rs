@@ -24,6 +24,7 @@
 
 pub mod checks;
 pub mod design;
+pub mod dynamics;
 pub mod eval;
 pub mod expr;
 pub mod regions;

@@ -5,15 +5,26 @@ use common::*;
 use predicates::prelude::*;
 
 #[test]
-fn check_thermostat_passes_and_says_what_was_not_run() {
+fn check_kitchen_passes_the_gate() {
+    ctbt()
+        .args(["check"])
+        .arg(spec("kitchen.json"))
+        .assert()
+        .code(0)
+        .stdout(predicate::str::contains("verdict: proved"))
+        .stdout(predicate::str::contains("bounds: N = 3"));
+}
+
+#[test]
+fn check_thermostat_fails_the_gate_on_its_switching_cycle() {
     ctbt()
         .args(["check"])
         .arg(spec("thermostat.json"))
         .assert()
-        .code(0)
-        .stdout(predicate::str::contains("verdict: proved"))
-        .stdout(predicate::str::contains("NOT RUN"))
-        .stdout(predicate::str::contains("theorem4.invariance"));
+        .code(1)
+        .stdout(predicate::str::contains("REFUTED theorem4.acyclic"))
+        .stdout(predicate::str::contains("sufficient for Theorem 4, not necessary"))
+        .stdout(predicate::str::contains("verdict: refuted"));
 }
 
 #[test]
@@ -62,17 +73,15 @@ fn check_json_report_follows_the_contract() {
         assert_eq!(c["engine"], "z3");
         assert!(c["severity"] == "error" || c["severity"] == "warning");
     }
-    let not_run: Vec<&str> = r["not_run"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|c| c["check"].as_str().unwrap())
-        .collect();
-    assert!(not_run.contains(&"theorem3.surface") && not_run.contains(&"theorem4.sinks"));
-    assert!(
-        !names.iter().any(|n| n.starts_with("theorem")),
-        "theorem checks must not be reported as run"
-    );
+    assert_eq!(r["not_run"], serde_json::json!([]));
+    for n in ["theorem4.acyclic", "theorem4.sinks", "theorem4.invariance", "theorem4.exit_time", "domain.invariance", "theorem3.surface", "theorem3.manifold"] {
+        assert!(names.contains(&n), "missing {n} in {names:?}");
+    }
+    assert_eq!(r["prepares"]["edges"], serde_json::json!([["go_to_kitchen", "lamp_a"], ["go_to_kitchen", "lamp_b"], ["lamp_a", "lamp_b"]]));
+    assert_eq!(r["prepares"]["acyclic"], true);
+    assert_eq!(r["prepares"]["claimed_order_holds"], true);
+    assert_eq!(r["bounds"]["N"], 3);
+    assert_eq!(r["bounds"]["t_prime_verdict"], "proved");
 }
 
 #[test]
@@ -83,7 +92,7 @@ fn check_several_specs_gives_a_json_array() {
         .arg(spec("kitchen.json"))
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(0));
+    assert_eq!(out.status.code(), Some(1), "the thermostat fails the gate");
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(r.as_array().unwrap().len(), 2);
 }
@@ -97,7 +106,7 @@ fn check_writes_to_a_file_with_o() {
         .arg(&out)
         .arg(spec("thermostat.json"))
         .assert()
-        .code(0)
+        .code(1)
         .stdout("");
     let r: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out).unwrap()).unwrap();
@@ -141,7 +150,7 @@ fn a_refuted_leaf_partition_fails_the_gate_with_a_witness() {
 fn a_dead_leaf_is_a_warning_that_fails_only_when_strict() {
     let text = minimal(
         r#"{"fallback": ["a", "b"]}"#,
-        r#"{"a": {"control": {"u": "1"}, "success": "true"}, "b": {"control": {"u": "-1"}, "success": "x > 0"}}"#,
+        r#"{"a": {"control": {"u": "0"}, "success": "true"}, "b": {"control": {"u": "-1"}, "success": "x > 0"}}"#,
     );
     let (_d, path) = temp_spec(&text);
     let out = ctbt()

@@ -79,7 +79,7 @@ fn thermostat_operating_regions_and_p() {
     let (cold, warm) = (parse(&mut d, "x <= T"), parse(&mut d, "x > T"));
     assert!(equivalent(&mut d, o3, cold), "Ω_3 = {{x <= T}}");
     assert!(equivalent(&mut d, o4, warm), "Ω_4 = {{x > T}}");
-    let analysis = checks::analyse(&mut d, &settings());
+    let analysis = checks::analyse_theorem2(&mut d, &settings());
     let p: Vec<usize> = analysis
         .active_leaves
         .iter()
@@ -143,7 +143,7 @@ fn pendulum_operating_regions_are_eq_24() {
     let eq24 = d.model.pool.and([m1.success, r2_or_s2]);
     let eq24 = d.regions.lower(&mut d.model.pool, eq24);
     assert!(equivalent(&mut d, o2, eq24));
-    let analysis = checks::analyse(&mut d, &settings());
+    let analysis = checks::analyse_theorem2(&mut d, &settings());
     assert_eq!(analysis.active_leaves, vec![0, 1]);
     for c in &analysis.checks {
         assert_eq!(c.verdict, Verdict::Proved, "{c:?}");

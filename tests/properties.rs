@@ -33,7 +33,7 @@ proptest! {
     #[test]
     fn solver_verdicts_agree_with_sampling(seed in any::<u64>(), budget in 1u64..12) {
         let mut design = random_design(seed, budget);
-        let analysis = checks::analyse(&mut design, &Settings { timeout: std::time::Duration::from_secs(20), jobs: 2 });
+        let analysis = checks::analyse_theorem2(&mut design, &Settings { timeout: std::time::Duration::from_secs(20), jobs: 2 });
         for c in &analysis.checks {
             if c.name.starts_with("operating.") && c.name != "operating.nonempty" {
                 prop_assert_eq!(c.verdict, Verdict::Proved, "{:?}", c);

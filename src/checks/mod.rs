@@ -9,14 +9,19 @@
 //! validated witness (the solver layer validates every witness in f64);
 //! everything else is `Unknown` with the reason.
 
+mod domain;
+mod exit_time;
 mod theorem2;
+mod theorem3;
+mod theorem4;
 
 use crate::design::Design;
+use crate::dynamics;
 use crate::expr::{ExprId, ExprPool, Program};
 use crate::smt;
 use std::time::{Duration, Instant};
 
-pub use theorem2::NOT_YET_CHECKED;
+pub use theorem4::{Bounds, OrderSource, PreparesResult};
 
 /// Limits for one analysis run.
 #[derive(Clone, Debug)]
@@ -90,10 +95,44 @@ pub struct Analysis {
     pub active_leaves: Vec<usize>,
     /// Solver queries made.
     pub queries: usize,
+    /// The derived prepares graph and the order ≤_f (absent when only
+    /// Theorem 2 was run).
+    pub prepares: Option<PreparesResult>,
+    /// Per model leaf: τ and how it is known.
+    pub tau: Vec<(Option<f64>, Verdict)>,
+    pub bounds: Option<Bounds>,
 }
 
-/// Runs every obligation this version decides.
+/// Runs every obligation: Theorem 2, then the abstraction and Theorems 3
+/// and 4 and the domain's invariance.
 pub fn analyse(design: &mut Design, settings: &Settings) -> Analysis {
+    let mut analysis = theorem2::analyse(design, settings);
+    let solver = dynamics::solve::SolverSettings { timeout: settings.timeout, jobs: settings.jobs };
+    let abs = dynamics::abstraction::Abstraction::build(design, solver);
+    analysis.queries += abs.queries;
+    let active = analysis.active_leaves.clone();
+    let (graph_checks, prepares) = theorem4::graph_checks(design, &abs, &active);
+    analysis.checks.extend(graph_checks);
+    let mut tau = vec![(None, Verdict::Unknown); design.model.leaves.len()];
+    for &leaf in &active {
+        let (check, value, queries) = exit_time::exit_time(design, &abs, leaf, solver);
+        tau[leaf] = (value, check.verdict);
+        analysis.queries += queries;
+        analysis.checks.push(check);
+    }
+    analysis.checks.extend(domain::analyse(design, &abs, &active));
+    let premises = analysis.checks.iter().filter(|c| c.name.starts_with("theorem4.") || c.name == "domain.invariance").all(|c| matches!(c.verdict, Verdict::Proved | Verdict::Assumed));
+    analysis.bounds = Some(theorem4::bounds(&prepares.order, &active, &tau, premises));
+    let (t3, queries) = theorem3::analyse(design, &abs, solver);
+    analysis.checks.extend(t3);
+    analysis.queries += queries;
+    analysis.tau = tau;
+    analysis.prepares = Some(prepares);
+    analysis
+}
+
+/// Only the Theorem 2 obligations (partitions, P, Lemma 3 per node).
+pub fn analyse_theorem2(design: &mut Design, settings: &Settings) -> Analysis {
     theorem2::analyse(design, settings)
 }
 

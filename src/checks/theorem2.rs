@@ -16,38 +16,6 @@ use crate::design::Design;
 use crate::expr::ExprId;
 use crate::spec::LeafKind;
 
-/// Contract checks that this version does not decide yet, with the reason.
-pub const NOT_YET_CHECKED: [(&str, &str); 7] = [
-    (
-        "theorem3.surface",
-        "Theorem 3 (Filippov uniqueness) is not checked by this version",
-    ),
-    (
-        "theorem3.manifold",
-        "Theorem 3 (Filippov uniqueness) is not checked by this version",
-    ),
-    (
-        "theorem4.invariance",
-        "Theorem 4 (convergence) is not checked by this version",
-    ),
-    (
-        "theorem4.exit_time",
-        "Theorem 4 (convergence) is not checked by this version",
-    ),
-    (
-        "theorem4.acyclic",
-        "Theorem 4 (convergence) is not checked by this version",
-    ),
-    (
-        "theorem4.sinks",
-        "Theorem 4 (convergence) is not checked by this version",
-    ),
-    (
-        "domain.invariance",
-        "invariance of the domain under the closed loop is not checked by this version",
-    ),
-];
-
 enum Kind {
     Partition {
         leaf: usize,
@@ -92,11 +60,7 @@ pub(super) fn analyse(design: &mut Design, settings: &Settings) -> Analysis {
         }
         checks.push(report(design, ob, verdict, witness, why, millis));
     }
-    Analysis {
-        checks,
-        active_leaves: active,
-        queries: formulas.len(),
-    }
+    Analysis { checks, active_leaves: active, queries: formulas.len(), prepares: None, tau: vec![], bounds: None }
 }
 
 fn build(design: &mut Design) -> (Vec<Obligation>, Vec<ExprId>) {

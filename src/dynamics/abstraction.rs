@@ -46,6 +46,8 @@ pub enum Target {
 pub struct Move {
     pub from: usize,
     pub target: Target,
+    /// The atom (or box face) whose surface is crossed.
+    pub crossed: Atom,
     /// Witnessed (with a crossing state) or only not excluded.
     pub answer: Answer,
 }
@@ -190,11 +192,17 @@ impl Abstraction {
         let candidates = self.candidates(design);
         // Stage 1: a barrier certificate rules most impossible moves out
         // without Lie derivatives of higher order.
-        let states = design.model.states.clone();
-        let barriers: Vec<Query> = candidates.iter().map(|c| barrier_query(&mut design.model.pool, c, &states)).collect();
-        let solved = Solver::new(&design.model, settings).ask_all(&barriers);
-        self.note(&solved);
-        let survivors: Vec<Candidate> = candidates.into_iter().zip(solved).filter(|(_, s)| s.answer.possible()).map(|(c, _)| c).collect();
+        // The pure band argument (K = 0) first, with a short time limit:
+        // nlsat decides it fast where it holds, and the Grönwall form
+        // (K > 0, needed for Darboux surfaces) can be much slower.
+        let mut survivors = candidates;
+        for (rate, limit) in [(0.0, settings.timeout.min(BARRIER_QUICK)), (BARRIER_RATE, settings.timeout)] {
+            let states = design.model.states.clone();
+            let barriers: Vec<Query> = survivors.iter().map(|c| barrier_query(&mut design.model.pool, c, &states, rate)).collect();
+            let solved = Solver::new(&design.model, SolverSettings { timeout: limit, ..settings }).ask_all(&barriers);
+            self.note(&solved);
+            survivors = survivors.into_iter().zip(solved).filter(|(_, s)| s.answer.possible()).map(|(c, _)| c).collect();
+        }
         // Stage 2: a strict first-order crossing, whose witness is a real
         // transition; only where there is none, the full condition.
         let first: Vec<Query> = survivors.iter().map(|c| first_order_query(design, c)).collect();
@@ -204,7 +212,7 @@ impl Abstraction {
         let mut kept = Vec::new();
         for (c, s) in survivors.into_iter().zip(solved) {
             if let Answer::Yes(w) = s.answer {
-                self.moves.push(Move { from: c.from, target: c.target, answer: Answer::Yes(w) });
+                self.moves.push(Move { from: c.from, target: c.target, crossed: c.atom, answer: Answer::Yes(w) });
                 continue;
             }
             let states = design.model.states.clone();
@@ -221,7 +229,7 @@ impl Abstraction {
                 Answer::Yes(w) => Answer::Maybe(format!("only a tangency (higher-order or truncated Lie derivatives) allows the crossing near {w:?}")),
                 other => other,
             };
-            self.moves.push(Move { from: c.from, target: c.target, answer });
+            self.moves.push(Move { from: c.from, target: c.target, crossed: c.atom, answer });
         }
     }
 
@@ -272,6 +280,20 @@ impl Abstraction {
         out
     }
 
+    /// Pairs of cells that differ in exactly one atom: (c, d, atom index).
+    pub fn adjacent_pairs(&self) -> Vec<(usize, usize, usize)> {
+        let mut out = Vec::new();
+        for c in 0..self.cells.len() {
+            for d in c + 1..self.cells.len() {
+                let diff: Vec<usize> = (0..self.table.atoms.len()).filter(|&k| self.cells[c].truth[k] != self.cells[d].truth[k]).collect();
+                if let [k] = diff[..] {
+                    out.push((c, d, k));
+                }
+            }
+        }
+        out
+    }
+
     /// Moves out of cell `c`.
     pub fn moves_from(&self, c: usize) -> impl Iterator<Item = &Move> {
         self.moves.iter().filter(move |m| m.from == c)
@@ -295,18 +317,20 @@ struct Candidate {
 pub const BARRIER_BAND: f64 = 1e-3;
 /// Decay rate allowed by barrier certificates (Grönwall: h' ≥ −K h keeps h > 0).
 pub const BARRIER_RATE: f64 = 1000.0;
+/// Time limit of the first, pure-band barrier attempt.
+pub const BARRIER_QUICK: std::time::Duration = std::time::Duration::from_secs(2);
 
 /// "Some state in the band 0 ≤ h ≤ ε on the source side has L_X h + K·h < 0",
 /// where h ≥ 0 on the source side. Unsat proves the move impossible: while
 /// in the source cell, h(t) ≥ h(0)·e^(−Kt), so h never changes sign. This
 /// covers Darboux surfaces (ġ = λ g), bands where L_X g ≥ 0, and tangency.
-fn barrier_query(pool: &mut ExprPool, c: &Candidate, states: &[crate::expr::VarId]) -> Query {
+fn barrier_query(pool: &mut ExprPool, c: &Candidate, states: &[crate::expr::VarId], rate: f64) -> Query {
     if c.atom.kind == AtomKind::Equal {
         return Query { exact: pool.bool(true), band: None };
     }
     let h = if c.to_value { pool.unary(crate::expr::Op1::Neg, c.atom.g) } else { c.atom.g };
     let lh = super::lie::lie(pool, h, &c.field, states);
-    let (zero, eps, rate) = (pool.num(0.0), pool.num(BARRIER_BAND), pool.num(BARRIER_RATE));
+    let (zero, eps, rate) = (pool.num(0.0), pool.num(BARRIER_BAND), pool.num(rate));
     let kh = pool.binary(Op2::Mul, rate, h);
     let growth = pool.binary(Op2::Add, lh, kh);
     let parts = [pool.binary(Op2::Ge, h, zero), pool.binary(Op2::Le, h, eps), c.closure, c.mode_closure, pool.binary(Op2::Lt, growth, zero)];

@@ -95,6 +95,9 @@ impl<'a> Solver<'a> {
                 }
             },
         };
+        if std::env::var_os("CTBT_TRACE").is_some() {
+            eprintln!("[{} ms] {:?} <- {}", start.elapsed().as_millis(), answer, self.problem.pool.display(q.exact));
+        }
         Solved { answer, millis: start.elapsed().as_millis() as u64, calls }
     }
 

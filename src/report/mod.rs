@@ -7,7 +7,7 @@ mod points;
 mod regions;
 mod text;
 
-use crate::checks::{Analysis, Check, Severity, Verdict, NOT_YET_CHECKED};
+use crate::checks::{Analysis, Check, Severity, Verdict};
 use crate::design::Design;
 use indexmap::IndexMap;
 use serde::Serialize;
@@ -30,7 +30,12 @@ pub struct Report {
     pub nodes: Vec<NodeReport>,
     pub active_leaves: Vec<String>,
     pub checks: Vec<CheckReport>,
-    /// Contract checks this version does not decide (extension to v1).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub prepares: Option<PreparesReport>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bounds: Option<BoundsReport>,
+    /// Contract checks this run did not decide (extension to v1; empty
+    /// when every analysis ran).
     pub not_run: Vec<NotRun>,
     /// Solver queries made (extension to v1).
     pub queries: usize,
@@ -60,6 +65,40 @@ pub struct CheckReport {
     pub severity: String,
     pub engine: String,
     pub millis: u64,
+}
+
+#[derive(Serialize, Debug, Clone)]
+pub struct PreparesReport {
+    pub edges: Vec<[String; 2]>,
+    pub acyclic: Option<bool>,
+    pub sinks_in_success: Option<bool>,
+    pub claimed_order_holds: Option<bool>,
+    /// `claimed`, `derived` or `tree-order` (extension to v1).
+    pub order: String,
+}
+
+#[derive(Serialize, Debug, Clone)]
+pub struct BoundsReport {
+    #[serde(rename = "N")]
+    pub n: usize,
+    pub t_prime: Option<f64>,
+    pub t_prime_verdict: String,
+    pub tau: IndexMap<String, TauReport>,
+    pub per_leaf: IndexMap<String, LeafBounds>,
+}
+
+#[derive(Serialize, Debug, Clone)]
+pub struct TauReport {
+    pub value: Option<f64>,
+    /// `proved`, `assumed` or `unknown`.
+    pub source: String,
+}
+
+#[derive(Serialize, Debug, Clone)]
+pub struct LeafBounds {
+    #[serde(rename = "N")]
+    pub n: usize,
+    pub t_prime: Option<f64>,
 }
 
 #[derive(Serialize, Debug, Clone)]
@@ -149,13 +188,9 @@ impl Report {
                 .map(|&k| design.model.leaves[k].name.clone())
                 .collect(),
             checks,
-            not_run: NOT_YET_CHECKED
-                .iter()
-                .map(|(c, r)| NotRun {
-                    check: c.to_string(),
-                    reason: r.to_string(),
-                })
-                .collect(),
+            prepares: analysis.prepares.as_ref().map(|p| prepares_report(design, p)),
+            bounds: analysis.bounds.as_ref().map(|b| bounds_report(design, analysis, b)),
+            not_run: Vec::new(),
             queries: analysis.queries,
             spec_warnings: design
                 .model
@@ -177,5 +212,37 @@ impl Report {
 
     pub fn to_json(&self) -> String {
         serde_json::to_string_pretty(self).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+    }
+}
+
+fn prepares_report(design: &Design, p: &crate::checks::PreparesResult) -> PreparesReport {
+    let name = |k: usize| design.model.leaves[k].name.clone();
+    PreparesReport {
+        edges: p.graph.edges.iter().map(|e| [name(e.from), name(e.to)]).collect(),
+        acyclic: p.acyclic,
+        sinks_in_success: p.sinks_in_success,
+        claimed_order_holds: p.claimed_order_holds,
+        order: match p.order_source {
+            crate::checks::OrderSource::Claimed => "claimed",
+            crate::checks::OrderSource::Derived => "derived",
+            crate::checks::OrderSource::TreeOrder => "tree-order",
+        }
+        .into(),
+    }
+}
+
+fn bounds_report(design: &Design, analysis: &Analysis, b: &crate::checks::Bounds) -> BoundsReport {
+    let name = |k: usize| design.model.leaves[k].name.clone();
+    let source = |v: Verdict| match v {
+        Verdict::Proved => "proved",
+        Verdict::Assumed => "assumed",
+        _ => "unknown",
+    };
+    BoundsReport {
+        n: b.n,
+        t_prime: b.t_prime,
+        t_prime_verdict: source(b.t_prime_verdict).into(),
+        tau: analysis.active_leaves.iter().map(|&k| (name(k), TauReport { value: analysis.tau[k].0, source: source(analysis.tau[k].1).into() })).collect(),
+        per_leaf: b.per_leaf.iter().map(|&(k, n, t)| (name(k), LeafBounds { n, t_prime: t })).collect(),
     }
 }

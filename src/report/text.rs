@@ -45,9 +45,16 @@ pub fn render_text(report: &Report) -> String {
             let _ = writeln!(out, "          witness: {}", state.join(", "));
         }
     }
-    if !report.not_run.is_empty() {
-        let names: Vec<&str> = report.not_run.iter().map(|n| n.check.as_str()).collect();
-        let _ = writeln!(out, "  NOT RUN  {} — this version decides the Theorem 2 obligations only; convergence and well-posedness are NOT verified", names.join(", "));
+    if let Some(p) = &report.prepares {
+        let edges: Vec<String> = p.edges.iter().map(|[a, b]| format!("{a} → {b}")).collect();
+        let _ = writeln!(out, "  prepares graph: {} (order ≤_f: {})", if edges.is_empty() { "no edges".into() } else { edges.join(", ") }, p.order);
+    }
+    if let Some(b) = &report.bounds {
+        let t = b.t_prime.map_or("unknown".to_string(), |t| format!("{t:.4}"));
+        let _ = writeln!(out, "  bounds: N = {}, t′ = {t} ({})", b.n, b.t_prime_verdict);
+    }
+    for n in &report.not_run {
+        let _ = writeln!(out, "  NOT RUN  {}: {}", n.check, n.reason);
     }
     let millis: u64 = report.checks.iter().map(|c| c.millis).sum();
     let _ = writeln!(

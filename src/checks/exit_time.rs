@@ -1,0 +1,242 @@
+//! H2 of Theorem 4 (`theorem4.exit_time`): a finite τ_i after which the
+//! state has left Ω_i \ S_0. From a certificate checked on cl(Ω_i \ S_0):
+//! `progress` (V̇ ≤ −c ⇒ τ = (V_hi − V_lo)/c) or `decay` (V̇ ≤ −λV with
+//! V ≥ V_lo > 0 ⇒ τ = ln(V_hi/V_lo)/λ); or assumed from the spec, unless
+//! an equilibrium of the leaf's field inside Ω_i \ S_0 refutes it.
+
+use super::{format_state, Check, Severity, Verdict};
+use crate::design::Design;
+use crate::dynamics::abstraction::{Abstraction, LeafField};
+use crate::dynamics::closure::closure;
+use crate::dynamics::lie::lie;
+use crate::dynamics::solve::{Answer, Query, Solver, SolverSettings, BAND};
+use crate::expr::{ExprId, Op2};
+use crate::spec::{Certificate, ExitTime};
+
+/// Steps of bisection when a bound of V is computed.
+const BISECTIONS: usize = 24;
+
+/// τ_i with its verdict, and the check.
+pub(super) fn exit_time(design: &mut Design, abs: &Abstraction, leaf: usize, settings: SolverSettings) -> (Check, Option<f64>, usize) {
+    let name = design.model.leaves[leaf].name.clone();
+    let path = format!("{}.exit_time", design.model.leaves[leaf].path);
+    let field = &abs.fields[leaf];
+    let set = outside_success(design, leaf);
+    let region = closure_of_cells(design, abs, leaf).unwrap_or_else(|| closure(&mut design.model.pool, set));
+    let mut ctx = Ctx { design, settings, queries: 0, millis: 0 };
+    let never_outside = ctx.ask(Query { exact: set, band: None }) == Answer::No;
+    let (verdict, tau, witness, detail) = match ctx.design.model.leaves[leaf].exit_time.clone() {
+        _ if never_outside => (Verdict::Proved, Some(0.0), None, format!("Ω_{name} \\ S_0 is empty: `{name}` only runs inside S_0, so τ = 0")),
+        Some(ExitTime::Progress(c)) => ctx.certificate(region, field, &c, false),
+        Some(ExitTime::Decay(c)) => ctx.certificate(region, field, &c, true),
+        Some(ExitTime::Assume(t)) => match ctx.equilibrium(set, leaf) {
+            Some(w) => (Verdict::Refuted, None, Some(w.clone()), equilibrium_detail(ctx.design, &name, &w, Some(t))),
+            None => (Verdict::Assumed, Some(t), None, format!("τ = {t} assumed by the spec (no equilibrium of `{name}`'s field was found in Ω_{name} \\ S_0)")),
+        },
+        None => match ctx.equilibrium(set, leaf) {
+            Some(w) => (Verdict::Refuted, None, Some(w.clone()), equilibrium_detail(ctx.design, &name, &w, None)),
+            None => (Verdict::Unknown, None, None, format!("no exit-time certificate or assumption for `{name}`; add \"exit_time\" to the leaf")),
+        },
+    };
+    let check = Check { name: "theorem4.exit_time", subject: vec![name], verdict, witness, detail, severity: Severity::Error, engine: "z3", millis: ctx.millis, path };
+    let queries = ctx.queries;
+    (check, tau, queries)
+}
+
+fn equilibrium_detail(design: &Design, name: &str, w: &[f64], assumed: Option<f64>) -> String {
+    let what = match assumed {
+        Some(t) => format!("the assumed τ = {t} cannot hold"),
+        None => "no finite exit time exists".into(),
+    };
+    format!("at {} the field of `{name}` vanishes (|f| ≤ {BAND:e}): an equilibrium inside Ω_{name} \\ S_0, so {what}", format_state(design, w))
+}
+
+/// cl(Ω_i \ S_0) as the union of the closures of its cells: tighter than
+/// relaxing the formula (a cell is a conjunction of atoms). `None` when the
+/// abstraction may be missing cells.
+fn closure_of_cells(design: &mut Design, abs: &Abstraction, leaf: usize) -> Option<ExprId> {
+    if abs.incomplete.is_some() {
+        return None;
+    }
+    let cells: Vec<Vec<bool>> = abs.cells.iter().filter(|c| c.leaf == leaf && c.root != crate::tree::Status::Success).map(|c| c.truth.clone()).collect();
+    let parts: Vec<ExprId> = cells.iter().map(|t| abs.cell_closure(&mut design.model.pool, t)).collect();
+    Some(design.model.pool.or(parts))
+}
+
+/// Ω_i \ S_0 as a state predicate.
+fn outside_success(design: &mut Design, leaf: usize) -> ExprId {
+    let node = design.tree.leaf_node(leaf);
+    let (omega, root_success) = (design.regions.operating[node], design.regions.metadata[0].success);
+    let lowered = design.regions.lower_all(&mut design.model.pool, &[omega, root_success]);
+    let not_success = design.model.pool.not(lowered[1]);
+    design.model.pool.and([lowered[0], not_success])
+}
+
+struct Ctx<'a> {
+    design: &'a mut Design,
+    settings: SolverSettings,
+    queries: usize,
+    millis: u64,
+}
+
+impl Ctx<'_> {
+    fn ask(&mut self, q: Query) -> Answer {
+        let s = Solver::new(&self.design.model, self.settings).ask(q);
+        self.queries += s.calls;
+        self.millis += s.millis;
+        s.answer
+    }
+
+    /// A state of `set` where the leaf's field vanishes (to within [`BAND`]).
+    fn equilibrium(&mut self, set: ExprId, leaf: usize) -> Option<Vec<f64>> {
+        let field = self.design.closed_loop(leaf);
+        let pool = &mut self.design.model.pool;
+        let zero = pool.num(0.0);
+        let (lo, hi) = (pool.num(-BAND), pool.num(BAND));
+        let exact: Vec<ExprId> = field.iter().map(|&f| pool.binary(Op2::Eq, f, zero)).collect();
+        let band: Vec<ExprId> = field.iter().flat_map(|&f| [pool.binary(Op2::Ge, f, lo), pool.binary(Op2::Le, f, hi)]).collect();
+        let exact = pool.and(exact.into_iter().chain([set]));
+        let band = pool.and(band.into_iter().chain([set]));
+        match self.ask(Query { exact, band: Some(band) }) {
+            Answer::Yes(w) => Some(w),
+            _ => None,
+        }
+    }
+
+    /// Checks a progress or decay certificate; (verdict, τ, witness, detail).
+    fn certificate(&mut self, region: ExprId, field: &LeafField, c: &Certificate, decay: bool) -> (Verdict, Option<f64>, Option<Vec<f64>>, String) {
+        let v_text = self.design.model.pool.display(c.v);
+        if crate::dynamics::closure::discontinuous(&self.design.model.pool, c.v) {
+            return (Verdict::Unknown, None, None, format!("V = {v_text} is not continuous; give a smooth certificate"));
+        }
+        let rate_text = if decay { format!("-{}·V", c.rate) } else { format!("-{}", c.rate) };
+        for (_, mode, smooth) in &field.modes {
+            let states = self.design.model.states.clone();
+            let pool = &mut self.design.model.pool;
+            let vdot = lie(pool, c.v, smooth, &states);
+            let rate = pool.num(c.rate);
+            let bound = if decay { pool.binary(Op2::Mul, rate, c.v) } else { rate };
+            let bound = pool.unary(crate::expr::Op1::Neg, bound);
+            let too_slow = pool.binary(Op2::Gt, vdot, bound);
+            let q = pool.and([region, *mode, too_slow]);
+            match self.ask(Query { exact: q, band: None }) {
+                Answer::No => {}
+                Answer::Yes(w) => {
+                    let got = self.value(vdot, &w);
+                    let detail = format!("at {}: d/dt V = {got:.4} > {rate_text} (V = {v_text}), so the certificate fails on cl(Ω \\ S_0)", format_state(self.design, &w));
+                    return (Verdict::Refuted, None, Some(w), detail);
+                }
+                Answer::Maybe(why) => return (Verdict::Unknown, None, None, format!("could not check d/dt V <= {rate_text}: {why}")),
+            }
+        }
+        let (lo, hi) = match self.v_bounds(region, c) {
+            Ok(b) => b,
+            Err(why) => return (Verdict::Unknown, None, None, why),
+        };
+        let tau = if decay {
+            if lo <= 0.0 {
+                return (Verdict::Unknown, None, None, format!("V is not bounded away from 0 on cl(Ω \\ S_0) (inf ≤ {lo}); a decay certificate needs V ≥ V_lo > 0"));
+            }
+            (hi / lo).ln() / c.rate
+        } else {
+            (hi - lo) / c.rate
+        };
+        let kind = if decay { format!("decay: d/dt V ≤ -{}·V", c.rate) } else { format!("progress: d/dt V ≤ -{}", c.rate) };
+        (Verdict::Proved, Some(tau), None, format!("{kind} on cl(Ω \\ S_0) with V ∈ [{lo}, {hi}] there, so τ = {tau:.4}"))
+    }
+
+    fn value(&self, e: ExprId, w: &[f64]) -> f64 {
+        let vars = crate::dynamics::abstraction::state_vars(self.design, w);
+        crate::expr::Program::compile(&self.design.model.pool, &[e]).eval(&vars)[0]
+    }
+
+    /// [V_lo, V_hi] on the region: the given bounds (verified) or computed.
+    fn v_bounds(&mut self, region: ExprId, c: &Certificate) -> Result<(f64, f64), String> {
+        if let Some((lo, hi)) = c.bounds {
+            let pool = &mut self.design.model.pool;
+            let (l, h) = (pool.num(lo), pool.num(hi));
+            let below = pool.binary(Op2::Lt, c.v, l);
+            let above = pool.binary(Op2::Gt, c.v, h);
+            let out = pool.or([below, above]);
+            let q = pool.and([region, out]);
+            return match self.ask(Query { exact: q, band: None }) {
+                Answer::No => Ok((lo, hi)),
+                Answer::Yes(w) => Err(format!("the given bounds [{lo}, {hi}] do not hold: V = {} at {}", self.value(c.v, &w), format_state(self.design, &w))),
+                Answer::Maybe(why) => Err(format!("could not check the given bounds: {why}")),
+            };
+        }
+        let start = match self.ask(Query { exact: region, band: None }) {
+            Answer::Yes(w) => self.value(c.v, &w),
+            Answer::No => return Ok((0.0, 0.0)),
+            Answer::Maybe(why) => return Err(format!("could not find a state of cl(Ω \\ S_0): {why}")),
+        };
+        let hi = self.bound(region, c.v, start, true)?;
+        let lo = self.bound(region, c.v, start, false)?;
+        Ok((lo, hi))
+    }
+
+    /// A proved upper (or lower) bound of `v` on `region`, starting from a
+    /// value `start` that `v` takes there: the constants of the region's
+    /// own comparisons first, then doubling and bisection.
+    fn bound(&mut self, region: ExprId, v: ExprId, start: f64, upper: bool) -> Result<f64, String> {
+        let mut candidates = self.constants_compared_with(region, v);
+        candidates.retain(|&c| if upper { c >= start } else { c <= start });
+        candidates.sort_by(|a, b| if upper { a.total_cmp(b) } else { b.total_cmp(a) });
+        for c in candidates {
+            if self.bound_holds(region, v, c, upper)? {
+                return Ok(c);
+            }
+        }
+        let dir = if upper { 1.0 } else { -1.0 };
+        let (mut fails, mut step) = (start, 1f64.max(start.abs()));
+        let mut holds = start + dir * step;
+        let mut tries = 0;
+        while !self.bound_holds(region, v, holds, upper)? {
+            fails = holds;
+            step *= 2.0;
+            holds = start + dir * step;
+            tries += 1;
+            if tries > 60 {
+                return Err(format!("V is unbounded {} on cl(Ω \\ S_0)", if upper { "above" } else { "below" }));
+            }
+        }
+        for _ in 0..BISECTIONS {
+            let mid = 0.5 * (fails + holds);
+            if self.bound_holds(region, v, mid, upper)? {
+                holds = mid;
+            } else {
+                fails = mid;
+            }
+        }
+        Ok(holds)
+    }
+
+    /// Is v ≤ c (upper) or v ≥ c everywhere on the region?
+    fn bound_holds(&mut self, region: ExprId, v: ExprId, c: f64, upper: bool) -> Result<bool, String> {
+        let pool = &mut self.design.model.pool;
+        let k = pool.num(c);
+        let beyond = pool.binary(if upper { Op2::Gt } else { Op2::Lt }, v, k);
+        let q = pool.and([region, beyond]);
+        match self.ask(Query { exact: q, band: None }) {
+            Answer::No => Ok(true),
+            Answer::Yes(_) => Ok(false),
+            Answer::Maybe(why) => Err(format!("could not bound V: {why}")),
+        }
+    }
+
+    /// Constants c of comparisons `v ⋈ c` inside the region's formula.
+    fn constants_compared_with(&mut self, region: ExprId, v: ExprId) -> Vec<f64> {
+        let pool = &self.design.model.pool;
+        let vars = crate::eval::parameter_values(self.design);
+        let mut out = Vec::new();
+        for t in pool.topological(&[region]) {
+            if let crate::expr::Node::Binary(op, a, b) = *pool.node(t) {
+                let other = if a == v { b } else if b == v { a } else { continue };
+                if op.is_comparison() && pool.free_vars(other).iter().all(|x| matches!(pool.var(*x).kind, crate::expr::VarKind::Param(_))) {
+                    out.push(crate::expr::Program::compile(pool, &[other]).eval(&vars)[0]);
+                }
+            }
+        }
+        out
+    }
+}

@@ -1,0 +1,160 @@
+//! Theorem 3 (unique Filippov solutions), per switching surface between
+//! neighbouring operating regions and per switching surface inside a
+//! controller: `theorem3.manifold` (∇g ≠ 0 on the surface) and
+//! `theorem3.surface` (no point where neither field points across, i.e.
+//! no repulsive sliding). Warnings: Theorem 3 is sufficient, and a
+//! repulsive point only makes solutions that start exactly there non-unique.
+
+use super::{format_state, Check, Severity, Verdict};
+use crate::design::Design;
+use crate::dynamics::abstraction::Abstraction;
+use crate::dynamics::lie::{gradient, lie};
+use crate::dynamics::modes::{mode_closure, specialise};
+use crate::dynamics::solve::{surface_query, Answer, Solver, SolverSettings};
+use crate::expr::{ExprId, Op2};
+
+/// One surface between two smooth fields: D1 is the side g·σ < 0.
+struct Surface {
+    subject: Vec<String>,
+    g: ExprId,
+    /// Restricts the surface to where the two fields meet.
+    context: ExprId,
+    /// +1 if D2 is the side g > 0.
+    toward_d2: bool,
+    /// (closure of the mode, smooth field) on each side, every combination.
+    fields: Vec<([ExprId; 2], [Vec<ExprId>; 2])>,
+    path: String,
+}
+
+pub(super) fn analyse(design: &mut Design, abs: &Abstraction, settings: SolverSettings) -> (Vec<Check>, usize) {
+    let mut surfaces = region_surfaces(design, abs);
+    surfaces.extend(controller_surfaces(design, abs));
+    let mut checks = Vec::new();
+    let mut queries = 0;
+    for s in surfaces {
+        let (manifold, q1) = manifold(design, &s, settings);
+        let (surface, q2) = repulsion(design, &s, settings);
+        checks.extend([manifold, surface]);
+        queries += q1 + q2;
+    }
+    (checks, queries)
+}
+
+fn region_surfaces(design: &mut Design, abs: &Abstraction) -> Vec<Surface> {
+    let mut seen = Vec::new();
+    let mut out = Vec::new();
+    for (c, d, k) in abs.adjacent_pairs() {
+        let (i, j) = (abs.cells[c].leaf, abs.cells[d].leaf);
+        if i == j || seen.contains(&(i.min(j), i.max(j), k)) {
+            continue;
+        }
+        seen.push((i.min(j), i.max(j), k));
+        let atom = abs.table.atoms[k];
+        let truth = abs.cells[c].truth.clone();
+        let context = abs.cell_closure(&mut design.model.pool, &truth);
+        let mut fields = Vec::new();
+        for (_, mi, fi) in &abs.fields[i].modes {
+            for (_, mj, fj) in &abs.fields[j].modes {
+                fields.push(([*mi, *mj], [fi.clone(), fj.clone()]));
+            }
+        }
+        let (a, b) = (&design.model.leaves[i].name, &design.model.leaves[j].name);
+        out.push(Surface {
+            subject: vec![a.clone(), b.clone(), design.model.pool.display(atom.term)],
+            g: atom.g,
+            context,
+            toward_d2: abs.cells[d].truth[k],
+            fields,
+            path: design.model.leaves[j].path.clone(),
+        });
+    }
+    out
+}
+
+/// Surfaces inside a controller: neighbouring modes of one leaf's field,
+/// inside that leaf's operating region.
+fn controller_surfaces(design: &mut Design, abs: &Abstraction) -> Vec<Surface> {
+    let mut out = Vec::new();
+    for (leaf, lf) in abs.fields.iter().enumerate() {
+        if !design.tree.is_empty() && !abs.cells.iter().any(|c| c.leaf == leaf) {
+            continue;
+        }
+        let omega = design.regions.operating[design.tree.leaf_node(leaf)];
+        let omega = design.regions.lower(&mut design.model.pool, omega);
+        let region = crate::dynamics::closure::closure(&mut design.model.pool, omega);
+        for (s, switch) in lf.switches.iter().enumerate() {
+            let mut fields = Vec::new();
+            for (mode, _, _) in lf.modes.iter().filter(|(m, _, _)| m[s] < 0) {
+                let mut other = mode.clone();
+                other[s] = 1;
+                if !lf.modes.iter().any(|(m, _, _)| *m == other) {
+                    continue;
+                }
+                let pool = &mut design.model.pool;
+                let closures = [mode_closure(pool, &lf.switches, mode), mode_closure(pool, &lf.switches, &other)];
+                let smooth = [specialise(pool, &lf.field, &lf.switches, mode), specialise(pool, &lf.field, &lf.switches, &other)];
+                fields.push((closures, smooth));
+            }
+            if fields.is_empty() {
+                continue;
+            }
+            let name = design.model.leaves[leaf].name.clone();
+            let g = specialise(&mut design.model.pool, &[switch.g], &lf.switches, &lf.modes[0].0)[0];
+            out.push(Surface {
+                subject: vec![name, format!("switch {} = 0", design.model.pool.display(switch.g))],
+                g,
+                context: region,
+                toward_d2: true,
+                fields,
+                path: format!("{}.control", design.model.leaves[leaf].path),
+            });
+        }
+    }
+    out
+}
+
+fn manifold(design: &mut Design, s: &Surface, settings: SolverSettings) -> (Check, usize) {
+    let states = design.model.states.clone();
+    let pool = &mut design.model.pool;
+    let grad = gradient(pool, s.g, &states);
+    let zero = pool.num(0.0);
+    let flat: Vec<ExprId> = grad.iter().map(|&d| pool.binary(Op2::Eq, d, zero)).collect();
+    let flat = pool.and(flat);
+    let q = surface_query(pool, s.g, &[s.context, flat]);
+    let solved = Solver::new(&design.model, settings).ask(q);
+    let (verdict, witness, detail) = match &solved.answer {
+        Answer::No => (Verdict::Proved, None, "∇g ≠ 0 on the surface: it is a C² manifold there".to_string()),
+        Answer::Yes(w) => (Verdict::Refuted, Some(w.clone()), format!("at {}: ∇g = 0 on the surface, which is not a manifold there", format_state(design, w))),
+        Answer::Maybe(why) => (Verdict::Unknown, None, format!("could not decide whether ∇g vanishes on the surface: {why}")),
+    };
+    (Check { name: "theorem3.manifold", subject: s.subject.clone(), verdict, witness, detail, severity: Severity::Warning, engine: "z3", millis: solved.millis, path: s.path.clone() }, solved.calls)
+}
+
+/// Repulsive points: X_1 does not point into D2 and X_2 does not point into D1.
+fn repulsion(design: &mut Design, s: &Surface, settings: SolverSettings) -> (Check, usize) {
+    let states = design.model.states.clone();
+    let mut queries = Vec::new();
+    for (closures, fields) in &s.fields {
+        let pool = &mut design.model.pool;
+        let l1 = lie(pool, s.g, &fields[0], &states);
+        let l2 = lie(pool, s.g, &fields[1], &states);
+        let zero = pool.num(0.0);
+        // σ·L_1 ≤ 0 and σ·L_2 ≥ 0, with σ = +1 when D2 is the side g > 0.
+        let (not_into_d2, not_into_d1) = if s.toward_d2 { (Op2::Le, Op2::Ge) } else { (Op2::Ge, Op2::Le) };
+        let a = pool.binary(not_into_d2, l1, zero);
+        let b = pool.binary(not_into_d1, l2, zero);
+        queries.push(surface_query(pool, s.g, &[s.context, closures[0], closures[1], a, b]));
+    }
+    let solved = Solver::new(&design.model, settings).ask_all(&queries);
+    let millis = solved.iter().map(|x| x.millis).sum();
+    let calls = solved.iter().map(|x| x.calls).sum();
+    let first = |f: &dyn Fn(&Answer) -> bool| solved.iter().map(|x| &x.answer).find(|a| f(a)).cloned();
+    let (verdict, witness, detail) = if let Some(Answer::Yes(w)) = first(&|a| matches!(a, Answer::Yes(_))) {
+        (Verdict::Refuted, Some(w.clone()), format!("at {}: neither field points across the surface (repulsive or tangent), so solutions starting there need not be unique", format_state(design, &w)))
+    } else if let Some(Answer::Maybe(why)) = first(&|a| matches!(a, Answer::Maybe(_))) {
+        (Verdict::Unknown, None, format!("could not rule out repulsive points: {why}"))
+    } else {
+        (Verdict::Proved, None, "at every surface point one field points across (crossing or attractive sliding): unique Filippov solutions".to_string())
+    };
+    (Check { name: "theorem3.surface", subject: s.subject.clone(), verdict, witness, detail, severity: Severity::Warning, engine: "z3", millis, path: s.path.clone() }, calls)
+}
