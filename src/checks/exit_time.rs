@@ -224,16 +224,28 @@ impl Ctx<'_> {
         }
     }
 
-    /// Constants c of comparisons `v ⋈ c` inside the region's formula.
+    /// Constants c of comparisons `v ⋈ c`, `c − v ⋈ 0` or `v − c ⋈ 0`
+    /// inside the region's formula.
     fn constants_compared_with(&mut self, region: ExprId, v: ExprId) -> Vec<f64> {
+        use crate::expr::Node;
         let pool = &self.design.model.pool;
         let vars = crate::eval::parameter_values(self.design);
+        let constant = |e: ExprId| pool.free_vars(e).iter().all(|x| matches!(pool.var(*x).kind, crate::expr::VarKind::Param(_)));
+        let other_side = |a: ExprId, b: ExprId| if a == v { Some(b) } else if b == v { Some(a) } else { None };
         let mut out = Vec::new();
         for t in pool.topological(&[region]) {
-            if let crate::expr::Node::Binary(op, a, b) = *pool.node(t) {
-                let other = if a == v { b } else if b == v { a } else { continue };
-                if op.is_comparison() && pool.free_vars(other).iter().all(|x| matches!(pool.var(*x).kind, crate::expr::VarKind::Param(_))) {
-                    out.push(crate::expr::Program::compile(pool, &[other]).eval(&vars)[0]);
+            let Node::Binary(op, a, b) = *pool.node(t) else { continue };
+            if !op.is_comparison() {
+                continue;
+            }
+            let direct = other_side(a, b);
+            let shifted = [a, b].into_iter().find_map(|side| match *pool.node(side) {
+                Node::Binary(crate::expr::Op2::Sub, x, y) => other_side(x, y),
+                _ => None,
+            });
+            for c in [direct, shifted].into_iter().flatten() {
+                if constant(c) {
+                    out.push(crate::expr::Program::compile(pool, &[c]).eval(&vars)[0]);
                 }
             }
         }

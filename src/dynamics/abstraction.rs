@@ -189,32 +189,33 @@ impl Abstraction {
     }
 
     fn find_moves(&mut self, design: &mut Design, settings: SolverSettings) {
+        let quick = SolverSettings { timeout: settings.timeout.min(QUICK), ..settings };
+        // 1. A strict first-order crossing: its witness is a real transition.
         let candidates = self.candidates(design);
-        // Stage 1: a barrier certificate rules most impossible moves out
-        // without Lie derivatives of higher order.
-        // The pure band argument (K = 0) first, with a short time limit:
-        // nlsat decides it fast where it holds, and the Grönwall form
-        // (K > 0, needed for Darboux surfaces) can be much slower.
-        let mut survivors = candidates;
-        for (rate, limit) in [(0.0, settings.timeout.min(BARRIER_QUICK)), (BARRIER_RATE, settings.timeout)] {
+        let first: Vec<Query> = candidates.iter().map(|c| first_order_query(design, c)).collect();
+        let solved = Solver::new(&design.model, quick).ask_all(&first);
+        self.note(&solved);
+        let mut survivors = Vec::new();
+        for (c, s) in candidates.into_iter().zip(solved) {
+            match s.answer {
+                Answer::Yes(w) => self.moves.push(Move { from: c.from, target: c.target, crossed: c.atom, answer: Answer::Yes(w) }),
+                _ => survivors.push(c),
+            }
+        }
+        // 2. Barrier certificates rule the rest out: the pure band argument
+        // (K = 0) first, quickly, as nlsat decides it fast where it holds;
+        // then the Grönwall form (K > 0, needed for Darboux surfaces).
+        for (rate, limits) in [(0.0, quick), (BARRIER_RATE, settings)] {
             let states = design.model.states.clone();
             let barriers: Vec<Query> = survivors.iter().map(|c| barrier_query(&mut design.model.pool, c, &states, rate)).collect();
-            let solved = Solver::new(&design.model, SolverSettings { timeout: limit, ..settings }).ask_all(&barriers);
+            let solved = Solver::new(&design.model, limits).ask_all(&barriers);
             self.note(&solved);
             survivors = survivors.into_iter().zip(solved).filter(|(_, s)| s.answer.possible()).map(|(c, _)| c).collect();
         }
-        // Stage 2: a strict first-order crossing, whose witness is a real
-        // transition; only where there is none, the full condition.
-        let first: Vec<Query> = survivors.iter().map(|c| first_order_query(design, c)).collect();
-        let solved = Solver::new(&design.model, settings).ask_all(&first);
-        self.note(&solved);
+        // 3. What is left can only cross at a tangency: the full condition.
         let mut queries = Vec::new();
         let mut kept = Vec::new();
-        for (c, s) in survivors.into_iter().zip(solved) {
-            if let Answer::Yes(w) = s.answer {
-                self.moves.push(Move { from: c.from, target: c.target, crossed: c.atom, answer: Answer::Yes(w) });
-                continue;
-            }
+        for c in survivors {
             let states = design.model.states.clone();
             let pool = &mut design.model.pool;
             let Some(cross) = crossing(pool, &c.atom, c.to_value, &c.field, &states) else { continue };
@@ -317,8 +318,8 @@ struct Candidate {
 pub const BARRIER_BAND: f64 = 1e-3;
 /// Decay rate allowed by barrier certificates (Grönwall: h' ≥ −K h keeps h > 0).
 pub const BARRIER_RATE: f64 = 1000.0;
-/// Time limit of the first, pure-band barrier attempt.
-pub const BARRIER_QUICK: std::time::Duration = std::time::Duration::from_secs(2);
+/// Time limit of the quick attempts (first-order crossing, pure band).
+pub const QUICK: std::time::Duration = std::time::Duration::from_secs(2);
 
 /// "Some state in the band 0 ≤ h ≤ ε on the source side has L_X h + K·h < 0",
 /// where h ≥ 0 on the source side. Unsat proves the move impossible: while
