@@ -37,7 +37,7 @@ fn check_scaling(c: &mut Criterion) {
         .measurement_time(Duration::from_secs(5));
     for k in [4usize, 8, 16, 32] {
         let design = sequence_of(k);
-        let queries = analyse(&mut design.clone(), &settings).queries;
+        let queries = ctbt::checks::analyse_theorem2(&mut design.clone(), &settings).queries;
         assert_eq!(queries, 2 * k + 1, "query count for K = {k}");
         group.bench_with_input(BenchmarkId::from_parameter(k), &design, |b, d| {
             b.iter(|| analyse(&mut d.clone(), &settings).checks.len())
@@ -46,5 +46,21 @@ fn check_scaling(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, check_scaling);
+/// The full check of shipped specs at 1 and 2 solver threads (the 1-thread
+/// run is the baseline for the speed-up).
+fn check_jobs(c: &mut Criterion) {
+    let mut group = c.benchmark_group("check_jobs");
+    group.sample_size(10).measurement_time(Duration::from_secs(20));
+    for spec in ["kitchen.json", "pendulum-repaired.json"] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("specs").join(spec);
+        let design = Design::new(ctbt::spec::load(&path).expect("shipped spec"));
+        for jobs in [1usize, 2] {
+            let settings = Settings { timeout: Duration::from_secs(30), jobs };
+            group.bench_with_input(BenchmarkId::new(spec, jobs), &design, |b, d| b.iter(|| analyse(&mut d.clone(), &settings).queries));
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, check_scaling, check_jobs);
 criterion_main!(benches);

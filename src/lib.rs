@@ -17,9 +17,14 @@
 //!              "cool": {"control": {"u": "-1"}, "success": "x <= T"}}}"#;
 //! let mut design = Design::new(ctbt::spec::parse_str(spec, "thermostat.json").unwrap());
 //! let analysis = analyse(&mut design, &Settings::default());
-//! assert!(analysis.checks.iter().all(|c| c.verdict == Verdict::Proved));
 //! let p: Vec<&str> = analysis.active_leaves.iter().map(|&k| design.model.leaves[k].name.as_str()).collect();
 //! assert_eq!(p, ["heat", "cool"]);
+//! let verdict = |name: &str| analysis.checks.iter().find(|c| c.name == name).unwrap().verdict;
+//! // Unique Filippov solutions: the two fields slide attractively at x = T ...
+//! assert_eq!(verdict("theorem3.surface"), Verdict::Proved);
+//! // ... but heat and cool hand over to each other there, so Theorem 4's
+//! // acyclic prepares graph does not exist (a sufficient condition fails).
+//! assert_eq!(verdict("theorem4.acyclic"), Verdict::Refuted);
 //! ```
 
 pub mod checks;
@@ -29,6 +34,7 @@ pub mod eval;
 pub mod expr;
 pub mod regions;
 pub mod report;
+pub mod sim;
 pub mod smt;
 pub mod spec;
 pub mod tree;

@@ -263,3 +263,24 @@ fn help_lists_examples_and_exit_codes() {
         .code(0)
         .stdout(predicate::str::contains("Exit codes"));
 }
+
+#[test]
+fn graph_prints_the_tree_and_the_prepares_graph() {
+    ctbt()
+        .arg("graph")
+        .arg(spec("kitchen.json"))
+        .assert()
+        .code(0)
+        .stdout(predicate::str::contains("\"2\" [label=\"2: ?\""))
+        .stdout(predicate::str::contains("\"2\" -> \"4\";"));
+    ctbt()
+        .args(["graph", "--what", "prepares"])
+        .arg(spec("kitchen.json"))
+        .assert()
+        .code(0)
+        .stdout(predicate::str::contains("\"go_to_kitchen\" -> \"lamp_b\";"))
+        .stdout(predicate::str::contains("τ = 9.000 (proved)"));
+    let out = ctbt().args(["graph", "--what", "prepares", "--format", "json"]).arg(spec("kitchen.json")).output().unwrap();
+    let g: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(g["edges"], serde_json::json!([["go_to_kitchen", "lamp_a"], ["go_to_kitchen", "lamp_b"], ["lamp_a", "lamp_b"]]));
+}

@@ -34,7 +34,6 @@ pub struct PreparesResult {
 }
 
 pub(super) fn graph_checks(design: &Design, abs: &Abstraction, active: &[usize]) -> (Vec<Check>, PreparesResult) {
-    let n = design.model.leaves.len();
     let graph = Prepares::new(abs, active);
     let mut checks = Vec::new();
     let (acyclic_check, acyclic) = acyclic(design, abs, &graph, active);
@@ -45,7 +44,6 @@ pub(super) fn graph_checks(design: &Design, abs: &Abstraction, active: &[usize])
     for &leaf in active {
         checks.push(invariance(design, abs, leaf, &order, order_source));
     }
-    let _ = n;
     (checks, PreparesResult { graph, acyclic, sinks_in_success, claimed_order_holds, order, order_source })
 }
 

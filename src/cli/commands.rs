@@ -1,6 +1,6 @@
 //! One function per command, each: validate flags → library call → output.
 
-use super::{CliError, Command, Common, Format};
+use super::{CliError, Command, Common, Format, GraphKind};
 use ctbt::checks::{self, Settings};
 use ctbt::design::Design;
 use ctbt::eval::{FieldEvaluator, Point, PointEvaluator};
@@ -25,11 +25,20 @@ pub fn dispatch(command: Command) -> Result<i32, CliError> {
             },
         ),
         Command::Regions { spec, common } => regions(&spec, &common),
+        Command::Graph { spec, what, common } => graph(&spec, what, &common),
+        Command::Schema { which } => {
+            print!("{}", match which {
+                super::SchemaKind::Spec => ctbt::report::spec_schema(),
+                super::SchemaKind::Report => ctbt::report::report_schema(),
+            });
+            Ok(0)
+        }
         Command::Eval {
             spec,
             states,
             common,
         } => eval(&spec, &states, &common),
+        Command::Simulate(args) => super::simulate::run(&args),
     }
 }
 
@@ -111,6 +120,24 @@ fn check(specs: &[std::path::PathBuf], common: &Common, gate: Gate) -> Result<i3
     } else {
         1
     })
+}
+
+fn graph(spec: &Path, what: GraphKind, common: &Common) -> Result<i32, CliError> {
+    let settings = settings(common)?;
+    let mut design = load(spec)?;
+    let graph = match what {
+        GraphKind::Tree => ctbt::report::tree_graph(&design),
+        GraphKind::Prepares => {
+            let analysis = checks::analyse(&mut design, &settings);
+            ctbt::report::prepares_graph(&design, &analysis)
+        }
+    };
+    let out = match common.format {
+        Format::Text => graph.to_dot(&design.model.name),
+        Format::Json => serde_json::to_string_pretty(&graph).unwrap_or_default() + "\n",
+    };
+    emit(common, &out)?;
+    Ok(0)
 }
 
 fn regions(spec: &Path, common: &Common) -> Result<i32, CliError> {

@@ -3,6 +3,7 @@
 //! check is refuted or unknown, 2 bad input or usage.
 
 mod commands;
+mod simulate;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
@@ -25,6 +26,18 @@ pub struct Cli {
 pub enum Format {
     Text,
     Json,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
+pub enum SchemaKind {
+    Spec,
+    Report,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
+pub enum GraphKind {
+    Tree,
+    Prepares,
 }
 
 #[derive(clap::Args, Debug, Clone)]
@@ -73,6 +86,21 @@ pub enum Command {
         #[command(flatten)]
         common: Common,
     },
+    /// The tree or the derived prepares graph, as Graphviz DOT (or JSON).
+    Graph {
+        #[arg(value_name = "SPEC")]
+        spec: PathBuf,
+        /// Which graph.
+        #[arg(long, value_enum, default_value = "tree")]
+        what: GraphKind,
+        #[command(flatten)]
+        common: Common,
+    },
+    /// Print the JSON Schema of the spec or the report format.
+    Schema {
+        #[arg(value_enum)]
+        which: SchemaKind,
+    },
     /// Evaluate statuses, the active leaf and Ω membership at given states.
     Eval {
         #[arg(value_name = "SPEC")]
@@ -83,6 +111,9 @@ pub enum Command {
         #[command(flatten)]
         common: Common,
     },
+    /// Simulate the closed loop (Filippov solutions) from a state or from
+    /// Monte Carlo samples: evidence, not proof.
+    Simulate(simulate::SimulateArgs),
 }
 
 /// A failure that ends the command with exit code 2.

@@ -189,7 +189,7 @@ impl Abstraction {
     }
 
     fn find_moves(&mut self, design: &mut Design, settings: SolverSettings) {
-        let quick = SolverSettings { timeout: settings.timeout.min(QUICK), ..settings };
+        let quick = SolverSettings { timeout: settings.timeout / QUICK_DIVISOR, ..settings };
         // 1. A strict first-order crossing: its witness is a real transition.
         let candidates = self.candidates(design);
         let first: Vec<Query> = candidates.iter().map(|c| first_order_query(design, c)).collect();
@@ -318,8 +318,9 @@ struct Candidate {
 pub const BARRIER_BAND: f64 = 1e-3;
 /// Decay rate allowed by barrier certificates (Grönwall: h' ≥ −K h keeps h > 0).
 pub const BARRIER_RATE: f64 = 1000.0;
-/// Time limit of the quick attempts (first-order crossing, pure band).
-pub const QUICK: std::time::Duration = std::time::Duration::from_secs(2);
+/// The quick attempts (first-order crossing, pure band) get this fraction
+/// of the per-query time limit.
+pub const QUICK_DIVISOR: u32 = 5;
 
 /// "Some state in the band 0 ≤ h ≤ ε on the source side has L_X h + K·h < 0",
 /// where h ≥ 0 on the source side. Unsat proves the move impossible: while

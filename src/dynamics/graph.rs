@@ -106,14 +106,12 @@ impl Prepares {
         for e in &self.edges {
             reach[e.from][e.to] = true;
         }
+        // Warshall: after step k, paths through 0..=k are closed.
         for k in 0..n {
-            for i in 0..n {
-                if reach[i][k] {
-                    for j in 0..n {
-                        if reach[k][j] {
-                            reach[i][j] = true;
-                        }
-                    }
+            let via = reach[k].clone();
+            for row in reach.iter_mut().filter(|row| row[k]) {
+                for (cell, &through) in row.iter_mut().zip(&via) {
+                    *cell |= through;
                 }
             }
         }

@@ -3,6 +3,7 @@
 //!
 //! Invariant: only `report` knows the report JSON and the text layout.
 
+mod graph;
 mod points;
 mod regions;
 mod text;
@@ -10,8 +11,10 @@ mod text;
 use crate::checks::{Analysis, Check, Severity, Verdict};
 use crate::design::Design;
 use indexmap::IndexMap;
+use schemars::JsonSchema;
 use serde::Serialize;
 
+pub use graph::{prepares_graph, tree_graph, GraphNode, GraphReport};
 pub use points::PointReport;
 pub use regions::{NodeRegions, RegionsReport};
 pub use text::render_text;
@@ -19,7 +22,7 @@ pub use text::render_text;
 /// Report format version.
 pub const REPORT_VERSION: u32 = 1;
 
-#[derive(Serialize, Debug, Clone)]
+#[derive(Serialize, Debug, Clone, JsonSchema)]
 pub struct Report {
     pub ctbt_report: u32,
     pub spec: String,
@@ -43,7 +46,7 @@ pub struct Report {
     pub spec_warnings: Vec<String>,
 }
 
-#[derive(Serialize, Debug, Clone)]
+#[derive(Serialize, Debug, Clone, JsonSchema)]
 pub struct NodeReport {
     pub id: usize,
     pub name: String,
@@ -54,7 +57,7 @@ pub struct NodeReport {
     pub failure_pathway: bool,
 }
 
-#[derive(Serialize, Debug, Clone)]
+#[derive(Serialize, Debug, Clone, JsonSchema)]
 pub struct CheckReport {
     pub check: String,
     pub subject: Vec<String>,
@@ -67,7 +70,7 @@ pub struct CheckReport {
     pub millis: u64,
 }
 
-#[derive(Serialize, Debug, Clone)]
+#[derive(Serialize, Debug, Clone, JsonSchema)]
 pub struct PreparesReport {
     pub edges: Vec<[String; 2]>,
     pub acyclic: Option<bool>,
@@ -77,7 +80,7 @@ pub struct PreparesReport {
     pub order: String,
 }
 
-#[derive(Serialize, Debug, Clone)]
+#[derive(Serialize, Debug, Clone, JsonSchema)]
 pub struct BoundsReport {
     #[serde(rename = "N")]
     pub n: usize,
@@ -87,21 +90,21 @@ pub struct BoundsReport {
     pub per_leaf: IndexMap<String, LeafBounds>,
 }
 
-#[derive(Serialize, Debug, Clone)]
+#[derive(Serialize, Debug, Clone, JsonSchema)]
 pub struct TauReport {
     pub value: Option<f64>,
     /// `proved`, `assumed` or `unknown`.
     pub source: String,
 }
 
-#[derive(Serialize, Debug, Clone)]
+#[derive(Serialize, Debug, Clone, JsonSchema)]
 pub struct LeafBounds {
     #[serde(rename = "N")]
     pub n: usize,
     pub t_prime: Option<f64>,
 }
 
-#[derive(Serialize, Debug, Clone)]
+#[derive(Serialize, Debug, Clone, JsonSchema)]
 pub struct NotRun {
     pub check: String,
     pub reason: String,
@@ -245,4 +248,18 @@ fn bounds_report(design: &Design, analysis: &Analysis, b: &crate::checks::Bounds
         tau: analysis.active_leaves.iter().map(|&k| (name(k), TauReport { value: analysis.tau[k].0, source: source(analysis.tau[k].1).into() })).collect(),
         per_leaf: b.per_leaf.iter().map(|&(k, n, t)| (name(k), LeafBounds { n, t_prime: t })).collect(),
     }
+}
+
+/// The JSON Schema of the spec format (`ctbt schema spec`).
+pub fn spec_schema() -> String {
+    pretty(schemars::schema_for!(crate::spec::raw::RawSpec))
+}
+
+/// The JSON Schema of `ctbt check --format json` (`ctbt schema report`).
+pub fn report_schema() -> String {
+    pretty(schemars::schema_for!(Report))
+}
+
+fn pretty(schema: schemars::Schema) -> String {
+    serde_json::to_string_pretty(&schema).unwrap_or_default() + "\n"
 }

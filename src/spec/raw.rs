@@ -2,10 +2,12 @@
 //! These types are the compatibility promise of the input format.
 
 use indexmap::IndexMap;
+use schemars::JsonSchema;
 use serde::Deserialize;
 
-#[derive(Deserialize, Debug)]
+#[derive(Deserialize, Debug, JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(title = "ctbt spec (version 1)")]
 pub struct RawSpec {
     pub ctbt: u32,
     pub name: String,
@@ -28,6 +30,7 @@ pub struct RawSpec {
     #[serde(default)]
     pub idle: IndexMap<String, String>,
     /// Kept as JSON: the node forms are checked by hand for better messages.
+    #[schemars(with = "NodeForm")]
     pub tree: serde_json::Value,
     pub leaves: IndexMap<String, RawLeaf>,
     #[serde(default)]
@@ -35,7 +38,7 @@ pub struct RawSpec {
 }
 
 /// An action leaf (control + predicates) or a condition leaf.
-#[derive(Deserialize, Debug, Default)]
+#[derive(Deserialize, Debug, Default, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawLeaf {
     #[serde(default)]
@@ -53,7 +56,7 @@ pub struct RawLeaf {
 }
 
 /// How a leaf's exit time τ_i (Theorem 4, H2) is obtained.
-#[derive(Deserialize, Debug, Clone)]
+#[derive(Deserialize, Debug, Clone, JsonSchema)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub enum RawExitTime {
     /// τ taken from the spec, reported as an assumption.
@@ -64,7 +67,7 @@ pub enum RawExitTime {
     Decay(RawCertificate),
 }
 
-#[derive(Deserialize, Debug, Clone)]
+#[derive(Deserialize, Debug, Clone, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawCertificate {
     #[serde(rename = "V")]
@@ -72,4 +75,42 @@ pub struct RawCertificate {
     pub rate: f64,
     #[serde(default)]
     pub bounds: Option<[f64; 2]>,
+}
+
+/// The node forms of `tree`, for the JSON Schema only (validation reads the
+/// JSON by hand to give better messages).
+#[derive(JsonSchema)]
+#[serde(untagged, deny_unknown_fields)]
+#[allow(dead_code)] // never built: it only describes the JSON
+enum NodeForm {
+    /// A leaf name.
+    Name(String),
+    Leaf {
+        leaf: String,
+    },
+    Sequence {
+        sequence: Vec<NodeForm>,
+        #[serde(default)]
+        name: Option<String>,
+    },
+    Fallback {
+        fallback: Vec<NodeForm>,
+        #[serde(default)]
+        name: Option<String>,
+    },
+    Not {
+        not: Box<NodeForm>,
+        #[serde(default)]
+        name: Option<String>,
+    },
+    ForceSuccess {
+        force_success: Box<NodeForm>,
+        #[serde(default)]
+        name: Option<String>,
+    },
+    ForceFailure {
+        force_failure: Box<NodeForm>,
+        #[serde(default)]
+        name: Option<String>,
+    },
 }

@@ -1,0 +1,316 @@
+//! `ctbt simulate`: flags → runs → JSON/text, optional trajectory CSV.
+
+use super::{CliError, Common, Format};
+use ctbt::design::Design;
+use ctbt::dynamics::abstraction::Abstraction;
+use ctbt::dynamics::graph::Prepares;
+use ctbt::dynamics::solve::SolverSettings;
+use ctbt::sim::output::{trajectories_csv, SimReport};
+use ctbt::sim::{monte_carlo, simulate, summarise, Run, Settings, System, Tolerances};
+use std::collections::HashSet;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+#[derive(clap::Args, Debug)]
+#[command(group(clap::ArgGroup::new("start").required(true).args(["from", "samples"])))]
+#[command(
+    after_help = "Examples:\n  ctbt simulate specs/thermostat.json --from x=10\n  ctbt simulate specs/pendulum-published.json --samples 1000 --seed 7 --format json\n\nSimulation is evidence, never proof. Exit codes: 0 ran, 2 bad input or usage."
+)]
+pub struct SimulateArgs {
+    #[arg(value_name = "SPEC")]
+    pub spec: PathBuf,
+    /// One run from this state: `name=value,...` naming every state variable.
+    #[arg(long, value_name = "STATE", allow_hyphen_values = true)]
+    pub from: Option<String>,
+    /// Monte Carlo: N runs from uniform samples of the domain box ∩ constraint.
+    #[arg(long, value_name = "N")]
+    pub samples: Option<usize>,
+    /// Seed of the sampler (the same seed gives the same runs at any --jobs).
+    #[arg(long, value_name = "S", default_value = "0")]
+    pub seed: u64,
+    /// Simulated time per run.
+    #[arg(
+        long,
+        value_name = "T",
+        default_value = "30",
+        allow_negative_numbers = true
+    )]
+    pub horizon: f64,
+    /// Relative error tolerance of the integrator.
+    #[arg(
+        long,
+        value_name = "TOL",
+        default_value = "1e-8",
+        allow_negative_numbers = true
+    )]
+    pub rtol: f64,
+    /// Absolute error tolerance of the integrator.
+    #[arg(
+        long,
+        value_name = "TOL",
+        default_value = "1e-10",
+        allow_negative_numbers = true
+    )]
+    pub atol: f64,
+    /// End each run when the root first succeeds.
+    #[arg(long)]
+    pub stop_at_success: bool,
+    /// Derive the prepares graph (SMT, `--timeout` per query) and list the
+    /// observed transitions it rules out (a soundness bug if any).
+    #[arg(long)]
+    pub check_transitions: bool,
+    /// Write the trajectories as CSV (run, t, state..., leaf) to FILE.
+    #[arg(long, value_name = "FILE")]
+    pub trajectories: Option<PathBuf>,
+    #[command(flatten)]
+    pub common: Common,
+}
+
+/// Largest --samples accepted (each run keeps its record in memory).
+const MAX_SAMPLES: usize = 10_000_000;
+
+pub fn run(args: &SimulateArgs) -> Result<i32, CliError> {
+    let settings = settings(args)?;
+    let jobs = jobs(&args.common)?;
+    let mut design = load(&args.spec)?;
+    let sys = System::new(&mut design);
+    let runs = match (&args.from, args.samples) {
+        (Some(from), _) => {
+            let x0 = parse_from(from, &design)?;
+            vec![simulate(&sys, &x0, &settings)]
+        }
+        (None, Some(n)) => many(&sys, &settings, n, args.seed, jobs, args.common.quiet)?,
+        (None, None) => {
+            return Err(CliError::Usage(
+                "error: give --from STATE or --samples N".into(),
+            ))
+        }
+    };
+    if let Some(path) = &args.trajectories {
+        std::fs::write(path, trajectories_csv(&sys, &runs))
+            .map_err(|e| CliError::Usage(format!("error: cannot write {}: {e}", path.display())))?;
+    }
+    // Without --check-transitions (or when the abstraction is incomplete)
+    // the summary says `unexpected_transitions_checked: false`.
+    let allowed = if args.check_transitions {
+        prepares_edges(&mut design, &args.common, jobs)?
+    } else {
+        None
+    };
+    let report = SimReport::new(&sys, &runs, &summarise(&runs, allowed.as_ref()));
+    let out = match args.common.format {
+        Format::Json => report.to_json(),
+        Format::Text => report.to_text(20),
+    };
+    emit(&args.common, &out)?;
+    Ok(0)
+}
+
+/// The leaf edges of the derived prepares graph, or None (with a warning)
+/// when the abstraction may be missing moves.
+fn prepares_edges(
+    design: &mut Design,
+    common: &Common,
+    jobs: usize,
+) -> Result<Option<HashSet<(usize, usize)>>, CliError> {
+    if !(common.timeout.is_finite() && common.timeout > 0.0 && common.timeout <= 86_400.0) {
+        return Err(CliError::Usage(format!(
+            "error: --timeout {} is not a number of seconds in (0, 86400]",
+            common.timeout
+        )));
+    }
+    let solver = SolverSettings {
+        timeout: Duration::from_secs_f64(common.timeout),
+        jobs,
+    };
+    let abs = Abstraction::build(design, solver);
+    if let Some(why) = &abs.incomplete {
+        eprintln!("warning: transitions not checked: the abstraction is incomplete ({why})");
+        return Ok(None);
+    }
+    let leaves: Vec<usize> = (0..design.model.leaves.len()).collect();
+    let graph = Prepares::new(&abs, &leaves);
+    Ok(Some(graph.edges.iter().map(|e| (e.from, e.to)).collect()))
+}
+
+fn settings(args: &SimulateArgs) -> Result<Settings, CliError> {
+    if !(args.horizon.is_finite() && args.horizon > 0.0 && args.horizon <= 1e9) {
+        return Err(CliError::Usage(format!(
+            "error: --horizon {} is not a time in (0, 1e9]",
+            args.horizon
+        )));
+    }
+    let settings = Settings {
+        horizon: args.horizon,
+        tolerances: Tolerances {
+            rtol: args.rtol,
+            atol: args.atol,
+        },
+        record_trajectory: args.trajectories.is_some(),
+        stop_at_success: args.stop_at_success,
+        ..Settings::default()
+    };
+    settings
+        .validate()
+        .map_err(|e| CliError::Usage(format!("error: {e}")))?;
+    if args.rtol < 1e-14 {
+        return Err(CliError::Usage(format!(
+            "error: --rtol {} is below what f64 can deliver (use ≥ 1e-14)",
+            args.rtol
+        )));
+    }
+    Ok(settings)
+}
+
+fn jobs(common: &Common) -> Result<usize, CliError> {
+    let jobs = common
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if jobs == 0 || jobs > 1024 {
+        return Err(CliError::Usage(format!(
+            "error: --jobs {jobs} must be between 1 and 1024"
+        )));
+    }
+    Ok(jobs)
+}
+
+fn many(
+    sys: &System,
+    settings: &Settings,
+    n: usize,
+    seed: u64,
+    jobs: usize,
+    quiet: bool,
+) -> Result<Vec<Run>, CliError> {
+    if n == 0 || n > MAX_SAMPLES {
+        return Err(CliError::Usage(format!(
+            "error: --samples {n} must be between 1 and {MAX_SAMPLES}"
+        )));
+    }
+    // A bar only on a terminal: never mixed into piped or captured output.
+    let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
+        let bar = indicatif::ProgressBar::new(n as u64);
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} runs {elapsed} (eta {eta})",
+        ) {
+            bar.set_style(style);
+        }
+        bar
+    });
+    let tick = bar.clone().map(|b| move || b.inc(1));
+    let progress: Option<&(dyn Fn() + Sync)> = tick.as_ref().map(|f| f as &(dyn Fn() + Sync));
+    let runs = monte_carlo(sys, settings, n, seed, jobs, progress)
+        .map_err(|e| CliError::Usage(format!("error: {e}")))?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    Ok(runs)
+}
+
+/// `name=value,...` → a state vector in model order.
+fn parse_from(text: &str, design: &Design) -> Result<Vec<f64>, CliError> {
+    let names: Vec<String> = design
+        .model
+        .state_names()
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let mut x: Vec<Option<f64>> = vec![None; names.len()];
+    for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        let Some((name, value)) = part.split_once('=') else {
+            return Err(CliError::Usage(format!(
+                "error: --from: `{part}` is not name=value\n   = help: e.g. --from {}",
+                example(&names)
+            )));
+        };
+        let name = name.trim();
+        let Some(k) = names.iter().position(|n| n == name) else {
+            let help = ctbt::expr::suggest(name, &names)
+                .map(|s| format!("did you mean `{s}`?"))
+                .unwrap_or_else(|| format!("the states are {}", names.join(", ")));
+            return Err(CliError::Usage(format!(
+                "error: --from: `{name}` is not a state variable\n   = help: {help}"
+            )));
+        };
+        let v: f64 = value
+            .trim()
+            .parse()
+            .ok()
+            .filter(|v: &f64| v.is_finite())
+            .ok_or_else(|| {
+                CliError::Usage(format!(
+                    "error: --from: `{}` is not a finite number (for `{name}`)",
+                    value.trim()
+                ))
+            })?;
+        if x[k].replace(v).is_some() {
+            return Err(CliError::Usage(format!(
+                "error: --from: `{name}` is given twice"
+            )));
+        }
+    }
+    let missing: Vec<&str> = names
+        .iter()
+        .zip(&x)
+        .filter(|(_, v)| v.is_none())
+        .map(|(n, _)| n.as_str())
+        .collect();
+    if !missing.is_empty() {
+        return Err(CliError::Usage(format!(
+            "error: --from: no value for {}\n   = help: give every state, e.g. --from {}",
+            missing.join(", "),
+            example(&names)
+        )));
+    }
+    let x: Vec<f64> = x.into_iter().flatten().collect();
+    check_inside(&x, design, &names)?;
+    Ok(x)
+}
+
+fn example(names: &[String]) -> String {
+    names
+        .iter()
+        .map(|n| format!("{n}=0"))
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+/// A run from outside the domain box would end at once; say so instead.
+fn check_inside(x: &[f64], design: &Design, names: &[String]) -> Result<(), CliError> {
+    for (i, &v) in x.iter().enumerate() {
+        if let (Some((lo, hi)), false) = (design.model.domain[i], design.model.periodic[i]) {
+            if v < lo || v > hi {
+                return Err(CliError::Usage(format!(
+                    "error: --from: {}={v} is outside the domain [{lo}, {hi}]",
+                    names[i]
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
+fn load(path: &Path) -> Result<Design, CliError> {
+    let model = ctbt::spec::load(path)?;
+    for w in &model.warnings {
+        eprintln!(
+            "warning: {} ({}:{}:{} at {})",
+            w.message, w.file, w.pos.line, w.pos.column, w.path
+        );
+    }
+    Ok(Design::new(model))
+}
+
+fn emit(common: &Common, text: &str) -> Result<(), CliError> {
+    match &common.output {
+        Some(path) => std::fs::write(path, text)
+            .map_err(|e| CliError::Usage(format!("error: cannot write {}: {e}", path.display()))),
+        None => {
+            if !common.quiet {
+                print!("{text}");
+            }
+            Ok(())
+        }
+    }
+}
