@@ -50,13 +50,22 @@ fn check_scaling(c: &mut Criterion) {
 /// run is the baseline for the speed-up).
 fn check_jobs(c: &mut Criterion) {
     let mut group = c.benchmark_group("check_jobs");
-    group.sample_size(10).measurement_time(Duration::from_secs(20));
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(20));
     for spec in ["kitchen.json", "pendulum-repaired.json"] {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("specs").join(spec);
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("specs")
+            .join(spec);
         let design = Design::new(ctbt::spec::load(&path).expect("shipped spec"));
         for jobs in [1usize, 2] {
-            let settings = Settings { timeout: Duration::from_secs(30), jobs };
-            group.bench_with_input(BenchmarkId::new(spec, jobs), &design, |b, d| b.iter(|| analyse(&mut d.clone(), &settings).queries));
+            let settings = Settings {
+                timeout: Duration::from_secs(30),
+                jobs,
+            };
+            group.bench_with_input(BenchmarkId::new(spec, jobs), &design, |b, d| {
+                b.iter(|| analyse(&mut d.clone(), &settings).queries)
+            });
         }
     }
     group.finish();

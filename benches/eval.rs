@@ -1,10 +1,30 @@
 //! Pointwise evaluation throughput on a 100-leaf random tree (target: ≥ 1
 //! million states per second per core), with the leaf predicates alone as
 //! the same-run baseline.
+//!
+//! - `statuses_active_and_omega`: [`PointEvaluator::evaluate`], what
+//!   `ctbt eval` runs: leaf and node statuses, the active leaf, and the Ω
+//!   formulas of every leaf.
+//! - `statuses_and_active_only`: [`PointEvaluator::evaluate_statuses`],
+//!   without the Ω formulas.
+//! - `baseline_leaf_predicates_only`: one [`Program::run`] of the leaves'
+//!   success/failure predicates.
+//!
+//! After criterion's report, `cargo bench --bench eval` prints each
+//! benchmark's best-of-N throughput and its ratio to the baseline measured
+//! in the same run, interleaved, which is steadier than the absolute numbers
+//! on a shared machine.
+//!
+//! Measured (2-core VM, best of 400 × 1000 states, with other builds
+//! running): full evaluation 672 K states/s before the compiler and
+//! execution rework, 1.7 M after; baseline 1.7 M before, 9.2 M after
+//! (criterion's means are lower and noisier under load).
 
-use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use criterion::{criterion_group, Criterion, Throughput};
+use ctbt::design::Design;
 use ctbt::eval::{Point, PointEvaluator};
 use ctbt::expr::Program;
+use std::time::Instant;
 
 #[path = "../tests/common/random.rs"]
 mod random;
@@ -16,9 +36,72 @@ fn states() -> Vec<[f64; 2]> {
     (0..STATES).map(|_| random::sample(&mut g)).collect()
 }
 
-fn eval_throughput(c: &mut Criterion) {
-    let mut design = random::design_with_leaves(7, 100);
+fn design() -> Design {
+    let design = random::design_with_leaves(7, 100);
     assert_eq!(design.tree.leaf_count(), 100);
+    design
+}
+
+/// The baseline: the leaves' success/failure predicates compiled the same
+/// way, run with the state written into the variable vector.
+struct Baseline {
+    program: Program,
+    vars: Vec<f64>,
+    regs: Vec<f64>,
+    x: usize,
+    y: usize,
+}
+
+impl Baseline {
+    fn new(design: &Design) -> Baseline {
+        let roots: Vec<_> = design
+            .model
+            .leaves
+            .iter()
+            .flat_map(|l| [l.success, l.failure])
+            .collect();
+        let program = Program::compile(&design.model.pool, &roots);
+        Baseline {
+            regs: vec![0.0; program.slots()],
+            vars: ctbt::eval::parameter_values(design),
+            x: design.model.states[0].index(),
+            y: design.model.states[1].index(),
+            program,
+        }
+    }
+
+    fn run(&mut self, states: &[[f64; 2]]) -> f64 {
+        let mut acc = 0.0;
+        for s in states {
+            self.vars[self.x] = s[0];
+            self.vars[self.y] = s[1];
+            self.program.run(&self.vars, &mut self.regs);
+            acc += self.program.output(&self.regs, 0);
+        }
+        acc
+    }
+}
+
+fn full(evaluator: &mut PointEvaluator, point: &mut Point, states: &[[f64; 2]]) -> usize {
+    let mut active = 0;
+    for s in states {
+        evaluator.evaluate(s, point);
+        active += point.active + point.operating.len();
+    }
+    active
+}
+
+fn statuses_only(evaluator: &mut PointEvaluator, point: &mut Point, states: &[[f64; 2]]) -> usize {
+    let mut active = 0;
+    for s in states {
+        evaluator.evaluate_statuses(s, point);
+        active += point.active;
+    }
+    active
+}
+
+fn eval_throughput(c: &mut Criterion) {
+    let mut design = design();
     let states = states();
     let mut group = c.benchmark_group("eval_100_leaves");
     group.throughput(Throughput::Elements(STATES as u64));
@@ -26,44 +109,66 @@ fn eval_throughput(c: &mut Criterion) {
     let mut evaluator = PointEvaluator::new(&mut design);
     let mut point = Point::new(&design);
     group.bench_function("statuses_active_and_omega", |b| {
-        b.iter(|| {
-            let mut active = 0;
-            for s in &states {
-                evaluator.evaluate(s, &mut point);
-                active += point.active;
-            }
-            active
-        })
+        b.iter(|| full(&mut evaluator, &mut point, &states))
     });
-
-    // Baseline: only the leaves' success/failure predicates, compiled the same way.
-    let roots: Vec<_> = design
-        .model
-        .leaves
-        .iter()
-        .flat_map(|l| [l.success, l.failure])
-        .collect();
-    let program = Program::compile(&design.model.pool, &roots);
-    let mut vars = ctbt::eval::parameter_values(&design);
-    let mut regs = vec![0.0; program.slots()];
-    let (xi, yi) = (
-        design.model.states[0].index(),
-        design.model.states[1].index(),
-    );
+    group.bench_function("statuses_and_active_only", |b| {
+        b.iter(|| statuses_only(&mut evaluator, &mut point, &states))
+    });
+    let mut baseline = Baseline::new(&design);
     group.bench_function("baseline_leaf_predicates_only", |b| {
-        b.iter(|| {
-            let mut acc = 0.0;
-            for s in &states {
-                vars[xi] = s[0];
-                vars[yi] = s[1];
-                program.run(&vars, &mut regs);
-                acc += program.output(&regs, 0);
-            }
-            acc
-        })
+        b.iter(|| baseline.run(&states))
     });
     group.finish();
 }
 
+/// Best-of-N throughput of each, interleaved with the baseline, and the
+/// ratios.
+fn ratios() {
+    let mut design = design();
+    let states = states();
+    let mut evaluator = PointEvaluator::new(&mut design);
+    let mut point = Point::new(&design);
+    let mut baseline = Baseline::new(&design);
+    let mut best = [f64::INFINITY; 3];
+    let mut sink = 0.0;
+    let time = |best: &mut f64, f: &mut dyn FnMut() -> f64| {
+        let t = Instant::now();
+        let v = f();
+        *best = best.min(t.elapsed().as_secs_f64());
+        v
+    };
+    for _ in 0..400 {
+        sink += time(&mut best[0], &mut || {
+            full(&mut evaluator, &mut point, &states) as f64
+        });
+        sink += time(&mut best[1], &mut || {
+            statuses_only(&mut evaluator, &mut point, &states) as f64
+        });
+        sink += time(&mut best[2], &mut || baseline.run(&states));
+    }
+    std::hint::black_box(sink);
+    let rate = |t: f64| STATES as f64 / t;
+    println!("\neval_100_leaves, best of 400 runs of {STATES} states, same run:");
+    for (name, t) in [
+        ("statuses_active_and_omega", best[0]),
+        ("statuses_and_active_only", best[1]),
+        ("baseline_leaf_predicates_only", best[2]),
+    ] {
+        println!(
+            "  {name:<30} {:>6.2} M states/s   {:.3} × baseline",
+            rate(t) / 1e6,
+            best[2] / t
+        );
+    }
+}
+
 criterion_group!(benches, eval_throughput);
-criterion_main!(benches);
+
+fn main() {
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+    // Only under `cargo bench` (criterion's own flag), not `cargo test --benches`.
+    if std::env::args().any(|a| a == "--bench") {
+        ratios();
+    }
+}

@@ -184,9 +184,18 @@ fn a_hundred_level_tree_is_accepted() {
         "]}".repeat(100)
     );
     let (_d, path) = temp_spec(&minimal(&tree, LEAVES));
-    let out = ctbt().args(["check", "--format", "json"]).arg(&path).output().unwrap();
+    let out = ctbt()
+        .args(["check", "--format", "json"])
+        .arg(&path)
+        .output()
+        .unwrap();
     // Analysed, not refused: 1 because the leaf has no exit-time certificate.
-    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(r["nodes"].as_array().unwrap().len(), 101);
 }

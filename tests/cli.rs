@@ -23,7 +23,9 @@ fn check_thermostat_fails_the_gate_on_its_switching_cycle() {
         .assert()
         .code(1)
         .stdout(predicate::str::contains("REFUTED theorem4.acyclic"))
-        .stdout(predicate::str::contains("sufficient for Theorem 4, not necessary"))
+        .stdout(predicate::str::contains(
+            "sufficient for Theorem 4, not necessary",
+        ))
         .stdout(predicate::str::contains("verdict: refuted"));
 }
 
@@ -74,10 +76,25 @@ fn check_json_report_follows_the_contract() {
         assert!(c["severity"] == "error" || c["severity"] == "warning");
     }
     assert_eq!(r["not_run"], serde_json::json!([]));
-    for n in ["theorem4.acyclic", "theorem4.sinks", "theorem4.invariance", "theorem4.exit_time", "domain.invariance", "theorem3.surface", "theorem3.manifold"] {
+    for n in [
+        "theorem4.acyclic",
+        "theorem4.sinks",
+        "theorem4.invariance",
+        "theorem4.exit_time",
+        "domain.invariance",
+        "theorem3.surface",
+        "theorem3.manifold",
+    ] {
         assert!(names.contains(&n), "missing {n} in {names:?}");
     }
-    assert_eq!(r["prepares"]["edges"], serde_json::json!([["go_to_kitchen", "lamp_a"], ["go_to_kitchen", "lamp_b"], ["lamp_a", "lamp_b"]]));
+    assert_eq!(
+        r["prepares"]["edges"],
+        serde_json::json!([
+            ["go_to_kitchen", "lamp_a"],
+            ["go_to_kitchen", "lamp_b"],
+            ["lamp_a", "lamp_b"]
+        ])
+    );
     assert_eq!(r["prepares"]["acyclic"], true);
     assert_eq!(r["prepares"]["claimed_order_holds"], true);
     assert_eq!(r["bounds"]["N"], 3);
@@ -280,7 +297,18 @@ fn graph_prints_the_tree_and_the_prepares_graph() {
         .code(0)
         .stdout(predicate::str::contains("\"go_to_kitchen\" -> \"lamp_b\";"))
         .stdout(predicate::str::contains("τ = 9.000 (proved)"));
-    let out = ctbt().args(["graph", "--what", "prepares", "--format", "json"]).arg(spec("kitchen.json")).output().unwrap();
+    let out = ctbt()
+        .args(["graph", "--what", "prepares", "--format", "json"])
+        .arg(spec("kitchen.json"))
+        .output()
+        .unwrap();
     let g: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(g["edges"], serde_json::json!([["go_to_kitchen", "lamp_a"], ["go_to_kitchen", "lamp_b"], ["lamp_a", "lamp_b"]]));
+    assert_eq!(
+        g["edges"],
+        serde_json::json!([
+            ["go_to_kitchen", "lamp_a"],
+            ["go_to_kitchen", "lamp_b"],
+            ["lamp_a", "lamp_b"]
+        ])
+    );
 }

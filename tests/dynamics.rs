@@ -12,7 +12,10 @@ use ctbt::expr::Program;
 use std::time::Duration;
 
 fn settings() -> Settings {
-    Settings { timeout: Duration::from_secs(20), jobs: 2 }
+    Settings {
+        timeout: Duration::from_secs(20),
+        jobs: 2,
+    }
 }
 
 fn shipped(name: &str) -> Design {
@@ -24,7 +27,10 @@ fn from_text(text: &str) -> Design {
 }
 
 fn find<'a>(a: &'a Analysis, name: &str, subject: &str) -> &'a Check {
-    a.checks.iter().find(|c| c.name == name && c.subject.first().map(String::as_str) == Some(subject)).unwrap_or_else(|| panic!("no {name} for {subject}: {:#?}", a.checks))
+    a.checks
+        .iter()
+        .find(|c| c.name == name && c.subject.first().map(String::as_str) == Some(subject))
+        .unwrap_or_else(|| panic!("no {name} for {subject}: {:#?}", a.checks))
 }
 
 /// Evaluates a numeric expression of the spec's language at a state.
@@ -42,7 +48,13 @@ fn value_at(d: &mut Design, text: &str, state: &[f64]) -> f64 {
         }
     }
     let snapshot = d.model.pool.clone();
-    let e = ctbt::expr::parse(text, &mut d.model.pool, &Names(&snapshot), ctbt::expr::Type::Number).unwrap();
+    let e = ctbt::expr::parse(
+        text,
+        &mut d.model.pool,
+        &Names(&snapshot),
+        ctbt::expr::Type::Number,
+    )
+    .unwrap();
     let mut vars = ctbt::eval::parameter_values(d);
     for (v, x) in d.model.states.iter().zip(state) {
         vars[v.index()] = *x;
@@ -55,9 +67,29 @@ fn kitchen_prepares_graph_is_fig_3_and_converges() {
     let mut d = shipped("kitchen.json");
     let a = checks::analyse(&mut d, &settings());
     let p = a.prepares.as_ref().unwrap();
-    let edges: Vec<(&str, &str)> = p.graph.edges.iter().map(|e| (d.model.leaves[e.from].name.as_str(), d.model.leaves[e.to].name.as_str())).collect();
-    assert_eq!(edges, [("go_to_kitchen", "lamp_a"), ("go_to_kitchen", "lamp_b"), ("lamp_a", "lamp_b")]);
-    assert!(p.graph.edges.iter().all(|e| e.witness.is_some()), "every Fig. 3 edge has a crossing state");
+    let edges: Vec<(&str, &str)> = p
+        .graph
+        .edges
+        .iter()
+        .map(|e| {
+            (
+                d.model.leaves[e.from].name.as_str(),
+                d.model.leaves[e.to].name.as_str(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        edges,
+        [
+            ("go_to_kitchen", "lamp_a"),
+            ("go_to_kitchen", "lamp_b"),
+            ("lamp_a", "lamp_b")
+        ]
+    );
+    assert!(
+        p.graph.edges.iter().all(|e| e.witness.is_some()),
+        "every Fig. 3 edge has a crossing state"
+    );
     assert_eq!(p.acyclic, Some(true));
     assert_eq!(p.claimed_order_holds, Some(true));
     let b = a.bounds.as_ref().unwrap();
@@ -78,9 +110,16 @@ fn thermostat_surface_is_attractive_sliding() {
     let surface = find(&a, "theorem3.surface", "cool");
     assert_eq!(surface.verdict, Verdict::Proved, "{surface:#?}");
     assert!(surface.subject.contains(&"x <= T".to_string()));
-    assert_eq!(find(&a, "theorem3.manifold", "cool").verdict, Verdict::Proved);
+    assert_eq!(
+        find(&a, "theorem3.manifold", "cool").verdict,
+        Verdict::Proved
+    );
     // Heat and cool hand over to each other at x = T: a witnessed cycle.
-    let acyclic = a.checks.iter().find(|c| c.name == "theorem4.acyclic").unwrap();
+    let acyclic = a
+        .checks
+        .iter()
+        .find(|c| c.name == "theorem4.acyclic")
+        .unwrap();
     assert_eq!(acyclic.verdict, Verdict::Refuted);
     assert_eq!(acyclic.witness.as_deref(), Some(&[20.0][..]));
     assert!(acyclic.detail.contains("not necessary"));
@@ -94,7 +133,11 @@ fn published_pendulum_balance_region_is_not_invariant() {
     assert_eq!(h1.verdict, Verdict::Refuted, "{h1:#?}");
     let w = h1.witness.clone().unwrap();
     // On the boundary δ = ε_a, the balance loop increases δ².
-    let delta = value_at(&mut d, "sqrt(l_theta*(cos(theta) - 1)^2 + l_omega*omega^2)", &w);
+    let delta = value_at(
+        &mut d,
+        "sqrt(l_theta*(cos(theta) - 1)^2 + l_omega*omega^2)",
+        &w,
+    );
     assert!((delta - 0.4).abs() < 1e-6, "δ = {delta} at {w:?}");
     let d_delta2 = value_at(&mut d, "2*(cos(theta) - 1)*(-sin(theta))*omega + 2*omega*(sin(theta) - (k_theta*sin(theta) + k_omega*omega)*cos(theta))", &w);
     assert!(d_delta2 > 0.0, "d/dt δ² = {d_delta2} at {w:?}");
@@ -108,21 +151,50 @@ fn published_pendulum_swing_up_has_the_downward_equilibrium() {
     let h2 = find(&a, "theorem4.exit_time", "swing_up");
     assert_eq!(h2.verdict, Verdict::Refuted, "{h2:#?}");
     let w = h2.witness.clone().unwrap();
-    assert!((w[0].abs() - std::f64::consts::PI).abs() < 1e-6 && w[1].abs() < 1e-6, "downward rest state, got {w:?}");
-    assert_eq!(a.checks.iter().find(|c| c.name == "theorem4.acyclic").unwrap().verdict, Verdict::Refuted);
+    assert!(
+        (w[0].abs() - std::f64::consts::PI).abs() < 1e-6 && w[1].abs() < 1e-6,
+        "downward rest state, got {w:?}"
+    );
+    assert_eq!(
+        a.checks
+            .iter()
+            .find(|c| c.name == "theorem4.acyclic")
+            .unwrap()
+            .verdict,
+        Verdict::Refuted
+    );
 }
 
 #[test]
 fn repaired_pendulum_converges_with_an_assumed_swing_up_time() {
     let mut d = shipped("pendulum-repaired.json");
-    let a = checks::analyse(&mut d, &Settings { timeout: Duration::from_secs(30), jobs: 2 });
-    assert_eq!(find(&a, "theorem4.invariance", "balance").verdict, Verdict::Proved);
-    assert_eq!(find(&a, "theorem4.invariance", "swing_up").verdict, Verdict::Proved);
+    let a = checks::analyse(
+        &mut d,
+        &Settings {
+            timeout: Duration::from_secs(30),
+            jobs: 2,
+        },
+    );
+    assert_eq!(
+        find(&a, "theorem4.invariance", "balance").verdict,
+        Verdict::Proved
+    );
+    assert_eq!(
+        find(&a, "theorem4.invariance", "swing_up").verdict,
+        Verdict::Proved
+    );
     let h2 = find(&a, "theorem4.exit_time", "balance");
     assert_eq!(h2.verdict, Verdict::Proved, "{h2:#?}");
     let tau_b = (10f64).ln() / 0.5;
-    assert!((a.tau[1].0.unwrap() - tau_b).abs() < 1e-6, "τ_balance = {:?}", a.tau[1]);
-    assert_eq!(find(&a, "theorem4.exit_time", "swing_up").verdict, Verdict::Assumed);
+    assert!(
+        (a.tau[1].0.unwrap() - tau_b).abs() < 1e-6,
+        "τ_balance = {:?}",
+        a.tau[1]
+    );
+    assert_eq!(
+        find(&a, "theorem4.exit_time", "swing_up").verdict,
+        Verdict::Assumed
+    );
     for leaf in ["swing_up", "balance"] {
         assert_eq!(find(&a, "domain.invariance", leaf).verdict, Verdict::Proved);
     }
@@ -132,25 +204,53 @@ fn repaired_pendulum_converges_with_an_assumed_swing_up_time() {
     assert_eq!(b.t_prime_verdict, Verdict::Assumed);
     let report = ctbt::Report::new(&d, &a, Default::default());
     assert_eq!(report.verdict, "proved-with-assumptions");
-    let edges: Vec<(usize, usize)> = a.prepares.as_ref().unwrap().graph.edges.iter().map(|e| (e.from, e.to)).collect();
+    let edges: Vec<(usize, usize)> = a
+        .prepares
+        .as_ref()
+        .unwrap()
+        .graph
+        .edges
+        .iter()
+        .map(|e| (e.from, e.to))
+        .collect();
     assert_eq!(edges, [(0, 1)]);
 }
 
 #[test]
 fn flipping_a_controller_sign_flips_the_verdict() {
-    let text = std::fs::read_to_string(common::spec("kitchen.json")).unwrap().replace("\"v\": \"10 - pos\"", "\"v\": \"pos - 10\"");
+    let text = std::fs::read_to_string(common::spec("kitchen.json"))
+        .unwrap()
+        .replace("\"v\": \"10 - pos\"", "\"v\": \"pos - 10\"");
     let mut d = from_text(&text);
     let a = checks::analyse(&mut d, &settings());
-    assert_eq!(find(&a, "theorem4.exit_time", "go_to_kitchen").verdict, Verdict::Refuted);
+    assert_eq!(
+        find(&a, "theorem4.exit_time", "go_to_kitchen").verdict,
+        Verdict::Refuted
+    );
     let exit = find(&a, "domain.invariance", "go_to_kitchen");
     assert_eq!(exit.verdict, Verdict::Refuted);
-    assert_eq!(exit.witness.as_ref().unwrap()[0], 0.0, "leaves through pos = 0");
+    assert_eq!(
+        exit.witness.as_ref().unwrap()[0],
+        0.0,
+        "leaves through pos = 0"
+    );
 
-    let text = std::fs::read_to_string(common::spec("pendulum-repaired.json")).unwrap().replace("k_theta*sin(theta) + k_omega*omega", "-(k_theta*sin(theta) + k_omega*omega)");
+    let text = std::fs::read_to_string(common::spec("pendulum-repaired.json"))
+        .unwrap()
+        .replace(
+            "k_theta*sin(theta) + k_omega*omega",
+            "-(k_theta*sin(theta) + k_omega*omega)",
+        );
     let mut d = from_text(&text);
     let a = checks::analyse(&mut d, &settings());
-    assert_eq!(find(&a, "theorem4.exit_time", "balance").verdict, Verdict::Refuted);
-    assert_ne!(find(&a, "theorem4.invariance", "balance").verdict, Verdict::Proved);
+    assert_eq!(
+        find(&a, "theorem4.exit_time", "balance").verdict,
+        Verdict::Refuted
+    );
+    assert_ne!(
+        find(&a, "theorem4.invariance", "balance").verdict,
+        Verdict::Proved
+    );
 }
 
 /// Every refuted check's witness satisfies the refuting condition in f64:
@@ -177,19 +277,43 @@ fn random_linear(g: &mut common::random::Gen, dims: usize) -> Design {
     let states = ["x", "y"][..dims].to_vec();
     let pred = |g: &mut common::random::Gen| {
         let s = states[g.below(dims as u64) as usize];
-        format!("{s} {} {}", ["<", "<=", ">", ">="][g.below(4) as usize], coef(g) / 2.0)
+        format!(
+            "{s} {} {}",
+            ["<", "<=", ">", ">="][g.below(4) as usize],
+            coef(g) / 2.0
+        )
     };
     let n = 2 + g.below(2) as usize;
     let names: Vec<String> = (0..n).map(|k| format!("\"l{k}\"")).collect();
     let leaves: Vec<String> = (0..n)
         .map(|k| {
-            let controls: Vec<String> = (0..dims).map(|j| format!("\"u{j}\": \"{} + {}*{}\"", coef(g), coef(g) / 2.0, states[j])).collect();
-            format!("\"l{k}\": {{\"control\": {{{}}}, \"success\": \"{}\", \"failure\": \"{}\"}}", controls.join(", "), pred(g), pred(g))
+            let controls: Vec<String> = (0..dims)
+                .map(|j| {
+                    format!(
+                        "\"u{j}\": \"{} + {}*{}\"",
+                        coef(g),
+                        coef(g) / 2.0,
+                        states[j]
+                    )
+                })
+                .collect();
+            format!(
+                "\"l{k}\": {{\"control\": {{{}}}, \"success\": \"{}\", \"failure\": \"{}\"}}",
+                controls.join(", "),
+                pred(g),
+                pred(g)
+            )
         })
         .collect();
-    let kind = if g.below(2) == 0 { "sequence" } else { "fallback" };
+    let kind = if g.below(2) == 0 {
+        "sequence"
+    } else {
+        "fallback"
+    };
     let inputs: Vec<String> = (0..dims).map(|j| format!("\"u{j}\"")).collect();
-    let dynamics: Vec<String> = (0..dims).map(|j| format!("\"{}\": \"u{j}\"", states[j])).collect();
+    let dynamics: Vec<String> = (0..dims)
+        .map(|j| format!("\"{}\": \"u{j}\"", states[j]))
+        .collect();
     let domain: Vec<String> = states.iter().map(|s| format!("\"{s}\": [-2, 2]")).collect();
     let state_list: Vec<String> = states.iter().map(|s| format!("\"{s}\"")).collect();
     from_text(&format!(
@@ -207,10 +331,12 @@ fn random_linear(g: &mut common::random::Gen, dims: usize) -> Design {
 /// Fixed-step RK4 on the active leaf's closed loop; returns the observed
 /// leaf changes.
 fn simulate(d: &mut Design, start: &[f64], steps: usize, dt: f64) -> Vec<(usize, usize)> {
-    let fields: Vec<Program> = (0..d.model.leaves.len()).map(|k| {
-        let f = d.closed_loop(k);
-        Program::compile(&d.model.pool, &f)
-    }).collect();
+    let fields: Vec<Program> = (0..d.model.leaves.len())
+        .map(|k| {
+            let f = d.closed_loop(k);
+            Program::compile(&d.model.pool, &f)
+        })
+        .collect();
     let mut eval = PointEvaluator::new(d);
     let mut point = Point::new(d);
     let base = ctbt::eval::parameter_values(d);
@@ -227,7 +353,9 @@ fn simulate(d: &mut Design, start: &[f64], steps: usize, dt: f64) -> Vec<(usize,
     eval.evaluate(&x, &mut point);
     let mut leaf = point.active;
     for _ in 0..steps {
-        let axpy = |a: &[f64], b: &[f64], h: f64| a.iter().zip(b).map(|(p, q)| p + h * q).collect::<Vec<_>>();
+        let axpy = |a: &[f64], b: &[f64], h: f64| {
+            a.iter().zip(b).map(|(p, q)| p + h * q).collect::<Vec<_>>()
+        };
         let k1 = f(leaf, &x);
         let k2 = f(leaf, &axpy(&x, &k1, dt / 2.0));
         let k3 = f(leaf, &axpy(&x, &k2, dt / 2.0));
@@ -254,17 +382,36 @@ fn every_simulated_transition_is_an_edge() {
     for case in 0..24 {
         let dims = 1 + case % 2;
         let mut d = random_linear(&mut g, dims);
-        let abs = Abstraction::build(&mut d, SolverSettings { timeout: Duration::from_secs(20), jobs: 2 });
+        let abs = Abstraction::build(
+            &mut d,
+            SolverSettings {
+                timeout: Duration::from_secs(20),
+                jobs: 2,
+            },
+        );
         assert!(abs.incomplete.is_none(), "{:?}", abs.incomplete);
         let all: Vec<usize> = (0..d.model.leaves.len()).collect();
         let graph = Prepares::new(&abs, &all);
         for _ in 0..20 {
-            let start: Vec<f64> = (0..dims).map(|_| (g.below(3601) as f64 - 1800.0) / 1000.0).collect();
+            let start: Vec<f64> = (0..dims)
+                .map(|_| (g.below(3601) as f64 - 1800.0) / 1000.0)
+                .collect();
             for (from, to) in simulate(&mut d, &start, 2000, 2e-3) {
                 seen += 1;
-                assert!(graph.edges.iter().any(|e| e.from == from && e.to == to), "case {case}: observed {from} -> {to} from {start:?}, edges {:?}", graph.edges.iter().map(|e| (e.from, e.to)).collect::<Vec<_>>());
+                assert!(
+                    graph.edges.iter().any(|e| e.from == from && e.to == to),
+                    "case {case}: observed {from} -> {to} from {start:?}, edges {:?}",
+                    graph
+                        .edges
+                        .iter()
+                        .map(|e| (e.from, e.to))
+                        .collect::<Vec<_>>()
+                );
             }
         }
     }
-    assert!(seen > 20, "the simulations should switch leaves ({seen} transitions)");
+    assert!(
+        seen > 20,
+        "the simulations should switch leaves ({seen} transitions)"
+    );
 }

@@ -9,13 +9,26 @@ fn schema(which: &str) -> serde_json::Value {
     let out = ctbt().args(["schema", which]).output().unwrap();
     assert_eq!(out.status.code(), Some(0));
     let printed: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    let shipped: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(spec(&format!("{which}.schema.json"))).unwrap()).unwrap();
-    assert_eq!(printed, shipped, "specs/{which}.schema.json is stale: run `ctbt schema {which} > specs/{which}.schema.json`");
+    let shipped: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(spec(&format!("{which}.schema.json"))).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(
+        printed, shipped,
+        "specs/{which}.schema.json is stale: run `ctbt schema {which} > specs/{which}.schema.json`"
+    );
     printed
 }
 
 fn shipped_specs() -> Vec<std::path::PathBuf> {
-    let mut out: Vec<_> = std::fs::read_dir(spec("")).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == "json") && !p.to_string_lossy().ends_with(".schema.json")).collect();
+    let mut out: Vec<_> = std::fs::read_dir(spec(""))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| {
+            p.extension().is_some_and(|e| e == "json")
+                && !p.to_string_lossy().ends_with(".schema.json")
+        })
+        .collect();
     out.sort();
     out
 }
@@ -26,21 +39,35 @@ fn shipped_specs_validate() {
     let specs = shipped_specs();
     assert!(specs.len() >= 4);
     for path in specs {
-        let value: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
-        let errors: Vec<String> = validator.iter_errors(&value).map(|e| format!("{} at {}", e, e.instance_path)).collect();
+        let value: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        let errors: Vec<String> = validator
+            .iter_errors(&value)
+            .map(|e| format!("{} at {}", e, e.instance_path))
+            .collect();
         assert!(errors.is_empty(), "{}: {errors:?}", path.display());
     }
     let bad = serde_json::json!({"ctbt": 1, "name": "x", "state": ["x"], "dynamics": {"x": "0"}, "tree": {"sequnce": ["a"]}, "leaves": {}});
-    assert!(!validator.is_valid(&bad), "a misspelt node kind must not validate");
+    assert!(
+        !validator.is_valid(&bad),
+        "a misspelt node kind must not validate"
+    );
 }
 
 #[test]
 fn reports_validate() {
     let validator = jsonschema::validator_for(&schema("report")).unwrap();
     for name in ["thermostat.json", "kitchen.json"] {
-        let out = ctbt().args(["check", "--format", "json"]).arg(spec(name)).output().unwrap();
+        let out = ctbt()
+            .args(["check", "--format", "json"])
+            .arg(spec(name))
+            .output()
+            .unwrap();
         let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-        let errors: Vec<String> = validator.iter_errors(&report).map(|e| format!("{} at {}", e, e.instance_path)).collect();
+        let errors: Vec<String> = validator
+            .iter_errors(&report)
+            .map(|e| format!("{} at {}", e, e.instance_path))
+            .collect();
         assert!(errors.is_empty(), "{name}: {errors:?}");
     }
 }

@@ -8,29 +8,69 @@ use crate::dynamics::abstraction::{Abstraction, Move, Target};
 use crate::dynamics::solve::Answer;
 
 pub(super) fn analyse(design: &Design, abs: &Abstraction, active: &[usize]) -> Vec<Check> {
-    active.iter().map(|&leaf| per_leaf(design, abs, leaf)).collect()
+    active
+        .iter()
+        .map(|&leaf| per_leaf(design, abs, leaf))
+        .collect()
 }
 
 fn per_leaf(design: &Design, abs: &Abstraction, leaf: usize) -> Check {
     let name = design.model.leaves[leaf].name.clone();
-    let exits: Vec<&Move> = abs.moves.iter().filter(|m| abs.cells[m.from].leaf == leaf && !matches!(m.target, Target::Cell(_))).collect();
-    let check = |verdict, witness, detail| Check { name: "domain.invariance", subject: vec![name.clone()], verdict, witness, detail, severity: Severity::Error, engine: "z3", millis: 0, path: "domain".into() };
-    if let Some(m) = exits.iter().find(|m| matches!(m.answer, Answer::Yes(_))).or(exits.first()) {
+    let exits: Vec<&Move> = abs
+        .moves
+        .iter()
+        .filter(|m| abs.cells[m.from].leaf == leaf && !matches!(m.target, Target::Cell(_)))
+        .collect();
+    let check = |verdict, witness, detail| Check {
+        name: "domain.invariance",
+        subject: vec![name.clone()],
+        verdict,
+        witness,
+        detail,
+        severity: Severity::Error,
+        engine: "z3",
+        millis: 0,
+        path: "domain".into(),
+    };
+    if let Some(m) = exits
+        .iter()
+        .find(|m| matches!(m.answer, Answer::Yes(_)))
+        .or(exits.first())
+    {
         let through = match m.target {
-            Target::Face(j, upper) => format!("the {} face of `{}`", if upper { "upper" } else { "lower" }, design.model.state_names()[j]),
-            _ => format!("the constraint's surface `{}`", design.model.pool.display(m.crossed.term)),
+            Target::Face(j, upper) => format!(
+                "the {} face of `{}`",
+                if upper { "upper" } else { "lower" },
+                design.model.state_names()[j]
+            ),
+            _ => format!(
+                "the constraint's surface `{}`",
+                design.model.pool.display(m.crossed.term)
+            ),
         };
         return match &m.answer {
             Answer::Yes(w) => {
                 let rate = super::theorem4::crossing_rate(design, leaf, m, w);
                 check(Verdict::Refuted, Some(w.clone()), format!("at {}: {rate}: the controller of `{name}` drives the state out of the analysed space through {through}; results outside it are void", format_state(design, w)))
             }
-            Answer::Maybe(why) => check(Verdict::Unknown, None, format!("could not rule out an exit through {through} under `{name}`: {why}")),
+            Answer::Maybe(why) => check(
+                Verdict::Unknown,
+                None,
+                format!("could not rule out an exit through {through} under `{name}`: {why}"),
+            ),
             Answer::No => unreachable!("impossible moves are not kept"),
         };
     }
     if let Some(why) = &abs.incomplete {
-        return check(Verdict::Unknown, None, format!("the abstraction is incomplete ({why})"));
+        return check(
+            Verdict::Unknown,
+            None,
+            format!("the abstraction is incomplete ({why})"),
+        );
     }
-    check(Verdict::Proved, None, format!("no state of the analysed space leaves it under `{name}`"))
+    check(
+        Verdict::Proved,
+        None,
+        format!("no state of the analysed space leaves it under `{name}`"),
+    )
 }

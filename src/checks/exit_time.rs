@@ -17,14 +17,28 @@ use crate::spec::{Certificate, ExitTime};
 const BISECTIONS: usize = 24;
 
 /// τ_i with its verdict, and the check.
-pub(super) fn exit_time(design: &mut Design, abs: &Abstraction, leaf: usize, settings: SolverSettings) -> (Check, Option<f64>, usize) {
+pub(super) fn exit_time(
+    design: &mut Design,
+    abs: &Abstraction,
+    leaf: usize,
+    settings: SolverSettings,
+) -> (Check, Option<f64>, usize) {
     let name = design.model.leaves[leaf].name.clone();
     let path = format!("{}.exit_time", design.model.leaves[leaf].path);
     let field = &abs.fields[leaf];
     let set = outside_success(design, leaf);
-    let region = closure_of_cells(design, abs, leaf).unwrap_or_else(|| closure(&mut design.model.pool, set));
-    let mut ctx = Ctx { design, settings, queries: 0, millis: 0 };
-    let never_outside = ctx.ask(Query { exact: set, band: None }) == Answer::No;
+    let region =
+        closure_of_cells(design, abs, leaf).unwrap_or_else(|| closure(&mut design.model.pool, set));
+    let mut ctx = Ctx {
+        design,
+        settings,
+        queries: 0,
+        millis: 0,
+    };
+    let never_outside = ctx.ask(Query {
+        exact: set,
+        band: None,
+    }) == Answer::No;
     let (verdict, tau, witness, detail) = match ctx.design.model.leaves[leaf].exit_time.clone() {
         _ if never_outside => (Verdict::Proved, Some(0.0), None, format!("Ω_{name} \\ S_0 is empty: `{name}` only runs inside S_0, so τ = 0")),
         Some(ExitTime::Progress(c)) => ctx.certificate(region, field, &c, false),
@@ -38,7 +52,17 @@ pub(super) fn exit_time(design: &mut Design, abs: &Abstraction, leaf: usize, set
             None => (Verdict::Unknown, None, None, format!("no exit-time certificate or assumption for `{name}`; add \"exit_time\" to the leaf")),
         },
     };
-    let check = Check { name: "theorem4.exit_time", subject: vec![name], verdict, witness, detail, severity: Severity::Error, engine: "z3", millis: ctx.millis, path };
+    let check = Check {
+        name: "theorem4.exit_time",
+        subject: vec![name],
+        verdict,
+        witness,
+        detail,
+        severity: Severity::Error,
+        engine: "z3",
+        millis: ctx.millis,
+        path,
+    };
     let queries = ctx.queries;
     (check, tau, queries)
 }
@@ -58,16 +82,29 @@ fn closure_of_cells(design: &mut Design, abs: &Abstraction, leaf: usize) -> Opti
     if abs.incomplete.is_some() {
         return None;
     }
-    let cells: Vec<Vec<bool>> = abs.cells.iter().filter(|c| c.leaf == leaf && c.root != crate::tree::Status::Success).map(|c| c.truth.clone()).collect();
-    let parts: Vec<ExprId> = cells.iter().map(|t| abs.cell_closure(&mut design.model.pool, t)).collect();
+    let cells: Vec<Vec<bool>> = abs
+        .cells
+        .iter()
+        .filter(|c| c.leaf == leaf && c.root != crate::tree::Status::Success)
+        .map(|c| c.truth.clone())
+        .collect();
+    let parts: Vec<ExprId> = cells
+        .iter()
+        .map(|t| abs.cell_closure(&mut design.model.pool, t))
+        .collect();
     Some(design.model.pool.or(parts))
 }
 
 /// Ω_i \ S_0 as a state predicate.
 fn outside_success(design: &mut Design, leaf: usize) -> ExprId {
     let node = design.tree.leaf_node(leaf);
-    let (omega, root_success) = (design.regions.operating[node], design.regions.metadata[0].success);
-    let lowered = design.regions.lower_all(&mut design.model.pool, &[omega, root_success]);
+    let (omega, root_success) = (
+        design.regions.operating[node],
+        design.regions.metadata[0].success,
+    );
+    let lowered = design
+        .regions
+        .lower_all(&mut design.model.pool, &[omega, root_success]);
     let not_success = design.model.pool.not(lowered[1]);
     design.model.pool.and([lowered[0], not_success])
 }
@@ -93,40 +130,78 @@ impl Ctx<'_> {
         let pool = &mut self.design.model.pool;
         let zero = pool.num(0.0);
         let (lo, hi) = (pool.num(-BAND), pool.num(BAND));
-        let exact: Vec<ExprId> = field.iter().map(|&f| pool.binary(Op2::Eq, f, zero)).collect();
-        let band: Vec<ExprId> = field.iter().flat_map(|&f| [pool.binary(Op2::Ge, f, lo), pool.binary(Op2::Le, f, hi)]).collect();
+        let exact: Vec<ExprId> = field
+            .iter()
+            .map(|&f| pool.binary(Op2::Eq, f, zero))
+            .collect();
+        let band: Vec<ExprId> = field
+            .iter()
+            .flat_map(|&f| [pool.binary(Op2::Ge, f, lo), pool.binary(Op2::Le, f, hi)])
+            .collect();
         let exact = pool.and(exact.into_iter().chain([set]));
         let band = pool.and(band.into_iter().chain([set]));
-        match self.ask(Query { exact, band: Some(band) }) {
+        match self.ask(Query {
+            exact,
+            band: Some(band),
+        }) {
             Answer::Yes(w) => Some(w),
             _ => None,
         }
     }
 
     /// Checks a progress or decay certificate; (verdict, τ, witness, detail).
-    fn certificate(&mut self, region: ExprId, field: &LeafField, c: &Certificate, decay: bool) -> (Verdict, Option<f64>, Option<Vec<f64>>, String) {
+    fn certificate(
+        &mut self,
+        region: ExprId,
+        field: &LeafField,
+        c: &Certificate,
+        decay: bool,
+    ) -> (Verdict, Option<f64>, Option<Vec<f64>>, String) {
         let v_text = self.design.model.pool.display(c.v);
         if crate::dynamics::closure::discontinuous(&self.design.model.pool, c.v) {
-            return (Verdict::Unknown, None, None, format!("V = {v_text} is not continuous; give a smooth certificate"));
+            return (
+                Verdict::Unknown,
+                None,
+                None,
+                format!("V = {v_text} is not continuous; give a smooth certificate"),
+            );
         }
-        let rate_text = if decay { format!("-{}·V", c.rate) } else { format!("-{}", c.rate) };
+        let rate_text = if decay {
+            format!("-{}·V", c.rate)
+        } else {
+            format!("-{}", c.rate)
+        };
         for (_, mode, smooth) in &field.modes {
             let states = self.design.model.states.clone();
             let pool = &mut self.design.model.pool;
             let vdot = lie(pool, c.v, smooth, &states);
             let rate = pool.num(c.rate);
-            let bound = if decay { pool.binary(Op2::Mul, rate, c.v) } else { rate };
+            let bound = if decay {
+                pool.binary(Op2::Mul, rate, c.v)
+            } else {
+                rate
+            };
             let bound = pool.unary(crate::expr::Op1::Neg, bound);
             let too_slow = pool.binary(Op2::Gt, vdot, bound);
             let q = pool.and([region, *mode, too_slow]);
-            match self.ask(Query { exact: q, band: None }) {
+            match self.ask(Query {
+                exact: q,
+                band: None,
+            }) {
                 Answer::No => {}
                 Answer::Yes(w) => {
                     let got = self.value(vdot, &w);
                     let detail = format!("at {}: d/dt V = {got:.4} > {rate_text} (V = {v_text}), so the certificate fails on cl(Ω \\ S_0)", format_state(self.design, &w));
                     return (Verdict::Refuted, None, Some(w), detail);
                 }
-                Answer::Maybe(why) => return (Verdict::Unknown, None, None, format!("could not check d/dt V <= {rate_text}: {why}")),
+                Answer::Maybe(why) => {
+                    return (
+                        Verdict::Unknown,
+                        None,
+                        None,
+                        format!("could not check d/dt V <= {rate_text}: {why}"),
+                    )
+                }
             }
         }
         let (lo, hi) = match self.v_bounds(region, c) {
@@ -141,8 +216,17 @@ impl Ctx<'_> {
         } else {
             (hi - lo) / c.rate
         };
-        let kind = if decay { format!("decay: d/dt V ≤ -{}·V", c.rate) } else { format!("progress: d/dt V ≤ -{}", c.rate) };
-        (Verdict::Proved, Some(tau), None, format!("{kind} on cl(Ω \\ S_0) with V ∈ [{lo}, {hi}] there, so τ = {tau:.4}"))
+        let kind = if decay {
+            format!("decay: d/dt V ≤ -{}·V", c.rate)
+        } else {
+            format!("progress: d/dt V ≤ -{}", c.rate)
+        };
+        (
+            Verdict::Proved,
+            Some(tau),
+            None,
+            format!("{kind} on cl(Ω \\ S_0) with V ∈ [{lo}, {hi}] there, so τ = {tau:.4}"),
+        )
     }
 
     fn value(&self, e: ExprId, w: &[f64]) -> f64 {
@@ -159,16 +243,28 @@ impl Ctx<'_> {
             let above = pool.binary(Op2::Gt, c.v, h);
             let out = pool.or([below, above]);
             let q = pool.and([region, out]);
-            return match self.ask(Query { exact: q, band: None }) {
+            return match self.ask(Query {
+                exact: q,
+                band: None,
+            }) {
                 Answer::No => Ok((lo, hi)),
-                Answer::Yes(w) => Err(format!("the given bounds [{lo}, {hi}] do not hold: V = {} at {}", self.value(c.v, &w), format_state(self.design, &w))),
+                Answer::Yes(w) => Err(format!(
+                    "the given bounds [{lo}, {hi}] do not hold: V = {} at {}",
+                    self.value(c.v, &w),
+                    format_state(self.design, &w)
+                )),
                 Answer::Maybe(why) => Err(format!("could not check the given bounds: {why}")),
             };
         }
-        let start = match self.ask(Query { exact: region, band: None }) {
+        let start = match self.ask(Query {
+            exact: region,
+            band: None,
+        }) {
             Answer::Yes(w) => self.value(c.v, &w),
             Answer::No => return Ok((0.0, 0.0)),
-            Answer::Maybe(why) => return Err(format!("could not find a state of cl(Ω \\ S_0): {why}")),
+            Answer::Maybe(why) => {
+                return Err(format!("could not find a state of cl(Ω \\ S_0): {why}"))
+            }
         };
         let hi = self.bound(region, c.v, start, true)?;
         let lo = self.bound(region, c.v, start, false)?;
@@ -181,7 +277,13 @@ impl Ctx<'_> {
     fn bound(&mut self, region: ExprId, v: ExprId, start: f64, upper: bool) -> Result<f64, String> {
         let mut candidates = self.constants_compared_with(region, v);
         candidates.retain(|&c| if upper { c >= start } else { c <= start });
-        candidates.sort_by(|a, b| if upper { a.total_cmp(b) } else { b.total_cmp(a) });
+        candidates.sort_by(|a, b| {
+            if upper {
+                a.total_cmp(b)
+            } else {
+                b.total_cmp(a)
+            }
+        });
         for c in candidates {
             if self.bound_holds(region, v, c, upper)? {
                 return Ok(c);
@@ -197,7 +299,10 @@ impl Ctx<'_> {
             holds = start + dir * step;
             tries += 1;
             if tries > 60 {
-                return Err(format!("V is unbounded {} on cl(Ω \\ S_0)", if upper { "above" } else { "below" }));
+                return Err(format!(
+                    "V is unbounded {} on cl(Ω \\ S_0)",
+                    if upper { "above" } else { "below" }
+                ));
             }
         }
         for _ in 0..BISECTIONS {
@@ -212,12 +317,21 @@ impl Ctx<'_> {
     }
 
     /// Is v ≤ c (upper) or v ≥ c everywhere on the region?
-    fn bound_holds(&mut self, region: ExprId, v: ExprId, c: f64, upper: bool) -> Result<bool, String> {
+    fn bound_holds(
+        &mut self,
+        region: ExprId,
+        v: ExprId,
+        c: f64,
+        upper: bool,
+    ) -> Result<bool, String> {
         let pool = &mut self.design.model.pool;
         let k = pool.num(c);
         let beyond = pool.binary(if upper { Op2::Gt } else { Op2::Lt }, v, k);
         let q = pool.and([region, beyond]);
-        match self.ask(Query { exact: q, band: None }) {
+        match self.ask(Query {
+            exact: q,
+            band: None,
+        }) {
             Answer::No => Ok(true),
             Answer::Yes(_) => Ok(false),
             Answer::Maybe(why) => Err(format!("could not bound V: {why}")),
@@ -230,11 +344,25 @@ impl Ctx<'_> {
         use crate::expr::Node;
         let pool = &self.design.model.pool;
         let vars = crate::eval::parameter_values(self.design);
-        let constant = |e: ExprId| pool.free_vars(e).iter().all(|x| matches!(pool.var(*x).kind, crate::expr::VarKind::Param(_)));
-        let other_side = |a: ExprId, b: ExprId| if a == v { Some(b) } else if b == v { Some(a) } else { None };
+        let constant = |e: ExprId| {
+            pool.free_vars(e)
+                .iter()
+                .all(|x| matches!(pool.var(*x).kind, crate::expr::VarKind::Param(_)))
+        };
+        let other_side = |a: ExprId, b: ExprId| {
+            if a == v {
+                Some(b)
+            } else if b == v {
+                Some(a)
+            } else {
+                None
+            }
+        };
         let mut out = Vec::new();
         for t in pool.topological(&[region]) {
-            let Node::Binary(op, a, b) = *pool.node(t) else { continue };
+            let Node::Binary(op, a, b) = *pool.node(t) else {
+                continue;
+            };
             if !op.is_comparison() {
                 continue;
             }

@@ -107,7 +107,10 @@ pub struct Analysis {
 /// and 4 and the domain's invariance.
 pub fn analyse(design: &mut Design, settings: &Settings) -> Analysis {
     let mut analysis = theorem2::analyse(design, settings);
-    let solver = dynamics::solve::SolverSettings { timeout: settings.timeout, jobs: settings.jobs };
+    let solver = dynamics::solve::SolverSettings {
+        timeout: settings.timeout,
+        jobs: settings.jobs,
+    };
     let abs = dynamics::abstraction::Abstraction::build(design, solver);
     analysis.queries += abs.queries;
     let active = analysis.active_leaves.clone();
@@ -120,8 +123,14 @@ pub fn analyse(design: &mut Design, settings: &Settings) -> Analysis {
         analysis.queries += queries;
         analysis.checks.push(check);
     }
-    analysis.checks.extend(domain::analyse(design, &abs, &active));
-    let premises = analysis.checks.iter().filter(|c| c.name.starts_with("theorem4.") || c.name == "domain.invariance").all(|c| matches!(c.verdict, Verdict::Proved | Verdict::Assumed));
+    analysis
+        .checks
+        .extend(domain::analyse(design, &abs, &active));
+    let premises = analysis
+        .checks
+        .iter()
+        .filter(|c| c.name.starts_with("theorem4.") || c.name == "domain.invariance")
+        .all(|c| matches!(c.verdict, Verdict::Proved | Verdict::Assumed));
     analysis.bounds = Some(theorem4::bounds(&prepares.order, &active, &tau, premises));
     let (t3, queries) = theorem3::analyse(design, &abs, solver);
     analysis.checks.extend(t3);

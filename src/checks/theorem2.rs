@@ -60,7 +60,14 @@ pub(super) fn analyse(design: &mut Design, settings: &Settings) -> Analysis {
         }
         checks.push(report(design, ob, verdict, witness, why, millis));
     }
-    Analysis { checks, active_leaves: active, queries: formulas.len(), prepares: None, tau: vec![], bounds: None }
+    Analysis {
+        checks,
+        active_leaves: active,
+        queries: formulas.len(),
+        prepares: None,
+        tau: vec![],
+        bounds: None,
+    }
 }
 
 fn build(design: &mut Design) -> (Vec<Obligation>, Vec<ExprId>) {

@@ -26,7 +26,11 @@ struct Surface {
     path: String,
 }
 
-pub(super) fn analyse(design: &mut Design, abs: &Abstraction, settings: SolverSettings) -> (Vec<Check>, usize) {
+pub(super) fn analyse(
+    design: &mut Design,
+    abs: &Abstraction,
+    settings: SolverSettings,
+) -> (Vec<Check>, usize) {
     let mut surfaces = region_surfaces(design, abs);
     surfaces.extend(controller_surfaces(design, abs));
     let mut checks = Vec::new();
@@ -91,17 +95,31 @@ fn controller_surfaces(design: &mut Design, abs: &Abstraction) -> Vec<Surface> {
                     continue;
                 }
                 let pool = &mut design.model.pool;
-                let closures = [mode_closure(pool, &lf.switches, mode), mode_closure(pool, &lf.switches, &other)];
-                let smooth = [specialise(pool, &lf.field, &lf.switches, mode), specialise(pool, &lf.field, &lf.switches, &other)];
+                let closures = [
+                    mode_closure(pool, &lf.switches, mode),
+                    mode_closure(pool, &lf.switches, &other),
+                ];
+                let smooth = [
+                    specialise(pool, &lf.field, &lf.switches, mode),
+                    specialise(pool, &lf.field, &lf.switches, &other),
+                ];
                 fields.push((closures, smooth));
             }
             if fields.is_empty() {
                 continue;
             }
             let name = design.model.leaves[leaf].name.clone();
-            let g = specialise(&mut design.model.pool, &[switch.g], &lf.switches, &lf.modes[0].0)[0];
+            let g = specialise(
+                &mut design.model.pool,
+                &[switch.g],
+                &lf.switches,
+                &lf.modes[0].0,
+            )[0];
             out.push(Surface {
-                subject: vec![name, format!("switch {} = 0", design.model.pool.display(switch.g))],
+                subject: vec![
+                    name,
+                    format!("switch {} = 0", design.model.pool.display(switch.g)),
+                ],
                 g,
                 context: region,
                 toward_d2: true,
@@ -118,16 +136,47 @@ fn manifold(design: &mut Design, s: &Surface, settings: SolverSettings) -> (Chec
     let pool = &mut design.model.pool;
     let grad = gradient(pool, s.g, &states);
     let zero = pool.num(0.0);
-    let flat: Vec<ExprId> = grad.iter().map(|&d| pool.binary(Op2::Eq, d, zero)).collect();
+    let flat: Vec<ExprId> = grad
+        .iter()
+        .map(|&d| pool.binary(Op2::Eq, d, zero))
+        .collect();
     let flat = pool.and(flat);
     let q = surface_query(pool, s.g, &[s.context, flat]);
     let solved = Solver::new(&design.model, settings).ask(q);
     let (verdict, witness, detail) = match &solved.answer {
-        Answer::No => (Verdict::Proved, None, "∇g ≠ 0 on the surface: it is a C² manifold there".to_string()),
-        Answer::Yes(w) => (Verdict::Refuted, Some(w.clone()), format!("at {}: ∇g = 0 on the surface, which is not a manifold there", format_state(design, w))),
-        Answer::Maybe(why) => (Verdict::Unknown, None, format!("could not decide whether ∇g vanishes on the surface: {why}")),
+        Answer::No => (
+            Verdict::Proved,
+            None,
+            "∇g ≠ 0 on the surface: it is a C² manifold there".to_string(),
+        ),
+        Answer::Yes(w) => (
+            Verdict::Refuted,
+            Some(w.clone()),
+            format!(
+                "at {}: ∇g = 0 on the surface, which is not a manifold there",
+                format_state(design, w)
+            ),
+        ),
+        Answer::Maybe(why) => (
+            Verdict::Unknown,
+            None,
+            format!("could not decide whether ∇g vanishes on the surface: {why}"),
+        ),
     };
-    (Check { name: "theorem3.manifold", subject: s.subject.clone(), verdict, witness, detail, severity: Severity::Warning, engine: "z3", millis: solved.millis, path: s.path.clone() }, solved.calls)
+    (
+        Check {
+            name: "theorem3.manifold",
+            subject: s.subject.clone(),
+            verdict,
+            witness,
+            detail,
+            severity: Severity::Warning,
+            engine: "z3",
+            millis: solved.millis,
+            path: s.path.clone(),
+        },
+        solved.calls,
+    )
 }
 
 /// Repulsive points: X_1 does not point into D2 and X_2 does not point into D1.
@@ -140,21 +189,49 @@ fn repulsion(design: &mut Design, s: &Surface, settings: SolverSettings) -> (Che
         let l2 = lie(pool, s.g, &fields[1], &states);
         let zero = pool.num(0.0);
         // σ·L_1 ≤ 0 and σ·L_2 ≥ 0, with σ = +1 when D2 is the side g > 0.
-        let (not_into_d2, not_into_d1) = if s.toward_d2 { (Op2::Le, Op2::Ge) } else { (Op2::Ge, Op2::Le) };
+        let (not_into_d2, not_into_d1) = if s.toward_d2 {
+            (Op2::Le, Op2::Ge)
+        } else {
+            (Op2::Ge, Op2::Le)
+        };
         let a = pool.binary(not_into_d2, l1, zero);
         let b = pool.binary(not_into_d1, l2, zero);
-        queries.push(surface_query(pool, s.g, &[s.context, closures[0], closures[1], a, b]));
+        queries.push(surface_query(
+            pool,
+            s.g,
+            &[s.context, closures[0], closures[1], a, b],
+        ));
     }
     let solved = Solver::new(&design.model, settings).ask_all(&queries);
     let millis = solved.iter().map(|x| x.millis).sum();
     let calls = solved.iter().map(|x| x.calls).sum();
-    let first = |f: &dyn Fn(&Answer) -> bool| solved.iter().map(|x| &x.answer).find(|a| f(a)).cloned();
-    let (verdict, witness, detail) = if let Some(Answer::Yes(w)) = first(&|a| matches!(a, Answer::Yes(_))) {
+    let first =
+        |f: &dyn Fn(&Answer) -> bool| solved.iter().map(|x| &x.answer).find(|a| f(a)).cloned();
+    let (verdict, witness, detail) = if let Some(Answer::Yes(w)) =
+        first(&|a| matches!(a, Answer::Yes(_)))
+    {
         (Verdict::Refuted, Some(w.clone()), format!("at {}: neither field points across the surface (repulsive or tangent), so solutions starting there need not be unique", format_state(design, &w)))
     } else if let Some(Answer::Maybe(why)) = first(&|a| matches!(a, Answer::Maybe(_))) {
-        (Verdict::Unknown, None, format!("could not rule out repulsive points: {why}"))
+        (
+            Verdict::Unknown,
+            None,
+            format!("could not rule out repulsive points: {why}"),
+        )
     } else {
         (Verdict::Proved, None, "at every surface point one field points across (crossing or attractive sliding): unique Filippov solutions".to_string())
     };
-    (Check { name: "theorem3.surface", subject: s.subject.clone(), verdict, witness, detail, severity: Severity::Warning, engine: "z3", millis, path: s.path.clone() }, calls)
+    (
+        Check {
+            name: "theorem3.surface",
+            subject: s.subject.clone(),
+            verdict,
+            witness,
+            detail,
+            severity: Severity::Warning,
+            engine: "z3",
+            millis,
+            path: s.path.clone(),
+        },
+        calls,
+    )
 }

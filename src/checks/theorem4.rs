@@ -33,7 +33,11 @@ pub struct PreparesResult {
     pub order_source: OrderSource,
 }
 
-pub(super) fn graph_checks(design: &Design, abs: &Abstraction, active: &[usize]) -> (Vec<Check>, PreparesResult) {
+pub(super) fn graph_checks(
+    design: &Design,
+    abs: &Abstraction,
+    active: &[usize],
+) -> (Vec<Check>, PreparesResult) {
     let graph = Prepares::new(abs, active);
     let mut checks = Vec::new();
     let (acyclic_check, acyclic) = acyclic(design, abs, &graph, active);
@@ -44,30 +48,90 @@ pub(super) fn graph_checks(design: &Design, abs: &Abstraction, active: &[usize])
     for &leaf in active {
         checks.push(invariance(design, abs, leaf, &order, order_source));
     }
-    (checks, PreparesResult { graph, acyclic, sinks_in_success, claimed_order_holds, order, order_source })
+    (
+        checks,
+        PreparesResult {
+            graph,
+            acyclic,
+            sinks_in_success,
+            claimed_order_holds,
+            order,
+            order_source,
+        },
+    )
 }
 
 fn names(design: &Design, leaves: &[usize]) -> Vec<String> {
-    leaves.iter().map(|&k| design.model.leaves[k].name.clone()).collect()
+    leaves
+        .iter()
+        .map(|&k| design.model.leaves[k].name.clone())
+        .collect()
 }
 
-fn new_check(name: &'static str, subject: Vec<String>, verdict: Verdict, witness: Option<Vec<f64>>, detail: String, path: String) -> Check {
-    Check { name, subject, verdict, witness, detail, severity: Severity::Error, engine: "z3", millis: 0, path }
+fn new_check(
+    name: &'static str,
+    subject: Vec<String>,
+    verdict: Verdict,
+    witness: Option<Vec<f64>>,
+    detail: String,
+    path: String,
+) -> Check {
+    Check {
+        name,
+        subject,
+        verdict,
+        witness,
+        detail,
+        severity: Severity::Error,
+        engine: "z3",
+        millis: 0,
+        path,
+    }
 }
 
 fn incomplete_note(abs: &Abstraction) -> Option<String> {
-    abs.incomplete.as_ref().map(|why| format!("the abstraction is incomplete ({why})"))
+    abs.incomplete
+        .as_ref()
+        .map(|why| format!("the abstraction is incomplete ({why})"))
 }
 
-fn acyclic(design: &Design, abs: &Abstraction, graph: &Prepares, active: &[usize]) -> (Check, Option<bool>) {
+fn acyclic(
+    design: &Design,
+    abs: &Abstraction,
+    graph: &Prepares,
+    active: &[usize],
+) -> (Check, Option<bool>) {
     let n = design.model.leaves.len();
     let subject = names(design, active);
     let Some(cycle) = graph.cycle(n) else {
         if let Some(note) = incomplete_note(abs) {
-            return (new_check("theorem4.acyclic", subject, Verdict::Unknown, None, note, "tree".into()), None);
+            return (
+                new_check(
+                    "theorem4.acyclic",
+                    subject,
+                    Verdict::Unknown,
+                    None,
+                    note,
+                    "tree".into(),
+                ),
+                None,
+            );
         }
-        let detail = format!("the prepares graph over P is acyclic ({} edges)", graph.edges.len());
-        return (new_check("theorem4.acyclic", subject, Verdict::Proved, None, detail, "tree".into()), Some(true));
+        let detail = format!(
+            "the prepares graph over P is acyclic ({} edges)",
+            graph.edges.len()
+        );
+        return (
+            new_check(
+                "theorem4.acyclic",
+                subject,
+                Verdict::Proved,
+                None,
+                detail,
+                "tree".into(),
+            ),
+            Some(true),
+        );
     };
     let edges = graph.cycle_edges(&cycle);
     let witnessed = edges.iter().all(|e| e.witness.is_some());
@@ -75,24 +139,54 @@ fn acyclic(design: &Design, abs: &Abstraction, graph: &Prepares, active: &[usize
     let mut detail = format!("the leaves can switch in a cycle: {}", path.join(" → "));
     let witness = edges.first().and_then(|e| e.witness.clone());
     if let Some(w) = &witness {
-        detail += &format!(" (e.g. {} → {} at {})", path[0], path[1], format_state(design, w));
+        detail += &format!(
+            " (e.g. {} → {} at {})",
+            path[0],
+            path[1],
+            format_state(design, w)
+        );
     }
     detail += "; acyclicity is sufficient for Theorem 4, not necessary — cyclic switching can still converge";
-    let verdict = if witnessed { Verdict::Refuted } else { Verdict::Unknown };
+    let verdict = if witnessed {
+        Verdict::Refuted
+    } else {
+        Verdict::Unknown
+    };
     if !witnessed {
         detail += "; not every transition on the cycle is confirmed by a crossing state";
     }
     let cycle_subject = path[..path.len() - 1].to_vec();
-    (new_check("theorem4.acyclic", cycle_subject, verdict, witness.filter(|_| witnessed), detail, "tree".into()), if witnessed { Some(false) } else { None })
+    (
+        new_check(
+            "theorem4.acyclic",
+            cycle_subject,
+            verdict,
+            witness.filter(|_| witnessed),
+            detail,
+            "tree".into(),
+        ),
+        if witnessed { Some(false) } else { None },
+    )
 }
 
 /// ≤_f: the claim if given, else derived reachability if acyclic, else the tree order.
-fn order(design: &Design, graph: &Prepares, acyclic: Option<bool>) -> (Vec<Vec<bool>>, OrderSource, Option<bool>) {
+fn order(
+    design: &Design,
+    graph: &Prepares,
+    acyclic: Option<bool>,
+) -> (Vec<Vec<bool>>, OrderSource, Option<bool>) {
     let n = design.model.leaves.len();
     if !design.model.prepares.is_empty() {
-        let mut claim = Prepares { leaves: graph.leaves.clone(), edges: vec![] };
+        let mut claim = Prepares {
+            leaves: graph.leaves.clone(),
+            edges: vec![],
+        };
         for &(a, b) in &design.model.prepares {
-            claim.edges.push(crate::dynamics::graph::Edge { from: a, to: b, witness: None });
+            claim.edges.push(crate::dynamics::graph::Edge {
+                from: a,
+                to: b,
+                witness: None,
+            });
         }
         let le = claim.reachability(n);
         let violations: Vec<_> = graph.edges.iter().filter(|e| !le[e.from][e.to]).collect();
@@ -116,7 +210,9 @@ fn order(design: &Design, graph: &Prepares, acyclic: Option<bool>) -> (Vec<Vec<b
 /// them stay, so they never reach success.
 fn sinks(design: &Design, abs: &Abstraction, active: &[usize]) -> (Check, Option<bool>) {
     let subject = names(design, active);
-    let stuck: Vec<usize> = (0..abs.cells.len()).filter(|&c| abs.cells[c].root != Status::Success && abs.moves_from(c).next().is_none()).collect();
+    let stuck: Vec<usize> = (0..abs.cells.len())
+        .filter(|&c| abs.cells[c].root != Status::Success && abs.moves_from(c).next().is_none())
+        .collect();
     if let Some(&c) = stuck.first() {
         let cell = &abs.cells[c];
         let leaf = &design.model.leaves[cell.leaf].name;
@@ -126,55 +222,146 @@ fn sinks(design: &Design, abs: &Abstraction, active: &[usize]) -> (Check, Option
             format_state(design, &cell.example),
             cell.root.name()
         );
-        let verdict = if abs.incomplete.is_some() { Verdict::Unknown } else { Verdict::Refuted };
-        return (new_check("theorem4.sinks", vec![leaf.clone()], verdict, Some(cell.example.clone()).filter(|_| verdict == Verdict::Refuted), detail, design.model.leaves[cell.leaf].path.clone()), Some(false).filter(|_| verdict == Verdict::Refuted));
+        let verdict = if abs.incomplete.is_some() {
+            Verdict::Unknown
+        } else {
+            Verdict::Refuted
+        };
+        return (
+            new_check(
+                "theorem4.sinks",
+                vec![leaf.clone()],
+                verdict,
+                Some(cell.example.clone()).filter(|_| verdict == Verdict::Refuted),
+                detail,
+                design.model.leaves[cell.leaf].path.clone(),
+            ),
+            Some(false).filter(|_| verdict == Verdict::Refuted),
+        );
     }
     if let Some(note) = incomplete_note(abs) {
-        return (new_check("theorem4.sinks", subject, Verdict::Unknown, None, note, "tree".into()), None);
+        return (
+            new_check(
+                "theorem4.sinks",
+                subject,
+                Verdict::Unknown,
+                None,
+                note,
+                "tree".into(),
+            ),
+            None,
+        );
     }
     let detail = "every cell without a way out lies in S_0".to_string();
-    (new_check("theorem4.sinks", subject, Verdict::Proved, None, detail, "tree".into()), Some(true))
+    (
+        new_check(
+            "theorem4.sinks",
+            subject,
+            Verdict::Proved,
+            None,
+            detail,
+            "tree".into(),
+        ),
+        Some(true),
+    )
 }
 
 /// H1 for leaf i: from Ω_i \ F_0 the field of i only moves to cells of
 /// leaves j ≥_f i outside F_0.
-fn invariance(design: &Design, abs: &Abstraction, leaf: usize, le: &[Vec<bool>], source: OrderSource) -> Check {
+fn invariance(
+    design: &Design,
+    abs: &Abstraction,
+    leaf: usize,
+    le: &[Vec<bool>],
+    source: OrderSource,
+) -> Check {
     let name = design.model.leaves[leaf].name.clone();
     let bad = |m: &Move| match m.target {
         Target::Cell(d) => abs.cells[d].root == Status::Failure || !le[leaf][abs.cells[d].leaf],
         // Exits from the space are `domain.invariance`'s business.
         _ => false,
     };
-    let violations: Vec<&Move> = abs.moves.iter().filter(|m| abs.cells[m.from].leaf == leaf && abs.cells[m.from].root != Status::Failure && bad(m)).collect();
+    let violations: Vec<&Move> = abs
+        .moves
+        .iter()
+        .filter(|m| {
+            abs.cells[m.from].leaf == leaf && abs.cells[m.from].root != Status::Failure && bad(m)
+        })
+        .collect();
     let order = match source {
         OrderSource::Claimed => "the claimed `prepares` order",
         OrderSource::Derived => "the derived order",
         OrderSource::TreeOrder => "the tree's leaf order (the derived graph has a cycle)",
     };
     let path = design.model.leaves[leaf].path.clone();
-    if let Some(m) = violations.iter().find(|m| matches!(m.answer, Answer::Yes(_))).or(violations.first()) {
-        let Target::Cell(d) = m.target else { unreachable!("only cell targets are violations") };
+    if let Some(m) = violations
+        .iter()
+        .find(|m| matches!(m.answer, Answer::Yes(_)))
+        .or(violations.first())
+    {
+        let Target::Cell(d) = m.target else {
+            unreachable!("only cell targets are violations")
+        };
         let to = &abs.cells[d];
-        let into = if to.root == Status::Failure { "F_0 (the tree fails there)".to_string() } else { format!("Ω({}), which is not ≥_f {name} in {order}", design.model.leaves[to.leaf].name) };
+        let into = if to.root == Status::Failure {
+            "F_0 (the tree fails there)".to_string()
+        } else {
+            format!(
+                "Ω({}), which is not ≥_f {name} in {order}",
+                design.model.leaves[to.leaf].name
+            )
+        };
         let surface = design.model.pool.display(m.crossed.term);
         return match &m.answer {
             Answer::Yes(w) => {
                 let rate = crossing_rate(design, leaf, m, w);
                 let detail = format!("at {}: on the surface of `{surface}`, {rate}: the controller of `{name}` drives the state out of Λ_{name} into {into}", format_state(design, w));
-                new_check("theorem4.invariance", vec![name], Verdict::Refuted, Some(w.clone()), detail, path)
+                new_check(
+                    "theorem4.invariance",
+                    vec![name],
+                    Verdict::Refuted,
+                    Some(w.clone()),
+                    detail,
+                    path,
+                )
             }
             other => {
-                let why = if let Answer::Maybe(r) = other { r.clone() } else { String::new() };
+                let why = if let Answer::Maybe(r) = other {
+                    r.clone()
+                } else {
+                    String::new()
+                };
                 let detail = format!("could not rule out that the controller of `{name}` crosses `{surface}` into {into}: {why}");
-                new_check("theorem4.invariance", vec![name], Verdict::Unknown, None, detail, path)
+                new_check(
+                    "theorem4.invariance",
+                    vec![name],
+                    Verdict::Unknown,
+                    None,
+                    detail,
+                    path,
+                )
             }
         };
     }
     if let Some(note) = incomplete_note(abs) {
-        return new_check("theorem4.invariance", vec![name], Verdict::Unknown, None, note, path);
+        return new_check(
+            "theorem4.invariance",
+            vec![name],
+            Verdict::Unknown,
+            None,
+            note,
+            path,
+        );
     }
     let detail = format!("Λ_{name} is invariant under the controller of `{name}` (w.r.t. {order})");
-    new_check("theorem4.invariance", vec![name], Verdict::Proved, None, detail, path)
+    new_check(
+        "theorem4.invariance",
+        vec![name],
+        Verdict::Proved,
+        None,
+        detail,
+        path,
+    )
 }
 
 /// "d/dt g = 0.072 > 0" at a witness, for the crossed surface g under the
@@ -187,7 +374,13 @@ pub(super) fn crossing_rate(design: &Design, leaf: usize, m: &Move, w: &[f64]) -
     let vars = crate::dynamics::abstraction::state_vars(&d, w);
     let rate = crate::expr::Program::compile(&d.model.pool, &[l1]).eval(&vars)[0];
     let g = d.model.pool.display(m.crossed.g);
-    let cmp = if rate > 0.0 { ">" } else if rate < 0.0 { "<" } else { "=" };
+    let cmp = if rate > 0.0 {
+        ">"
+    } else if rate < 0.0 {
+        "<"
+    } else {
+        "="
+    };
     format!("d/dt ({g}) = {rate:.4} {cmp} 0")
 }
 
@@ -204,19 +397,40 @@ pub struct Bounds {
 }
 
 /// N and t′ from the order and the exit times (`tau[k]`: value and verdict).
-pub(super) fn bounds(order: &[Vec<bool>], active: &[usize], tau: &[(Option<f64>, Verdict)], premises_hold: bool) -> Bounds {
+pub(super) fn bounds(
+    order: &[Vec<bool>],
+    active: &[usize],
+    tau: &[(Option<f64>, Verdict)],
+    premises_hold: bool,
+) -> Bounds {
     let chains = longest_chains(order, active, &|k| tau[k].0.unwrap_or(f64::NAN));
     let n = chains.iter().map(|c| c.1).max().unwrap_or(0);
     let known = |t: f64| t.is_finite().then_some(t);
-    let t_prime = chains.iter().map(|c| c.2).try_fold(0f64, |acc, t| known(t).map(|t| acc.max(t)));
+    let t_prime = chains
+        .iter()
+        .map(|c| c.2)
+        .try_fold(0f64, |acc, t| known(t).map(|t| acc.max(t)));
     let verdicts: Vec<Verdict> = active.iter().map(|&k| tau[k].1).collect();
-    let t_prime_verdict = if !premises_hold || t_prime.is_none() || verdicts.iter().any(|v| !matches!(v, Verdict::Proved | Verdict::Assumed)) {
+    let t_prime_verdict = if !premises_hold
+        || t_prime.is_none()
+        || verdicts
+            .iter()
+            .any(|v| !matches!(v, Verdict::Proved | Verdict::Assumed))
+    {
         Verdict::Unknown
     } else if verdicts.contains(&Verdict::Assumed) {
         Verdict::Assumed
     } else {
         Verdict::Proved
     };
-    let per_leaf = chains.iter().map(|&(k, count, t)| (k, count, known(t))).collect();
-    Bounds { n, t_prime, t_prime_verdict, per_leaf }
+    let per_leaf = chains
+        .iter()
+        .map(|&(k, count, t)| (k, count, known(t)))
+        .collect();
+    Bounds {
+        n,
+        t_prime,
+        t_prime_verdict,
+        per_leaf,
+    }
 }

@@ -27,10 +27,13 @@ pub fn dispatch(command: Command) -> Result<i32, CliError> {
         Command::Regions { spec, common } => regions(&spec, &common),
         Command::Graph { spec, what, common } => graph(&spec, what, &common),
         Command::Schema { which } => {
-            print!("{}", match which {
-                super::SchemaKind::Spec => ctbt::report::spec_schema(),
-                super::SchemaKind::Report => ctbt::report::report_schema(),
-            });
+            print!(
+                "{}",
+                match which {
+                    super::SchemaKind::Spec => ctbt::report::spec_schema(),
+                    super::SchemaKind::Report => ctbt::report::report_schema(),
+                }
+            );
             Ok(0)
         }
         Command::Eval {

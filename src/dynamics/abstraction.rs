@@ -78,7 +78,12 @@ pub struct Abstraction {
 
 impl Abstraction {
     pub fn build(design: &mut Design, settings: SolverSettings) -> Abstraction {
-        let mut roots: Vec<ExprId> = design.model.leaves.iter().flat_map(|l| [l.success, l.failure]).collect();
+        let mut roots: Vec<ExprId> = design
+            .model
+            .leaves
+            .iter()
+            .flat_map(|l| [l.success, l.failure])
+            .collect();
         let mut table = AtomTable::new(&mut design.model.pool, &roots);
         let region_atoms = table.atoms.len();
         if let Some(c) = design.model.constraint {
@@ -86,10 +91,21 @@ impl Abstraction {
             roots.push(c);
         }
         let constraint_atom = (0..table.atoms.len()).map(|k| k >= region_atoms).collect();
-        let mut abs = Abstraction { table, constraint_atom, cells: vec![], moves: vec![], fields: vec![], incomplete: None, queries: 0, millis: 0 };
+        let mut abs = Abstraction {
+            table,
+            constraint_atom,
+            cells: vec![],
+            moves: vec![],
+            fields: vec![],
+            incomplete: None,
+            queries: 0,
+            millis: 0,
+        };
         abs.incomplete = periodic_atoms(design, &abs.table.atoms);
         abs.enumerate_cells(design, settings);
-        abs.fields = (0..design.model.leaves.len()).map(|k| abs.leaf_field(design, k, settings)).collect();
+        abs.fields = (0..design.model.leaves.len())
+            .map(|k| abs.leaf_field(design, k, settings))
+            .collect();
         abs.find_moves(design, settings);
         abs
     }
@@ -105,21 +121,43 @@ impl Abstraction {
 
     /// The cell formula: every atom on its side.
     pub fn cell_formula(&self, pool: &mut ExprPool, truth: &[bool]) -> ExprId {
-        let parts: Vec<ExprId> = self.table.atoms.iter().zip(truth).map(|(a, &t)| {
-            let h = a.holds(pool);
-            if t { h } else { pool.not(h) }
-        }).collect();
+        let parts: Vec<ExprId> = self
+            .table
+            .atoms
+            .iter()
+            .zip(truth)
+            .map(|(a, &t)| {
+                let h = a.holds(pool);
+                if t {
+                    h
+                } else {
+                    pool.not(h)
+                }
+            })
+            .collect();
         pool.and(parts)
     }
 
     /// The closure of a cell (every atom relaxed to its closed side).
     pub fn cell_closure(&self, pool: &mut ExprPool, truth: &[bool]) -> ExprId {
-        let parts: Vec<ExprId> = self.table.atoms.iter().zip(truth).map(|(a, &t)| a.closure(pool, t)).collect();
+        let parts: Vec<ExprId> = self
+            .table
+            .atoms
+            .iter()
+            .zip(truth)
+            .map(|(a, &t)| a.closure(pool, t))
+            .collect();
         pool.and(parts)
     }
 
     fn enumerate_cells(&mut self, design: &mut Design, settings: SolverSettings) {
-        let holds: Vec<ExprId> = self.table.atoms.clone().iter().map(|a| a.holds(&mut design.model.pool)).collect();
+        let holds: Vec<ExprId> = self
+            .table
+            .atoms
+            .clone()
+            .iter()
+            .map(|a| a.holds(&mut design.model.pool))
+            .collect();
         let program = Program::compile(&design.model.pool, &holds);
         let mut found = Vec::new();
         loop {
@@ -130,7 +168,10 @@ impl Abstraction {
             let pool = &mut design.model.pool;
             let any = pool.or(found.clone());
             let outside = pool.not(any);
-            let solved = Solver::new(&design.model, settings).ask(Query { exact: outside, band: None });
+            let solved = Solver::new(&design.model, settings).ask(Query {
+                exact: outside,
+                band: None,
+            });
             self.note(std::slice::from_ref(&solved));
             match solved.answer {
                 Answer::No => return,
@@ -155,22 +196,40 @@ impl Abstraction {
             .model
             .leaves
             .iter()
-            .map(|l| match (self.table.eval(pool, l.success, &truth), self.table.eval(pool, l.failure, &truth)) {
-                (Some(true), _) => Status::Success,
-                (_, Some(true)) => Status::Failure,
-                _ => Status::Running,
+            .map(|l| {
+                match (
+                    self.table.eval(pool, l.success, &truth),
+                    self.table.eval(pool, l.failure, &truth),
+                ) {
+                    (Some(true), _) => Status::Success,
+                    (_, Some(true)) => Status::Failure,
+                    _ => Status::Running,
+                }
             })
             .collect();
         let mut node_status = vec![Status::Running; design.tree.len()];
         design.tree.statuses(&leaf_status, &mut node_status);
-        Cell { leaf: design.tree.active_leaf(&node_status), root: node_status[0], truth, example }
+        Cell {
+            leaf: design.tree.active_leaf(&node_status),
+            root: node_status[0],
+            truth,
+            example,
+        }
     }
 
     fn leaf_field(&mut self, design: &mut Design, k: usize, settings: SolverSettings) -> LeafField {
         let (field, switches) = super::field_switches(design, k);
         if switches.len() > MAX_SWITCHES {
-            self.mark_incomplete(format!("the field of `{}` has {} switching surfaces (limit {MAX_SWITCHES})", design.model.leaves[k].name, switches.len()));
-            return LeafField { field: field.clone(), switches: vec![], modes: vec![(vec![], design.model.pool.bool(true), field)] };
+            self.mark_incomplete(format!(
+                "the field of `{}` has {} switching surfaces (limit {MAX_SWITCHES})",
+                design.model.leaves[k].name,
+                switches.len()
+            ));
+            return LeafField {
+                field: field.clone(),
+                switches: vec![],
+                modes: vec![(vec![], design.model.pool.bool(true), field)],
+            };
         }
         let pool = &mut design.model.pool;
         let candidates: Vec<(Mode, ExprId, Vec<ExprId>)> = all_modes(switches.len())
@@ -181,24 +240,50 @@ impl Abstraction {
                 (m, closure, smooth)
             })
             .collect();
-        let queries: Vec<Query> = candidates.iter().map(|(_, c, _)| Query { exact: *c, band: None }).collect();
+        let queries: Vec<Query> = candidates
+            .iter()
+            .map(|(_, c, _)| Query {
+                exact: *c,
+                band: None,
+            })
+            .collect();
         let solved = Solver::new(&design.model, settings).ask_all(&queries);
         self.note(&solved);
-        let modes = candidates.into_iter().zip(&solved).filter(|(_, s)| s.answer.possible()).map(|(m, _)| m).collect();
-        LeafField { field, switches, modes }
+        let modes = candidates
+            .into_iter()
+            .zip(&solved)
+            .filter(|(_, s)| s.answer.possible())
+            .map(|(m, _)| m)
+            .collect();
+        LeafField {
+            field,
+            switches,
+            modes,
+        }
     }
 
     fn find_moves(&mut self, design: &mut Design, settings: SolverSettings) {
-        let quick = SolverSettings { timeout: settings.timeout / QUICK_DIVISOR, ..settings };
+        let quick = SolverSettings {
+            timeout: settings.timeout / QUICK_DIVISOR,
+            ..settings
+        };
         // 1. A strict first-order crossing: its witness is a real transition.
         let candidates = self.candidates(design);
-        let first: Vec<Query> = candidates.iter().map(|c| first_order_query(design, c)).collect();
+        let first: Vec<Query> = candidates
+            .iter()
+            .map(|c| first_order_query(design, c))
+            .collect();
         let solved = Solver::new(&design.model, quick).ask_all(&first);
         self.note(&solved);
         let mut survivors = Vec::new();
         for (c, s) in candidates.into_iter().zip(solved) {
             match s.answer {
-                Answer::Yes(w) => self.moves.push(Move { from: c.from, target: c.target, crossed: c.atom, answer: Answer::Yes(w) }),
+                Answer::Yes(w) => self.moves.push(Move {
+                    from: c.from,
+                    target: c.target,
+                    crossed: c.atom,
+                    answer: Answer::Yes(w),
+                }),
                 _ => survivors.push(c),
             }
         }
@@ -207,10 +292,18 @@ impl Abstraction {
         // then the Grönwall form (K > 0, needed for Darboux surfaces).
         for (rate, limits) in [(0.0, quick), (BARRIER_RATE, settings)] {
             let states = design.model.states.clone();
-            let barriers: Vec<Query> = survivors.iter().map(|c| barrier_query(&mut design.model.pool, c, &states, rate)).collect();
+            let barriers: Vec<Query> = survivors
+                .iter()
+                .map(|c| barrier_query(&mut design.model.pool, c, &states, rate))
+                .collect();
             let solved = Solver::new(&design.model, limits).ask_all(&barriers);
             self.note(&solved);
-            survivors = survivors.into_iter().zip(solved).filter(|(_, s)| s.answer.possible()).map(|(c, _)| c).collect();
+            survivors = survivors
+                .into_iter()
+                .zip(solved)
+                .filter(|(_, s)| s.answer.possible())
+                .map(|(c, _)| c)
+                .collect();
         }
         // 3. What is left can only cross at a tangency: the full condition.
         let mut queries = Vec::new();
@@ -218,8 +311,14 @@ impl Abstraction {
         for c in survivors {
             let states = design.model.states.clone();
             let pool = &mut design.model.pool;
-            let Some(cross) = crossing(pool, &c.atom, c.to_value, &c.field, &states) else { continue };
-            queries.push(surface_query(pool, c.atom.g, &[c.closure, c.mode_closure, cross]));
+            let Some(cross) = crossing(pool, &c.atom, c.to_value, &c.field, &states) else {
+                continue;
+            };
+            queries.push(surface_query(
+                pool,
+                c.atom.g,
+                &[c.closure, c.mode_closure, cross],
+            ));
             kept.push(c);
         }
         let solved = Solver::new(&design.model, settings).ask_all(&queries);
@@ -230,7 +329,12 @@ impl Abstraction {
                 Answer::Yes(w) => Answer::Maybe(format!("only a tangency (higher-order or truncated Lie derivatives) allows the crossing near {w:?}")),
                 other => other,
             };
-            self.moves.push(Move { from: c.from, target: c.target, crossed: c.atom, answer });
+            self.moves.push(Move {
+                from: c.from,
+                target: c.target,
+                crossed: c.atom,
+                answer,
+            });
         }
     }
 
@@ -243,7 +347,15 @@ impl Abstraction {
             let leaf = self.cells[from].leaf;
             for (target, atom, to_value) in self.neighbours(design, from) {
                 for (_, mode_closure, field) in &self.fields[leaf].modes {
-                    out.push(Candidate { from, target, atom, to_value, closure, mode_closure: *mode_closure, field: field.clone() });
+                    out.push(Candidate {
+                        from,
+                        target,
+                        atom,
+                        to_value,
+                        closure,
+                        mode_closure: *mode_closure,
+                        field: field.clone(),
+                    });
                 }
             }
         }
@@ -258,7 +370,11 @@ impl Abstraction {
         for (k, atom) in self.table.atoms.iter().enumerate() {
             let mut flipped = truth.clone();
             flipped[k] = !flipped[k];
-            let target = match design.model.constraint.map(|e| self.table.eval(&design.model.pool, e, &flipped)) {
+            let target = match design
+                .model
+                .constraint
+                .map(|e| self.table.eval(&design.model.pool, e, &flipped))
+            {
                 Some(Some(false)) => Target::Constraint(k),
                 _ => match self.cells.iter().position(|o| o.truth == flipped) {
                     Some(d) => Target::Cell(d),
@@ -268,14 +384,24 @@ impl Abstraction {
             out.push((target, *atom, flipped[k]));
         }
         for (j, bounds) in design.model.domain.clone().into_iter().enumerate() {
-            let (Some((lo, hi)), false) = (bounds, design.model.periodic[j]) else { continue };
+            let (Some((lo, hi)), false) = (bounds, design.model.periodic[j]) else {
+                continue;
+            };
             let pool = &mut design.model.pool;
             let x = pool.var_ref(design.model.states[j]);
             let (lo, hi) = (pool.num(lo), pool.num(hi));
             let above_lo = pool.binary(Op2::Sub, x, lo);
             let below_hi = pool.binary(Op2::Sub, hi, x);
             for (g, upper) in [(above_lo, false), (below_hi, true)] {
-                out.push((Target::Face(j, upper), Atom { g, kind: AtomKind::Closed, term: g }, false));
+                out.push((
+                    Target::Face(j, upper),
+                    Atom {
+                        g,
+                        kind: AtomKind::Closed,
+                        term: g,
+                    },
+                    false,
+                ));
             }
         }
         out
@@ -286,7 +412,9 @@ impl Abstraction {
         let mut out = Vec::new();
         for c in 0..self.cells.len() {
             for d in c + 1..self.cells.len() {
-                let diff: Vec<usize> = (0..self.table.atoms.len()).filter(|&k| self.cells[c].truth[k] != self.cells[d].truth[k]).collect();
+                let diff: Vec<usize> = (0..self.table.atoms.len())
+                    .filter(|&k| self.cells[c].truth[k] != self.cells[d].truth[k])
+                    .collect();
                 if let [k] = diff[..] {
                     out.push((c, d, k));
                 }
@@ -326,17 +454,38 @@ pub const QUICK_DIVISOR: u32 = 5;
 /// where h ≥ 0 on the source side. Unsat proves the move impossible: while
 /// in the source cell, h(t) ≥ h(0)·e^(−Kt), so h never changes sign. This
 /// covers Darboux surfaces (ġ = λ g), bands where L_X g ≥ 0, and tangency.
-fn barrier_query(pool: &mut ExprPool, c: &Candidate, states: &[crate::expr::VarId], rate: f64) -> Query {
+fn barrier_query(
+    pool: &mut ExprPool,
+    c: &Candidate,
+    states: &[crate::expr::VarId],
+    rate: f64,
+) -> Query {
     if c.atom.kind == AtomKind::Equal {
-        return Query { exact: pool.bool(true), band: None };
+        return Query {
+            exact: pool.bool(true),
+            band: None,
+        };
     }
-    let h = if c.to_value { pool.unary(crate::expr::Op1::Neg, c.atom.g) } else { c.atom.g };
+    let h = if c.to_value {
+        pool.unary(crate::expr::Op1::Neg, c.atom.g)
+    } else {
+        c.atom.g
+    };
     let lh = super::lie::lie(pool, h, &c.field, states);
     let (zero, eps, rate) = (pool.num(0.0), pool.num(BARRIER_BAND), pool.num(rate));
     let kh = pool.binary(Op2::Mul, rate, h);
     let growth = pool.binary(Op2::Add, lh, kh);
-    let parts = [pool.binary(Op2::Ge, h, zero), pool.binary(Op2::Le, h, eps), c.closure, c.mode_closure, pool.binary(Op2::Lt, growth, zero)];
-    Query { exact: pool.and(parts), band: None }
+    let parts = [
+        pool.binary(Op2::Ge, h, zero),
+        pool.binary(Op2::Le, h, eps),
+        c.closure,
+        c.mode_closure,
+        pool.binary(Op2::Lt, growth, zero),
+    ];
+    Query {
+        exact: pool.and(parts),
+        band: None,
+    }
 }
 
 /// The surface query "the field strictly points across here": a witness
@@ -359,7 +508,13 @@ fn first_order_query(design: &mut Design, c: &Candidate) -> Query {
 /// σ for odd m and of −σ for even m (arriving from the other side);
 /// leaving the surface into an open side needs σ·L_m > 0. When L_1..L_3 all
 /// vanish at a point that is not an equilibrium the move is kept.
-pub fn crossing(pool: &mut ExprPool, atom: &Atom, to_value: bool, field: &[ExprId], states: &[crate::expr::VarId]) -> Option<ExprId> {
+pub fn crossing(
+    pool: &mut ExprPool,
+    atom: &Atom,
+    to_value: bool,
+    field: &[ExprId],
+    states: &[crate::expr::VarId],
+) -> Option<ExprId> {
     let series = lie_series(pool, atom.g, field, states, LIE_ORDER);
     let zero = pool.num(0.0);
     let literal_zero = |pool: &ExprPool, e: ExprId| pool.as_num(e) == Some(0.0);
@@ -385,7 +540,10 @@ pub fn crossing(pool: &mut ExprPool, atom: &Atom, to_value: bool, field: &[ExprI
         options.push(pool.and(vanished.iter().copied().chain([here])));
         vanished.push(pool.binary(Op2::Eq, l, zero));
     }
-    let moving: Vec<ExprId> = field.iter().map(|&f| pool.binary(Op2::Ne, f, zero)).collect();
+    let moving: Vec<ExprId> = field
+        .iter()
+        .map(|&f| pool.binary(Op2::Ne, f, zero))
+        .collect();
     let moving = pool.or(moving);
     options.push(pool.and(vanished.into_iter().chain([moving])));
     Some(pool.or(options))

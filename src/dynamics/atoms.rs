@@ -65,7 +65,9 @@ impl Atom {
 
 /// Normalises a comparison term; `None` for anything else.
 pub fn normalise(pool: &mut ExprPool, term: ExprId) -> Option<Atom> {
-    let Node::Binary(op, a, b) = *pool.node(term) else { return None };
+    let Node::Binary(op, a, b) = *pool.node(term) else {
+        return None;
+    };
     let (lhs, rhs, kind) = match op {
         Op2::Gt => (a, b, AtomKind::Strict),
         Op2::Ge => (a, b, AtomKind::Closed),
@@ -75,7 +77,11 @@ pub fn normalise(pool: &mut ExprPool, term: ExprId) -> Option<Atom> {
         _ => return None,
     };
     let (lhs, rhs) = without_sqrt(pool, lhs, rhs);
-    let g = if pool.as_num(rhs) == Some(0.0) { lhs } else { pool.binary(Op2::Sub, lhs, rhs) };
+    let g = if pool.as_num(rhs) == Some(0.0) {
+        lhs
+    } else {
+        pool.binary(Op2::Sub, lhs, rhs)
+    };
     Some(Atom { g, kind, term })
 }
 
@@ -85,8 +91,16 @@ pub fn normalise(pool: &mut ExprPool, term: ExprId) -> Option<Atom> {
 fn without_sqrt(pool: &mut ExprPool, lhs: ExprId, rhs: ExprId) -> (ExprId, ExprId) {
     let square = |pool: &mut ExprPool, c: ExprId| pool.binary(Op2::Mul, c, c);
     match (pool.node(lhs).clone(), pool.node(rhs).clone()) {
-        (Node::Unary(Op1::Sqrt, e), _) if nonnegative(pool, e) && constant_nonnegative(pool, rhs) => (e, square(pool, rhs)),
-        (_, Node::Unary(Op1::Sqrt, e)) if nonnegative(pool, e) && constant_nonnegative(pool, lhs) => (square(pool, lhs), e),
+        (Node::Unary(Op1::Sqrt, e), _)
+            if nonnegative(pool, e) && constant_nonnegative(pool, rhs) =>
+        {
+            (e, square(pool, rhs))
+        }
+        (_, Node::Unary(Op1::Sqrt, e))
+            if nonnegative(pool, e) && constant_nonnegative(pool, lhs) =>
+        {
+            (square(pool, lhs), e)
+        }
         _ => (lhs, rhs),
     }
 }
@@ -106,8 +120,12 @@ pub fn nonnegative(pool: &ExprPool, e: ExprId) -> bool {
     match pool.node(e) {
         Node::Num(_) | Node::Var(_) => constant_nonnegative(pool, e),
         Node::Unary(Op1::Abs | Op1::Sqrt | Op1::Exp, _) => true,
-        Node::Binary(Op2::Pow, _, n) => pool.as_num(*n).is_some_and(|n| n.fract() == 0.0 && n % 2.0 == 0.0),
-        Node::Binary(Op2::Mul, a, b) => (a == b) || (nonnegative(pool, *a) && nonnegative(pool, *b)),
+        Node::Binary(Op2::Pow, _, n) => pool
+            .as_num(*n)
+            .is_some_and(|n| n.fract() == 0.0 && n % 2.0 == 0.0),
+        Node::Binary(Op2::Mul, a, b) => {
+            (a == b) || (nonnegative(pool, *a) && nonnegative(pool, *b))
+        }
         Node::Binary(Op2::Add | Op2::Max, a, b) => nonnegative(pool, *a) && nonnegative(pool, *b),
         _ => false,
     }
@@ -178,7 +196,10 @@ pub struct AtomTable {
 
 impl AtomTable {
     pub fn new(pool: &mut ExprPool, roots: &[ExprId]) -> AtomTable {
-        let mut table = AtomTable { atoms: Vec::new(), terms: Default::default() };
+        let mut table = AtomTable {
+            atoms: Vec::new(),
+            terms: Default::default(),
+        };
         table.extend(pool, roots);
         table
     }
@@ -186,9 +207,15 @@ impl AtomTable {
     /// Adds the atoms of more boolean terms.
     pub fn extend(&mut self, pool: &mut ExprPool, roots: &[ExprId]) {
         for e in comparisons(pool, roots) {
-            let Some(atom) = normalise(pool, e) else { continue };
+            let Some(atom) = normalise(pool, e) else {
+                continue;
+            };
             let negated = matches!(pool.node(e), Node::Binary(Op2::Ne, ..));
-            let k = match self.atoms.iter().position(|o| o.g == atom.g && o.kind == atom.kind) {
+            let k = match self
+                .atoms
+                .iter()
+                .position(|o| o.g == atom.g && o.kind == atom.kind)
+            {
                 Some(k) => k,
                 None => {
                     self.atoms.push(atom);
@@ -204,8 +231,12 @@ impl AtomTable {
     pub fn eval(&self, pool: &ExprPool, e: ExprId, truth: &[bool]) -> Option<bool> {
         match pool.node(e) {
             Node::Bool(b) => Some(*b),
-            Node::And(ts) => ts.iter().try_fold(true, |acc, &t| Some(acc & self.eval(pool, t, truth)?)),
-            Node::Or(ts) => ts.iter().try_fold(false, |acc, &t| Some(acc | self.eval(pool, t, truth)?)),
+            Node::And(ts) => ts
+                .iter()
+                .try_fold(true, |acc, &t| Some(acc & self.eval(pool, t, truth)?)),
+            Node::Or(ts) => ts
+                .iter()
+                .try_fold(false, |acc, &t| Some(acc | self.eval(pool, t, truth)?)),
             Node::Unary(Op1::Not, a) => self.eval(pool, *a, truth).map(|b| !b),
             Node::Ternary(Op3::If, c, a, b) => {
                 if self.eval(pool, *c, truth)? {
@@ -231,7 +262,9 @@ fn comparisons(pool: &ExprPool, roots: &[ExprId]) -> Vec<ExprId> {
         match pool.node(e) {
             Node::And(ts) | Node::Or(ts) => stack.extend(ts.iter().rev()),
             Node::Unary(Op1::Not, a) => stack.push(*a),
-            Node::Ternary(Op3::If, c, a, b) if pool.ty(e) == crate::expr::Type::Boolean => stack.extend([*b, *a, *c]),
+            Node::Ternary(Op3::If, c, a, b) if pool.ty(e) == crate::expr::Type::Boolean => {
+                stack.extend([*b, *a, *c])
+            }
             Node::Binary(op, _, _) if op.is_comparison() => out.push(e),
             _ => {}
         }

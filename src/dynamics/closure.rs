@@ -66,9 +66,11 @@ fn negate(op: Op2) -> Op2 {
 /// True if a numeric term can jump (sgn, numeric if); the other
 /// non-smooth functions (abs, min, max, sat, clamp) are continuous.
 pub fn discontinuous(pool: &ExprPool, e: ExprId) -> bool {
-    pool.topological(&[e]).into_iter().any(|t| match pool.node(t) {
-        Node::Unary(Op1::Sgn, _) => true,
-        Node::Ternary(Op3::If, ..) => pool.ty(t) == Type::Number,
-        _ => false,
-    })
+    pool.topological(&[e])
+        .into_iter()
+        .any(|t| match pool.node(t) {
+            Node::Unary(Op1::Sgn, _) => true,
+            Node::Ternary(Op3::If, ..) => pool.ty(t) == Type::Number,
+            _ => false,
+        })
 }

@@ -41,11 +41,18 @@ impl Prepares {
                         e.witness = witness;
                     }
                 }
-                None => edges.push(Edge { from: i, to: j, witness }),
+                None => edges.push(Edge {
+                    from: i,
+                    to: j,
+                    witness,
+                }),
             }
         }
         edges.sort_by_key(|e| (e.from, e.to));
-        Prepares { leaves: leaves.to_vec(), edges }
+        Prepares {
+            leaves: leaves.to_vec(),
+            edges,
+        }
     }
 
     fn graph(&self, n: usize) -> DiGraph<usize, ()> {
@@ -62,7 +69,11 @@ impl Prepares {
         let g = self.graph(n);
         for scc in tarjan_scc(&g) {
             let members: Vec<usize> = scc.iter().map(|i| g[*i]).collect();
-            let self_loop = members.len() == 1 && self.edges.iter().any(|e| e.from == members[0] && e.to == members[0]);
+            let self_loop = members.len() == 1
+                && self
+                    .edges
+                    .iter()
+                    .any(|e| e.from == members[0] && e.to == members[0]);
             if members.len() > 1 || self_loop {
                 return Some(self.walk_cycle(&members));
             }
@@ -76,7 +87,12 @@ impl Prepares {
         let mut path = vec![start];
         let mut at = start;
         for _ in 0..=members.len() {
-            let next = self.edges.iter().filter(|e| e.from == at && members.contains(&e.to)).map(|e| e.to).find(|t| *t == start || !path.contains(t));
+            let next = self
+                .edges
+                .iter()
+                .filter(|e| e.from == at && members.contains(&e.to))
+                .map(|e| e.to)
+                .find(|t| *t == start || !path.contains(t));
             match next {
                 Some(t) => {
                     path.push(t);
@@ -94,7 +110,10 @@ impl Prepares {
 
     /// The edges along a leaf cycle.
     pub fn cycle_edges(&self, cycle: &[usize]) -> Vec<&Edge> {
-        cycle.windows(2).filter_map(|w| self.edges.iter().find(|e| e.from == w[0] && e.to == w[1])).collect()
+        cycle
+            .windows(2)
+            .filter_map(|w| self.edges.iter().find(|e| e.from == w[0] && e.to == w[1]))
+            .collect()
     }
 
     /// reach[i][j]: j is reachable from i (reflexive).
@@ -122,12 +141,22 @@ impl Prepares {
 /// Longest chain of an acyclic order given as `le[i][j]` (i ≤ j), by
 /// weight: the chain from `start` maximising Σ weight, and its length.
 /// Returns (number of elements, total weight) for each start in `among`.
-pub fn longest_chains(le: &[Vec<bool>], among: &[usize], weight: &dyn Fn(usize) -> f64) -> Vec<(usize, usize, f64)> {
+pub fn longest_chains(
+    le: &[Vec<bool>],
+    among: &[usize],
+    weight: &dyn Fn(usize) -> f64,
+) -> Vec<(usize, usize, f64)> {
     let n = le.len();
     // Longest path in the DAG of strict relations, by memoised DFS in a
     // topological order (elements with more successors first).
     let mut order: Vec<usize> = among.to_vec();
-    let successors = |i: usize| among.iter().copied().filter(move |&j| j != i && le[i][j]).collect::<Vec<_>>();
+    let successors = |i: usize| {
+        among
+            .iter()
+            .copied()
+            .filter(move |&j| j != i && le[i][j])
+            .collect::<Vec<_>>()
+    };
     order.sort_by_key(|&i| successors(i).len());
     let mut count = vec![0usize; n];
     let mut total = vec![0f64; n];

@@ -11,16 +11,28 @@ pub fn lie(pool: &mut ExprPool, g: ExprId, field: &[ExprId], states: &[VarId]) -
         if pool.as_num(d) == Some(0.0) || pool.as_num(f) == Some(0.0) {
             continue;
         }
-        terms.push(if pool.as_num(d) == Some(1.0) { f } else { pool.binary(Op2::Mul, d, f) });
+        terms.push(if pool.as_num(d) == Some(1.0) {
+            f
+        } else {
+            pool.binary(Op2::Mul, d, f)
+        });
     }
     match terms.split_first() {
         None => pool.num(0.0),
-        Some((&first, rest)) => rest.iter().fold(first, |acc, &t| pool.binary(Op2::Add, acc, t)),
+        Some((&first, rest)) => rest
+            .iter()
+            .fold(first, |acc, &t| pool.binary(Op2::Add, acc, t)),
     }
 }
 
 /// [L_X g, L_X² g, …] up to `order`; stops early once a derivative is 0.
-pub fn lie_series(pool: &mut ExprPool, g: ExprId, field: &[ExprId], states: &[VarId], order: usize) -> Vec<ExprId> {
+pub fn lie_series(
+    pool: &mut ExprPool,
+    g: ExprId,
+    field: &[ExprId],
+    states: &[VarId],
+    order: usize,
+) -> Vec<ExprId> {
     let mut out = Vec::with_capacity(order);
     let mut current = g;
     for _ in 0..order {

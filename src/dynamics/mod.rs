@@ -11,8 +11,8 @@ pub mod atoms;
 pub mod closure;
 pub mod graph;
 pub mod lie;
-pub mod solve;
 pub mod modes;
+pub mod solve;
 
 use crate::design::Design;
 use crate::expr::ExprId;
@@ -20,7 +20,12 @@ use atoms::{region_atoms, switch_surfaces, Atom, Switch};
 
 /// The region atoms of a design: every comparison in its leaf predicates.
 pub fn design_atoms(design: &mut Design) -> Vec<Atom> {
-    let roots: Vec<ExprId> = design.model.leaves.iter().flat_map(|l| [l.success, l.failure]).collect();
+    let roots: Vec<ExprId> = design
+        .model
+        .leaves
+        .iter()
+        .flat_map(|l| [l.success, l.failure])
+        .collect();
     region_atoms(&mut design.model.pool, &roots)
 }
 
@@ -34,7 +39,10 @@ pub fn field_switches(design: &mut Design, k: usize) -> (Vec<ExprId>, Vec<Switch
 /// True if variable `v` occurs in `e` other than as the argument of sin/cos.
 pub fn occurs_outside_trig(pool: &crate::expr::ExprPool, e: ExprId, v: crate::expr::VarId) -> bool {
     use crate::expr::{Node, Op1};
-    let var = pool.topological(&[e]).into_iter().find(|&t| matches!(pool.node(t), Node::Var(w) if *w == v));
+    let var = pool
+        .topological(&[e])
+        .into_iter()
+        .find(|&t| matches!(pool.node(t), Node::Var(w) if *w == v));
     let Some(var) = var else { return false };
     pool.topological(&[e]).into_iter().any(|t| {
         let uses = pool.children(t).contains(&var);

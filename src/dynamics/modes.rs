@@ -12,7 +12,12 @@ pub type Mode = Vec<i8>;
 
 /// Replaces every non-smooth node of `roots` by its branch in `mode`.
 /// Surfaces not in `switches` leave their node as it is.
-pub fn specialise(pool: &mut ExprPool, roots: &[ExprId], switches: &[Switch], mode: &[i8]) -> Vec<ExprId> {
+pub fn specialise(
+    pool: &mut ExprPool,
+    roots: &[ExprId],
+    switches: &[Switch],
+    mode: &[i8],
+) -> Vec<ExprId> {
     let sign_of = |pool: &mut ExprPool, a: ExprId, b: Option<ExprId>| -> Option<i8> {
         let g = match b {
             Some(b) => pool.binary(Op2::Sub, a, b),
@@ -49,17 +54,21 @@ pub fn specialise(pool: &mut ExprPool, roots: &[ExprId], switches: &[Switch], mo
                     _ => pool.binary(Op2::Sat, m(&x), m(&lim)),
                 }
             }
-            Node::Ternary(Op3::Clamp, x, lo, hi) => match (sign_of(pool, x, Some(lo)), sign_of(pool, x, Some(hi))) {
-                (Some(-1), _) => m(&lo),
-                (_, Some(1)) => m(&hi),
-                (Some(_), Some(_)) => m(&x),
-                _ => pool.ternary(Op3::Clamp, m(&x), m(&lo), m(&hi)),
-            },
-            Node::Ternary(Op3::If, c, a, b) if pool.ty(t) == crate::expr::Type::Number => match condition_value(pool, c, switches, mode) {
-                Some(true) => m(&a),
-                Some(false) => m(&b),
-                None => pool.ternary(Op3::If, m(&c), m(&a), m(&b)),
-            },
+            Node::Ternary(Op3::Clamp, x, lo, hi) => {
+                match (sign_of(pool, x, Some(lo)), sign_of(pool, x, Some(hi))) {
+                    (Some(-1), _) => m(&lo),
+                    (_, Some(1)) => m(&hi),
+                    (Some(_), Some(_)) => m(&x),
+                    _ => pool.ternary(Op3::Clamp, m(&x), m(&lo), m(&hi)),
+                }
+            }
+            Node::Ternary(Op3::If, c, a, b) if pool.ty(t) == crate::expr::Type::Number => {
+                match condition_value(pool, c, switches, mode) {
+                    Some(true) => m(&a),
+                    Some(false) => m(&b),
+                    None => pool.ternary(Op3::If, m(&c), m(&a), m(&b)),
+                }
+            }
             _ => rebuild(pool, &node, &map).unwrap_or(t),
         };
         map.insert(t, new);
@@ -69,7 +78,12 @@ pub fn specialise(pool: &mut ExprPool, roots: &[ExprId], switches: &[Switch], mo
 
 /// The truth of an `if` condition in an open mode, when every one of its
 /// comparisons is a known surface.
-fn condition_value(pool: &mut ExprPool, c: ExprId, switches: &[Switch], mode: &[i8]) -> Option<bool> {
+fn condition_value(
+    pool: &mut ExprPool,
+    c: ExprId,
+    switches: &[Switch],
+    mode: &[i8],
+) -> Option<bool> {
     let atoms = region_atoms(pool, &[c]);
     let mut known = HashMap::new();
     for a in &atoms {
@@ -125,11 +139,21 @@ pub fn mode_closure(pool: &mut ExprPool, switches: &[Switch], mode: &[i8]) -> Ex
     let gs: Vec<ExprId> = switches.iter().map(|s| s.g).collect();
     let spec = specialise(pool, &gs, switches, mode);
     let zero = pool.num(0.0);
-    let sides: Vec<ExprId> = spec.iter().zip(mode).map(|(&g, &s)| pool.binary(if s > 0 { Op2::Ge } else { Op2::Le }, g, zero)).collect();
+    let sides: Vec<ExprId> = spec
+        .iter()
+        .zip(mode)
+        .map(|(&g, &s)| pool.binary(if s > 0 { Op2::Ge } else { Op2::Le }, g, zero))
+        .collect();
     pool.and(sides)
 }
 
 /// Every sign vector over `n` surfaces (callers prune unrealisable ones).
 pub fn all_modes(n: usize) -> Vec<Mode> {
-    (0..1u32 << n).map(|bits| (0..n).map(|k| if bits >> k & 1 == 1 { 1 } else { -1 }).collect()).collect()
+    (0..1u32 << n)
+        .map(|bits| {
+            (0..n)
+                .map(|k| if bits >> k & 1 == 1 { 1 } else { -1 })
+                .collect()
+        })
+        .collect()
 }

@@ -59,7 +59,10 @@ pub fn surface_query(pool: &mut ExprPool, g: ExprId, rest: &[ExprId]) -> Query {
     let above = pool.binary(Op2::Ge, g, lo);
     let below = pool.binary(Op2::Le, g, hi);
     let band = pool.and([above, below].into_iter().chain(rest.iter().copied()));
-    Query { exact, band: Some(band) }
+    Query {
+        exact,
+        band: Some(band),
+    }
 }
 
 pub struct Solver<'a> {
@@ -70,8 +73,20 @@ pub struct Solver<'a> {
 
 impl<'a> Solver<'a> {
     pub fn new(model: &'a Model, settings: SolverSettings) -> Solver<'a> {
-        let problem = smt::Problem { pool: &model.pool, states: model.states.clone(), domain: model.domain.clone(), periodic: model.periodic.clone(), constraint: model.constraint };
-        Solver { problem, limits: smt::Limits { timeout: settings.timeout }, jobs: settings.jobs.max(1) }
+        let problem = smt::Problem {
+            pool: &model.pool,
+            states: model.states.clone(),
+            domain: model.domain.clone(),
+            periodic: model.periodic.clone(),
+            constraint: model.constraint,
+        };
+        Solver {
+            problem,
+            limits: smt::Limits {
+                timeout: settings.timeout,
+            },
+            jobs: settings.jobs.max(1),
+        }
     }
 
     pub fn ask(&self, q: Query) -> Solved {
@@ -96,15 +111,27 @@ impl<'a> Solver<'a> {
             },
         };
         if std::env::var_os("CTBT_TRACE").is_some() {
-            eprintln!("[{} ms] {:?} <- {}", start.elapsed().as_millis(), answer, self.problem.pool.display(q.exact));
+            eprintln!(
+                "[{} ms] {:?} <- {}",
+                start.elapsed().as_millis(),
+                answer,
+                self.problem.pool.display(q.exact)
+            );
         }
-        Solved { answer, millis: start.elapsed().as_millis() as u64, calls }
+        Solved {
+            answer,
+            millis: start.elapsed().as_millis() as u64,
+            calls,
+        }
     }
 
     /// Decides every query, on `jobs` threads.
     pub fn ask_all(&self, queries: &[Query]) -> Vec<Solved> {
         use rayon::prelude::*;
-        match rayon::ThreadPoolBuilder::new().num_threads(self.jobs).build() {
+        match rayon::ThreadPoolBuilder::new()
+            .num_threads(self.jobs)
+            .build()
+        {
             Ok(pool) => pool.install(|| queries.par_iter().map(|q| self.ask(*q)).collect()),
             Err(_) => queries.iter().map(|q| self.ask(*q)).collect(),
         }

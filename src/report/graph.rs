@@ -38,10 +38,22 @@ pub fn tree_graph(design: &Design) -> GraphReport {
                 NodeKind::Decorator(_) => n.kind.name().to_string(),
                 NodeKind::Leaf(..) => n.name.clone(),
             };
-            GraphNode { id: i.to_string(), label: format!("{i}: {symbol}"), kind: n.kind.name().into(), detail: None }
+            GraphNode {
+                id: i.to_string(),
+                label: format!("{i}: {symbol}"),
+                kind: n.kind.name().into(),
+                detail: None,
+            }
         })
         .collect();
-    let edges = (0..t.len()).flat_map(|i| t.node(i).children.iter().map(move |c| [i.to_string(), c.to_string()])).collect();
+    let edges = (0..t.len())
+        .flat_map(|i| {
+            t.node(i)
+                .children
+                .iter()
+                .map(move |c| [i.to_string(), c.to_string()])
+        })
+        .collect();
     GraphReport { nodes, edges }
 }
 
@@ -56,10 +68,21 @@ pub fn prepares_graph(design: &Design, analysis: &Analysis) -> GraphReport {
                 Some((Some(t), v)) => format!("τ = {t:.3} ({})", v.name()),
                 _ => "τ unknown".into(),
             };
-            GraphNode { id: name(k), label: name(k), kind: "leaf".into(), detail: Some(tau) }
+            GraphNode {
+                id: name(k),
+                label: name(k),
+                kind: "leaf".into(),
+                detail: Some(tau),
+            }
         })
         .collect();
-    let edges = analysis.prepares.as_ref().map_or(vec![], |p| p.graph.edges.iter().map(|e| [name(e.from), name(e.to)]).collect());
+    let edges = analysis.prepares.as_ref().map_or(vec![], |p| {
+        p.graph
+            .edges
+            .iter()
+            .map(|e| [name(e.from), name(e.to)])
+            .collect()
+    });
     GraphReport { nodes, edges }
 }
 
@@ -76,7 +99,11 @@ impl GraphReport {
                 _ => "box, style=rounded",
             };
             let label = match &n.detail {
-                Some(d) => format!("{}\\n{}", quote(&n.label).trim_end_matches('"'), quote(d).trim_start_matches('"')),
+                Some(d) => format!(
+                    "{}\\n{}",
+                    quote(&n.label).trim_end_matches('"'),
+                    quote(d).trim_start_matches('"')
+                ),
                 None => quote(&n.label),
             };
             let _ = writeln!(out, "  {} [label={label}, shape={shape}];", quote(&n.id));

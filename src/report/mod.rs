@@ -191,8 +191,14 @@ impl Report {
                 .map(|&k| design.model.leaves[k].name.clone())
                 .collect(),
             checks,
-            prepares: analysis.prepares.as_ref().map(|p| prepares_report(design, p)),
-            bounds: analysis.bounds.as_ref().map(|b| bounds_report(design, analysis, b)),
+            prepares: analysis
+                .prepares
+                .as_ref()
+                .map(|p| prepares_report(design, p)),
+            bounds: analysis
+                .bounds
+                .as_ref()
+                .map(|b| bounds_report(design, analysis, b)),
             not_run: Vec::new(),
             queries: analysis.queries,
             spec_warnings: design
@@ -221,7 +227,12 @@ impl Report {
 fn prepares_report(design: &Design, p: &crate::checks::PreparesResult) -> PreparesReport {
     let name = |k: usize| design.model.leaves[k].name.clone();
     PreparesReport {
-        edges: p.graph.edges.iter().map(|e| [name(e.from), name(e.to)]).collect(),
+        edges: p
+            .graph
+            .edges
+            .iter()
+            .map(|e| [name(e.from), name(e.to)])
+            .collect(),
         acyclic: p.acyclic,
         sinks_in_success: p.sinks_in_success,
         claimed_order_holds: p.claimed_order_holds,
@@ -245,8 +256,24 @@ fn bounds_report(design: &Design, analysis: &Analysis, b: &crate::checks::Bounds
         n: b.n,
         t_prime: b.t_prime,
         t_prime_verdict: source(b.t_prime_verdict).into(),
-        tau: analysis.active_leaves.iter().map(|&k| (name(k), TauReport { value: analysis.tau[k].0, source: source(analysis.tau[k].1).into() })).collect(),
-        per_leaf: b.per_leaf.iter().map(|&(k, n, t)| (name(k), LeafBounds { n, t_prime: t })).collect(),
+        tau: analysis
+            .active_leaves
+            .iter()
+            .map(|&k| {
+                (
+                    name(k),
+                    TauReport {
+                        value: analysis.tau[k].0,
+                        source: source(analysis.tau[k].1).into(),
+                    },
+                )
+            })
+            .collect(),
+        per_leaf: b
+            .per_leaf
+            .iter()
+            .map(|&(k, n, t)| (name(k), LeafBounds { n, t_prime: t }))
+            .collect(),
     }
 }
 

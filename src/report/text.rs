@@ -47,11 +47,26 @@ pub fn render_text(report: &Report) -> String {
     }
     if let Some(p) = &report.prepares {
         let edges: Vec<String> = p.edges.iter().map(|[a, b]| format!("{a} → {b}")).collect();
-        let _ = writeln!(out, "  prepares graph: {} (order ≤_f: {})", if edges.is_empty() { "no edges".into() } else { edges.join(", ") }, p.order);
+        let _ = writeln!(
+            out,
+            "  prepares graph: {} (order ≤_f: {})",
+            if edges.is_empty() {
+                "no edges".into()
+            } else {
+                edges.join(", ")
+            },
+            p.order
+        );
     }
     if let Some(b) = &report.bounds {
-        let t = b.t_prime.map_or("unknown".to_string(), |t| format!("{t:.4}"));
-        let _ = writeln!(out, "  bounds: N = {}, t′ = {t} ({})", b.n, b.t_prime_verdict);
+        let t = b
+            .t_prime
+            .map_or("unknown".to_string(), |t| format!("{t:.4}"));
+        let _ = writeln!(
+            out,
+            "  bounds: N = {}, t′ = {t} ({})",
+            b.n, b.t_prime_verdict
+        );
     }
     for n in &report.not_run {
         let _ = writeln!(out, "  NOT RUN  {}: {}", n.check, n.reason);

@@ -14,12 +14,18 @@ impl Tree {
                 NodeKind::Leaf(k, _) => leaf_status[k],
                 NodeKind::Decorator(d) => d.map(out[n.children[0]]),
                 NodeKind::Composite(kind) => {
+                    // The first child status that is not `pass`, else
+                    // `pass`: folded from the right with selects rather
+                    // than an early exit, which mispredicts.
                     let pass = pass_status(kind);
-                    n.children
-                        .iter()
-                        .map(|&c| out[c])
-                        .find(|&s| s != pass)
-                        .unwrap_or(pass)
+                    n.children.iter().rev().fold(pass, |acc, &c| {
+                        let s = out[c];
+                        if s != pass {
+                            s
+                        } else {
+                            acc
+                        }
+                    })
                 }
             };
         }
@@ -32,19 +38,22 @@ impl Tree {
         let mut i: NodeId = 0;
         loop {
             let n = &self.nodes[i];
-            i = match n.kind {
-                NodeKind::Leaf(k, _) => return k,
-                NodeKind::Decorator(_) => n.children[0],
-                NodeKind::Composite(kind) => {
-                    let pass = pass_status(kind);
-                    let last = n.children[n.children.len() - 1];
-                    n.children
-                        .iter()
-                        .copied()
-                        .find(|&c| node_status[c] != pass)
-                        .unwrap_or(last)
-                }
-            };
+            i =
+                match n.kind {
+                    NodeKind::Leaf(k, _) => return k,
+                    NodeKind::Decorator(_) => n.children[0],
+                    NodeKind::Composite(kind) => {
+                        let pass = pass_status(kind);
+                        let last = n.children[n.children.len() - 1];
+                        n.children.iter().rev().fold(last, |acc, &c| {
+                            if node_status[c] != pass {
+                                c
+                            } else {
+                                acc
+                            }
+                        })
+                    }
+                };
         }
     }
 }
