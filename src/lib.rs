@@ -32,6 +32,7 @@ pub mod design;
 pub mod dynamics;
 pub mod eval;
 pub mod expr;
+pub mod import;
 pub mod regions;
 pub mod report;
 pub mod sim;

@@ -312,3 +312,20 @@ fn graph_prints_the_tree_and_the_prepares_graph() {
         ])
     );
 }
+
+#[test]
+fn check_with_simulation_adds_evidence_that_agrees_with_the_proof() {
+    let out = ctbt().args(["check", "--format", "json", "--simulate", "60", "--seed", "7"]).arg(spec("kitchen.json")).output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let e = &r["evidence"];
+    assert_eq!(e["runs"], 60);
+    assert_eq!(e["transitions_checked"], true);
+    assert_eq!(e["unexpected_transition_count"], 0);
+    assert_eq!(e["contradicted_assumption_count"], 0);
+    // No simulated run needs more than N − 1 = 2 transitions or longer than t′.
+    assert!(e["max_transitions"].as_u64().unwrap() <= 2);
+    let t_prime = r["bounds"]["t_prime"].as_f64().unwrap();
+    assert!(e["max_time_to_success"].as_f64().unwrap() <= t_prime);
+    assert_eq!(r["verdict"], "proved");
+}

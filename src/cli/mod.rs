@@ -3,6 +3,7 @@
 //! check is refuted or unknown, 2 bad input or usage.
 
 mod commands;
+mod import;
 mod simulate;
 
 use clap::{Parser, Subcommand, ValueEnum};
@@ -78,6 +79,15 @@ pub enum Command {
         /// Unknown verdicts do not fail the gate.
         #[arg(long)]
         allow_unknown: bool,
+        /// Also simulate N runs from random states and report the evidence.
+        #[arg(long, value_name = "N", default_value = "0")]
+        simulate: usize,
+        /// Seed of the simulated states.
+        #[arg(long, value_name = "S", default_value = "1")]
+        seed: u64,
+        /// Simulated time per run.
+        #[arg(long, value_name = "T", default_value = "60")]
+        horizon: f64,
     },
     /// Print pathways, influence and operating regions of every node.
     Regions {
@@ -114,6 +124,12 @@ pub enum Command {
     /// Simulate the closed loop (Filippov solutions) from a state or from
     /// Monte Carlo samples: evidence, not proof.
     Simulate(simulate::SimulateArgs),
+    /// A spec from a BehaviorTree.CPP XML tree and a leaves file.
+    #[command(subcommand)]
+    Import(import::ImportCommand),
+    /// A spec's tree as BehaviorTree.CPP v4 XML.
+    #[command(subcommand)]
+    Export(import::ExportCommand),
 }
 
 /// A failure that ends the command with exit code 2.

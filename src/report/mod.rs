@@ -37,6 +37,9 @@ pub struct Report {
     pub prepares: Option<PreparesReport>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bounds: Option<BoundsReport>,
+    /// Monte Carlo evidence (`ctbt check --simulate N`): never a proof.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub evidence: Option<crate::sim::evidence::Evidence>,
     /// Contract checks this run did not decide (extension to v1; empty
     /// when every analysis ran).
     pub not_run: Vec<NotRun>,
@@ -199,6 +202,7 @@ impl Report {
                 .bounds
                 .as_ref()
                 .map(|b| bounds_report(design, analysis, b)),
+            evidence: None,
             not_run: Vec::new(),
             queries: analysis.queries,
             spec_warnings: design
@@ -210,8 +214,15 @@ impl Report {
         }
     }
 
-    /// True if the gate passes (exit code 0).
+    /// True if the gate passes (exit code 0). Evidence that contradicts the
+    /// analysis (a transition the prepares graph excludes, an exit time
+    /// above an assumed τ) fails it whatever the verdict.
     pub fn passes(&self, gate: Gate) -> bool {
+        if let Some(e) = &self.evidence {
+            if e.unexpected_transition_count > 0 || e.contradicted_assumption_count > 0 {
+                return false;
+            }
+        }
         match self.verdict.as_str() {
             "proved" | "proved-with-assumptions" => true,
             "unknown" => gate.allow_unknown,

@@ -16,7 +16,7 @@ use std::collections::HashSet;
 pub const MAX_LISTED: usize = 100;
 
 /// Exit times seen for one leaf: durations of maximal stays in Ω_i \ S_0.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct LeafExitTimes {
     pub leaf: String,
     /// Stays that ended by leaving Ω_i \ S_0.
@@ -29,7 +29,7 @@ pub struct LeafExitTimes {
 }
 
 /// A transition the derived prepares graph says cannot happen.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct UnexpectedTransition {
     pub run: usize,
     pub t: f64,
@@ -39,7 +39,7 @@ pub struct UnexpectedTransition {
 }
 
 /// A stay in Ω_i \ S_0 longer than the τ_i the spec assumes.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct ContradictedAssumption {
     pub leaf: String,
     pub assumed_tau: f64,
@@ -51,7 +51,7 @@ pub struct ContradictedAssumption {
 }
 
 /// What a Monte Carlo sample of the design shows.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Evidence {
     pub runs: usize,
     pub seed: u64,

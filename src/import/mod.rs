@@ -1,0 +1,97 @@
+//! BehaviorTree.CPP XML ↔ ctbt spec (CONTRACT.md "Import").
+//!
+//! [`bt_cpp`] reads a BehaviorTree.CPP v3 or v4 XML file and a *leaves file*
+//! (a spec without `tree`) and returns the spec JSON with `tree` filled in.
+//! [`export_bt_cpp`] goes the other way, writing BT.CPP v4 XML.
+//!
+//! Only nodes with a continuous-time meaning are accepted: `ReactiveSequence`,
+//! `ReactiveFallback`, `Inverter`, `ForceSuccess`, `ForceFailure`,
+//! `AlwaysSuccess`, `AlwaysFailure`, `SubTree` (inlined) and leaves. Plain
+//! `Sequence`/`Fallback` keep memory between ticks and are refused unless
+//! [`Options::treat_as_reactive`] is set (then mapped, with a warning). Every
+//! other node is refused with its name, line and reason.
+//!
+//! Decisions:
+//! - `AlwaysSuccess`/`AlwaysFailure` become the leaf of that name (by `name`,
+//!   else ID) if the leaves file has one; otherwise a condition leaf
+//!   `true`/`false` is synthesised (named `AlwaysSuccess`, `AlwaysSuccess_2`,
+//!   … so each vertex stays a distinct leaf) and a warning says so.
+//! - A leaf used twice is refused: a spec's tree vertices are distinct
+//!   leaves. Give the XML nodes distinct `name` attributes and the leaves file
+//!   one leaf per name.
+//! - A leaves file that already has a `tree` gets it replaced, with a warning
+//!   (so a full spec works as a leaves file, e.g. for a round trip).
+
+mod btcpp;
+mod export;
+
+pub use btcpp::{bt_cpp_with, Imported, Options};
+pub use export::export_bt_cpp;
+
+use std::fmt;
+
+/// What went wrong, for callers that sort failures (the corpus test does).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ErrorKind {
+    /// The XML is not well-formed.
+    Xml,
+    /// Well-formed XML that is not a BehaviorTree.CPP file ctbt can read
+    /// (no `<root>`, missing `ID`, a missing subtree, an `<include>`, …).
+    Structure,
+    /// Plain `Sequence`/`Fallback` (memory between ticks).
+    Memory,
+    /// A node with no continuous-time meaning (retry, parallel, …).
+    Unsupported,
+    /// A SubTree that includes itself.
+    Cycle,
+    /// A leaf not in the leaves file.
+    UnknownLeaf,
+    /// A leaf used at two vertices.
+    DuplicateLeaf,
+    /// The leaves file (or the resulting spec) is not a valid spec.
+    Spec,
+}
+
+/// A refusal: file, 1-based line and column, message and a suggested fix.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImportError {
+    pub kind: ErrorKind,
+    pub file: String,
+    pub line: u32,
+    pub column: u32,
+    pub message: String,
+    pub help: Option<String>,
+}
+
+impl fmt::Display for ImportError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(f, "{}:{}: error: {}", self.file, self.line, self.message)?;
+        if let Some(h) = &self.help {
+            writeln!(f, "  help: {h}")?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for ImportError {}
+
+/// A note about an accepted import (e.g. a plain Sequence mapped as reactive).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Warning {
+    pub file: String,
+    pub line: u32,
+    pub message: String,
+}
+
+impl fmt::Display for Warning {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}:{}: warning: {}", self.file, self.line, self.message)
+    }
+}
+
+/// Imports BehaviorTree.CPP XML with default [`Options`]; returns the spec
+/// JSON (the leaves file with `tree` inserted). Warnings are dropped: use
+/// [`bt_cpp_with`] to see them.
+pub fn bt_cpp(xml: &str, file: &str, leaves: &str) -> Result<String, ImportError> {
+    bt_cpp_with(xml, file, leaves, &Options::default()).map(|i| i.spec)
+}
