@@ -315,8 +315,25 @@ fn graph_prints_the_tree_and_the_prepares_graph() {
 
 #[test]
 fn check_with_simulation_adds_evidence_that_agrees_with_the_proof() {
-    let out = ctbt().args(["check", "--format", "json", "--simulate", "60", "--seed", "7"]).arg(spec("kitchen.json")).output().unwrap();
-    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = ctbt()
+        .args([
+            "check",
+            "--format",
+            "json",
+            "--simulate",
+            "60",
+            "--seed",
+            "7",
+        ])
+        .arg(spec("kitchen.json"))
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let e = &r["evidence"];
     assert_eq!(e["runs"], 60);

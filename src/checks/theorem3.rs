@@ -10,19 +10,20 @@ use crate::design::Design;
 use crate::dynamics::abstraction::Abstraction;
 use crate::dynamics::lie::{gradient, lie};
 use crate::dynamics::modes::{mode_closure, specialise};
-use crate::dynamics::solve::{surface_query, Answer, Solver, SolverSettings};
+use crate::dynamics::solve::{surface_query, Answer, Query, Solved, Solver, SolverSettings, BAND};
 use crate::expr::{ExprId, Op2};
 
 /// One surface between two smooth fields: D1 is the side g·σ < 0.
 struct Surface {
     subject: Vec<String>,
-    g: ExprId,
+    /// The surface g = 0 (the same for every pair of a region surface;
+    /// specialised per mode pair for nested controller switches).
     /// Restricts the surface to where the two fields meet.
     context: ExprId,
     /// +1 if D2 is the side g > 0.
     toward_d2: bool,
     /// (closure of the mode, smooth field) on each side, every combination.
-    fields: Vec<([ExprId; 2], [Vec<ExprId>; 2])>,
+    fields: Vec<(ExprId, [ExprId; 2], [Vec<ExprId>; 2])>,
     path: String,
 }
 
@@ -59,13 +60,12 @@ fn region_surfaces(design: &mut Design, abs: &Abstraction) -> Vec<Surface> {
         let mut fields = Vec::new();
         for (_, mi, fi) in &abs.fields[i].modes {
             for (_, mj, fj) in &abs.fields[j].modes {
-                fields.push(([*mi, *mj], [fi.clone(), fj.clone()]));
+                fields.push((atom.g, [*mi, *mj], [fi.clone(), fj.clone()]));
             }
         }
         let (a, b) = (&design.model.leaves[i].name, &design.model.leaves[j].name);
         out.push(Surface {
             subject: vec![a.clone(), b.clone(), design.model.pool.display(atom.term)],
-            g: atom.g,
             context,
             toward_d2: abs.cells[d].truth[k],
             fields,
@@ -103,24 +103,19 @@ fn controller_surfaces(design: &mut Design, abs: &Abstraction) -> Vec<Surface> {
                     specialise(pool, &lf.field, &lf.switches, mode),
                     specialise(pool, &lf.field, &lf.switches, &other),
                 ];
-                fields.push((closures, smooth));
+                let g = specialise(pool, &[switch.g], &lf.switches, mode)[0];
+                fields.push((g, closures, smooth));
             }
             if fields.is_empty() {
                 continue;
             }
             let name = design.model.leaves[leaf].name.clone();
-            let g = specialise(
-                &mut design.model.pool,
-                &[switch.g],
-                &lf.switches,
-                &lf.modes[0].0,
-            )[0];
+
             out.push(Surface {
                 subject: vec![
                     name,
                     format!("switch {} = 0", design.model.pool.display(switch.g)),
                 ],
-                g,
                 context: region,
                 toward_d2: true,
                 fields,
@@ -133,60 +128,44 @@ fn controller_surfaces(design: &mut Design, abs: &Abstraction) -> Vec<Surface> {
 
 fn manifold(design: &mut Design, s: &Surface, settings: SolverSettings) -> (Check, usize) {
     let states = design.model.states.clone();
-    let pool = &mut design.model.pool;
-    let grad = gradient(pool, s.g, &states);
-    let zero = pool.num(0.0);
-    let flat: Vec<ExprId> = grad
-        .iter()
-        .map(|&d| pool.binary(Op2::Eq, d, zero))
-        .collect();
-    let flat = pool.and(flat);
-    let q = surface_query(pool, s.g, &[s.context, flat]);
-    let solved = Solver::new(&design.model, settings).ask(q);
-    let (verdict, witness, detail) = match &solved.answer {
-        Answer::No => (
-            Verdict::Proved,
-            None,
-            "∇g ≠ 0 on the surface: it is a C² manifold there".to_string(),
-        ),
-        Answer::Yes(w) => (
-            Verdict::Refuted,
-            Some(w.clone()),
-            format!(
-                "at {}: ∇g = 0 on the surface, which is not a manifold there",
-                format_state(design, w)
-            ),
-        ),
-        Answer::Maybe(why) => (
-            Verdict::Unknown,
-            None,
-            format!("could not decide whether ∇g vanishes on the surface: {why}"),
-        ),
+    let mut queries = Vec::new();
+    for (g, _, _) in &s.fields {
+        let pool = &mut design.model.pool;
+        let grad = gradient(pool, *g, &states);
+        let zero = pool.num(0.0);
+        let flat: Vec<ExprId> = grad
+            .iter()
+            .map(|&d| pool.binary(Op2::Eq, d, zero))
+            .collect();
+        let flat = pool.and(flat);
+        let exact = surface_query(pool, *g, &[s.context, flat]).exact;
+        // The band version relaxes ∇g = 0 too, so an f64 witness can exist.
+        let (lo, hi) = (pool.num(-BAND), pool.num(BAND));
+        let small: Vec<ExprId> = grad
+            .iter()
+            .flat_map(|&d| [pool.binary(Op2::Ge, d, lo), pool.binary(Op2::Le, d, hi)])
+            .collect();
+        let near = surface_query(pool, *g, &[s.context]).band;
+        let band = near.map(|b| pool.and(std::iter::once(b).chain(small)));
+        queries.push(Query { exact, band });
+    }
+    let solved = Solver::new(&design.model, settings).ask_all(&queries);
+    let (verdict, witness, detail) = match first_decisive(&solved) {
+        None => (Verdict::Proved, None, "∇g ≠ 0 on the surface: it is a C² manifold there".to_string()),
+        Some(Answer::Yes(w)) => (Verdict::Refuted, Some(w.clone()), format!("at {}: ∇g vanishes on the surface (|∂g| ≤ {BAND:e}), which is not a manifold there", format_state(design, &w))),
+        Some(other) => (Verdict::Unknown, None, format!("could not decide whether ∇g vanishes on the surface: {}", reason(&other))),
     };
-    (
-        Check {
-            name: "theorem3.manifold",
-            subject: s.subject.clone(),
-            verdict,
-            witness,
-            detail,
-            severity: Severity::Warning,
-            engine: "z3",
-            millis: solved.millis,
-            path: s.path.clone(),
-        },
-        solved.calls,
-    )
+    check("theorem3.manifold", s, verdict, witness, detail, &solved)
 }
 
 /// Repulsive points: X_1 does not point into D2 and X_2 does not point into D1.
 fn repulsion(design: &mut Design, s: &Surface, settings: SolverSettings) -> (Check, usize) {
     let states = design.model.states.clone();
     let mut queries = Vec::new();
-    for (closures, fields) in &s.fields {
+    for (g, closures, fields) in &s.fields {
         let pool = &mut design.model.pool;
-        let l1 = lie(pool, s.g, &fields[0], &states);
-        let l2 = lie(pool, s.g, &fields[1], &states);
+        let l1 = lie(pool, *g, &fields[0], &states);
+        let l2 = lie(pool, *g, &fields[1], &states);
         let zero = pool.num(0.0);
         // σ·L_1 ≤ 0 and σ·L_2 ≥ 0, with σ = +1 when D2 is the side g > 0.
         let (not_into_d2, not_into_d1) = if s.toward_d2 {
@@ -198,31 +177,49 @@ fn repulsion(design: &mut Design, s: &Surface, settings: SolverSettings) -> (Che
         let b = pool.binary(not_into_d1, l2, zero);
         queries.push(surface_query(
             pool,
-            s.g,
+            *g,
             &[s.context, closures[0], closures[1], a, b],
         ));
     }
     let solved = Solver::new(&design.model, settings).ask_all(&queries);
+    let (verdict, witness, detail) = match first_decisive(&solved) {
+        None => (Verdict::Proved, None, "at every surface point one field points across (crossing or attractive sliding): unique Filippov solutions".to_string()),
+        Some(Answer::Yes(w)) => (Verdict::Refuted, Some(w.clone()), format!("at {}: neither field points across the surface (repulsive or tangent), so solutions starting there need not be unique", format_state(design, &w))),
+        Some(other) => (Verdict::Unknown, None, format!("could not rule out repulsive points: {}", reason(&other))),
+    };
+    check("theorem3.surface", s, verdict, witness, detail, &solved)
+}
+
+/// A witness if any query has one, else the first undecided answer; `None`
+/// when every query is unsat.
+fn first_decisive(solved: &[Solved]) -> Option<Answer> {
+    let answers = || solved.iter().map(|x| &x.answer);
+    answers()
+        .find(|a| matches!(a, Answer::Yes(_)))
+        .or_else(|| answers().find(|a| matches!(a, Answer::Maybe(_))))
+        .cloned()
+}
+
+fn reason(a: &Answer) -> String {
+    match a {
+        Answer::Maybe(why) => why.clone(),
+        _ => String::new(),
+    }
+}
+
+fn check(
+    name: &'static str,
+    s: &Surface,
+    verdict: Verdict,
+    witness: Option<Vec<f64>>,
+    detail: String,
+    solved: &[Solved],
+) -> (Check, usize) {
     let millis = solved.iter().map(|x| x.millis).sum();
     let calls = solved.iter().map(|x| x.calls).sum();
-    let first =
-        |f: &dyn Fn(&Answer) -> bool| solved.iter().map(|x| &x.answer).find(|a| f(a)).cloned();
-    let (verdict, witness, detail) = if let Some(Answer::Yes(w)) =
-        first(&|a| matches!(a, Answer::Yes(_)))
-    {
-        (Verdict::Refuted, Some(w.clone()), format!("at {}: neither field points across the surface (repulsive or tangent), so solutions starting there need not be unique", format_state(design, &w)))
-    } else if let Some(Answer::Maybe(why)) = first(&|a| matches!(a, Answer::Maybe(_))) {
-        (
-            Verdict::Unknown,
-            None,
-            format!("could not rule out repulsive points: {why}"),
-        )
-    } else {
-        (Verdict::Proved, None, "at every surface point one field points across (crossing or attractive sliding): unique Filippov solutions".to_string())
-    };
     (
         Check {
-            name: "theorem3.surface",
+            name,
             subject: s.subject.clone(),
             verdict,
             witness,

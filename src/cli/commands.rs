@@ -11,9 +11,29 @@ use std::time::Duration;
 
 pub fn dispatch(command: Command) -> Result<i32, CliError> {
     match command {
-        Command::Check { specs, common, strict, allow_unknown, simulate, seed, horizon } => {
-            let evidence = Evidence { runs: simulate, seed, horizon };
-            check(&specs, &common, Gate { strict, allow_unknown }, evidence)
+        Command::Check {
+            specs,
+            common,
+            strict,
+            allow_unknown,
+            simulate,
+            seed,
+            horizon,
+        } => {
+            let evidence = Evidence {
+                runs: simulate,
+                seed,
+                horizon,
+            };
+            check(
+                &specs,
+                &common,
+                Gate {
+                    strict,
+                    allow_unknown,
+                },
+                evidence,
+            )
         }
         Command::Regions { spec, common } => regions(&spec, &common),
         Command::Graph { spec, what, common } => graph(&spec, what, &common),
@@ -90,10 +110,18 @@ struct Evidence {
     horizon: f64,
 }
 
-fn check(specs: &[std::path::PathBuf], common: &Common, gate: Gate, evidence: Evidence) -> Result<i32, CliError> {
+fn check(
+    specs: &[std::path::PathBuf],
+    common: &Common,
+    gate: Gate,
+    evidence: Evidence,
+) -> Result<i32, CliError> {
     let settings = settings(common)?;
     if !(evidence.horizon.is_finite() && evidence.horizon > 0.0) {
-        return Err(CliError::Usage(format!("error: --horizon {} must be a positive number of seconds", evidence.horizon)));
+        return Err(CliError::Usage(format!(
+            "error: --horizon {} must be a positive number of seconds",
+            evidence.horizon
+        )));
     }
     let mut reports = Vec::new();
     let mut bad_input = false;
@@ -103,7 +131,12 @@ fn check(specs: &[std::path::PathBuf], common: &Common, gate: Gate, evidence: Ev
                 let analysis = checks::analyse(&mut design, &settings);
                 let mut report = Report::new(&design, &analysis, gate);
                 if evidence.runs > 0 {
-                    report.evidence = Some(simulate_evidence(&mut design, &analysis, &evidence, settings.jobs)?);
+                    report.evidence = Some(simulate_evidence(
+                        &mut design,
+                        &analysis,
+                        &evidence,
+                        settings.jobs,
+                    )?);
                 }
                 reports.push(report);
             }
@@ -134,17 +167,52 @@ fn check(specs: &[std::path::PathBuf], common: &Common, gate: Gate, evidence: Ev
 
 /// Monte Carlo evidence checked against the derived prepares graph and the
 /// assumed exit times.
-fn simulate_evidence(design: &mut Design, analysis: &checks::Analysis, e: &Evidence, jobs: usize) -> Result<ctbt::sim::evidence::Evidence, CliError> {
-    let allowed: Option<std::collections::HashSet<(usize, usize)>> = analysis.prepares.as_ref().map(|p| p.graph.edges.iter().map(|x| (x.from, x.to)).collect());
-    let assumed: Vec<Option<f64>> = analysis.tau.iter().map(|(t, v)| if *v == checks::Verdict::Assumed { *t } else { None }).collect();
+fn simulate_evidence(
+    design: &mut Design,
+    analysis: &checks::Analysis,
+    e: &Evidence,
+    jobs: usize,
+) -> Result<ctbt::sim::evidence::Evidence, CliError> {
+    let allowed: Option<std::collections::HashSet<(usize, usize)>> = analysis
+        .prepares
+        .as_ref()
+        .map(|p| p.graph.edges.iter().map(|x| (x.from, x.to)).collect());
+    let assumed: Vec<Option<f64>> = analysis
+        .tau
+        .iter()
+        .map(|(t, v)| {
+            if *v == checks::Verdict::Assumed {
+                *t
+            } else {
+                None
+            }
+        })
+        .collect();
     let mut assumed = assumed;
     assumed.resize(design.model.leaves.len(), None);
-    let result = ctbt::sim::evidence::evidence(design, e.runs, e.seed, e.horizon, jobs, allowed.as_ref(), &assumed).map_err(|err| CliError::Usage(format!("error: cannot simulate {}: {err}", design.model.file)))?;
+    let result = ctbt::sim::evidence::evidence(
+        design,
+        e.runs,
+        e.seed,
+        e.horizon,
+        jobs,
+        allowed.as_ref(),
+        &assumed,
+    )
+    .map_err(|err| {
+        CliError::Usage(format!(
+            "error: cannot simulate {}: {err}",
+            design.model.file
+        ))
+    })?;
     if result.unexpected_transition_count > 0 {
         eprintln!("error: SOUNDNESS BUG: {} simulated transition(s) that the derived prepares graph excludes (see the report); please report it", result.unexpected_transition_count);
     }
     if result.contradicted_assumption_count > 0 {
-        eprintln!("error: {} assumed exit time(s) contradicted by simulation (see the report)", result.contradicted_assumption_count);
+        eprintln!(
+            "error: {} assumed exit time(s) contradicted by simulation (see the report)",
+            result.contradicted_assumption_count
+        );
     }
     Ok(result)
 }

@@ -35,6 +35,10 @@ pub struct ImportArgs {
     /// (their memory between ticks is ignored; a warning says so).
     #[arg(long)]
     pub treat_as_reactive: bool,
+    /// A leaf used twice becomes a copy `leaf_2` of its definition (with a
+    /// warning) instead of a refusal.
+    #[arg(long)]
+    pub copy_duplicate_leaves: bool,
     /// Write the spec to FILE instead of standard output.
     #[arg(short = 'o', long = "output", value_name = "FILE")]
     pub output: Option<PathBuf>,
@@ -75,6 +79,7 @@ pub fn import(c: &ImportCommand) -> Result<i32, CliError> {
     let leaves = read(&a.leaves)?;
     let opts = Options {
         treat_as_reactive: a.treat_as_reactive,
+        copy_duplicate_leaves: a.copy_duplicate_leaves,
         leaves_file: Some(a.leaves.display().to_string()),
     };
     let imported = bt_cpp_with(&xml, &a.xml.display().to_string(), &leaves, &opts)

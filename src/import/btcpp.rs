@@ -11,6 +11,9 @@ pub struct Options {
     /// Map plain `Sequence`/`Fallback` to reactive ones (with a warning)
     /// instead of refusing them.
     pub treat_as_reactive: bool,
+    /// A leaf used at a second vertex becomes a copy of its definition named
+    /// `leaf_2`, `leaf_3`, … (with a warning) instead of being refused.
+    pub copy_duplicate_leaves: bool,
     /// How to name the leaves file in diagnostics (default `leaves`).
     pub leaves_file: Option<String>,
 }
@@ -80,6 +83,8 @@ struct Ctx<'a, 'i> {
     /// Leaf name → line of first use.
     used: HashMap<String, u32>,
     synthesised: Vec<(String, bool)>,
+    /// Copies of duplicated leaves: (new name, original).
+    copies: Vec<(String, String)>,
     warnings: Vec<Warning>,
 }
 
@@ -211,7 +216,11 @@ impl<'a, 'i> Ctx<'a, 'i> {
                     n,
                     format!("{shown} read as {reactive} (--treat-as-reactive): its memory between ticks is ignored"),
                 );
-                let key = if id == "Sequence" { "sequence" } else { "fallback" };
+                let key = if id == "Sequence" {
+                    "sequence"
+                } else {
+                    "fallback"
+                };
                 return composite(key, self, stack);
             }
             "AlwaysSuccess" | "AlwaysFailure" if kids.is_empty() => {
@@ -230,7 +239,11 @@ impl<'a, 'i> Ctx<'a, 'i> {
         let kind = explicit
             .filter(|k| *k != Kind::Leaf)
             .or_else(|| self.model.get(id).copied())
-            .unwrap_or(if kids.is_empty() { Kind::Leaf } else { Kind::Control });
+            .unwrap_or(if kids.is_empty() {
+                Kind::Leaf
+            } else {
+                Kind::Control
+            });
         match kind {
             Kind::Leaf if kids.is_empty() => self.leaf(n, &shown, id, name_attr),
             Kind::Leaf => Err(self.err(
@@ -245,7 +258,11 @@ impl<'a, 'i> Ctx<'a, 'i> {
                 ErrorKind::Unsupported,
                 format!(
                     "{shown} is a {} ctbt cannot give a continuous-time meaning",
-                    if kind == Kind::Control { "control node" } else { "decorator" }
+                    if kind == Kind::Control {
+                        "control node"
+                    } else {
+                        "decorator"
+                    }
                 ),
                 Some(CONTINUOUS.into()),
             )),
@@ -285,7 +302,11 @@ impl<'a, 'i> Ctx<'a, 'i> {
         v
     }
 
-    fn tree_body(&mut self, tree: Node<'a, 'i>, stack: &mut Vec<String>) -> Result<Value, ImportError> {
+    fn tree_body(
+        &mut self,
+        tree: Node<'a, 'i>,
+        stack: &mut Vec<String>,
+    ) -> Result<Value, ImportError> {
         let kids = Self::children(tree);
         if kids.len() != 1 {
             let id = tree.attribute("ID").unwrap_or("");
@@ -301,7 +322,19 @@ impl<'a, 'i> Ctx<'a, 'i> {
 
     fn use_leaf(&mut self, n: Node, shown: &str, name: &str) -> Result<Value, ImportError> {
         let (line, _) = self.pos(n);
-        if let Some(first) = self.used.get(name) {
+        if let Some(first) = self.used.get(name).copied() {
+            if self.opts.copy_duplicate_leaves {
+                let mut k = 2;
+                let mut copy = format!("{name}_{k}");
+                while self.leaves.contains_key(&copy) || self.used.contains_key(&copy) {
+                    k += 1;
+                    copy = format!("{name}_{k}");
+                }
+                self.used.insert(copy.clone(), line);
+                self.copies.push((copy.clone(), name.to_string()));
+                self.warn(n, format!("{shown} uses leaf `{name}` again (first at line {first}); it became a copy `{copy}`"));
+                return Ok(Value::String(copy));
+            }
             return Err(self.err(
                 n,
                 ErrorKind::DuplicateLeaf,
@@ -334,7 +367,11 @@ impl<'a, 'i> Ctx<'a, 'i> {
             .iter()
             .find_map(|c| crate::expr::suggest(c, &self.known));
         let known = if self.known.len() > 20 {
-            format!("{}, … ({} in all)", self.known[..20].join(", "), self.known.len())
+            format!(
+                "{}, … ({} in all)",
+                self.known[..20].join(", "),
+                self.known.len()
+            )
         } else {
             self.known.join(", ")
         };
@@ -573,6 +610,7 @@ pub fn bt_cpp_with(
         known,
         used: HashMap::new(),
         synthesised: Vec::new(),
+        copies: Vec::new(),
         warnings,
     };
     let main_node = ctx.trees[main.as_str()];
@@ -591,6 +629,9 @@ pub fn bt_cpp_with(
     let mut leaves_out = leaves.clone();
     for (name, success) in &ctx.synthesised {
         leaves_out.insert(name.clone(), json!({"condition": success.to_string()}));
+    }
+    for (copy, orig) in &ctx.copies {
+        leaves_out.insert(copy.clone(), leaves[orig].clone());
     }
     let mut out = Map::new();
     let mut placed = false;
@@ -622,7 +663,11 @@ pub fn bt_cpp_with(
                 d.map_or(String::new(), |d| d.message.clone()),
                 d.filter(|d| !d.path.is_empty())
                     .map_or(String::new(), |d| format!(" (at {})", d.path)),
-                if more > 0 { format!(" (and {more} more)") } else { String::new() }
+                if more > 0 {
+                    format!(" (and {more} more)")
+                } else {
+                    String::new()
+                }
             ),
             help: d.and_then(|d| d.help.clone()).or(Some(
                 "run `ctbt check` on the leaves file with a tree to see every problem".into(),

@@ -85,9 +85,9 @@ pub fn export_bt_cpp(spec: &str, file: &str) -> Result<String, ImportError> {
             line: d.map_or(1, |d| d.pos.line as u32),
             column: d.map_or(1, |d| d.pos.column as u32),
             message: d.map_or("invalid spec".into(), |d| d.message.clone()),
-            help: d
-                .and_then(|d| d.help.clone())
-                .or(Some("run `ctbt check` on the spec to see every problem".into())),
+            help: d.and_then(|d| d.help.clone()).or(Some(
+                "run `ctbt check` on the spec to see every problem".into(),
+            )),
         });
     }
     let v: Value = serde_json::from_str(spec).unwrap_or(Value::Null);
@@ -97,8 +97,15 @@ pub fn export_bt_cpp(spec: &str, file: &str) -> Result<String, ImportError> {
     let id = escape(name);
     let mut out = String::new();
     out.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
-    let _ = writeln!(out, "<!-- exported by ctbt from {} -->", escape(file).replace("--", "- -"));
-    let _ = writeln!(out, "<root BTCPP_format=\"4\" main_tree_to_execute=\"{id}\">");
+    let _ = writeln!(
+        out,
+        "<!-- exported by ctbt from {} -->",
+        escape(file).replace("--", "- -")
+    );
+    let _ = writeln!(
+        out,
+        "<root BTCPP_format=\"4\" main_tree_to_execute=\"{id}\">"
+    );
     let _ = writeln!(out, "  <BehaviorTree ID=\"{id}\">");
     node(&mut out, v.get("tree").unwrap_or(&Value::Null), leaves, 2);
     out.push_str("  </BehaviorTree>\n  <TreeNodesModel>\n");

@@ -16,9 +16,10 @@
 //!   else ID) if the leaves file has one; otherwise a condition leaf
 //!   `true`/`false` is synthesised (named `AlwaysSuccess`, `AlwaysSuccess_2`,
 //!   … so each vertex stays a distinct leaf) and a warning says so.
-//! - A leaf used twice is refused: a spec's tree vertices are distinct
-//!   leaves. Give the XML nodes distinct `name` attributes and the leaves file
-//!   one leaf per name.
+//! - A leaf used twice is refused (a spec's tree vertices are distinct
+//!   leaves): give the XML nodes distinct `name` attributes and the leaves
+//!   file one leaf per name, or set [`Options::copy_duplicate_leaves`] to
+//!   copy the leaf's definition as `leaf_2`, `leaf_3`, … (with a warning).
 //! - A leaves file that already has a `tree` gets it replaced, with a warning
 //!   (so a full spec works as a leaves file, e.g. for a round trip).
 

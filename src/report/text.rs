@@ -72,14 +72,22 @@ pub fn render_text(report: &Report) -> String {
         let _ = writeln!(out, "  evidence (simulation, not proof): {} runs (seed {}, horizon {}): {:.1}% reached S_0, at most {} transitions, longest time to S_0 {}", e.runs, e.seed, e.horizon, 100.0 * e.fraction_reached, e.max_transitions, e.max_time_to_success.map_or("-".into(), |t| format!("{t:.3}")));
         for x in &e.exit_times {
             if let Some(t) = x.max_exit_time {
-                let _ = writeln!(out, "    observed exit time of {}: max {t:.3} over {} exits", x.leaf, x.exits);
+                let _ = writeln!(
+                    out,
+                    "    observed exit time of {}: max {t:.3} over {} exits",
+                    x.leaf, x.exits
+                );
             }
         }
         for u in &e.unexpected_transitions {
             let _ = writeln!(out, "  SOUNDNESS BUG  run {} switched {} → {} at t = {:.4}, which the prepares graph excludes (from {:?}); please report it", u.run, u.from, u.to, u.t, u.initial);
         }
         for c in &e.contradicted_assumptions {
-            let _ = writeln!(out, "  ASSUMPTION CONTRADICTED  {}: assumed τ = {} but a run stayed {:.3} (from {:?})", c.leaf, c.assumed_tau, c.observed, c.initial);
+            let _ = writeln!(
+                out,
+                "  ASSUMPTION CONTRADICTED  {}: assumed τ = {} but a run stayed {:.3} (from {:?})",
+                c.leaf, c.assumed_tau, c.observed, c.initial
+            );
         }
     }
     for n in &report.not_run {
