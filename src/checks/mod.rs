@@ -95,6 +95,8 @@ pub struct Analysis {
     pub active_leaves: Vec<usize>,
     /// Solver queries made.
     pub queries: usize,
+    /// Wall-clock time spent in the solver, summed over queries (ms).
+    pub solver_millis: u64,
     /// The derived prepares graph and the order ≤_f (absent when only
     /// Theorem 2 was run).
     pub prepares: Option<PreparesResult>,
@@ -113,6 +115,7 @@ pub fn analyse(design: &mut Design, settings: &Settings) -> Analysis {
     };
     let abs = dynamics::abstraction::Abstraction::build(design, solver);
     analysis.queries += abs.queries;
+    analysis.solver_millis += abs.millis;
     let active = analysis.active_leaves.clone();
     let (graph_checks, prepares) = theorem4::graph_checks(design, &abs, &active);
     analysis.checks.extend(graph_checks);
@@ -135,6 +138,12 @@ pub fn analyse(design: &mut Design, settings: &Settings) -> Analysis {
     let (t3, queries) = theorem3::analyse(design, &abs, solver);
     analysis.checks.extend(t3);
     analysis.queries += queries;
+    analysis.solver_millis += analysis
+        .checks
+        .iter()
+        .filter(|c| c.name.starts_with("theorem3.") || c.name == "theorem4.exit_time")
+        .map(|c| c.millis)
+        .sum::<u64>();
     analysis.tau = tau;
     analysis.prepares = Some(prepares);
     analysis

@@ -64,6 +64,7 @@ pub(super) fn analyse(design: &mut Design, settings: &Settings) -> Analysis {
         checks,
         active_leaves: active,
         queries: formulas.len(),
+        solver_millis: answers.iter().map(|a| a.millis).sum(),
         prepares: None,
         tau: vec![],
         bounds: None,

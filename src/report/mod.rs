@@ -45,6 +45,8 @@ pub struct Report {
     pub not_run: Vec<NotRun>,
     /// Solver queries made (extension to v1).
     pub queries: usize,
+    /// Solver wall-clock time summed over queries, in ms (extension to v1).
+    pub solver_millis: u64,
     /// Non-fatal findings about the spec itself (extension to v1).
     pub spec_warnings: Vec<String>,
 }
@@ -205,6 +207,7 @@ impl Report {
             evidence: None,
             not_run: Vec::new(),
             queries: analysis.queries,
+            solver_millis: analysis.solver_millis,
             spec_warnings: design
                 .model
                 .warnings

@@ -93,7 +93,7 @@ pub fn render_text(report: &Report) -> String {
     for n in &report.not_run {
         let _ = writeln!(out, "  NOT RUN  {}: {}", n.check, n.reason);
     }
-    let millis: u64 = report.checks.iter().map(|c| c.millis).sum();
+    let millis = report.solver_millis;
     let _ = writeln!(
         out,
         "verdict: {} ({} checks, {} solver queries, {millis} ms solver time)",
