@@ -54,12 +54,7 @@ struct Baseline {
 
 impl Baseline {
     fn new(design: &Design) -> Baseline {
-        let roots: Vec<_> = design
-            .model
-            .leaves
-            .iter()
-            .flat_map(|l| [l.success, l.failure])
-            .collect();
+        let roots: Vec<_> = design.model.leaf_predicates();
         let program = Program::compile(&design.model.pool, &roots);
         Baseline {
             regs: vec![0.0; program.slots()],

@@ -54,12 +54,7 @@ impl Point {
 impl PointEvaluator {
     pub fn new(design: &mut Design) -> PointEvaluator {
         let omegas = design.leaf_operating_predicates();
-        let mut roots: Vec<ExprId> = design
-            .model
-            .leaves
-            .iter()
-            .flat_map(|l| [l.success, l.failure])
-            .collect();
+        let mut roots: Vec<ExprId> = design.model.leaf_predicates();
         let leaves = design.model.leaves.len();
         let pool = &design.model.pool;
         let predicates = Program::compile(pool, &roots);

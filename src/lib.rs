@@ -33,6 +33,7 @@ pub mod dynamics;
 pub mod eval;
 pub mod expr;
 pub mod import;
+pub mod plot;
 pub mod regions;
 pub mod report;
 pub mod sim;

@@ -10,12 +10,12 @@ fn schema(which: &str) -> serde_json::Value {
     assert_eq!(out.status.code(), Some(0));
     let printed: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let shipped: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(spec(&format!("{which}.schema.json"))).unwrap(),
+        &std::fs::read_to_string(spec(&format!("schema/{which}.schema.json"))).unwrap(),
     )
     .unwrap();
     assert_eq!(
         printed, shipped,
-        "specs/{which}.schema.json is stale: run `ctbt schema {which} > specs/{which}.schema.json`"
+        "specs/schema/{which}.schema.json is stale: run `ctbt schema {which} > specs/schema/{which}.schema.json`"
     );
     printed
 }

@@ -89,6 +89,24 @@ fn new_check(
     }
 }
 
+/// The check as unknown when the abstraction may be missing cells or moves.
+fn unknown_if_incomplete(
+    name: &'static str,
+    subject: &[String],
+    abs: &Abstraction,
+) -> Option<Check> {
+    incomplete_note(abs).map(|note| {
+        new_check(
+            name,
+            subject.to_vec(),
+            Verdict::Unknown,
+            None,
+            note,
+            "tree".into(),
+        )
+    })
+}
+
 fn incomplete_note(abs: &Abstraction) -> Option<String> {
     abs.incomplete
         .as_ref()
@@ -104,18 +122,8 @@ fn acyclic(
     let n = design.model.leaves.len();
     let subject = names(design, active);
     let Some(cycle) = graph.cycle(n) else {
-        if let Some(note) = incomplete_note(abs) {
-            return (
-                new_check(
-                    "theorem4.acyclic",
-                    subject,
-                    Verdict::Unknown,
-                    None,
-                    note,
-                    "tree".into(),
-                ),
-                None,
-            );
+        if let Some(unknown) = unknown_if_incomplete("theorem4.acyclic", &subject, abs) {
+            return (unknown, None);
         }
         let detail = format!(
             "the prepares graph over P is acyclic ({} edges)",
@@ -239,18 +247,8 @@ fn sinks(design: &Design, abs: &Abstraction, active: &[usize]) -> (Check, Option
             Some(false).filter(|_| verdict == Verdict::Refuted),
         );
     }
-    if let Some(note) = incomplete_note(abs) {
-        return (
-            new_check(
-                "theorem4.sinks",
-                subject,
-                Verdict::Unknown,
-                None,
-                note,
-                "tree".into(),
-            ),
-            None,
-        );
+    if let Some(unknown) = unknown_if_incomplete("theorem4.sinks", &subject, abs) {
+        return (unknown, None);
     }
     let detail = "every cell without a way out lies in S_0".to_string();
     (

@@ -4,7 +4,7 @@ use super::{CliError, Command, Common, Format, GraphKind};
 use ctbt::checks::{self, Settings};
 use ctbt::design::Design;
 use ctbt::eval::{FieldEvaluator, Point, PointEvaluator};
-use ctbt::report::{render_text, Gate, PointReport, RegionsReport, Report};
+use ctbt::report::{render_text, Gate, PointReport, RegionsReport, Report, SarifLog};
 use std::io::Read;
 use std::path::Path;
 use std::time::Duration;
@@ -53,6 +53,7 @@ pub fn dispatch(command: Command) -> Result<i32, CliError> {
             common,
         } => eval(&spec, &states, &common),
         Command::Simulate(args) => super::simulate::run(&args),
+        Command::Plot(args) => super::plot::run(&args),
         Command::Import(c) => super::import::import(&c),
         Command::Export(c) => super::import::export(&c),
     }
@@ -103,6 +104,16 @@ fn emit(common: &Common, text: &str) -> Result<(), CliError> {
     }
 }
 
+/// `--format sarif` is for `check` only (exit code 2 elsewhere).
+pub(super) fn no_sarif(command: &str, common: &Common) -> Result<(), CliError> {
+    if common.format == Format::Sarif {
+        return Err(CliError::Usage(format!(
+            "error: --format sarif is for `ctbt check`; `ctbt {command}` writes text or json"
+        )));
+    }
+    Ok(())
+}
+
 /// What `check --simulate` asks for.
 struct Evidence {
     runs: usize,
@@ -124,11 +135,15 @@ fn check(
         )));
     }
     let mut reports = Vec::new();
+    let mut sarif = SarifLog::new();
     let mut bad_input = false;
     for path in specs {
         match load(path) {
             Ok(mut design) => {
                 let analysis = checks::analyse(&mut design, &settings);
+                if common.format == Format::Sarif {
+                    sarif.add(&design, &analysis);
+                }
                 let mut report = Report::new(&design, &analysis, gate);
                 if evidence.runs > 0 {
                     report.evidence = Some(simulate_evidence(
@@ -142,6 +157,9 @@ fn check(
             }
             Err(e) => {
                 eprint!("{e}");
+                if let CliError::Spec(e) = &e {
+                    sarif.add_failure(&path.display().to_string(), e);
+                }
                 bad_input = true;
             }
         }
@@ -154,6 +172,7 @@ fn check(
             .join("\n"),
         Format::Json if reports.len() == 1 => reports[0].to_json() + "\n",
         Format::Json => serde_json::to_string_pretty(&reports).unwrap_or_default() + "\n",
+        Format::Sarif => sarif.to_json(),
     };
     emit(common, &out)?;
     Ok(if bad_input {
@@ -218,6 +237,7 @@ fn simulate_evidence(
 }
 
 fn graph(spec: &Path, what: GraphKind, common: &Common) -> Result<i32, CliError> {
+    no_sarif("graph", common)?;
     let settings = settings(common)?;
     let mut design = load(spec)?;
     let graph = match what {
@@ -229,26 +249,32 @@ fn graph(spec: &Path, what: GraphKind, common: &Common) -> Result<i32, CliError>
     };
     let out = match common.format {
         Format::Text => graph.to_dot(&design.model.name),
-        Format::Json => serde_json::to_string_pretty(&graph).unwrap_or_default() + "\n",
+        Format::Json | Format::Sarif => {
+            serde_json::to_string_pretty(&graph).unwrap_or_default() + "\n"
+        }
     };
     emit(common, &out)?;
     Ok(0)
 }
 
 fn regions(spec: &Path, common: &Common) -> Result<i32, CliError> {
+    no_sarif("regions", common)?;
     let settings = settings(common)?;
     let mut design = load(spec)?;
     let active = checks::active_leaves(&mut design, &settings);
     let report = RegionsReport::new(&design, &active);
     let out = match common.format {
         Format::Text => report.to_text(),
-        Format::Json => serde_json::to_string_pretty(&report).unwrap_or_default() + "\n",
+        Format::Json | Format::Sarif => {
+            serde_json::to_string_pretty(&report).unwrap_or_default() + "\n"
+        }
     };
     emit(common, &out)?;
     Ok(0)
 }
 
 fn eval(spec: &Path, states: &Path, common: &Common) -> Result<i32, CliError> {
+    no_sarif("eval", common)?;
     let mut design = load(spec)?;
     let text = if states.as_os_str() == "-" {
         let mut s = String::new();
@@ -276,7 +302,9 @@ fn eval(spec: &Path, states: &Path, common: &Common) -> Result<i32, CliError> {
         let r = PointReport::new(&design, &fields, state, &point);
         match common.format {
             Format::Text => out += &(r.to_text() + "\n"),
-            Format::Json => out += &(serde_json::to_string(&r).unwrap_or_default() + "\n"),
+            Format::Json | Format::Sarif => {
+                out += &(serde_json::to_string(&r).unwrap_or_default() + "\n")
+            }
         }
     }
     emit(common, &out)?;

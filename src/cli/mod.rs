@@ -4,6 +4,7 @@
 
 mod commands;
 mod import;
+mod plot;
 mod simulate;
 
 use clap::{Parser, Subcommand, ValueEnum};
@@ -27,6 +28,8 @@ pub struct Cli {
 pub enum Format {
     Text,
     Json,
+    /// SARIF 2.1.0 (`check` only), for code scanning.
+    Sarif,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
@@ -124,6 +127,9 @@ pub enum Command {
     /// Simulate the closed loop (Filippov solutions) from a state or from
     /// Monte Carlo samples: evidence, not proof.
     Simulate(simulate::SimulateArgs),
+    /// An SVG phase portrait over two state variables: operating regions,
+    /// switching surfaces, S_0, the vector field and trajectories.
+    Plot(plot::PlotArgs),
     /// A spec from a BehaviorTree.CPP XML tree and a leaves file.
     #[command(subcommand)]
     Import(import::ImportCommand),

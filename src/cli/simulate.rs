@@ -71,6 +71,7 @@ pub struct SimulateArgs {
 const MAX_SAMPLES: usize = 10_000_000;
 
 pub fn run(args: &SimulateArgs) -> Result<i32, CliError> {
+    super::commands::no_sarif("simulate", &args.common)?;
     let settings = settings(args)?;
     let jobs = jobs(&args.common)?;
     let mut design = load(&args.spec)?;
@@ -102,6 +103,7 @@ pub fn run(args: &SimulateArgs) -> Result<i32, CliError> {
     let out = match args.common.format {
         Format::Json => report.to_json(),
         Format::Text => report.to_text(20),
+        Format::Sarif => unreachable!("refused by no_sarif"),
     };
     emit(&args.common, &out)?;
     Ok(0)

@@ -78,12 +78,7 @@ pub struct Abstraction {
 
 impl Abstraction {
     pub fn build(design: &mut Design, settings: SolverSettings) -> Abstraction {
-        let mut roots: Vec<ExprId> = design
-            .model
-            .leaves
-            .iter()
-            .flat_map(|l| [l.success, l.failure])
-            .collect();
+        let mut roots: Vec<ExprId> = design.model.leaf_predicates();
         let mut table = AtomTable::new(&mut design.model.pool, &roots);
         let region_atoms = table.atoms.len();
         if let Some(c) = design.model.constraint {

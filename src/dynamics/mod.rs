@@ -20,12 +20,7 @@ use atoms::{region_atoms, switch_surfaces, Atom, Switch};
 
 /// The region atoms of a design: every comparison in its leaf predicates.
 pub fn design_atoms(design: &mut Design) -> Vec<Atom> {
-    let roots: Vec<ExprId> = design
-        .model
-        .leaves
-        .iter()
-        .flat_map(|l| [l.success, l.failure])
-        .collect();
+    let roots: Vec<ExprId> = design.model.leaf_predicates();
     region_atoms(&mut design.model.pool, &roots)
 }
 

@@ -6,6 +6,7 @@
 mod graph;
 mod points;
 mod regions;
+mod sarif;
 mod text;
 
 use crate::checks::{Analysis, Check, Severity, Verdict};
@@ -17,6 +18,7 @@ use serde::Serialize;
 pub use graph::{prepares_graph, tree_graph, GraphNode, GraphReport};
 pub use points::PointReport;
 pub use regions::{NodeRegions, RegionsReport};
+pub use sarif::{artifact_uri, SarifLog};
 pub use text::render_text;
 
 /// Report format version.

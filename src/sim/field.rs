@@ -314,12 +314,7 @@ impl System {
 }
 
 fn compile_status(design: &mut Design) -> (Kernel, bool) {
-    let mut roots: Vec<ExprId> = design
-        .model
-        .leaves
-        .iter()
-        .flat_map(|l| [l.success, l.failure])
-        .collect();
+    let mut roots: Vec<ExprId> = design.model.leaf_predicates();
     let constraint = design.model.constraint;
     roots.extend(constraint);
     (

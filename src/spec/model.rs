@@ -125,6 +125,15 @@ impl Model {
             .collect()
     }
 
+    /// Every leaf's success and failure predicate, in leaf order
+    /// (`[S_0, F_0, S_1, F_1, ...]`): the terms all region formulas are built from.
+    pub fn leaf_predicates(&self) -> Vec<ExprId> {
+        self.leaves
+            .iter()
+            .flat_map(|l| [l.success, l.failure])
+            .collect()
+    }
+
     pub fn leaf_index(&self, name: &str) -> Option<usize> {
         self.leaves.iter().position(|l| l.name == name)
     }
