@@ -30,10 +30,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut design = Design::new(model);
     let analysis = analyse(&mut design, &Settings::default());
     for check in &analysis.checks {
-        println!("{:8} {:22} {}", check.verdict.name(), check.name, check.detail);
+        println!(
+            "{:8} {:22} {}",
+            check.verdict.name(),
+            check.name,
+            check.detail
+        );
     }
     let report = Report::new(&design, &analysis, Default::default());
     println!("verdict: {}", report.verdict);
-    assert!(analysis.checks.iter().filter(|c| c.name.starts_with("theorem4.")).all(|c| c.verdict == Verdict::Proved));
+    assert!(analysis
+        .checks
+        .iter()
+        .filter(|c| c.name.starts_with("theorem4."))
+        .all(|c| c.verdict == Verdict::Proved));
     Ok(())
 }

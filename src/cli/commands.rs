@@ -1,10 +1,10 @@
 //! One function per command, each: validate flags → library call → output.
 
-use super::{CliError, Command, Common, Format, GraphKind};
+use super::{CliError, ColorChoice, Command, Common, Format, GraphKind};
 use ctbt::checks::{self, Settings};
 use ctbt::design::Design;
 use ctbt::eval::{FieldEvaluator, Point, PointEvaluator};
-use ctbt::report::{render_text, Gate, PointReport, RegionsReport, Report, SarifLog};
+use ctbt::report::{render_text_coloured, Gate, PointReport, RegionsReport, Report, SarifLog};
 use std::io::Read;
 use std::path::Path;
 use std::time::Duration;
@@ -19,6 +19,7 @@ pub fn dispatch(command: Command) -> Result<i32, CliError> {
             simulate,
             seed,
             horizon,
+            color,
         } => {
             let evidence = Evidence {
                 runs: simulate,
@@ -33,6 +34,7 @@ pub fn dispatch(command: Command) -> Result<i32, CliError> {
                     allow_unknown,
                 },
                 evidence,
+                color,
             )
         }
         Command::Regions { spec, common } => regions(&spec, &common),
@@ -114,6 +116,21 @@ pub(super) fn no_sarif(command: &str, common: &Common) -> Result<(), CliError> {
     Ok(())
 }
 
+/// Whether `check` colours its text: `always`/`never` as asked; `auto` only
+/// when writing to a terminal (not `-o FILE`) and NO_COLOR is unset or empty.
+fn use_colour(color: ColorChoice, common: &Common) -> bool {
+    use std::io::IsTerminal;
+    match color {
+        ColorChoice::Always => true,
+        ColorChoice::Never => false,
+        ColorChoice::Auto => {
+            common.output.is_none()
+                && std::io::stdout().is_terminal()
+                && std::env::var_os("NO_COLOR").is_none_or(|v| v.is_empty())
+        }
+    }
+}
+
 /// What `check --simulate` asks for.
 struct Evidence {
     runs: usize,
@@ -126,8 +143,10 @@ fn check(
     common: &Common,
     gate: Gate,
     evidence: Evidence,
+    color: ColorChoice,
 ) -> Result<i32, CliError> {
     let settings = settings(common)?;
+    let colour = use_colour(color, common);
     if !(evidence.horizon.is_finite() && evidence.horizon > 0.0) {
         return Err(CliError::Usage(format!(
             "error: --horizon {} must be a positive number of seconds",
@@ -167,7 +186,7 @@ fn check(
     let out = match common.format {
         Format::Text => reports
             .iter()
-            .map(render_text)
+            .map(|r| render_text_coloured(r, colour))
             .collect::<Vec<_>>()
             .join("\n"),
         Format::Json if reports.len() == 1 => reports[0].to_json() + "\n",
@@ -247,7 +266,13 @@ fn graph(spec: &Path, what: GraphKind, common: &Common) -> Result<i32, CliError>
             ctbt::report::prepares_graph(&design, &analysis)
         }
     };
+    // `-o FILE.svg` draws the graph; otherwise DOT (text) or JSON.
+    let svg = common
+        .output
+        .as_ref()
+        .is_some_and(|p| p.extension().is_some_and(|e| e == "svg"));
     let out = match common.format {
+        Format::Text if svg => graph.to_svg(&design.model.name),
         Format::Text => graph.to_dot(&design.model.name),
         Format::Json | Format::Sarif => {
             serde_json::to_string_pretty(&graph).unwrap_or_default() + "\n"

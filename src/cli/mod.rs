@@ -32,6 +32,15 @@ pub enum Format {
     Sarif,
 }
 
+/// When `check` colours its text output.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
+pub enum ColorChoice {
+    /// On a terminal, unless NO_COLOR is set (non-empty).
+    Auto,
+    Always,
+    Never,
+}
+
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
 pub enum SchemaKind {
     Spec,
@@ -91,6 +100,10 @@ pub enum Command {
         /// Simulated time per run.
         #[arg(long, value_name = "T", default_value = "60")]
         horizon: f64,
+        /// Colour the text report: auto (a terminal without NO_COLOR),
+        /// always or never.
+        #[arg(long, value_enum, value_name = "WHEN", default_value = "auto")]
+        color: ColorChoice,
     },
     /// Print pathways, influence and operating regions of every node.
     Regions {

@@ -1,4 +1,11 @@
 //! `ctbt graph`: the tree and the prepares graph as Graphviz DOT or JSON.
+//!
+//! Tree pictures use a shape and a fill colour per node kind (sequences and
+//! fallbacks are boxes labelled `→` / `?`, decorators diamonds, actions
+//! rounded boxes, conditions ellipses) and keep the paper's pre-order ids in
+//! the labels. Prepares-graph pictures label each leaf of P with its τ and
+//! highlight the longest chain of ≤_f (most leaves, ties broken by the
+//! larger Σ τ); on a cyclic graph there is no chain and a note says so.
 
 use crate::checks::Analysis;
 use crate::design::Design;
@@ -10,6 +17,13 @@ use std::fmt::Write;
 pub struct GraphReport {
     pub nodes: Vec<GraphNode>,
     pub edges: Vec<[String; 2]>,
+    /// Prepares graph only: the longest chain of ≤_f, by node id, first to
+    /// last (empty when the graph is cyclic or has no leaves).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub longest_chain: Option<Vec<String>>,
+    /// A remark shown with the picture (e.g. that the graph is cyclic).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub note: Option<String>,
 }
 
 #[derive(Serialize, Debug, Clone)]
@@ -23,7 +37,12 @@ pub struct GraphNode {
 }
 
 fn quote(s: &str) -> String {
-    format!("\"{}\"", s.replace('\\', "\\\\").replace('"', "\\\""))
+    format!(
+        "\"{}\"",
+        s.replace('\\', "\\\\")
+            .replace('"', "\\\"")
+            .replace('\n', "\\n")
+    )
 }
 
 /// The tree with the paper's pre-order ids.
@@ -54,10 +73,77 @@ pub fn tree_graph(design: &Design) -> GraphReport {
                 .map(move |c| [i.to_string(), c.to_string()])
         })
         .collect();
-    GraphReport { nodes, edges }
+    GraphReport {
+        nodes,
+        edges,
+        longest_chain: None,
+        note: None,
+    }
 }
 
-/// The derived prepares graph over P, nodes labelled with τ.
+/// The longest chain of the strict part of `le` among `among`: most
+/// elements, ties broken by the larger Σ weight, then by the earlier start
+/// in `among`. Returned first to last (`le[a][b]`: a before b).
+pub fn longest_chain(
+    le: &[Vec<bool>],
+    among: &[usize],
+    weight: &dyn Fn(usize) -> f64,
+) -> Vec<usize> {
+    let strict = |i: usize, j: usize| i != j && le[i][j] && !le[j][i];
+    let w = |i: usize| {
+        let x = weight(i);
+        if x.is_finite() {
+            x
+        } else {
+            0.0
+        }
+    };
+    // best[i] = (count, total, next) for the best chain starting at i.
+    let mut best: Vec<Option<(usize, f64, Option<usize>)>> = vec![None; le.len()];
+    fn visit(
+        i: usize,
+        among: &[usize],
+        strict: &dyn Fn(usize, usize) -> bool,
+        w: &dyn Fn(usize) -> f64,
+        best: &mut Vec<Option<(usize, f64, Option<usize>)>>,
+    ) -> (usize, f64) {
+        if let Some((c, t, _)) = best[i] {
+            return (c, t);
+        }
+        let mut top: (usize, f64, Option<usize>) = (0, 0.0, None);
+        for &j in among {
+            if strict(i, j) {
+                let (c, t) = visit(j, among, strict, w, best);
+                if c > top.0 || (c == top.0 && t > top.1) {
+                    top = (c, t, Some(j));
+                }
+            }
+        }
+        let r = (top.0 + 1, top.1 + w(i), top.2);
+        best[i] = Some(r);
+        (r.0, r.1)
+    }
+    let mut start: Option<(usize, usize, f64)> = None;
+    for &i in among {
+        if i >= le.len() {
+            continue;
+        }
+        let (c, t) = visit(i, among, &strict, &w, &mut best);
+        if start.is_none_or(|(_, bc, bt)| c > bc || (c == bc && t > bt)) {
+            start = Some((i, c, t));
+        }
+    }
+    let mut chain = Vec::new();
+    let mut at = start.map(|s| s.0);
+    while let Some(i) = at {
+        chain.push(i);
+        at = best[i].and_then(|b| b.2);
+    }
+    chain
+}
+
+/// The derived prepares graph over P, nodes labelled with τ, the longest
+/// chain of ≤_f picked out (none on a cyclic graph).
 pub fn prepares_graph(design: &Design, analysis: &Analysis) -> GraphReport {
     let name = |k: usize| design.model.leaves[k].name.clone();
     let nodes = analysis
@@ -83,33 +169,96 @@ pub fn prepares_graph(design: &Design, analysis: &Analysis) -> GraphReport {
             .map(|e| [name(e.from), name(e.to)])
             .collect()
     });
-    GraphReport { nodes, edges }
+    let (chain, note) = match analysis.prepares.as_ref() {
+        None => (vec![], Some("prepares graph not derived".to_string())),
+        Some(p) if p.acyclic == Some(false) => (
+            vec![],
+            Some("the prepares graph is cyclic: no longest chain".to_string()),
+        ),
+        Some(p) if p.acyclic.is_none() => (
+            vec![],
+            Some("acyclicity of the prepares graph is unknown: no longest chain".to_string()),
+        ),
+        Some(p) => {
+            let tau = |k: usize| analysis.tau.get(k).and_then(|t| t.0).unwrap_or(f64::NAN);
+            let chain = longest_chain(&p.order, &analysis.active_leaves, &tau);
+            (chain.into_iter().map(name).collect(), None)
+        }
+    };
+    GraphReport {
+        nodes,
+        edges,
+        longest_chain: Some(chain),
+        note,
+    }
+}
+
+/// Shape, style and fill colour by node kind.
+fn node_style(kind: &str) -> (&'static str, &'static str, &'static str) {
+    match kind {
+        "sequence" => ("box", "filled", "#cfe2ff"),
+        "fallback" => ("box", "filled", "#ffe5b4"),
+        "not" | "force_success" | "force_failure" => ("diamond", "filled", "#e8d9ff"),
+        "condition" => ("ellipse", "filled", "#fff6b3"),
+        // actions and prepares-graph leaves
+        _ => ("box", "rounded,filled", "#d4f4dd"),
+    }
 }
 
 impl GraphReport {
     pub fn to_dot(&self, title: &str) -> String {
+        let chain: &[String] = self.longest_chain.as_deref().unwrap_or(&[]);
+        let on_chain = |id: &str| chain.iter().any(|c| c == id);
+        let chain_edge = |a: &str, b: &str| chain.windows(2).any(|w| w[0] == a && w[1] == b);
         let mut out = String::new();
         let _ = writeln!(out, "digraph {} {{", quote(title));
         let _ = writeln!(out, "  node [fontname=\"Helvetica\"];");
+        if let Some(note) = &self.note {
+            let _ = writeln!(
+                out,
+                "  label={}; labelloc=t; fontname=\"Helvetica\";",
+                quote(&format!("note: {note}"))
+            );
+        } else if chain.len() > 1 {
+            let _ = writeln!(
+                out,
+                "  label={}; labelloc=t; fontname=\"Helvetica\";",
+                quote(&format!("longest chain: {}", chain.join(" → ")))
+            );
+        }
         for n in &self.nodes {
-            let shape = match n.kind.as_str() {
-                "sequence" | "fallback" => "box",
-                "condition" => "ellipse",
-                "not" | "force_success" | "force_failure" => "diamond",
-                _ => "box, style=rounded",
-            };
+            let (shape, style, fill) = node_style(&n.kind);
             let label = match &n.detail {
-                Some(d) => format!(
-                    "{}\\n{}",
-                    quote(&n.label).trim_end_matches('"'),
-                    quote(d).trim_start_matches('"')
-                ),
+                Some(d) => quote(&format!("{}\n{}", n.label, d)),
                 None => quote(&n.label),
             };
-            let _ = writeln!(out, "  {} [label={label}, shape={shape}];", quote(&n.id));
+            let highlight = if on_chain(&n.id) {
+                ", color=\"red\", penwidth=2.5, fontcolor=\"red\""
+            } else {
+                ""
+            };
+            let style = if on_chain(&n.id) {
+                format!("{style},bold")
+            } else {
+                style.to_string()
+            };
+            let _ = writeln!(
+                out,
+                "  {} [label={label}, shape={shape}, style=\"{style}\", fillcolor=\"{fill}\"{highlight}];",
+                quote(&n.id)
+            );
         }
         for [a, b] in &self.edges {
-            let _ = writeln!(out, "  {} -> {};", quote(a), quote(b));
+            if chain_edge(a, b) {
+                let _ = writeln!(
+                    out,
+                    "  {} -> {} [color=\"red\", penwidth=2.5, style=bold];",
+                    quote(a),
+                    quote(b)
+                );
+            } else {
+                let _ = writeln!(out, "  {} -> {};", quote(a), quote(b));
+            }
         }
         out.push_str("}\n");
         out

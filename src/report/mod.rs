@@ -4,6 +4,7 @@
 //! Invariant: only `report` knows the report JSON and the text layout.
 
 mod graph;
+mod graph_svg;
 mod points;
 mod regions;
 mod sarif;
@@ -15,11 +16,11 @@ use indexmap::IndexMap;
 use schemars::JsonSchema;
 use serde::Serialize;
 
-pub use graph::{prepares_graph, tree_graph, GraphNode, GraphReport};
+pub use graph::{longest_chain, prepares_graph, tree_graph, GraphNode, GraphReport};
 pub use points::PointReport;
 pub use regions::{NodeRegions, RegionsReport};
 pub use sarif::{artifact_uri, SarifLog};
-pub use text::render_text;
+pub use text::{render_text, render_text_coloured};
 
 /// Report format version.
 pub const REPORT_VERSION: u32 = 1;

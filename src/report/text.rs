@@ -3,8 +3,39 @@
 use super::Report;
 use std::fmt::Write;
 
-/// Renders `report` as text for a terminal or a log.
+const GREEN: &str = "\x1b[32m";
+const RED: &str = "\x1b[1;31m";
+const YELLOW: &str = "\x1b[33m";
+const BOLD: &str = "\x1b[1m";
+const RESET: &str = "\x1b[0m";
+
+/// `text` wrapped in the ANSI `code` when `colour` is on.
+fn paint(colour: bool, code: &str, text: &str) -> String {
+    if colour {
+        format!("{code}{text}{RESET}")
+    } else {
+        text.to_string()
+    }
+}
+
+/// The colour of a verdict: green proved, red refuted, yellow otherwise.
+fn verdict_colour(verdict: &str) -> &'static str {
+    match verdict {
+        "proved" => GREEN,
+        "refuted" => RED,
+        _ => YELLOW,
+    }
+}
+
+/// Renders `report` as plain text for a terminal or a log.
 pub fn render_text(report: &Report) -> String {
+    render_text_coloured(report, false)
+}
+
+/// Renders `report` as text; with `colour`, verdict marks and the final
+/// verdict carry ANSI colours (green proved, red refuted, yellow unknown or
+/// assumed).
+pub fn render_text_coloured(report: &Report, colour: bool) -> String {
     let mut out = String::new();
     let _ = writeln!(out, "{} ({})", report.spec, report.file);
     for w in &report.spec_warnings {
@@ -28,6 +59,7 @@ pub fn render_text(report: &Report) -> String {
             "assumed" => "assumed",
             _ => "UNKNOWN",
         };
+        let mark = paint(colour, verdict_colour(&c.verdict), mark);
         let sev = if c.severity == "warning" && c.verdict != "proved" {
             " (warning)"
         } else {
@@ -80,24 +112,35 @@ pub fn render_text(report: &Report) -> String {
             }
         }
         for u in &e.unexpected_transitions {
-            let _ = writeln!(out, "  SOUNDNESS BUG  run {} switched {} → {} at t = {:.4}, which the prepares graph excludes (from {:?}); please report it", u.run, u.from, u.to, u.t, u.initial);
+            let _ = writeln!(out, "  {}  run {} switched {} → {} at t = {:.4}, which the prepares graph excludes (from {:?}); please report it", paint(colour, RED, "SOUNDNESS BUG"), u.run, u.from, u.to, u.t, u.initial);
         }
         for c in &e.contradicted_assumptions {
             let _ = writeln!(
                 out,
-                "  ASSUMPTION CONTRADICTED  {}: assumed τ = {} but a run stayed {:.3} (from {:?})",
-                c.leaf, c.assumed_tau, c.observed, c.initial
+                "  {}  {}: assumed τ = {} but a run stayed {:.3} (from {:?})",
+                paint(colour, RED, "ASSUMPTION CONTRADICTED"),
+                c.leaf,
+                c.assumed_tau,
+                c.observed,
+                c.initial
             );
         }
     }
     for n in &report.not_run {
-        let _ = writeln!(out, "  NOT RUN  {}: {}", n.check, n.reason);
+        let _ = writeln!(
+            out,
+            "  {}  {}: {}",
+            paint(colour, YELLOW, "NOT RUN"),
+            n.check,
+            n.reason
+        );
     }
     let millis = report.solver_millis;
     let _ = writeln!(
         out,
-        "verdict: {} ({} checks, {} solver queries, {millis} ms solver time)",
-        report.verdict,
+        "{}: {} ({} checks, {} solver queries, {millis} ms solver time)",
+        paint(colour, BOLD, "verdict"),
+        paint(colour, verdict_colour(&report.verdict), &report.verdict),
         report.checks.len(),
         report.queries
     );
