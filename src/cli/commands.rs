@@ -159,7 +159,9 @@ fn check(
     for path in specs {
         match load(path) {
             Ok(mut design) => {
-                let analysis = checks::analyse(&mut design, &settings);
+                let name = design.model.name.clone();
+                let analysis =
+                    with_progress(common, &name, || checks::analyse(&mut design, &settings));
                 if common.format == Format::Sarif {
                     sarif.add(&design, &analysis);
                 }
@@ -200,6 +202,34 @@ fn check(
         0
     } else {
         1
+    })
+}
+
+/// Runs `work` with a spinner on stderr that counts solver queries; only on
+/// a terminal and without `--quiet`.
+fn with_progress<T>(common: &Common, name: &str, work: impl FnOnce() -> T) -> T {
+    use std::io::IsTerminal;
+    if common.quiet || !std::io::stderr().is_terminal() {
+        return work();
+    }
+    let bar = indicatif::ProgressBar::new_spinner();
+    let start = ctbt::smt::queries_started();
+    let done = std::sync::atomic::AtomicBool::new(false);
+    std::thread::scope(|scope| {
+        scope.spawn(|| {
+            while !done.load(std::sync::atomic::Ordering::Relaxed) {
+                bar.set_message(format!(
+                    "checking {name}: {} solver queries",
+                    ctbt::smt::queries_started() - start
+                ));
+                bar.tick();
+                std::thread::sleep(std::time::Duration::from_millis(100));
+            }
+            bar.finish_and_clear();
+        });
+        let result = work();
+        done.store(true, std::sync::atomic::Ordering::Relaxed);
+        result
     })
 }
 

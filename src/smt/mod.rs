@@ -133,6 +133,14 @@ pub struct QueryStats {
     pub checks: u32,
 }
 
+/// Queries started in this process (all threads), for progress display.
+static QUERIES_STARTED: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+/// How many queries this process has started so far.
+pub fn queries_started() -> usize {
+    QUERIES_STARTED.load(std::sync::atomic::Ordering::Relaxed)
+}
+
 /// The decision procedure's name, for reports.
 pub fn engine_name() -> &'static str {
     "z3"
@@ -151,6 +159,7 @@ pub fn check_sat_with_stats(
     limits: &Limits,
 ) -> (SatOutcome, QueryStats) {
     let start = Instant::now();
+    QUERIES_STARTED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let mut checks = 0;
     let outcome = match validate_problem(problem, formula) {
         Err(why) => SatOutcome::Unknown(format!("invalid query: {why}")),
