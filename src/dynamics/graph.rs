@@ -116,7 +116,7 @@ impl Prepares {
             .collect()
     }
 
-    /// reach[i][j]: j is reachable from i (reflexive).
+    /// `reach[i][j]`: j is reachable from i (reflexive).
     pub fn reachability(&self, n: usize) -> Vec<Vec<bool>> {
         let mut reach = vec![vec![false; n]; n];
         for (i, row) in reach.iter_mut().enumerate() {
