@@ -179,7 +179,6 @@ struct Answer {
 
 /// Decides `formulas` in parallel on `settings.jobs` threads.
 fn solve_all(design: &Design, formulas: &[ExprId], settings: &Settings) -> Vec<Answer> {
-    use rayon::prelude::*;
     let m = &design.model;
     let problem = smt::Problem {
         pool: &m.pool,
@@ -199,13 +198,7 @@ fn solve_all(design: &Design, formulas: &[ExprId], settings: &Settings) -> Vec<A
             millis: start.elapsed().as_millis() as u64,
         }
     };
-    match rayon::ThreadPoolBuilder::new()
-        .num_threads(settings.jobs.max(1))
-        .build()
-    {
-        Ok(pool) => pool.install(|| formulas.par_iter().map(run).collect()),
-        Err(_) => formulas.iter().map(run).collect(),
-    }
+    dynamics::solve::parallel_map(settings.jobs, formulas, run)
 }
 
 /// Combines the answers of one obligation's queries into a verdict.

@@ -127,13 +127,39 @@ impl<'a> Solver<'a> {
 
     /// Decides every query, on `jobs` threads.
     pub fn ask_all(&self, queries: &[Query]) -> Vec<Solved> {
-        use rayon::prelude::*;
-        match rayon::ThreadPoolBuilder::new()
-            .num_threads(self.jobs)
-            .build()
-        {
-            Ok(pool) => pool.install(|| queries.par_iter().map(|q| self.ask(*q)).collect()),
-            Err(_) => queries.iter().map(|q| self.ask(*q)).collect(),
+        parallel_map(self.jobs, queries, |q| self.ask(*q))
+    }
+}
+
+/// Maps `f` over `items` on a pool of `jobs` threads. Pools are kept for the
+/// life of the process: a fresh thread pays z3's per-thread start-up (tens of
+/// milliseconds), which dominated small checks when every call built a pool.
+pub fn parallel_map<T: Sync, R: Send>(
+    jobs: usize,
+    items: &[T],
+    f: impl Fn(&T) -> R + Sync + Send,
+) -> Vec<R> {
+    use rayon::prelude::*;
+    use std::collections::HashMap;
+    use std::sync::{Arc, Mutex, OnceLock};
+    static POOLS: OnceLock<Mutex<HashMap<usize, Arc<rayon::ThreadPool>>>> = OnceLock::new();
+    let jobs = jobs.max(1);
+    let pool = {
+        let mut pools = POOLS
+            .get_or_init(Default::default)
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        match pools.get(&jobs) {
+            Some(p) => Some(p.clone()),
+            None => rayon::ThreadPoolBuilder::new()
+                .num_threads(jobs)
+                .build()
+                .ok()
+                .map(|p| pools.entry(jobs).or_insert(Arc::new(p)).clone()),
         }
+    };
+    match pool {
+        Some(pool) => pool.install(|| items.par_iter().map(&f).collect()),
+        None => items.iter().map(f).collect(),
     }
 }
