@@ -82,7 +82,7 @@ fn settings(common: &Common) -> Result<Settings, CliError> {
     })
 }
 
-fn load(path: &Path) -> Result<Design, CliError> {
+pub(super) fn load(path: &Path) -> Result<Design, CliError> {
     let model = ctbt::spec::load(path)?;
     for w in &model.warnings {
         eprintln!(
@@ -93,7 +93,7 @@ fn load(path: &Path) -> Result<Design, CliError> {
     Ok(Design::new(model))
 }
 
-fn emit(common: &Common, text: &str) -> Result<(), CliError> {
+pub(super) fn emit(common: &Common, text: &str) -> Result<(), CliError> {
     match &common.output {
         Some(path) => std::fs::write(path, text)
             .map_err(|e| CliError::Usage(format!("error: cannot write {}: {e}", path.display()))),

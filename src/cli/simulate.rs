@@ -1,5 +1,6 @@
 //! `ctbt simulate`: flags → runs → JSON/text, optional trajectory CSV.
 
+use super::commands::{emit, load};
 use super::{CliError, Common, Format};
 use ctbt::design::Design;
 use ctbt::dynamics::abstraction::Abstraction;
@@ -9,7 +10,7 @@ use ctbt::sim::output::{trajectories_csv, SimReport};
 use ctbt::sim::{monte_carlo, simulate, summarise, Run, Settings, System, Tolerances};
 use std::collections::HashSet;
 use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Duration;
 
 #[derive(clap::Args, Debug)]
@@ -291,28 +292,4 @@ fn check_inside(x: &[f64], design: &Design, names: &[String]) -> Result<(), CliE
         }
     }
     Ok(())
-}
-
-fn load(path: &Path) -> Result<Design, CliError> {
-    let model = ctbt::spec::load(path)?;
-    for w in &model.warnings {
-        eprintln!(
-            "warning: {} ({}:{}:{} at {})",
-            w.message, w.file, w.pos.line, w.pos.column, w.path
-        );
-    }
-    Ok(Design::new(model))
-}
-
-fn emit(common: &Common, text: &str) -> Result<(), CliError> {
-    match &common.output {
-        Some(path) => std::fs::write(path, text)
-            .map_err(|e| CliError::Usage(format!("error: cannot write {}: {e}", path.display()))),
-        None => {
-            if !common.quiet {
-                print!("{text}");
-            }
-            Ok(())
-        }
-    }
 }
