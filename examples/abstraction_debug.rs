@@ -1,4 +1,4 @@
-//! Prints the finite abstraction of a spec (cells, moves, prepares edges).
+//! Prints the local abstraction of a spec (surfaces, parts, moves, prepares edges).
 //! `cargo run --example abstraction_debug -- specs/kitchen.json`
 
 use ctbt::dynamics::abstraction::{Abstraction, Target};
@@ -19,21 +19,30 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         },
     );
     let pool = &design.model.pool;
-    for (k, a) in abs.table.atoms.iter().enumerate() {
-        println!("atom {k}: {} ({:?})", pool.display(a.term), a.kind);
-    }
-    for (c, cell) in abs.cells.iter().enumerate() {
+    for (k, s) in abs.surfaces.surfaces.iter().enumerate() {
         println!(
-            "cell {c}: {:?} leaf {} root {:?} at {:?}",
-            cell.truth, design.model.leaves[cell.leaf].name, cell.root, cell.example
+            "surface {k}: {} = 0 (from `{}`)",
+            pool.display(s.g),
+            pool.display(s.term)
+        );
+    }
+    for (p, part) in abs.parts.iter().enumerate() {
+        println!(
+            "part {p}: leaf {} root {:?} surfaces {:?}",
+            design.model.leaves[part.leaf].name, part.root, part.surfaces
         );
     }
     for m in &abs.moves {
         let to = match m.target {
-            Target::Cell(d) => format!("cell {d}"),
+            Target::Part(d) => format!("part {d}"),
             other => format!("{other:?}"),
         };
-        println!("move {} -> {to}: {:?}", m.from, m.answer);
+        println!(
+            "move {} -> {to} across `{}`: {:?}",
+            m.from,
+            pool.display(m.crossed.term),
+            m.answer
+        );
     }
     let p = Prepares::new(&abs, &(0..design.model.leaves.len()).collect::<Vec<_>>());
     for e in &p.edges {

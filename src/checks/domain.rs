@@ -19,7 +19,7 @@ fn per_leaf(design: &Design, abs: &Abstraction, leaf: usize) -> Check {
     let exits: Vec<&Move> = abs
         .moves
         .iter()
-        .filter(|m| abs.cells[m.from].leaf == leaf && !matches!(m.target, Target::Cell(_)))
+        .filter(|m| abs.parts[m.from].leaf == leaf && !matches!(m.target, Target::Part(_)))
         .collect();
     let check = |verdict, witness, detail| Check {
         name: "domain.invariance",

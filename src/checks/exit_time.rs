@@ -7,9 +7,8 @@
 use super::{format_state, Check, Severity, Verdict};
 use crate::design::Design;
 use crate::dynamics::abstraction::{Abstraction, LeafField};
-use crate::dynamics::closure::closure;
 use crate::dynamics::lie::lie;
-use crate::dynamics::solve::{Answer, Query, Solver, SolverSettings, BAND};
+use crate::dynamics::solve::{Answer, Query, Solver, SolverSettings};
 use crate::expr::{ExprId, Op2};
 use crate::spec::{Certificate, ExitTime};
 
@@ -27,18 +26,18 @@ pub(super) fn exit_time(
     let path = format!("{}.exit_time", design.model.leaves[leaf].path);
     let field = &abs.fields[leaf];
     let set = outside_success(design, leaf);
-    let region =
-        closure_of_cells(design, abs, leaf).unwrap_or_else(|| closure(&mut design.model.pool, set));
+    // The certificate is checked on the set Ω_i \ S_0 itself, not on an
+    // over-approximation of its closure: V̇ is continuous on each mode's
+    // closure, so V̇ ≤ −c on the set gives it on the closure, and sup/inf
+    // of V agree. A witness then lies in the set, so a refutation is real.
+    let region = set;
     let mut ctx = Ctx {
         design,
         settings,
         queries: 0,
         millis: 0,
     };
-    let never_outside = ctx.ask(Query {
-        exact: set,
-        band: None,
-    }) == Answer::No;
+    let never_outside = ctx.ask(Query::from(set)) == Answer::No;
     let (verdict, tau, witness, detail) = match ctx.design.model.leaves[leaf].exit_time.clone() {
         _ if never_outside => (Verdict::Proved, Some(0.0), None, format!("Ω_{name} \\ S_0 is empty: `{name}` only runs inside S_0, so τ = 0")),
         Some(ExitTime::Progress(c)) => ctx.certificate(region, field, &c, false),
@@ -72,27 +71,7 @@ fn equilibrium_detail(design: &Design, name: &str, w: &[f64], assumed: Option<f6
         Some(t) => format!("the assumed τ = {t} cannot hold"),
         None => "no finite exit time exists".into(),
     };
-    format!("at {} the field of `{name}` vanishes (|f| ≤ {BAND:e}): an equilibrium inside Ω_{name} \\ S_0, so {what}", format_state(design, w))
-}
-
-/// cl(Ω_i \ S_0) as the union of the closures of its cells: tighter than
-/// relaxing the formula (a cell is a conjunction of atoms). `None` when the
-/// abstraction may be missing cells.
-fn closure_of_cells(design: &mut Design, abs: &Abstraction, leaf: usize) -> Option<ExprId> {
-    if abs.incomplete.is_some() {
-        return None;
-    }
-    let cells: Vec<Vec<bool>> = abs
-        .cells
-        .iter()
-        .filter(|c| c.leaf == leaf && c.root != crate::tree::Status::Success)
-        .map(|c| c.truth.clone())
-        .collect();
-    let parts: Vec<ExprId> = cells
-        .iter()
-        .map(|t| abs.cell_closure(&mut design.model.pool, t))
-        .collect();
-    Some(design.model.pool.or(parts))
+    format!("at {} (or within a certified box around it) the field of `{name}` vanishes: an equilibrium inside Ω_{name} \\ S_0, so {what}", format_state(design, w))
 }
 
 /// Ω_i \ S_0 as a state predicate.
@@ -124,26 +103,18 @@ impl Ctx<'_> {
         s.answer
     }
 
-    /// A state of `set` where the leaf's field vanishes (to within [`BAND`]).
+    /// A state of `set` where the leaf's field vanishes, certified over
+    /// the reals (at the point, or by Miranda's theorem on a box around it).
     fn equilibrium(&mut self, set: ExprId, leaf: usize) -> Option<Vec<f64>> {
         let field = self.design.closed_loop(leaf);
         let pool = &mut self.design.model.pool;
         let zero = pool.num(0.0);
-        let (lo, hi) = (pool.num(-BAND), pool.num(BAND));
         let exact: Vec<ExprId> = field
             .iter()
             .map(|&f| pool.binary(Op2::Eq, f, zero))
             .collect();
-        let band: Vec<ExprId> = field
-            .iter()
-            .flat_map(|&f| [pool.binary(Op2::Ge, f, lo), pool.binary(Op2::Le, f, hi)])
-            .collect();
         let exact = pool.and(exact.into_iter().chain([set]));
-        let band = pool.and(band.into_iter().chain([set]));
-        match self.ask(Query {
-            exact,
-            band: Some(band),
-        }) {
+        match self.ask(Query::from(exact)) {
             Answer::Yes(w) => Some(w),
             _ => None,
         }
@@ -184,10 +155,7 @@ impl Ctx<'_> {
             let bound = pool.unary(crate::expr::Op1::Neg, bound);
             let too_slow = pool.binary(Op2::Gt, vdot, bound);
             let q = pool.and([region, *mode, too_slow]);
-            match self.ask(Query {
-                exact: q,
-                band: None,
-            }) {
+            match self.ask(Query::from(q)) {
                 Answer::No => {}
                 Answer::Yes(w) => {
                     let got = self.value(vdot, &w);
@@ -243,10 +211,7 @@ impl Ctx<'_> {
             let above = pool.binary(Op2::Gt, c.v, h);
             let out = pool.or([below, above]);
             let q = pool.and([region, out]);
-            return match self.ask(Query {
-                exact: q,
-                band: None,
-            }) {
+            return match self.ask(Query::from(q)) {
                 Answer::No => Ok((lo, hi)),
                 Answer::Yes(w) => Err(format!(
                     "the given bounds [{lo}, {hi}] do not hold: V = {} at {}",
@@ -256,10 +221,7 @@ impl Ctx<'_> {
                 Answer::Maybe(why) => Err(format!("could not check the given bounds: {why}")),
             };
         }
-        let start = match self.ask(Query {
-            exact: region,
-            band: None,
-        }) {
+        let start = match self.ask(Query::from(region)) {
             Answer::Yes(w) => self.value(c.v, &w),
             Answer::No => return Ok((0.0, 0.0)),
             Answer::Maybe(why) => {
@@ -328,12 +290,12 @@ impl Ctx<'_> {
         let k = pool.num(c);
         let beyond = pool.binary(if upper { Op2::Gt } else { Op2::Lt }, v, k);
         let q = pool.and([region, beyond]);
-        match self.ask(Query {
-            exact: q,
-            band: None,
-        }) {
+        match self.ask(Query::from(q)) {
             Answer::No => Ok(true),
             Answer::Yes(_) => Ok(false),
+            // Not proved is enough to move on to a larger bound; only a
+            // timeout stops the search (it would time out again).
+            a @ Answer::Maybe(_) if !a.is_timeout() => Ok(false),
             Answer::Maybe(why) => Err(format!("could not bound V: {why}")),
         }
     }

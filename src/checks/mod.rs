@@ -113,11 +113,12 @@ pub fn analyse(design: &mut Design, settings: &Settings) -> Analysis {
         timeout: settings.timeout,
         jobs: settings.jobs,
     };
-    let abs = dynamics::abstraction::Abstraction::build(design, solver);
+    let abs =
+        dynamics::abstraction::Abstraction::build_for(design, &analysis.active_leaves, solver);
     analysis.queries += abs.queries;
     analysis.solver_millis += abs.millis;
     let active = analysis.active_leaves.clone();
-    let (graph_checks, prepares) = theorem4::graph_checks(design, &abs, &active);
+    let (graph_checks, prepares) = theorem4::graph_checks(design, &abs, &active, solver);
     analysis.checks.extend(graph_checks);
     let mut tau = vec![(None, Verdict::Unknown); design.model.leaves.len()];
     for &leaf in &active {
@@ -215,7 +216,7 @@ fn combine(polarity: Polarity, answers: &[&Answer]) -> (Verdict, Option<Vec<f64>
         }
     }
     match (unknown, polarity) {
-        (Some(why), _) => (Verdict::Unknown, None, Some(why)),
+        (Some(why), _) => (Verdict::Unknown, None, Some(why.to_string())),
         (None, Polarity::SatProves) => {
             let example = answers.iter().find_map(|a| {
                 if let smt::SatOutcome::Sat(w) = &a.outcome {

@@ -10,7 +10,7 @@ use crate::design::Design;
 use crate::dynamics::abstraction::Abstraction;
 use crate::dynamics::lie::{gradient, lie};
 use crate::dynamics::modes::{mode_closure, specialise};
-use crate::dynamics::solve::{surface_query, Answer, Query, Solved, Solver, SolverSettings, BAND};
+use crate::dynamics::solve::{surface_query, Answer, Solved, Solver, SolverSettings};
 use crate::expr::{ExprId, Op2};
 
 /// One surface between two smooth fields: D1 is the side g·σ < 0.
@@ -46,28 +46,24 @@ pub(super) fn analyse(
 }
 
 fn region_surfaces(design: &mut Design, abs: &Abstraction) -> Vec<Surface> {
-    let mut seen = Vec::new();
     let mut out = Vec::new();
-    for (c, d, k) in abs.adjacent_pairs() {
-        let (i, j) = (abs.cells[c].leaf, abs.cells[d].leaf);
-        if i == j || seen.contains(&(i.min(j), i.max(j), k)) {
-            continue;
-        }
-        seen.push((i.min(j), i.max(j), k));
-        let atom = abs.table.atoms[k];
-        let truth = abs.cells[c].truth.clone();
-        let context = abs.cell_closure(&mut design.model.pool, &truth);
+    for a in &abs.adjacencies {
+        let (i, j) = (a.from_leaf, a.to_leaf);
         let mut fields = Vec::new();
         for (_, mi, fi) in &abs.fields[i].modes {
             for (_, mj, fj) in &abs.fields[j].modes {
-                fields.push((atom.g, [*mi, *mj], [fi.clone(), fj.clone()]));
+                fields.push((a.crossed.g, [*mi, *mj], [fi.clone(), fj.clone()]));
             }
         }
-        let (a, b) = (&design.model.leaves[i].name, &design.model.leaves[j].name);
+        let (x, y) = (&design.model.leaves[i].name, &design.model.leaves[j].name);
         out.push(Surface {
-            subject: vec![a.clone(), b.clone(), design.model.pool.display(atom.term)],
-            context,
-            toward_d2: abs.cells[d].truth[k],
+            subject: vec![
+                x.clone(),
+                y.clone(),
+                design.model.pool.display(a.crossed.term),
+            ],
+            context: a.context,
+            toward_d2: a.toward_positive,
             fields,
             path: design.model.leaves[j].path.clone(),
         });
@@ -80,7 +76,7 @@ fn region_surfaces(design: &mut Design, abs: &Abstraction) -> Vec<Surface> {
 fn controller_surfaces(design: &mut Design, abs: &Abstraction) -> Vec<Surface> {
     let mut out = Vec::new();
     for (leaf, lf) in abs.fields.iter().enumerate() {
-        if !design.tree.is_empty() && !abs.cells.iter().any(|c| c.leaf == leaf) {
+        if !design.tree.is_empty() && abs.parts_of(leaf).next().is_none() {
             continue;
         }
         let omega = design.regions.operating[design.tree.leaf_node(leaf)];
@@ -138,22 +134,31 @@ fn manifold(design: &mut Design, s: &Surface, settings: SolverSettings) -> (Chec
             .map(|&d| pool.binary(Op2::Eq, d, zero))
             .collect();
         let flat = pool.and(flat);
-        let exact = surface_query(pool, *g, &[s.context, flat]).exact;
-        // The band version relaxes ∇g = 0 too, so an f64 witness can exist.
-        let (lo, hi) = (pool.num(-BAND), pool.num(BAND));
-        let small: Vec<ExprId> = grad
-            .iter()
-            .flat_map(|&d| [pool.binary(Op2::Ge, d, lo), pool.binary(Op2::Le, d, hi)])
-            .collect();
-        let near = surface_query(pool, *g, &[s.context]).band;
-        let band = near.map(|b| pool.and(std::iter::once(b).chain(small)));
-        queries.push(Query { exact, band });
+        queries.push(surface_query(pool, *g, &[s.context, flat]));
     }
     let solved = Solver::new(&design.model, settings).ask_all(&queries);
     let (verdict, witness, detail) = match first_decisive(&solved) {
-        None => (Verdict::Proved, None, "∇g ≠ 0 on the surface: it is a C² manifold there".to_string()),
-        Some(Answer::Yes(w)) => (Verdict::Refuted, Some(w.clone()), format!("at {}: ∇g vanishes on the surface (|∂g| ≤ {BAND:e}), which is not a manifold there", format_state(design, &w))),
-        Some(other) => (Verdict::Unknown, None, format!("could not decide whether ∇g vanishes on the surface: {}", reason(&other))),
+        None => (
+            Verdict::Proved,
+            None,
+            "∇g ≠ 0 on the surface: it is a C² manifold there".to_string(),
+        ),
+        Some(Answer::Yes(w)) => (
+            Verdict::Refuted,
+            Some(w.clone()),
+            format!(
+                "at {}: ∇g vanishes on the surface, which is not a manifold there",
+                format_state(design, &w)
+            ),
+        ),
+        Some(other) => (
+            Verdict::Unknown,
+            None,
+            format!(
+                "could not decide whether ∇g vanishes on the surface: {}",
+                reason(&other)
+            ),
+        ),
     };
     check("theorem3.manifold", s, verdict, witness, detail, &solved)
 }
@@ -202,7 +207,7 @@ fn first_decisive(solved: &[Solved]) -> Option<Answer> {
 
 fn reason(a: &Answer) -> String {
     match a {
-        Answer::Maybe(why) => why.clone(),
+        Answer::Maybe(why) => why.to_string(),
         _ => String::new(),
     }
 }

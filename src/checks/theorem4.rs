@@ -6,7 +6,7 @@ use super::{format_state, Check, Severity, Verdict};
 use crate::design::Design;
 use crate::dynamics::abstraction::{Abstraction, Move, Target};
 use crate::dynamics::graph::{longest_chains, Prepares};
-use crate::dynamics::solve::Answer;
+use crate::dynamics::solve::{Answer, Query, Solver, SolverSettings};
 use crate::tree::Status;
 
 /// Where ≤_f came from.
@@ -34,16 +34,17 @@ pub struct PreparesResult {
 }
 
 pub(super) fn graph_checks(
-    design: &Design,
+    design: &mut Design,
     abs: &Abstraction,
     active: &[usize],
+    settings: SolverSettings,
 ) -> (Vec<Check>, PreparesResult) {
     let graph = Prepares::new(abs, active);
     let mut checks = Vec::new();
     let (acyclic_check, acyclic) = acyclic(design, abs, &graph, active);
     checks.push(acyclic_check);
     let (order, order_source, claimed_order_holds) = order(design, &graph, acyclic);
-    let (sinks_check, sinks_in_success) = sinks(design, abs, active);
+    let (sinks_check, sinks_in_success) = sinks(design, abs, active, settings);
     checks.push(sinks_check);
     for &leaf in active {
         checks.push(invariance(design, abs, leaf, &order, order_source));
@@ -121,7 +122,7 @@ fn acyclic(
 ) -> (Check, Option<bool>) {
     let n = design.model.leaves.len();
     let subject = names(design, active);
-    let Some(cycle) = graph.cycle(n) else {
+    let Some((cycle, witnessed)) = graph.cycle(n) else {
         if let Some(unknown) = unknown_if_incomplete("theorem4.acyclic", &subject, abs) {
             return (unknown, None);
         }
@@ -142,7 +143,6 @@ fn acyclic(
         );
     };
     let edges = graph.cycle_edges(&cycle);
-    let witnessed = edges.iter().all(|e| e.witness.is_some());
     let path: Vec<String> = names(design, &cycle);
     let mut detail = format!("the leaves can switch in a cycle: {}", path.join(" → "));
     let witness = edges.first().and_then(|e| e.witness.clone());
@@ -214,43 +214,75 @@ fn order(
     (le, OrderSource::TreeOrder, None)
 }
 
-/// Cells without any move out that are not in S_0: trajectories entering
-/// them stay, so they never reach success.
-fn sinks(design: &Design, abs: &Abstraction, active: &[usize]) -> (Check, Option<bool>) {
+/// Parts outside S_0 without any move out (to another part or out of the
+/// space): trajectories in them stay there forever, never reaching S_0.
+/// A part whose region is empty is no sink (the solver shows it empty).
+fn sinks(
+    design: &mut Design,
+    abs: &Abstraction,
+    active: &[usize],
+    settings: SolverSettings,
+) -> (Check, Option<bool>) {
     let subject = names(design, active);
-    let stuck: Vec<usize> = (0..abs.cells.len())
-        .filter(|&c| abs.cells[c].root != Status::Success && abs.moves_from(c).next().is_none())
+    let stuck: Vec<usize> = (0..abs.parts.len())
+        .filter(|&p| abs.parts[p].root != Status::Success && abs.moves_from(p).next().is_none())
         .collect();
-    if let Some(&c) = stuck.first() {
-        let cell = &abs.cells[c];
-        let leaf = &design.model.leaves[cell.leaf].name;
-        let detail = format!(
-            "{} cell(s) outside S_0 have no way out; e.g. the one containing {} (leaf `{leaf}` active, root {}): no atom can be crossed from it, so trajectories that enter it never reach S_0",
-            stuck.len(),
-            format_state(design, &cell.example),
-            cell.root.name()
-        );
-        let verdict = if abs.incomplete.is_some() {
-            Verdict::Unknown
-        } else {
-            Verdict::Refuted
-        };
+    let queries: Vec<Query> = stuck
+        .iter()
+        .map(|&p| Query::from(abs.parts[p].formula))
+        .collect();
+    let solved = Solver::new(&design.model, settings).ask_all(&queries);
+    let mut open = None;
+    for (&p, s) in stuck.iter().zip(&solved) {
+        let part = &abs.parts[p];
+        let leaf = design.model.leaves[part.leaf].name.clone();
+        match &s.answer {
+            Answer::No => {}
+            Answer::Yes(w) => {
+                let detail = format!(
+                    "at {} (leaf `{leaf}` active, root {}): no surface of this part of Ω_{leaf} can be crossed, so trajectories here never leave it and never reach S_0",
+                    format_state(design, w),
+                    part.root.name()
+                );
+                let (verdict, witness) = if abs.incomplete.is_some() {
+                    (Verdict::Unknown, None)
+                } else {
+                    (Verdict::Refuted, Some(w.clone()))
+                };
+                return (
+                    new_check(
+                        "theorem4.sinks",
+                        vec![leaf],
+                        verdict,
+                        witness,
+                        detail,
+                        design.model.leaves[part.leaf].path.clone(),
+                    ),
+                    Some(false).filter(|_| verdict == Verdict::Refuted),
+                );
+            }
+            Answer::Maybe(why) => {
+                open.get_or_insert(format!("could not decide whether the part of Ω_{leaf} with root {} (which nothing leaves) is empty: {why}", part.root.name()));
+            }
+        }
+    }
+    if let Some(detail) = open {
         return (
             new_check(
                 "theorem4.sinks",
-                vec![leaf.clone()],
-                verdict,
-                Some(cell.example.clone()).filter(|_| verdict == Verdict::Refuted),
+                subject,
+                Verdict::Unknown,
+                None,
                 detail,
-                design.model.leaves[cell.leaf].path.clone(),
+                "tree".into(),
             ),
-            Some(false).filter(|_| verdict == Verdict::Refuted),
+            None,
         );
     }
     if let Some(unknown) = unknown_if_incomplete("theorem4.sinks", &subject, abs) {
         return (unknown, None);
     }
-    let detail = "every cell without a way out lies in S_0".to_string();
+    let detail = "every part of an operating region without a way out lies in S_0".to_string();
     (
         new_check(
             "theorem4.sinks",
@@ -275,7 +307,7 @@ fn invariance(
 ) -> Check {
     let name = design.model.leaves[leaf].name.clone();
     let bad = |m: &Move| match m.target {
-        Target::Cell(d) => abs.cells[d].root == Status::Failure || !le[leaf][abs.cells[d].leaf],
+        Target::Part(d) => abs.parts[d].root == Status::Failure || !le[leaf][abs.parts[d].leaf],
         // Exits from the space are `domain.invariance`'s business.
         _ => false,
     };
@@ -283,7 +315,7 @@ fn invariance(
         .moves
         .iter()
         .filter(|m| {
-            abs.cells[m.from].leaf == leaf && abs.cells[m.from].root != Status::Failure && bad(m)
+            abs.parts[m.from].leaf == leaf && abs.parts[m.from].root != Status::Failure && bad(m)
         })
         .collect();
     let order = match source {
@@ -297,10 +329,10 @@ fn invariance(
         .find(|m| matches!(m.answer, Answer::Yes(_)))
         .or(violations.first())
     {
-        let Target::Cell(d) = m.target else {
-            unreachable!("only cell targets are violations")
+        let Target::Part(d) = m.target else {
+            unreachable!("only part targets are violations")
         };
-        let to = &abs.cells[d];
+        let to = &abs.parts[d];
         let into = if to.root == Status::Failure {
             "F_0 (the tree fails there)".to_string()
         } else {
@@ -325,7 +357,7 @@ fn invariance(
             }
             other => {
                 let why = if let Answer::Maybe(r) = other {
-                    r.clone()
+                    r.to_string()
                 } else {
                     String::new()
                 };

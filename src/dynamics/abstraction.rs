@@ -1,54 +1,116 @@
-//! The finite abstraction (DESIGN.md §2): cells are the realisable truth
-//! vectors of the atoms, found one at a time by asking the solver for a
-//! state outside every cell found so far (never all 2^K). A move from a
-//! cell across one atom is kept unless the solver proves that no state on
-//! that surface lets the cell's field cross it (see [`crossing`]).
+//! The local abstraction: the moves between *parts* (a leaf's operating
+//! region Ω_i split by the root's status: running, in S_0, in F_0), found
+//! leaf by leaf from cl(Ω_i) and its neighbours — there is no global cell
+//! enumeration, so the work grows with the number of adjacent parts.
+//!
+//! # Why every real move is found (completeness)
+//! Let a trajectory have part p (leaf i) active on (t* − ε, t*) and part
+//! q ≠ p at t* or on (t*, t* + ε). Each part is a boolean function of the
+//! signs of its surfaces S(p) (see `surface.rs`). Signs of the analytic
+//! g_s(x(t)) are constant on small enough one-sided intervals, so each s
+//! has a sign *before* and *after* t* (after = at t* when q is active
+//! there). The trajectory is in p before and outside p after, so some
+//! s ∈ S(p) changes sign, and g_s(x*) = 0 at x* = x(t*). Then
+//! x* ∈ cl(p ∩ {sign_s = before}) ⊆ relax(p[s := before]) and
+//! x* ∈ cl(q ∩ {sign_s = after}) ⊆ relax(q[s := after]), where p[s := σ] is
+//! p with every comparison on s replaced by its truth at sign σ and
+//! `relax` over-approximates the closure (`closure.rs`). This holds whether
+//! or not q's formula mentions s, through faces, corners and
+//! lower-dimensional parts alike, so a move from p to q is considered
+//! wherever their closures meet on a surface of p. It is dropped only when
+//! the solver proves the query unsat:
+//!
+//!   g_s = 0 ∧ relax(p[s := before]) ∧ relax(q[s := after]) ∧ cross,
+//!
+//! where `cross` is a necessary condition on the fields at x*:
+//! - arriving at s from an open side (before = ∓) under leaf i's field:
+//!   the first non-vanishing Lie derivative L_k g has the sign that makes
+//!   g(t) approach 0 from that side (L_1..L_3, plus "all vanish and the
+//!   state moves"); on an internal switching surface of i's controller,
+//!   where i may slide between its own modes (a convex combination), the
+//!   weaker first-order L_1 g ≷ 0 of some mode;
+//! - leaving s (before = 0: the state moved along s) into a side: some
+//!   mode of i or of the target leaf has L_1 g ≷ 0 there (non-strict).
+//! Barrier certificates (L h + K h ≥ 0 in a band on the source side) rule
+//! arrivals out as well.
+//!
+//! Sliding between two *different* leaves (Filippov combinations of their
+//! fields) is not followed by these conditions, but it cannot hide: it
+//! needs both fields to push toward the shared surface, which gives the
+//! moves i → j and j → i, a 2-cycle, so acyclicity, H1 and the bounds are
+//! never proved over it. Box faces and the constraint's surfaces are exits
+//! (targets outside the analysed space); a periodic state's wrap is a
+//! surface where parts mentioning the angle outside sin/cos may change.
+//!
+//! # Certain moves
+//! A move is *certain* (Answer::Yes) only when a box B around a crossing
+//! state is certified by outward-rounded intervals: p[s := before] and the
+//! target's formula hold on all of B, i's field crosses s strictly on B,
+//! g_s changes sign in B, and either the target owns the surface points or
+//! its field crosses too (a transversal crossing). Only certain moves may
+//! refute (cycles, H1, domain exits).
 
-use super::atoms::{Atom, AtomKind, AtomTable, Switch};
-use super::lie::lie_series;
+use super::lie::{lie, lie_series};
 use super::modes::{all_modes, mode_closure, specialise, Mode};
-use super::solve::{surface_query, Answer, Query, Solved, Solver, SolverSettings};
+use super::solve::{surface_query, Answer, Query, Reason, Solved, Solver, SolverSettings};
+use super::surface::{Sign, SurfaceTable};
 use crate::design::Design;
-use crate::expr::{ExprId, ExprPool, Op2, Program};
+use crate::expr::{ExprId, ExprPool, Op1, Op2, VarId};
 use crate::tree::Status;
 
-/// Most cells enumerated before the abstraction gives up (as unknown).
-pub const MAX_CELLS: usize = 1024;
 /// Most switching surfaces per field that are split into modes.
 pub const MAX_SWITCHES: usize = 8;
 /// Order of the Lie derivatives used at tangencies.
 pub const LIE_ORDER: usize = 3;
+/// Width of the band next to a surface on which barrier certificates are checked.
+pub const BARRIER_BAND: f64 = 1e-3;
+/// Decay rate allowed by barrier certificates (Grönwall: h' ≥ −K h keeps h > 0).
+pub const BARRIER_RATE: f64 = 1000.0;
+/// Corners where at most this many other surfaces vanish are analysed with
+/// their signs chosen jointly (3^k × 3^k sign pairs); more fall back to one
+/// conjunct per surface (sound, coarser).
+pub const JOINT_CORNERS: usize = 3;
+/// The quick attempts get this fraction of the per-query time limit.
+pub const QUICK_DIVISOR: u32 = 5;
 
+/// A leaf's operating region restricted to one status of the root.
 #[derive(Clone, Debug)]
-pub struct Cell {
-    /// Per atom of the table.
-    pub truth: Vec<bool>,
-    /// The model leaf active in the cell.
+pub struct Part {
     pub leaf: usize,
-    /// The root's status in the cell (S_0, F_0, or running).
+    /// The root's status in this part (S_0, F_0, or running).
     pub root: Status,
-    /// A state in the cell (validated).
-    pub example: Vec<f64>,
+    /// The part as a state predicate.
+    pub formula: ExprId,
+    /// The surfaces its formula mentions.
+    pub surfaces: Vec<usize>,
 }
 
 /// Where a move goes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Target {
-    Cell(usize),
-    /// Out of the analysed space through a constraint atom.
+    Part(usize),
+    /// Out of the analysed space through the `constraint` (surface index).
     Constraint(usize),
     /// Out through a face of the box: state index, upper face.
     Face(usize, bool),
 }
 
+/// The surface a move crosses, for messages and rates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Crossed {
+    pub g: ExprId,
+    /// A comparison the user wrote on it (or the face's bound).
+    pub term: ExprId,
+}
+
 /// A possible move (the solver could not rule it out).
 #[derive(Clone, Debug)]
 pub struct Move {
+    /// Source part.
     pub from: usize,
     pub target: Target,
-    /// The atom (or box face) whose surface is crossed.
-    pub crossed: Atom,
-    /// Witnessed (with a crossing state) or only not excluded.
+    pub crossed: Crossed,
+    /// Certain (with a certified crossing state) or only not excluded.
     pub answer: Answer,
 }
 
@@ -56,51 +118,127 @@ pub struct Move {
 #[derive(Clone, Debug)]
 pub struct LeafField {
     pub field: Vec<ExprId>,
-    pub switches: Vec<Switch>,
+    pub switches: Vec<super::atoms::Switch>,
     /// Realisable open modes: (mode, its closure, the smooth field there).
     pub modes: Vec<(Mode, ExprId, Vec<ExprId>)>,
+    /// Per mode: the open mode (strict sides), where the smooth field is
+    /// the leaf's field.
+    pub open: Vec<ExprId>,
+    /// Where the leaf may slide between its own modes: a point of a switch
+    /// surface where the fields of the two modes on either side both point
+    /// toward it (attractive), a superset.
+    pub sliding: ExprId,
+}
+
+/// A surface where two leaves' regions meet (for Theorem 3).
+#[derive(Clone, Debug)]
+pub struct Adjacency {
+    pub from_leaf: usize,
+    pub to_leaf: usize,
+    pub crossed: Crossed,
+    /// Where on the surface they meet (a superset).
+    pub context: ExprId,
+    /// The `to` side is g > 0.
+    pub toward_positive: bool,
 }
 
 #[derive(Clone, Debug)]
 pub struct Abstraction {
-    pub table: AtomTable,
-    /// Per atom: comes from the `constraint` (crossing it leaves the space).
-    pub constraint_atom: Vec<bool>,
-    pub cells: Vec<Cell>,
+    pub surfaces: SurfaceTable,
+    pub parts: Vec<Part>,
     pub moves: Vec<Move>,
     pub fields: Vec<LeafField>,
-    /// Why the abstraction may be missing cells or moves (then nothing
-    /// that relies on it may be called proved).
+    pub adjacencies: Vec<Adjacency>,
+    /// Per leaf: its field mentions a periodic state outside sin/cos, so it
+    /// may jump at the wrap (sliding there is not analysed).
+    pub wrap_discontinuous: Vec<bool>,
+    /// Why the abstraction may be missing moves (then nothing that relies
+    /// on it may be called proved).
     pub incomplete: Option<String>,
     pub queries: usize,
     pub millis: u64,
 }
 
-impl Abstraction {
-    pub fn build(design: &mut Design, settings: SolverSettings) -> Abstraction {
-        let mut roots: Vec<ExprId> = design.model.leaf_predicates();
-        let mut table = AtomTable::new(&mut design.model.pool, &roots);
-        let region_atoms = table.atoms.len();
-        if let Some(c) = design.model.constraint {
-            table.extend(&mut design.model.pool, &[c]);
-            roots.push(c);
+/// How the sign of g_s changes at a move.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Transition {
+    /// From g < 0 (or g > 0 when `up` is false) to g = 0 or beyond.
+    Arrive { up: bool },
+    /// From g = 0 (moving along s) into g > 0 (or g < 0).
+    Leave { up: bool },
+}
+
+impl Transition {
+    const ALL: [Transition; 4] = [
+        Transition::Arrive { up: true },
+        Transition::Arrive { up: false },
+        Transition::Leave { up: true },
+        Transition::Leave { up: false },
+    ];
+
+    fn before(self) -> Sign {
+        match self {
+            Transition::Arrive { up: true } => Sign::Neg,
+            Transition::Arrive { up: false } => Sign::Pos,
+            Transition::Leave { .. } => Sign::Zero,
         }
-        let constraint_atom = (0..table.atoms.len()).map(|k| k >= region_atoms).collect();
+    }
+
+    fn after(self) -> Vec<Sign> {
+        match self {
+            Transition::Arrive { up: true } => vec![Sign::Zero, Sign::Pos],
+            Transition::Arrive { up: false } => vec![Sign::Zero, Sign::Neg],
+            Transition::Leave { up: true } => vec![Sign::Pos],
+            Transition::Leave { up: false } => vec![Sign::Neg],
+        }
+    }
+
+    fn up(self) -> bool {
+        match self {
+            Transition::Arrive { up } | Transition::Leave { up } => up,
+        }
+    }
+}
+
+/// One (part, surface, transition) whose exit the solver could not rule out.
+struct Exit {
+    part: usize,
+    surface: usize,
+    transition: Transition,
+    /// g_s = 0 ∧ relax(p[s := before]).
+    source: ExprId,
+}
+
+impl Abstraction {
+    /// The abstraction over every leaf of the model.
+    pub fn build(design: &mut Design, settings: SolverSettings) -> Abstraction {
+        let all: Vec<usize> = (0..design.model.leaves.len()).collect();
+        Abstraction::build_for(design, &all, settings)
+    }
+
+    /// The abstraction over the parts of `leaves` (P of Theorem 2).
+    pub fn build_for(
+        design: &mut Design,
+        leaves: &[usize],
+        settings: SolverSettings,
+    ) -> Abstraction {
         let mut abs = Abstraction {
-            table,
-            constraint_atom,
-            cells: vec![],
+            surfaces: SurfaceTable::default(),
+            parts: vec![],
             moves: vec![],
             fields: vec![],
+            adjacencies: vec![],
+            wrap_discontinuous: vec![false; design.model.leaves.len()],
             incomplete: None,
             queries: 0,
             millis: 0,
         };
-        abs.incomplete = periodic_atoms(design, &abs.table.atoms);
-        abs.enumerate_cells(design, settings);
+        abs.make_parts(design, leaves);
+        abs.drop_empty_parts(design, settings);
         abs.fields = (0..design.model.leaves.len())
-            .map(|k| abs.leaf_field(design, k, settings))
+            .map(|k| abs.leaf_field(design, k, leaves.contains(&k), settings))
             .collect();
+        abs.find_wrap_discontinuities(design, leaves);
         abs.find_moves(design, settings);
         abs
     }
@@ -114,117 +252,80 @@ impl Abstraction {
         self.incomplete.get_or_insert(why);
     }
 
-    /// The cell formula: every atom on its side.
-    pub fn cell_formula(&self, pool: &mut ExprPool, truth: &[bool]) -> ExprId {
-        let parts: Vec<ExprId> = self
-            .table
-            .atoms
+    fn make_parts(&mut self, design: &mut Design, leaves: &[usize]) {
+        let meta = design.regions.metadata[0];
+        let nodes: Vec<ExprId> = leaves
             .iter()
-            .zip(truth)
-            .map(|(a, &t)| {
-                let h = a.holds(pool);
-                if t {
-                    h
-                } else {
-                    pool.not(h)
+            .map(|&k| design.regions.operating[design.tree.leaf_node(k)])
+            .collect();
+        let mut roots = vec![meta.success, meta.failure];
+        roots.extend(nodes);
+        let lowered = design.regions.lower_all(&mut design.model.pool, &roots);
+        let (s0, f0) = (lowered[0], lowered[1]);
+        let pool = &mut design.model.pool;
+        let (not_s0, not_f0) = (pool.not(s0), pool.not(f0));
+        for (&leaf, &omega) in leaves.iter().zip(&lowered[2..]) {
+            let classes = [
+                (Status::Running, pool.and([omega, not_s0, not_f0])),
+                (Status::Success, pool.and([omega, s0])),
+                (Status::Failure, pool.and([omega, f0, not_s0])),
+            ];
+            for (root, formula) in classes {
+                if pool.as_bool(formula) == Some(false) {
+                    continue;
                 }
-            })
-            .collect();
-        pool.and(parts)
-    }
-
-    /// The closure of a cell (every atom relaxed to its closed side).
-    pub fn cell_closure(&self, pool: &mut ExprPool, truth: &[bool]) -> ExprId {
-        let parts: Vec<ExprId> = self
-            .table
-            .atoms
-            .iter()
-            .zip(truth)
-            .map(|(a, &t)| a.closure(pool, t))
-            .collect();
-        pool.and(parts)
-    }
-
-    fn enumerate_cells(&mut self, design: &mut Design, settings: SolverSettings) {
-        let holds: Vec<ExprId> = self
-            .table
-            .atoms
-            .clone()
-            .iter()
-            .map(|a| a.holds(&mut design.model.pool))
-            .collect();
-        let program = Program::compile(&design.model.pool, &holds);
-        let mut found = Vec::new();
-        loop {
-            if self.cells.len() >= MAX_CELLS {
-                self.mark_incomplete(format!("more than {MAX_CELLS} cells"));
-                return;
+                self.parts.push(Part {
+                    leaf,
+                    root,
+                    formula,
+                    surfaces: vec![],
+                });
             }
-            let pool = &mut design.model.pool;
-            let any = pool.or(found.clone());
-            let outside = pool.not(any);
-            let solved = Solver::new(&design.model, settings).ask(Query {
-                exact: outside,
-                band: None,
-            });
-            self.note(std::slice::from_ref(&solved));
-            match solved.answer {
-                Answer::No => return,
-                Answer::Maybe(why) => {
-                    self.mark_incomplete(format!("cell enumeration stopped: {why}"));
-                    return;
-                }
-                Answer::Yes(state) => {
-                    let vars = state_vars(design, &state);
-                    let truth: Vec<bool> = program.eval(&vars).iter().map(|&v| v != 0.0).collect();
-                    found.push(self.cell_formula(&mut design.model.pool, &truth));
-                    let cell = self.make_cell(design, truth, state);
-                    self.cells.push(cell);
-                }
-            }
+        }
+        let mut roots: Vec<ExprId> = self.parts.iter().map(|p| p.formula).collect();
+        roots.extend(design.model.constraint);
+        self.surfaces.extend(pool, &roots);
+        for p in &mut self.parts {
+            p.surfaces = self.surfaces.surfaces_of(pool, p.formula);
         }
     }
 
-    fn make_cell(&self, design: &Design, truth: Vec<bool>, example: Vec<f64>) -> Cell {
-        let pool = &design.model.pool;
-        let leaf_status: Vec<Status> = design
-            .model
-            .leaves
-            .iter()
-            .map(|l| {
-                match (
-                    self.table.eval(pool, l.success, &truth),
-                    self.table.eval(pool, l.failure, &truth),
-                ) {
-                    (Some(true), _) => Status::Success,
-                    (_, Some(true)) => Status::Failure,
-                    _ => Status::Running,
-                }
-            })
-            .collect();
-        let mut node_status = vec![Status::Running; design.tree.len()];
-        design.tree.statuses(&leaf_status, &mut node_status);
-        Cell {
-            leaf: design.tree.active_leaf(&node_status),
-            root: node_status[0],
-            truth,
-            example,
-        }
+    /// Parts the solver shows empty take no part in moves (their relaxed
+    /// closures need not be empty: `x < 9 ∧ x ≥ 9` relaxes to `x = 9`).
+    fn drop_empty_parts(&mut self, design: &Design, settings: SolverSettings) {
+        let queries: Vec<Query> = self.parts.iter().map(|p| Query::from(p.formula)).collect();
+        let solved = Solver::new(&design.model, settings).ask_all(&queries);
+        self.note(&solved);
+        let keep: Vec<bool> = solved.iter().map(|s| s.answer.possible()).collect();
+        let mut k = keep.iter();
+        self.parts.retain(|_| *k.next().unwrap_or(&true));
     }
 
-    fn leaf_field(&mut self, design: &mut Design, k: usize, settings: SolverSettings) -> LeafField {
+    fn leaf_field(
+        &mut self,
+        design: &mut Design,
+        k: usize,
+        used: bool,
+        settings: SolverSettings,
+    ) -> LeafField {
         let (field, switches) = super::field_switches(design, k);
+        let single = |design: &mut Design, field: Vec<ExprId>| LeafField {
+            field: field.clone(),
+            switches: vec![],
+            modes: vec![(vec![], design.model.pool.bool(true), field)],
+            open: vec![design.model.pool.bool(true)],
+            sliding: design.model.pool.bool(false),
+        };
+        if switches.is_empty() || !used {
+            return single(design, field);
+        }
         if switches.len() > MAX_SWITCHES {
             self.mark_incomplete(format!(
                 "the field of `{}` has {} switching surfaces (limit {MAX_SWITCHES})",
                 design.model.leaves[k].name,
                 switches.len()
             ));
-            return LeafField {
-                field: field.clone(),
-                switches: vec![],
-                modes: vec![(vec![], design.model.pool.bool(true), field)],
-            };
+            return single(design, field);
         }
         let pool = &mut design.model.pool;
         let candidates: Vec<(Mode, ExprId, Vec<ExprId>)> = all_modes(switches.len())
@@ -235,26 +336,45 @@ impl Abstraction {
                 (m, closure, smooth)
             })
             .collect();
-        let queries: Vec<Query> = candidates
-            .iter()
-            .map(|(_, c, _)| Query {
-                exact: *c,
-                band: None,
-            })
-            .collect();
+        let queries: Vec<Query> = candidates.iter().map(|(_, c, _)| Query::from(*c)).collect();
         let solved = Solver::new(&design.model, settings).ask_all(&queries);
         self.note(&solved);
-        let modes = candidates
+        let modes: Vec<(Mode, ExprId, Vec<ExprId>)> = candidates
             .into_iter()
             .zip(&solved)
             .filter(|(_, s)| s.answer.possible())
             .map(|(m, _)| m)
             .collect();
+        let open = modes
+            .iter()
+            .map(|(m, _, _)| super::modes::mode_open(&mut design.model.pool, &switches, m))
+            .collect();
+        let sliding = sliding_region(design, &switches, &modes);
         LeafField {
             field,
             switches,
             modes,
+            open,
+            sliding,
         }
+    }
+
+    fn find_wrap_discontinuities(&mut self, design: &Design, leaves: &[usize]) {
+        let pool = &design.model.pool;
+        for &k in leaves {
+            let lf = &self.fields[k];
+            self.wrap_discontinuous[k] = periodic_states(design).any(|(_, v)| {
+                lf.field
+                    .iter()
+                    .any(|&f| super::occurs_outside_trig(pool, f, v))
+            });
+        }
+    }
+
+    /// A solver whose constraint is relaxed to its closure: moves happen on
+    /// the boundary of the analysed space too.
+    fn solver(design: &Design, settings: SolverSettings, closure: Option<ExprId>) -> Solver<'_> {
+        Solver::over(&design.model, settings, closure)
     }
 
     fn find_moves(&mut self, design: &mut Design, settings: SolverSettings) {
@@ -262,276 +382,1099 @@ impl Abstraction {
             timeout: settings.timeout / QUICK_DIVISOR,
             ..settings
         };
-        // 1. A strict first-order crossing: its witness is a real transition.
-        let candidates = self.candidates(design);
-        let first: Vec<Query> = candidates
-            .iter()
-            .map(|c| first_order_query(design, c))
-            .collect();
-        let solved = Solver::new(&design.model, quick).ask_all(&first);
-        self.note(&solved);
-        let mut survivors = Vec::new();
-        for (c, s) in candidates.into_iter().zip(solved) {
-            match s.answer {
-                Answer::Yes(w) => self.moves.push(Move {
-                    from: c.from,
-                    target: c.target,
-                    crossed: c.atom,
-                    answer: Answer::Yes(w),
-                }),
-                _ => survivors.push(c),
+        let closure = design
+            .model
+            .constraint
+            .map(|c| super::closure::closure(&mut design.model.pool, c));
+        // 1. Which (part, surface, transition) can be left at all.
+        let mut exits = Vec::new();
+        let mut queries = Vec::new();
+        for p in 0..self.parts.len() {
+            for &s in &self.parts[p].surfaces.clone() {
+                for t in Transition::ALL {
+                    let (exit, query) = self.exit_query(design, p, s, t);
+                    exits.push(exit);
+                    queries.push(query);
+                }
             }
         }
-        // 2. Barrier certificates rule the rest out: the pure band argument
-        // (K = 0) first, quickly, as nlsat decides it fast where it holds;
-        // then the Grönwall form (K > 0, needed for Darboux surfaces).
+        let solved = Self::solver(design, quick, closure).ask_all(&queries);
+        self.note(&solved);
+        let mut open: Vec<Exit> = exits
+            .into_iter()
+            .zip(&solved)
+            .filter(|(_, s)| s.answer.possible())
+            .map(|(e, _)| e)
+            .collect();
+        // 2. Barrier certificates rule arrivals out (pure band first, then Grönwall).
         for (rate, limits) in [(0.0, quick), (BARRIER_RATE, settings)] {
-            let states = design.model.states.clone();
-            let barriers: Vec<Query> = survivors
+            let queries: Vec<Query> = open
                 .iter()
-                .map(|c| barrier_query(&mut design.model.pool, c, &states, rate))
+                .map(|e| self.barrier_query(design, e, rate))
                 .collect();
-            let solved = Solver::new(&design.model, limits).ask_all(&barriers);
+            let solved = Self::solver(design, limits, closure).ask_all(&queries);
             self.note(&solved);
-            survivors = survivors
+            open = open
                 .into_iter()
-                .zip(solved)
+                .zip(&solved)
+                .filter(|(_, s)| s.answer.possible())
+                .map(|(e, _)| e)
+                .collect();
+        }
+        // 3. Per target part, then out of the space.
+        self.part_moves(design, &open, settings, closure);
+        self.space_exits(design, settings, closure);
+        self.wrap_moves(design, settings, closure);
+    }
+
+    /// g_s = 0 ∧ relax(p[s := before]) ∧ relax(¬p[s := after]) ∧ cross.
+    fn exit_query(&self, design: &mut Design, p: usize, s: usize, t: Transition) -> (Exit, Query) {
+        let part = &self.parts[p];
+        let g = self.surfaces.surfaces[s].g;
+        let pool = &mut design.model.pool;
+        let src = self.surfaces.at_sign(pool, part.formula, s, t.before());
+        let src = super::closure::closure(pool, src);
+        let source = surface_query(pool, g, &[src]).exact;
+        let outside: Vec<ExprId> = t
+            .after()
+            .into_iter()
+            .map(|a| {
+                let f = self.surfaces.at_sign(pool, part.formula, s, a);
+                let not = pool.not(f);
+                super::closure::closure(pool, not)
+            })
+            .collect();
+        let outside = pool.or(outside);
+        // A cheap necessary condition first: every arrival condition implies
+        // the first-order L_1 g ≷ 0 of some mode (also under sliding).
+        let cross = match t {
+            Transition::Arrive { up } => self.weak(design, part.leaf, g, up),
+            // The target's field may act after the state leaves s: no
+            // field condition at this stage.
+            Transition::Leave { .. } => design.model.pool.bool(true),
+        };
+        let exact = design.model.pool.and([source, outside, cross]);
+        (
+            Exit {
+                part: p,
+                surface: s,
+                transition: t,
+                source,
+            },
+            Query::from(exact),
+        )
+    }
+
+    /// The necessary condition for leaf `leaf`'s field to bring g to 0 from
+    /// below (`up`) or above, at a point of g = 0.
+    fn arrival(&self, design: &mut Design, leaf: usize, g: ExprId, up: bool) -> ExprId {
+        self.field_condition(design, leaf, g, up, true)
+    }
+
+    /// The necessary condition for leaf `leaf`'s field to take the state
+    /// off g = 0 into g > 0 (`up`) or g < 0.
+    fn departure(&self, design: &mut Design, leaf: usize, g: ExprId, up: bool) -> ExprId {
+        self.field_condition(design, leaf, g, up, false)
+    }
+
+    /// Per mode: the Lie-series condition (arrival or departure), or, on an
+    /// internal switching surface of the controller (where the leaf may
+    /// slide between its own modes, a convex combination), the weaker
+    /// first-order L_1 g ≷ 0 of some mode.
+    fn field_condition(
+        &self,
+        design: &mut Design,
+        leaf: usize,
+        g: ExprId,
+        up: bool,
+        arrive: bool,
+    ) -> ExprId {
+        let states = design.model.states.clone();
+        let lf = &self.fields[leaf];
+        let pool = &mut design.model.pool;
+        let on_switch = lf.sliding;
+        let options: Vec<ExprId> = lf
+            .modes
+            .iter()
+            .map(|(_, closure, field)| {
+                let series = if arrive {
+                    arrive_series(pool, g, field, &states, up)
+                } else {
+                    leave_series(pool, g, field, &states, up)
+                };
+                let l1 = lie(pool, g, field, &states);
+                let zero = pool.num(0.0);
+                let weak = pool.binary(if up { Op2::Ge } else { Op2::Le }, l1, zero);
+                let sliding = pool.and([on_switch, weak]);
+                let cond = pool.or([series, sliding]);
+                pool.and([*closure, cond])
+            })
+            .collect();
+        pool.or(options)
+    }
+
+    /// Some mode of `leaf` has L_1 g ≥ 0 (`up`) or ≤ 0 at the point.
+    fn weak(&self, design: &mut Design, leaf: usize, g: ExprId, up: bool) -> ExprId {
+        let states = design.model.states.clone();
+        let pool = &mut design.model.pool;
+        let options: Vec<ExprId> = self.fields[leaf]
+            .modes
+            .iter()
+            .map(|(_, closure, field)| {
+                let l1 = lie(pool, g, field, &states);
+                let zero = pool.num(0.0);
+                let w = pool.binary(if up { Op2::Ge } else { Op2::Le }, l1, zero);
+                pool.and([*closure, w])
+            })
+            .collect();
+        pool.or(options)
+    }
+
+    /// "Some state in the band 0 ≤ h ≤ ε on the source side has
+    /// L_X h + K·h < 0", h ≥ 0 on the source side (h = ∓g). Unsat proves
+    /// the arrival impossible: while on the source side, h(t) ≥ h(0)·e^(−Kt),
+    /// so h never reaches 0. Convex combinations of the leaf's modes obey
+    /// the same inequality, so sliding among them is covered.
+    fn barrier_query(&self, design: &mut Design, e: &Exit, rate: f64) -> Query {
+        let Transition::Arrive { up } = e.transition else {
+            return Query::from(design.model.pool.bool(true));
+        };
+        let part = &self.parts[e.part];
+        let g = self.surfaces.surfaces[e.surface].g;
+        let states = design.model.states.clone();
+        let pool = &mut design.model.pool;
+        let h = if up { pool.unary(Op1::Neg, g) } else { g };
+        let src = self
+            .surfaces
+            .at_sign(pool, part.formula, e.surface, e.transition.before());
+        let src = super::closure::closure(pool, src);
+        let (zero, eps, k) = (pool.num(0.0), pool.num(BARRIER_BAND), pool.num(rate));
+        let options: Vec<ExprId> = self.fields[part.leaf]
+            .modes
+            .iter()
+            .map(|(_, closure, field)| {
+                let lh = lie(pool, h, field, &states);
+                let kh = pool.binary(Op2::Mul, k, h);
+                let growth = pool.binary(Op2::Add, lh, kh);
+                let falls = pool.binary(Op2::Lt, growth, zero);
+                pool.and([*closure, falls])
+            })
+            .collect();
+        let falls = pool.or(options);
+        let parts = [
+            pool.binary(Op2::Ge, h, zero),
+            pool.binary(Op2::Le, h, eps),
+            src,
+            falls,
+        ];
+        Query::from(pool.and(parts))
+    }
+
+    /// Moves from each open exit to every other part it may enter.
+    fn part_moves(
+        &mut self,
+        design: &mut Design,
+        open: &[Exit],
+        settings: SolverSettings,
+        closure: Option<ExprId>,
+    ) {
+        struct Candidate {
+            from: usize,
+            to: usize,
+            surface: usize,
+            transition: Transition,
+            target: ExprId,
+            first_order: Option<ExprId>,
+            full: ExprId,
+        }
+        let mut candidates = Vec::new();
+        for e in open {
+            let g = self.surfaces.surfaces[e.surface].g;
+            let from_leaf = self.parts[e.part].leaf;
+            for q in 0..self.parts.len() {
+                if q == e.part {
+                    continue;
+                }
+                let to_leaf = self.parts[q].leaf;
+                let pool = &mut design.model.pool;
+                let target: Vec<ExprId> = e
+                    .transition
+                    .after()
+                    .into_iter()
+                    .map(|a| {
+                        let f = self
+                            .surfaces
+                            .at_sign(pool, self.parts[q].formula, e.surface, a);
+                        super::closure::closure(pool, f)
+                    })
+                    .collect();
+                let target = pool.or(target);
+                let meet = pool.and([e.source, target]);
+                if pool.as_bool(meet) == Some(false) {
+                    continue;
+                }
+                let (first_order, cross) = match e.transition {
+                    Transition::Arrive { up } => (
+                        Some(self.strict_first_order(design, from_leaf, g, up)),
+                        self.arrival(design, from_leaf, g, up),
+                    ),
+                    Transition::Leave { up } => {
+                        let a = self.departure(design, from_leaf, g, up);
+                        let b = self.departure(design, to_leaf, g, up);
+                        (None, design.model.pool.or([a, b]))
+                    }
+                };
+                let corners = self.corners(design, e, q, meet, closure);
+                let pool = &mut design.model.pool;
+                let meet = pool.and([meet, corners]);
+                if pool.as_bool(meet) == Some(false) {
+                    continue;
+                }
+                let full = pool.and([meet, cross]);
+                let first_order = first_order.map(|c| pool.and([meet, c]));
+                candidates.push(Candidate {
+                    from: e.part,
+                    to: q,
+                    surface: e.surface,
+                    transition: e.transition,
+                    target,
+                    first_order,
+                    full,
+                });
+            }
+        }
+        // A strict first-order crossing, certified on a box, is a certain move.
+        let quick = SolverSettings {
+            timeout: settings.timeout / QUICK_DIVISOR,
+            ..settings
+        };
+        let firsts: Vec<Query> = candidates
+            .iter()
+            .map(|c| Query::from(c.first_order.unwrap_or(c.full)))
+            .collect();
+        let solved = Self::solver(design, quick, closure).ask_all(&firsts);
+        self.note(&solved);
+        let mut rest = Vec::new();
+        for (c, s) in candidates.into_iter().zip(solved) {
+            match (&s.answer, c.first_order) {
+                (Answer::Yes(w), Some(_)) => {
+                    let certain =
+                        self.certify_move(design, c.from, c.to, c.surface, c.transition, w);
+                    let answer = if certain {
+                        Answer::Yes(w.clone())
+                    } else {
+                        Answer::Maybe(Reason::Uncertain(format!(
+                            "a crossing state was found near {w:?} but the crossing could not be certified on a box around it"
+                        )))
+                    };
+                    self.push_move(
+                        design,
+                        c.from,
+                        Target::Part(c.to),
+                        c.surface,
+                        answer,
+                        c.target,
+                        c.transition,
+                    );
+                }
+                _ => rest.push(c),
+            }
+        }
+        let fulls: Vec<Query> = rest.iter().map(|c| Query::from(c.full)).collect();
+        let solved = Self::solver(design, settings, closure).ask_all(&fulls);
+        self.note(&solved);
+        for (c, s) in rest.into_iter().zip(solved) {
+            let answer = match s.answer {
+                Answer::No => continue,
+                Answer::Yes(w) => match c.transition {
+                    Transition::Arrive { .. } => Answer::Maybe(Reason::Tangency(w)),
+                    Transition::Leave { .. } => Answer::Maybe(Reason::Uncertain(format!(
+                        "the state may leave the surface after moving along it near {w:?}"
+                    ))),
+                },
+                other => other,
+            };
+            self.push_move(
+                design,
+                c.from,
+                Target::Part(c.to),
+                c.surface,
+                answer,
+                c.target,
+                c.transition,
+            );
+        }
+    }
+
+    /// At a crossing point x* of surface s, each other surface r of the
+    /// two parts is either non-zero at x* or vanishes there too (a corner):
+    /// then r's one-sided signs before and after must be consistent with
+    /// both parts and, if they differ, with the fields — the trajectory
+    /// crosses r as well. One conjunct per r. Without this, parts that
+    /// touch only at a corner would be neighbours. Every real move is kept:
+    /// at a real crossing, each r's actual one-sided signs satisfy its
+    /// conjunct (the closure argument of the module docs, per surface).
+    fn corners(
+        &self,
+        design: &mut Design,
+        e: &Exit,
+        q: usize,
+        meet: ExprId,
+        closure: Option<ExprId>,
+    ) -> ExprId {
+        let (p, s) = (e.part, e.surface);
+        let mut others: Vec<usize> = self.parts[p].surfaces.clone();
+        for &r in &self.parts[q].surfaces {
+            if !others.contains(&r) {
+                others.push(r);
+            }
+        }
+        others.retain(|&r| r != s);
+        // Only surfaces that may vanish where the parts meet matter.
+        let bx = {
+            let solver = Self::solver(design, settings_for_certificates(), closure);
+            match solver.enclosing_box(meet) {
+                None => return design.model.pool.bool(false),
+                Some(bx) => bx,
+            }
+        };
+        let vanishing: Vec<usize> = {
+            let solver = Self::solver(design, settings_for_certificates(), closure);
+            others
+                .into_iter()
+                .filter(|&r| solver.may_vanish(&bx, self.surfaces.surfaces[r].g))
+                .collect()
+        };
+        if vanishing.is_empty() {
+            return design.model.pool.bool(true);
+        }
+        if vanishing.len() <= JOINT_CORNERS {
+            return self.joint_corners(design, e, q, &vanishing);
+        }
+        let (from_leaf, to_leaf) = (self.parts[p].leaf, self.parts[q].leaf);
+        let mut each = Vec::new();
+        let zero = design.model.pool.num(0.0);
+        for &r in &vanishing {
+            let g = self.surfaces.surfaces[r].g;
+            let mut sides = Vec::new();
+            for before in Sign::ALL {
+                for after in Sign::ALL {
+                    let pool = &mut design.model.pool;
+                    let src = self.surfaces.at_sign(
+                        pool,
+                        self.parts[p].formula,
+                        s,
+                        e.transition.before(),
+                    );
+                    let src = self.surfaces.at_sign(pool, src, r, before);
+                    let src = super::closure::closure(pool, src);
+                    if pool.as_bool(src) == Some(false) {
+                        continue;
+                    }
+                    let tgt: Vec<ExprId> = e
+                        .transition
+                        .after()
+                        .into_iter()
+                        .map(|a| {
+                            let f = self.surfaces.at_sign(pool, self.parts[q].formula, s, a);
+                            let f = self.surfaces.at_sign(pool, f, r, after);
+                            super::closure::closure(pool, f)
+                        })
+                        .collect();
+                    let tgt = pool.or(tgt);
+                    if pool.as_bool(tgt) == Some(false) {
+                        continue;
+                    }
+                    let cross = match (before, after) {
+                        _ if before == after => pool.bool(true),
+                        (Sign::Neg, _) => self.arrival(design, from_leaf, g, true),
+                        (Sign::Pos, _) => self.arrival(design, from_leaf, g, false),
+                        (Sign::Zero, a) => {
+                            let up = a == Sign::Pos;
+                            let x = self.departure(design, from_leaf, g, up);
+                            let y = self.departure(design, to_leaf, g, up);
+                            design.model.pool.or([x, y])
+                        }
+                    };
+                    sides.push(design.model.pool.and([src, tgt, cross]));
+                }
+            }
+            let pool = &mut design.model.pool;
+            let off = pool.binary(Op2::Ne, g, zero);
+            let on = pool.binary(Op2::Eq, g, zero);
+            let sides = pool.or(sides);
+            let corner = pool.and([on, sides]);
+            each.push(pool.or([off, corner]));
+        }
+        design.model.pool.and(each)
+    }
+
+    /// The corner condition with the signs of all vanishing surfaces chosen
+    /// together: some sign vector before (consistent with p) and after
+    /// (consistent with q) such that every surface whose sign differs is
+    /// zero at x* and crossed by a field. Exact where the per-surface
+    /// conjunction is not (two surfaces that must not both be relaxed).
+    fn joint_corners(
+        &self,
+        design: &mut Design,
+        e: &Exit,
+        q: usize,
+        vanishing: &[usize],
+    ) -> ExprId {
+        let (p, s) = (e.part, e.surface);
+        let (from_leaf, to_leaf) = (self.parts[p].leaf, self.parts[q].leaf);
+        let vectors = sign_vectors(vanishing.len());
+        let mut befores = Vec::new();
+        let mut afters = Vec::new();
+        for v in &vectors {
+            let pool = &mut design.model.pool;
+            let mut src =
+                self.surfaces
+                    .at_sign(pool, self.parts[p].formula, s, e.transition.before());
+            for (&r, &sign) in vanishing.iter().zip(v) {
+                src = self.surfaces.at_sign(pool, src, r, sign);
+            }
+            let src = super::closure::closure(pool, src);
+            if pool.as_bool(src) != Some(false) {
+                befores.push((v.clone(), src));
+            }
+            let tgt: Vec<ExprId> = e
+                .transition
+                .after()
+                .into_iter()
+                .map(|a| {
+                    let mut f = self.surfaces.at_sign(pool, self.parts[q].formula, s, a);
+                    for (&r, &sign) in vanishing.iter().zip(v) {
+                        f = self.surfaces.at_sign(pool, f, r, sign);
+                    }
+                    super::closure::closure(pool, f)
+                })
+                .collect();
+            let tgt = pool.or(tgt);
+            if pool.as_bool(tgt) != Some(false) {
+                afters.push((v.clone(), tgt));
+            }
+        }
+        let zero = design.model.pool.num(0.0);
+        let mut options = Vec::new();
+        for (vb, src) in &befores {
+            for (va, tgt) in &afters {
+                let mut parts = vec![*src, *tgt];
+                for (k, &r) in vanishing.iter().enumerate() {
+                    let g = self.surfaces.surfaces[r].g;
+                    let (b, a) = (vb[k], va[k]);
+                    if b == a && b != Sign::Zero {
+                        continue;
+                    }
+                    parts.push(design.model.pool.binary(Op2::Eq, g, zero));
+                    let cross = match (b, a) {
+                        _ if b == a => continue,
+                        (Sign::Neg, _) => self.arrival(design, from_leaf, g, true),
+                        (Sign::Pos, _) => self.arrival(design, from_leaf, g, false),
+                        (Sign::Zero, a) => {
+                            let up = a == Sign::Pos;
+                            let x = self.departure(design, from_leaf, g, up);
+                            let y = self.departure(design, to_leaf, g, up);
+                            design.model.pool.or([x, y])
+                        }
+                    };
+                    parts.push(cross);
+                }
+                let option = design.model.pool.and(parts);
+                if design.model.pool.as_bool(option) != Some(false) {
+                    options.push(option);
+                }
+            }
+        }
+        design.model.pool.or(options)
+    }
+
+    /// Some mode of `leaf` strictly crosses (L_1 g > 0 for `up`) at the point.
+    fn strict_first_order(&self, design: &mut Design, leaf: usize, g: ExprId, up: bool) -> ExprId {
+        let states = design.model.states.clone();
+        let pool = &mut design.model.pool;
+        let options: Vec<ExprId> = self.fields[leaf]
+            .modes
+            .iter()
+            .map(|(_, closure, field)| {
+                let l1 = lie(pool, g, field, &states);
+                let zero = pool.num(0.0);
+                let c = pool.binary(if up { Op2::Gt } else { Op2::Lt }, l1, zero);
+                pool.and([*closure, c])
+            })
+            .collect();
+        pool.or(options)
+    }
+
+    /// A box around `w` on which the move from part p to part q across s
+    /// certainly happens (see the module docs).
+    fn certify_move(
+        &self,
+        design: &mut Design,
+        p: usize,
+        q: usize,
+        s: usize,
+        t: Transition,
+        w: &[f64],
+    ) -> bool {
+        let Transition::Arrive { up } = t else {
+            return false;
+        };
+        let g = self.surfaces.surfaces[s].g;
+        let (from_leaf, to_leaf) = (self.parts[p].leaf, self.parts[q].leaf);
+        let states = design.model.states.clone();
+        // Per mode: (the open mode, its field crosses s strictly). On a box
+        // inside one open mode the field is that smooth field.
+        let strict = |design: &mut Design, leaf: usize| -> Vec<[ExprId; 2]> {
+            let lf = &self.fields[leaf];
+            let pool = &mut design.model.pool;
+            lf.modes
+                .iter()
+                .zip(&lf.open)
+                .map(|((_, _, field), &open)| {
+                    let l1 = lie(pool, g, field, &states);
+                    let zero = pool.num(0.0);
+                    [
+                        open,
+                        pool.binary(if up { Op2::Gt } else { Op2::Lt }, l1, zero),
+                    ]
+                })
+                .collect()
+        };
+        let from_modes = strict(design, from_leaf);
+        let to_modes = strict(design, to_leaf);
+        let pool = &mut design.model.pool;
+        let before = self
+            .surfaces
+            .at_sign(pool, self.parts[p].formula, s, t.before());
+        let far = if up { Sign::Pos } else { Sign::Neg };
+        let owns = self
+            .surfaces
+            .at_sign(pool, self.parts[q].formula, s, Sign::Zero);
+        let beyond = self.surfaces.at_sign(pool, self.parts[q].formula, s, far);
+        let solver = Solver::new(&design.model, settings_for_certificates());
+        [1e-9, 1e-7, 1e-5, 1e-3].into_iter().any(|delta| {
+            from_modes.iter().any(|[open, push]| {
+                let arrive = [before, *open, *push, owns];
+                if solver.certain_on_box(w, delta, &arrive, g) {
+                    return true;
+                }
+                to_modes.iter().any(|[open_to, push_to]| {
+                    let through = [before, *open, *push, beyond, *open_to, *push_to];
+                    solver.certain_on_box(w, delta, &through, g)
+                })
+            })
+        })
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn push_move(
+        &mut self,
+        design: &mut Design,
+        from: usize,
+        target: Target,
+        surface: usize,
+        answer: Answer,
+        target_formula: ExprId,
+        t: Transition,
+    ) {
+        let sf = &self.surfaces.surfaces[surface];
+        let crossed = Crossed {
+            g: sf.g,
+            term: sf.term,
+        };
+        if let Target::Part(q) = target {
+            let (i, j) = (self.parts[from].leaf, self.parts[q].leaf);
+            let known = self.adjacencies.iter().any(|a| {
+                a.crossed == crossed
+                    && a.from_leaf.min(a.to_leaf) == i.min(j)
+                    && a.from_leaf.max(a.to_leaf) == i.max(j)
+            });
+            if i != j && !known && matches!(t, Transition::Arrive { .. }) {
+                let pool = &mut design.model.pool;
+                let src =
+                    self.surfaces
+                        .at_sign(pool, self.parts[from].formula, surface, t.before());
+                let src = super::closure::closure(pool, src);
+                let context = pool.and([src, target_formula]);
+                self.adjacencies.push(Adjacency {
+                    from_leaf: i,
+                    to_leaf: j,
+                    crossed,
+                    context,
+                    toward_positive: t.up(),
+                });
+            }
+        }
+        self.moves.push(Move {
+            from,
+            target,
+            crossed,
+            answer,
+        });
+    }
+
+    /// Exits through box faces and the constraint's surfaces.
+    fn space_exits(
+        &mut self,
+        design: &mut Design,
+        settings: SolverSettings,
+        closure: Option<ExprId>,
+    ) {
+        struct Candidate {
+            from: usize,
+            target: Target,
+            crossed: Crossed,
+            g: ExprId,
+            query: ExprId,
+        }
+        let states = design.model.states.clone();
+        let mut candidates = Vec::new();
+        for p in 0..self.parts.len() {
+            let leaf = self.parts[p].leaf;
+            let region = super::closure::closure(&mut design.model.pool, self.parts[p].formula);
+            // Box faces of non-periodic states: g = x − lo (or hi − x) ≥ 0 inside.
+            for (j, bounds) in design.model.domain.clone().into_iter().enumerate() {
+                let (Some((lo, hi)), false) = (bounds, design.model.periodic[j]) else {
+                    continue;
+                };
+                let pool = &mut design.model.pool;
+                let x = pool.var_ref(states[j]);
+                let (lo_e, hi_e) = (pool.num(lo), pool.num(hi));
+                let above_lo = pool.binary(Op2::Sub, x, lo_e);
+                let below_hi = pool.binary(Op2::Sub, hi_e, x);
+                for (g, upper, bound) in [(above_lo, false, lo_e), (below_hi, true, hi_e)] {
+                    let cross = self.leaving(design, leaf, g);
+                    let pool = &mut design.model.pool;
+                    let query = surface_query(pool, g, &[region, cross]).exact;
+                    let term = pool.binary(if upper { Op2::Le } else { Op2::Ge }, x, bound);
+                    candidates.push(Candidate {
+                        from: p,
+                        target: Target::Face(j, upper),
+                        crossed: Crossed { g, term },
+                        g,
+                        query,
+                    });
+                }
+            }
+            // The constraint's surfaces: from inside (closure) to outside.
+            if let Some(c) = design.model.constraint {
+                let pool = &mut design.model.pool;
+                for s in self.surfaces.surfaces_of(pool, c) {
+                    let g = self.surfaces.surfaces[s].g;
+                    for up in [true, false] {
+                        let before = if up { Sign::Neg } else { Sign::Pos };
+                        let pool = &mut design.model.pool;
+                        let inside = self.surfaces.at_sign(pool, c, s, before);
+                        let inside = super::closure::closure(pool, inside);
+                        let outs: Vec<ExprId> =
+                            [Sign::Zero, if up { Sign::Pos } else { Sign::Neg }]
+                                .into_iter()
+                                .map(|a| {
+                                    let f = self.surfaces.at_sign(pool, c, s, a);
+                                    let not = pool.not(f);
+                                    super::closure::closure(pool, not)
+                                })
+                                .collect();
+                        let out = pool.or(outs);
+                        let src = self
+                            .surfaces
+                            .at_sign(pool, self.parts[p].formula, s, before);
+                        let src = super::closure::closure(pool, src);
+                        let cross = self.arrival(design, leaf, g, up);
+                        let pool = &mut design.model.pool;
+                        let query = surface_query(pool, g, &[src, inside, out, cross]).exact;
+                        let term = self.surfaces.surfaces[s].term;
+                        candidates.push(Candidate {
+                            from: p,
+                            target: Target::Constraint(s),
+                            crossed: Crossed { g, term },
+                            g,
+                            query,
+                        });
+                    }
+                }
+            }
+        }
+        // Barrier certificates first (pure band, then Grönwall), as for
+        // moves between parts: the inside side is g ≥ 0 for faces.
+        let quick = SolverSettings {
+            timeout: settings.timeout / QUICK_DIVISOR,
+            ..settings
+        };
+        for (rate, limits) in [(0.0, quick), (BARRIER_RATE, settings)] {
+            let queries: Vec<Query> = candidates
+                .iter()
+                .map(|c| self.exit_barrier(design, c.from, c.target, c.g, rate))
+                .collect();
+            let solved = Self::solver(design, limits, closure).ask_all(&queries);
+            self.note(&solved);
+            candidates = candidates
+                .into_iter()
+                .zip(&solved)
                 .filter(|(_, s)| s.answer.possible())
                 .map(|(c, _)| c)
                 .collect();
         }
-        // 3. What is left can only cross at a tangency: the full condition.
-        let mut queries = Vec::new();
-        let mut kept = Vec::new();
-        for c in survivors {
-            let states = design.model.states.clone();
-            let pool = &mut design.model.pool;
-            let Some(cross) = crossing(pool, &c.atom, c.to_value, &c.field, &states) else {
-                continue;
-            };
-            queries.push(surface_query(
-                pool,
-                c.atom.g,
-                &[c.closure, c.mode_closure, cross],
-            ));
-            kept.push(c);
-        }
-        let solved = Solver::new(&design.model, settings).ask_all(&queries);
+        let queries: Vec<Query> = candidates.iter().map(|c| Query::from(c.query)).collect();
+        let solved = Self::solver(design, settings, closure).ask_all(&queries);
         self.note(&solved);
-        for (c, s) in kept.into_iter().zip(solved) {
+        for (c, s) in candidates.into_iter().zip(solved) {
             let answer = match s.answer {
                 Answer::No => continue,
-                Answer::Yes(w) => Answer::Maybe(format!("only a tangency (higher-order or truncated Lie derivatives) allows the crossing near {w:?}")),
+                Answer::Yes(w) => {
+                    if self.certify_exit(design, c.from, c.target, c.g, &w) {
+                        Answer::Yes(w)
+                    } else {
+                        Answer::Maybe(Reason::Uncertain(format!(
+                            "an exit state was found near {w:?} but the exit could not be certified on a box around it"
+                        )))
+                    }
+                }
                 other => other,
             };
             self.moves.push(Move {
                 from: c.from,
                 target: c.target,
-                crossed: c.atom,
+                crossed: c.crossed,
                 answer,
             });
         }
     }
 
-    /// Every (cell, neighbour, mode of the cell's field) to be decided.
-    fn candidates(&self, design: &mut Design) -> Vec<Candidate> {
-        let mut out = Vec::new();
-        for from in 0..self.cells.len() {
-            let truth = self.cells[from].truth.clone();
-            let closure = self.cell_closure(&mut design.model.pool, &truth);
-            let leaf = self.cells[from].leaf;
-            for (target, atom, to_value) in self.neighbours(design, from) {
-                for (_, mode_closure, field) in &self.fields[leaf].modes {
-                    out.push(Candidate {
-                        from,
-                        target,
-                        atom,
-                        to_value,
-                        closure,
-                        mode_closure: *mode_closure,
-                        field: field.clone(),
-                    });
-                }
+    /// The barrier query for an exit: "some state of the part within the
+    /// band 0 ≤ h ≤ ε inside the space has L_X h + K·h < 0", h ≥ 0 inside
+    /// (a face's g; for the constraint, the surface's g oriented inward —
+    /// both orientations are tried, so this only prunes when both hold).
+    fn exit_barrier(
+        &self,
+        design: &mut Design,
+        p: usize,
+        target: Target,
+        g: ExprId,
+        rate: f64,
+    ) -> Query {
+        let part = &self.parts[p];
+        let states = design.model.states.clone();
+        let pool = &mut design.model.pool;
+        let hs: Vec<ExprId> = match target {
+            Target::Face(..) => vec![g],
+            _ => return Query::from(pool.bool(true)),
+        };
+        let region = super::closure::closure(pool, part.formula);
+        let (zero, eps, k) = (pool.num(0.0), pool.num(BARRIER_BAND), pool.num(rate));
+        let mut options = Vec::new();
+        for h in hs {
+            for (_, closure, field) in &self.fields[part.leaf].modes {
+                let lh = lie(pool, h, field, &states);
+                let kh = pool.binary(Op2::Mul, k, h);
+                let growth = pool.binary(Op2::Add, lh, kh);
+                let falls = pool.binary(Op2::Lt, growth, zero);
+                let parts = [
+                    pool.binary(Op2::Ge, h, zero),
+                    pool.binary(Op2::Le, h, eps),
+                    region,
+                    *closure,
+                    falls,
+                ];
+                options.push(pool.and(parts));
             }
         }
-        out
+        Query::from(pool.or(options))
     }
 
-    /// The neighbours of cell `c`: (target, the atom crossed, its truth on
-    /// the far side). Box faces come as atoms `x − lo ≥ 0` / `hi − x ≥ 0`.
-    fn neighbours(&self, design: &mut Design, c: usize) -> Vec<(Target, Atom, bool)> {
-        let mut out = Vec::new();
-        let truth = &self.cells[c].truth;
-        for (k, atom) in self.table.atoms.iter().enumerate() {
-            let mut flipped = truth.clone();
-            flipped[k] = !flipped[k];
-            let target = match design
-                .model
-                .constraint
-                .map(|e| self.table.eval(&design.model.pool, e, &flipped))
-            {
-                Some(Some(false)) => Target::Constraint(k),
-                _ => match self.cells.iter().position(|o| o.truth == flipped) {
-                    Some(d) => Target::Cell(d),
-                    None => continue,
-                },
-            };
-            out.push((target, *atom, flipped[k]));
+    /// Leaving through g = 0 into g < 0 (a box face): the first
+    /// non-vanishing Lie derivative is negative.
+    fn leaving(&self, design: &mut Design, leaf: usize, g: ExprId) -> ExprId {
+        let states = design.model.states.clone();
+        let pool = &mut design.model.pool;
+        let options: Vec<ExprId> = self.fields[leaf]
+            .modes
+            .iter()
+            .map(|(_, closure, field)| {
+                let c = leave_series(pool, g, field, &states, false);
+                pool.and([*closure, c])
+            })
+            .collect();
+        pool.or(options)
+    }
+
+    /// An exit certified on a box: through a box face, a box touching the
+    /// face from inside on which the part holds and the (single-mode) field
+    /// strictly decreases g — every state of it close enough to the face
+    /// reaches the face and leaves; through the constraint, a box
+    /// straddling the surface with the part on the inside side, the
+    /// outside beyond, and a strict crossing on all of it.
+    fn certify_exit(
+        &self,
+        design: &mut Design,
+        p: usize,
+        target: Target,
+        g: ExprId,
+        w: &[f64],
+    ) -> bool {
+        let leaf = self.parts[p].leaf;
+        let lf = &self.fields[leaf];
+        let Some((_, _, field)) = lf.modes.first().filter(|_| lf.switches.is_empty()) else {
+            return false;
+        };
+        let field = field.clone();
+        let states = design.model.states.clone();
+        let pool = &mut design.model.pool;
+        let l1 = lie(pool, g, &field, &states);
+        let zero = pool.num(0.0);
+        let part = self.parts[p].formula;
+        match target {
+            Target::Face(j, upper) => {
+                let falls = pool.binary(Op2::Lt, l1, zero);
+                let solver = Solver::new(&design.model, settings_for_certificates());
+                let Some((lo, hi)) = design.model.domain[j] else {
+                    return false;
+                };
+                [1e-9, 1e-7, 1e-5, 1e-3].into_iter().any(|delta| {
+                    let bx: Vec<(f64, f64)> = w
+                        .iter()
+                        .enumerate()
+                        .map(|(k, &v)| {
+                            let r = delta * v.abs().max(1.0);
+                            if k != j {
+                                (v - r, v + r)
+                            } else if upper {
+                                (hi - r, hi)
+                            } else {
+                                (lo, lo + r)
+                            }
+                        })
+                        .collect();
+                    solver.certain_over(&bx, &[part, falls])
+                })
+            }
+            Target::Constraint(s) => {
+                let Some(c) = design.model.constraint else {
+                    return false;
+                };
+                // Which side is inside: the witness came from an arrival query.
+                let sides: Vec<[ExprId; 4]> =
+                    [(true, Sign::Neg, Sign::Pos), (false, Sign::Pos, Sign::Neg)]
+                        .into_iter()
+                        .map(|(up, before, far)| {
+                            let pool = &mut design.model.pool;
+                            let src = self.surfaces.at_sign(pool, part, s, before);
+                            let inside = self.surfaces.at_sign(pool, c, s, before);
+                            let beyond = self.surfaces.at_sign(pool, c, s, far);
+                            let beyond = pool.not(beyond);
+                            let zero = pool.num(0.0);
+                            let cross = pool.binary(if up { Op2::Gt } else { Op2::Lt }, l1, zero);
+                            [src, inside, beyond, cross]
+                        })
+                        .collect();
+                let solver = Solver::over(&design.model, settings_for_certificates(), None);
+                sides.iter().any(|formulas| {
+                    [1e-9, 1e-7, 1e-5, 1e-3]
+                        .into_iter()
+                        .any(|delta| solver.certain_on_box(w, delta, formulas, g))
+                })
+            }
+            Target::Part(_) => false,
         }
-        for (j, bounds) in design.model.domain.clone().into_iter().enumerate() {
-            let (Some((lo, hi)), false) = (bounds, design.model.periodic[j]) else {
+    }
+
+    /// Moves through the wrap of a periodic state that some part mentions
+    /// outside sin/cos (elsewhere the wrap changes nothing).
+    fn wrap_moves(
+        &mut self,
+        design: &mut Design,
+        settings: SolverSettings,
+        closure: Option<ExprId>,
+    ) {
+        let periodic: Vec<(usize, VarId)> = periodic_states(design).collect();
+        let mut candidates = Vec::new();
+        for (j, v) in periodic {
+            let Some((lo, hi)) = design.model.domain[j] else {
                 continue;
             };
-            let pool = &mut design.model.pool;
-            let x = pool.var_ref(design.model.states[j]);
-            let (lo, hi) = (pool.num(lo), pool.num(hi));
-            let above_lo = pool.binary(Op2::Sub, x, lo);
-            let below_hi = pool.binary(Op2::Sub, hi, x);
-            for (g, upper) in [(above_lo, false), (below_hi, true)] {
-                out.push((
-                    Target::Face(j, upper),
-                    Atom {
-                        g,
-                        kind: AtomKind::Closed,
-                        term: g,
-                    },
-                    false,
-                ));
+            let mentions = self
+                .parts
+                .iter()
+                .any(|p| super::occurs_outside_trig(&design.model.pool, p.formula, v));
+            if !mentions {
+                continue;
             }
-        }
-        out
-    }
-
-    /// Pairs of cells that differ in exactly one atom: (c, d, atom index).
-    pub fn adjacent_pairs(&self) -> Vec<(usize, usize, usize)> {
-        let mut out = Vec::new();
-        for c in 0..self.cells.len() {
-            for d in c + 1..self.cells.len() {
-                let diff: Vec<usize> = (0..self.table.atoms.len())
-                    .filter(|&k| self.cells[c].truth[k] != self.cells[d].truth[k])
-                    .collect();
-                if let [k] = diff[..] {
-                    out.push((c, d, k));
+            for p in 0..self.parts.len() {
+                let leaf = self.parts[p].leaf;
+                for (at, to, up) in [(hi, lo, true), (lo, hi, false)] {
+                    let pool = &mut design.model.pool;
+                    let x = pool.var_ref(v);
+                    let at_e = pool.num(at);
+                    let to_e = pool.num(to);
+                    let g = pool.binary(Op2::Sub, x, at_e);
+                    let src = super::closure::closure(pool, self.parts[p].formula);
+                    let weak = self.weak(design, leaf, g, up);
+                    for q in 0..self.parts.len() {
+                        if q == p {
+                            continue;
+                        }
+                        let pool = &mut design.model.pool;
+                        let moved = pool.substitute_all(&[self.parts[q].formula], &|w| {
+                            (w == v).then_some(to_e)
+                        })[0];
+                        let tgt = super::closure::closure(pool, moved);
+                        let query = surface_query(pool, g, &[src, tgt, weak]).exact;
+                        let term = pool.binary(Op2::Eq, x, at_e);
+                        candidates.push((p, q, Crossed { g, term }, query));
+                    }
                 }
             }
         }
-        out
+        let queries: Vec<Query> = candidates.iter().map(|c| Query::from(c.3)).collect();
+        let solved = Self::solver(design, settings, closure).ask_all(&queries);
+        self.note(&solved);
+        for ((p, q, crossed, _), s) in candidates.into_iter().zip(solved) {
+            let answer = match s.answer {
+                Answer::No => continue,
+                Answer::Yes(w) => Answer::Maybe(Reason::Uncertain(format!(
+                    "the state may wrap around near {w:?}"
+                ))),
+                other => other,
+            };
+            self.moves.push(Move {
+                from: p,
+                target: Target::Part(q),
+                crossed,
+                answer,
+            });
+        }
     }
 
-    /// Moves out of cell `c`.
-    pub fn moves_from(&self, c: usize) -> impl Iterator<Item = &Move> {
-        self.moves.iter().filter(move |m| m.from == c)
+    /// Moves out of part `p`.
+    pub fn moves_from(&self, p: usize) -> impl Iterator<Item = &Move> {
+        self.moves.iter().filter(move |m| m.from == p)
     }
-}
 
-/// One possible move under one smooth mode of the source cell's field.
-#[derive(Clone, Debug)]
-struct Candidate {
-    from: usize,
-    target: Target,
-    atom: Atom,
-    /// The atom's truth on the far side.
-    to_value: bool,
-    closure: ExprId,
-    mode_closure: ExprId,
-    field: Vec<ExprId>,
-}
-
-/// Width of the band next to a surface on which barrier certificates are checked.
-pub const BARRIER_BAND: f64 = 1e-3;
-/// Decay rate allowed by barrier certificates (Grönwall: h' ≥ −K h keeps h > 0).
-pub const BARRIER_RATE: f64 = 1000.0;
-/// The quick attempts (first-order crossing, pure band) get this fraction
-/// of the per-query time limit.
-pub const QUICK_DIVISOR: u32 = 5;
-
-/// "Some state in the band 0 ≤ h ≤ ε on the source side has L_X h + K·h < 0",
-/// where h ≥ 0 on the source side. Unsat proves the move impossible: while
-/// in the source cell, h(t) ≥ h(0)·e^(−Kt), so h never changes sign. This
-/// covers Darboux surfaces (ġ = λ g), bands where L_X g ≥ 0, and tangency.
-fn barrier_query(
-    pool: &mut ExprPool,
-    c: &Candidate,
-    states: &[crate::expr::VarId],
-    rate: f64,
-) -> Query {
-    if c.atom.kind == AtomKind::Equal {
-        return Query {
-            exact: pool.bool(true),
-            band: None,
-        };
-    }
-    let h = if c.to_value {
-        pool.unary(crate::expr::Op1::Neg, c.atom.g)
-    } else {
-        c.atom.g
-    };
-    let lh = super::lie::lie(pool, h, &c.field, states);
-    let (zero, eps, rate) = (pool.num(0.0), pool.num(BARRIER_BAND), pool.num(rate));
-    let kh = pool.binary(Op2::Mul, rate, h);
-    let growth = pool.binary(Op2::Add, lh, kh);
-    let parts = [
-        pool.binary(Op2::Ge, h, zero),
-        pool.binary(Op2::Le, h, eps),
-        c.closure,
-        c.mode_closure,
-        pool.binary(Op2::Lt, growth, zero),
-    ];
-    Query {
-        exact: pool.and(parts),
-        band: None,
+    /// The parts of a leaf.
+    pub fn parts_of(&self, leaf: usize) -> impl Iterator<Item = (usize, &Part)> {
+        self.parts
+            .iter()
+            .enumerate()
+            .filter(move |(_, p)| p.leaf == leaf)
     }
 }
 
-/// The surface query "the field strictly points across here": a witness
-/// of it is a state from which the move really happens.
-fn first_order_query(design: &mut Design, c: &Candidate) -> Query {
+/// Where a leaf may slide between its own modes: on switch k, between two
+/// realisable modes that differ only there, both smooth fields point toward
+/// the surface (L g ≤ 0 on its + side, ≥ 0 on its − side).
+fn sliding_region(
+    design: &mut Design,
+    switches: &[super::atoms::Switch],
+    modes: &[(Mode, ExprId, Vec<ExprId>)],
+) -> ExprId {
     let states = design.model.states.clone();
     let pool = &mut design.model.pool;
-    let l1 = super::lie::lie(pool, c.atom.g, &c.field, &states);
     let zero = pool.num(0.0);
-    let across = pool.binary(if c.to_value { Op2::Gt } else { Op2::Lt }, l1, zero);
-    surface_query(pool, c.atom.g, &[c.closure, c.mode_closure, across])
+    let mut options = Vec::new();
+    for (k, sw) in switches.iter().enumerate() {
+        for (m, closure, field) in modes.iter().filter(|(m, _, _)| m[k] > 0) {
+            let mut other = m.clone();
+            other[k] = -1;
+            let Some((_, closure2, field2)) = modes.iter().find(|(n, _, _)| *n == other) else {
+                continue;
+            };
+            let g = specialise(pool, &[sw.g], switches, m)[0];
+            let on = pool.binary(Op2::Eq, g, zero);
+            let l_plus = lie(pool, g, field, &states);
+            let l_minus = lie(pool, g, field2, &states);
+            let toward_from_plus = pool.binary(Op2::Le, l_plus, zero);
+            let toward_from_minus = pool.binary(Op2::Ge, l_minus, zero);
+            options.push(pool.and([on, *closure, *closure2, toward_from_plus, toward_from_minus]));
+        }
+    }
+    pool.or(options)
 }
 
-/// The condition, at a point of the surface g = 0, under which a field can
-/// take the state from the side where the atom has truth `!to_value` to the
-/// side where it has `to_value`; `None` if g is conserved (L_X g ≡ 0).
-///
-/// With g(t) ≈ L_m t^m / m! for the first non-zero Lie derivative L_m:
-/// entering a side that contains the surface needs L_m of the side's sign
-/// σ for odd m and of −σ for even m (arriving from the other side);
-/// leaving the surface into an open side needs σ·L_m > 0. When L_1..L_3 all
-/// vanish at a point that is not an equilibrium the move is kept.
-pub fn crossing(
+/// Every vector of k signs.
+fn sign_vectors(k: usize) -> Vec<Vec<Sign>> {
+    let mut out = vec![vec![]];
+    for _ in 0..k {
+        out = out
+            .into_iter()
+            .flat_map(|v: Vec<Sign>| {
+                Sign::ALL.into_iter().map(move |s| {
+                    let mut w = v.clone();
+                    w.push(s);
+                    w
+                })
+            })
+            .collect();
+    }
+    out
+}
+
+/// Certificates are interval evaluations; the solver settings are unused.
+fn settings_for_certificates() -> SolverSettings {
+    SolverSettings {
+        timeout: std::time::Duration::from_secs(1),
+        jobs: 1,
+    }
+}
+
+fn periodic_states(design: &Design) -> impl Iterator<Item = (usize, VarId)> + '_ {
+    design
+        .model
+        .states
+        .iter()
+        .enumerate()
+        .filter(|(j, _)| design.model.periodic[*j])
+        .map(|(j, v)| (j, *v))
+}
+
+/// At a point of g = 0, the field can bring g to 0 from below (`up`) or
+/// above: with g(t* − τ) ≈ L_k (−τ)^k / k! for the first non-zero Lie
+/// derivative L_k, odd k needs L_k of the arrival direction's sign and even
+/// k the opposite. When L_1..L_3 vanish at a point that is not an
+/// equilibrium the arrival is kept.
+fn arrive_series(
     pool: &mut ExprPool,
-    atom: &Atom,
-    to_value: bool,
+    g: ExprId,
     field: &[ExprId],
-    states: &[crate::expr::VarId],
-) -> Option<ExprId> {
-    let series = lie_series(pool, atom.g, field, states, LIE_ORDER);
+    states: &[VarId],
+    up: bool,
+) -> ExprId {
+    series(pool, g, field, states, |k| (k % 2 == 1) == up)
+}
+
+/// Leaving g = 0 upward (`up`) or downward: the first non-zero Lie
+/// derivative has that sign.
+fn leave_series(
+    pool: &mut ExprPool,
+    g: ExprId,
+    field: &[ExprId],
+    states: &[VarId],
+    up: bool,
+) -> ExprId {
+    series(pool, g, field, states, |_| up)
+}
+
+/// "The first non-vanishing L_k is positive iff `positive(k)`", over
+/// L_1..L_LIE_ORDER, or all vanish while the state moves.
+fn series(
+    pool: &mut ExprPool,
+    g: ExprId,
+    field: &[ExprId],
+    states: &[VarId],
+    positive: impl Fn(usize) -> bool,
+) -> ExprId {
+    let ls = lie_series(pool, g, field, states, LIE_ORDER);
     let zero = pool.num(0.0);
-    let literal_zero = |pool: &ExprPool, e: ExprId| pool.as_num(e) == Some(0.0);
-    if literal_zero(pool, series[0]) {
-        return None;
-    }
-    if atom.kind == AtomKind::Equal {
-        return Some(pool.bool(true));
-    }
-    let toward = if to_value { Op2::Gt } else { Op2::Lt };
-    let away = if to_value { Op2::Lt } else { Op2::Gt };
-    let closed_target = atom.surface_is_on(to_value);
-    let mut options = vec![pool.binary(toward, series[0], zero)];
-    let mut vanished = vec![pool.binary(Op2::Eq, series[0], zero)];
-    for (m, &l) in series.iter().enumerate().skip(1) {
-        if literal_zero(pool, l) {
-            // The expansion is exact: g(t) is a polynomial of degree m.
-            return Some(pool.or(options));
+    let mut options = Vec::new();
+    let mut vanished: Vec<ExprId> = Vec::new();
+    for (m, &l) in ls.iter().enumerate() {
+        if pool.as_num(l) == Some(0.0) {
+            // g(t) is a polynomial of degree m along the flow: exact.
+            return pool.or(options);
         }
-        let odd = (m + 1) % 2 == 1;
-        let sign = if odd || !closed_target { toward } else { away };
-        let here = pool.binary(sign, l, zero);
+        let k = m + 1;
+        let op = if positive(k) { Op2::Gt } else { Op2::Lt };
+        let here = pool.binary(op, l, zero);
         options.push(pool.and(vanished.iter().copied().chain([here])));
         vanished.push(pool.binary(Op2::Eq, l, zero));
     }
@@ -541,7 +1484,7 @@ pub fn crossing(
         .collect();
     let moving = pool.or(moving);
     options.push(pool.and(vanished.into_iter().chain([moving])));
-    Some(pool.or(options))
+    pool.or(options)
 }
 
 /// A variable vector (pool order) with parameters and `state` filled in.
@@ -551,21 +1494,4 @@ pub fn state_vars(design: &Design, state: &[f64]) -> Vec<f64> {
         vars[v.index()] = *x;
     }
     vars
-}
-
-/// Wrap-around of a periodic variable changes an atom's truth only if the
-/// atom mentions the variable outside sin/cos; such moves are not modelled.
-fn periodic_atoms(design: &Design, atoms: &[Atom]) -> Option<String> {
-    let pool = &design.model.pool;
-    for (j, &v) in design.model.states.iter().enumerate() {
-        if !design.model.periodic[j] {
-            continue;
-        }
-        for a in atoms {
-            if super::occurs_outside_trig(pool, a.g, v) {
-                return Some(format!("periodic `{}` occurs outside sin/cos in `{}`; wrap-around moves are not modelled", pool.var(v).name, pool.display(a.term)));
-            }
-        }
-    }
-    None
 }

@@ -26,8 +26,8 @@ impl Prepares {
     pub fn new(abs: &Abstraction, leaves: &[usize]) -> Prepares {
         let mut edges: Vec<Edge> = Vec::new();
         for m in &abs.moves {
-            let Target::Cell(to) = m.target else { continue };
-            let (i, j) = (abs.cells[m.from].leaf, abs.cells[to].leaf);
+            let Target::Part(to) = m.target else { continue };
+            let (i, j) = (abs.parts[m.from].leaf, abs.parts[to].leaf);
             if i == j {
                 continue;
             }
@@ -55,57 +55,48 @@ impl Prepares {
         }
     }
 
-    fn graph(&self, n: usize) -> DiGraph<usize, ()> {
-        let mut g = DiGraph::new();
-        let nodes: Vec<NodeIndex> = (0..n).map(|k| g.add_node(k)).collect();
-        for e in &self.edges {
-            g.add_edge(nodes[e.from], nodes[e.to], ());
+    /// A cycle of leaves (first leaf repeated at the end) whose every edge
+    /// is witnessed, if any; else a cycle through unwitnessed edges (with
+    /// `false`). Cycles are real: found as a shortest path back to the
+    /// start inside a strongly connected component (petgraph).
+    pub fn cycle(&self, n: usize) -> Option<(Vec<usize>, bool)> {
+        if let Some(c) = self.cycle_among(n, true) {
+            return Some((c, true));
         }
-        g
+        self.cycle_among(n, false).map(|c| (c, false))
     }
 
-    /// A cycle of leaves (first leaf repeated at the end), if any.
-    pub fn cycle(&self, n: usize) -> Option<Vec<usize>> {
-        let g = self.graph(n);
+    fn cycle_among(&self, n: usize, witnessed_only: bool) -> Option<Vec<usize>> {
+        let mut g: DiGraph<usize, ()> = DiGraph::new();
+        let nodes: Vec<NodeIndex> = (0..n).map(|k| g.add_node(k)).collect();
+        for e in self
+            .edges
+            .iter()
+            .filter(|e| !witnessed_only || e.witness.is_some())
+        {
+            g.add_edge(nodes[e.from], nodes[e.to], ());
+        }
         for scc in tarjan_scc(&g) {
-            let members: Vec<usize> = scc.iter().map(|i| g[*i]).collect();
-            let self_loop = members.len() == 1
-                && self
-                    .edges
-                    .iter()
-                    .any(|e| e.from == members[0] && e.to == members[0]);
-            if members.len() > 1 || self_loop {
-                return Some(self.walk_cycle(&members));
+            let members: Vec<NodeIndex> = scc.clone();
+            for &a in &members {
+                for b in g.neighbors(a) {
+                    if !members.contains(&b) {
+                        continue;
+                    }
+                    if a == b {
+                        return Some(vec![g[a], g[a]]);
+                    }
+                    // A shortest path b → a closes the cycle a → b → … → a.
+                    let found = petgraph::algo::astar(&g, b, |x| x == a, |_| 1usize, |_| 0);
+                    if let Some((_, path)) = found {
+                        let mut cycle = vec![g[a]];
+                        cycle.extend(path.iter().map(|&x| g[x]));
+                        return Some(cycle);
+                    }
+                }
             }
         }
         None
-    }
-
-    /// A closed walk through a strongly connected set, found greedily.
-    fn walk_cycle(&self, members: &[usize]) -> Vec<usize> {
-        let start = *members.iter().min().unwrap_or(&0);
-        let mut path = vec![start];
-        let mut at = start;
-        for _ in 0..=members.len() {
-            let next = self
-                .edges
-                .iter()
-                .filter(|e| e.from == at && members.contains(&e.to))
-                .map(|e| e.to)
-                .find(|t| *t == start || !path.contains(t));
-            match next {
-                Some(t) => {
-                    path.push(t);
-                    if t == start {
-                        return path;
-                    }
-                    at = t;
-                }
-                None => break,
-            }
-        }
-        path.push(start);
-        path
     }
 
     /// The edges along a leaf cycle.

@@ -13,6 +13,7 @@ pub mod graph;
 pub mod lie;
 pub mod modes;
 pub mod solve;
+pub mod surface;
 
 use crate::design::Design;
 use crate::expr::ExprId;

@@ -147,6 +147,20 @@ pub fn mode_closure(pool: &mut ExprPool, switches: &[Switch], mode: &[i8]) -> Ex
     pool.and(sides)
 }
 
+/// The open mode itself: spec(g_k) > 0 or < 0 for every surface (where the
+/// smooth field is the leaf's actual field).
+pub fn mode_open(pool: &mut ExprPool, switches: &[Switch], mode: &[i8]) -> ExprId {
+    let gs: Vec<ExprId> = switches.iter().map(|s| s.g).collect();
+    let spec = specialise(pool, &gs, switches, mode);
+    let zero = pool.num(0.0);
+    let sides: Vec<ExprId> = spec
+        .iter()
+        .zip(mode)
+        .map(|(&g, &s)| pool.binary(if s > 0 { Op2::Gt } else { Op2::Lt }, g, zero))
+        .collect();
+    pool.and(sides)
+}
+
 /// Every sign vector over `n` surfaces (callers prune unrealisable ones).
 pub fn all_modes(n: usize) -> Vec<Mode> {
     (0..1u32 << n)

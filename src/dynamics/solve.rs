@@ -1,14 +1,15 @@
-//! Running the abstraction's solver queries: in parallel, with surface
-//! queries retried on a thin band when their exact witness is not
-//! representable in f64.
+//! The one query runner of the analysis: every solver question of every
+//! check goes through [`Solver::ask`], in parallel, and comes back as one
+//! typed [`Answer`].
+//!
+//! Invariant: `Answer::Yes` carries a state certified over the reals by the
+//! smt layer (never an f64-only or band witness); `Answer::No` is an unsat
+//! proof; everything else is `Answer::Maybe` with a typed [`Reason`].
 
 use crate::expr::{ExprId, ExprPool, Op2};
 use crate::smt::{self, SatOutcome};
 use crate::spec::Model;
 use std::time::{Duration, Instant};
-
-/// The width of the band |g| ≤ η used to find f64 witnesses near a surface.
-pub const BAND: f64 = 1e-9;
 
 #[derive(Clone, Copy, Debug)]
 pub struct SolverSettings {
@@ -16,12 +17,41 @@ pub struct SolverSettings {
     pub jobs: usize,
 }
 
-/// One question: is `exact` satisfiable? `band` is a weaker formula
-/// (a superset of states) used only to find a witness.
+/// One question: is `exact` satisfiable in the analysed space?
 #[derive(Clone, Copy, Debug)]
 pub struct Query {
     pub exact: ExprId,
-    pub band: Option<ExprId>,
+}
+
+impl From<ExprId> for Query {
+    fn from(exact: ExprId) -> Query {
+        Query { exact }
+    }
+}
+
+/// Why an answer is open.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Reason {
+    /// The solver did not decide (timeout, incomplete theory, no certified witness).
+    Query(smt::Unknown),
+    /// Only a tangency (higher-order or truncated Lie derivatives) allows
+    /// the move, near this state: possible, not certain.
+    Tangency(Vec<f64>),
+    /// Sliding or several fields may act here; the move is kept, uncertain.
+    Uncertain(String),
+}
+
+impl std::fmt::Display for Reason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Reason::Query(u) => write!(f, "{u}"),
+            Reason::Tangency(w) => write!(
+                f,
+                "only a tangency (higher-order or truncated Lie derivatives) allows the crossing near {w:?}"
+            ),
+            Reason::Uncertain(why) => f.write_str(why),
+        }
+    }
 }
 
 /// A solver answer, ready for soundness reasoning.
@@ -29,16 +59,19 @@ pub struct Query {
 pub enum Answer {
     /// Proved unsatisfiable.
     No,
-    /// Satisfied by this state (validated in f64; within [`BAND`] of a
-    /// surface for band retries).
+    /// Satisfied over the reals at (or within a certified box around) this state.
     Yes(Vec<f64>),
     /// Not decided, with the reason.
-    Maybe(String),
+    Maybe(Reason),
 }
 
 impl Answer {
     pub fn possible(&self) -> bool {
         !matches!(self, Answer::No)
+    }
+
+    pub fn is_timeout(&self) -> bool {
+        matches!(self, Answer::Maybe(Reason::Query(smt::Unknown::Timeout(_))))
     }
 }
 
@@ -50,18 +83,12 @@ pub struct Solved {
     pub calls: usize,
 }
 
-/// `g = 0 ∧ rest` and its band version `|g| ≤ η ∧ rest`.
+/// `g = 0 ∧ rest`.
 pub fn surface_query(pool: &mut ExprPool, g: ExprId, rest: &[ExprId]) -> Query {
     let zero = pool.num(0.0);
     let on = pool.binary(Op2::Eq, g, zero);
-    let exact = pool.and(std::iter::once(on).chain(rest.iter().copied()));
-    let (lo, hi) = (pool.num(-BAND), pool.num(BAND));
-    let above = pool.binary(Op2::Ge, g, lo);
-    let below = pool.binary(Op2::Le, g, hi);
-    let band = pool.and([above, below].into_iter().chain(rest.iter().copied()));
     Query {
-        exact,
-        band: Some(band),
+        exact: pool.and(std::iter::once(on).chain(rest.iter().copied())),
     }
 }
 
@@ -72,13 +99,24 @@ pub struct Solver<'a> {
 }
 
 impl<'a> Solver<'a> {
+    /// Queries over the analysed space: the box ∩ the model's constraint.
     pub fn new(model: &'a Model, settings: SolverSettings) -> Solver<'a> {
+        Solver::over(model, settings, model.constraint)
+    }
+
+    /// Queries over the box ∩ `constraint` (e.g. the closure of the
+    /// model's constraint, for moves on its boundary; `None`: the box).
+    pub fn over(
+        model: &'a Model,
+        settings: SolverSettings,
+        constraint: Option<ExprId>,
+    ) -> Solver<'a> {
         let problem = smt::Problem {
             pool: &model.pool,
             states: model.states.clone(),
             domain: model.domain.clone(),
             periodic: model.periodic.clone(),
-            constraint: model.constraint,
+            constraint,
         };
         Solver {
             problem,
@@ -91,23 +129,13 @@ impl<'a> Solver<'a> {
 
     pub fn ask(&self, q: Query) -> Solved {
         let start = Instant::now();
-        let mut calls = 1;
-        let answer = match smt::check_sat(&self.problem, q.exact, &self.limits) {
-            SatOutcome::Unsat => Answer::No,
-            SatOutcome::Sat(w) => Answer::Yes(w.state),
-            SatOutcome::Unknown(why) => match q.band {
-                // Only a witness that f64 cannot represent is worth a band
-                // retry; a timeout would just time out again.
-                Some(_) if !why.contains("spurious") => Answer::Maybe(why),
-                None => Answer::Maybe(why),
-                Some(band) => {
-                    calls += 1;
-                    match smt::check_sat(&self.problem, band, &self.limits) {
-                        SatOutcome::Unsat => Answer::No,
-                        SatOutcome::Sat(w) => Answer::Yes(w.state),
-                        SatOutcome::Unknown(_) => Answer::Maybe(why),
-                    }
-                }
+        let answer = match self.problem.pool.as_bool(q.exact) {
+            // Literal answers need no solver.
+            Some(false) => Answer::No,
+            _ => match smt::check_sat(&self.problem, q.exact, &self.limits) {
+                SatOutcome::Unsat => Answer::No,
+                SatOutcome::Sat(w) => Answer::Yes(w.state),
+                SatOutcome::Unknown(why) => Answer::Maybe(Reason::Query(why)),
             },
         };
         if std::env::var_os("CTBT_TRACE").is_some() {
@@ -121,8 +149,38 @@ impl<'a> Solver<'a> {
         Solved {
             answer,
             millis: start.elapsed().as_millis() as u64,
-            calls,
+            calls: 1,
         }
+    }
+
+    /// True if every formula certainly holds on the box of relative
+    /// half-width `delta` around `centre` and `straddle` changes sign there
+    /// (outward-rounded intervals; see `smt::certain_on_box`).
+    pub fn certain_on_box(
+        &self,
+        centre: &[f64],
+        delta: f64,
+        formulas: &[ExprId],
+        straddle: ExprId,
+    ) -> bool {
+        smt::certain_on_box(&self.problem, centre, delta, formulas, straddle)
+    }
+
+    /// True if every formula (and the constraint) certainly holds on the box.
+    pub fn certain_over(&self, bx: &[(f64, f64)], formulas: &[ExprId]) -> bool {
+        smt::certain_over(&self.problem, bx, formulas)
+    }
+
+    /// A box enclosing every state of the space that satisfies `formula`
+    /// (`None`: there is none). Cheap: interval propagation only.
+    pub fn enclosing_box(&self, formula: ExprId) -> Option<Vec<(f64, f64)>> {
+        smt::enclosing_box(&self.problem, formula)
+    }
+
+    /// Whether numeric term `e` may vanish on the box (outward-rounded).
+    pub fn may_vanish(&self, bx: &[(f64, f64)], e: ExprId) -> bool {
+        let (lo, hi) = smt::enclose_over(&self.problem, bx, e);
+        !(lo > 0.0 || hi < 0.0)
     }
 
     /// Decides every query, on `jobs` threads.
@@ -144,6 +202,9 @@ pub fn parallel_map<T: Sync, R: Send>(
     use std::sync::{Arc, Mutex, OnceLock};
     static POOLS: OnceLock<Mutex<HashMap<usize, Arc<rayon::ThreadPool>>>> = OnceLock::new();
     let jobs = jobs.max(1);
+    if items.len() <= 1 {
+        return items.iter().map(f).collect();
+    }
     let pool = {
         let mut pools = POOLS
             .get_or_init(Default::default)

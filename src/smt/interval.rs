@@ -37,31 +37,39 @@ impl Iv {
         self.lo.is_finite() && self.hi.is_finite()
     }
 
-    fn hull(self, o: Iv) -> Iv {
+    pub(crate) fn hull(self, o: Iv) -> Iv {
         Iv::new(self.lo.min(o.lo), self.hi.max(o.hi))
     }
 
-    fn neg(self) -> Iv {
+    pub(crate) fn neg(self) -> Iv {
         Iv::new(-self.hi, -self.lo)
     }
 
-    fn add(self, o: Iv) -> Iv {
-        Iv::new(next_down(self.lo + o.lo), next_up(self.hi + o.hi))
+    pub(crate) fn add(self, o: Iv) -> Iv {
+        Iv::new(sum_down(self.lo, o.lo), sum_up(self.hi, o.hi))
     }
 
-    fn mul(self, o: Iv) -> Iv {
+    pub(crate) fn mul(self, o: Iv) -> Iv {
         let ps = [
             prod(self.lo, o.lo),
             prod(self.lo, o.hi),
             prod(self.hi, o.lo),
             prod(self.hi, o.hi),
         ];
-        let lo = ps.iter().copied().fold(f64::INFINITY, f64::min);
-        let hi = ps.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        Iv::new(next_down(lo), next_up(hi))
+        // Each product rounded outward unless it is exact (its fma residual
+        // is zero), so exact arithmetic keeps exact points.
+        let lo = ps
+            .iter()
+            .map(|&(p, e)| if e == 0.0 { p } else { next_down(p) })
+            .fold(f64::INFINITY, f64::min);
+        let hi = ps
+            .iter()
+            .map(|&(p, e)| if e == 0.0 { p } else { next_up(p) })
+            .fold(f64::NEG_INFINITY, f64::max);
+        Iv::new(lo, hi)
     }
 
-    fn recip(self) -> Iv {
+    pub(crate) fn recip(self) -> Iv {
         if self.lo > 0.0 || self.hi < 0.0 {
             Iv::new(next_down(1.0 / self.hi), next_up(1.0 / self.lo))
         } else {
@@ -88,14 +96,89 @@ impl Iv {
     }
 }
 
-/// A product of endpoints where 0 · ∞ is 0: the 0 is an attained value
-/// and the ∞ only means "unbounded".
-fn prod(a: f64, b: f64) -> f64 {
+/// A product of endpoints where 0 · ∞ is 0 (the 0 is an attained value and
+/// the ∞ only means "unbounded"), with its rounding residual a·b − p
+/// (exact by fma; 0 when the product is exact, NaN/∞ treated as inexact).
+fn prod(a: f64, b: f64) -> (f64, f64) {
     if a == 0.0 || b == 0.0 {
-        0.0
-    } else {
-        a * b
+        return (0.0, 0.0);
     }
+    let p = a * b;
+    // Near the subnormal range the fma residual itself can round to 0.
+    if !p.is_finite() || p.abs() < 1e-290 {
+        return (p, f64::NAN);
+    }
+    let e = a.mul_add(b, -p);
+    (p, if e.is_finite() { e } else { f64::NAN })
+}
+
+/// The residual of a + b (Knuth's two-sum): 0 iff the sum is exact.
+fn sum_residual(a: f64, b: f64, s: f64) -> f64 {
+    let bb = s - a;
+    (a - (s - bb)) + (b - bb)
+}
+
+fn sum_down(a: f64, b: f64) -> f64 {
+    let s = a + b;
+    if s.is_finite() && sum_residual(a, b, s) == 0.0 {
+        s
+    } else {
+        next_down(s)
+    }
+}
+
+fn sum_up(a: f64, b: f64) -> f64 {
+    let s = a + b;
+    if s.is_finite() && sum_residual(a, b, s) == 0.0 {
+        s
+    } else {
+        next_up(s)
+    }
+}
+
+/// The enclosure of a literal or parameter: formulas read literals as the
+/// shortest decimal that rounds to their f64 (`0.9` is 9/10), so only
+/// integers are exact points; every other literal gets its two f64
+/// neighbours (the decimal lies within half an ulp of the f64).
+pub(crate) fn literal(v: f64) -> Iv {
+    if v.fract() == 0.0 && v.abs() <= 9_007_199_254_740_992.0 {
+        Iv::point(v)
+    } else {
+        Iv::new(next_down(v), next_up(v))
+    }
+}
+
+/// a + π/2, rounded outward (cos a = sin(a + π/2)).
+fn quarter_turn(a: Iv) -> Iv {
+    let q = std::f64::consts::FRAC_PI_2;
+    Iv::new(next_down(next_down(a.lo + q)), next_up(next_up(a.hi + q)))
+}
+
+/// sin over an interval: the endpoint values, widened by the libm margin,
+/// and ±1 wherever the interval may contain a crest (π/2 + 2kπ) or a
+/// trough. Containment is decided with a margin, so doubt widens.
+fn sin(a: Iv) -> Iv {
+    use std::f64::consts::{FRAC_PI_2, TAU};
+    if !a.is_bounded() || a.hi - a.lo >= TAU || a.lo.abs() > 1e15 || a.hi.abs() > 1e15 {
+        return Iv::new(-1.0, 1.0);
+    }
+    let margin = super::num::TRIG_ABS;
+    let (s_lo, s_hi) = (a.lo.sin(), a.hi.sin());
+    let mut lo = (s_lo.min(s_hi) - margin).max(-1.0);
+    let mut hi = (s_lo.max(s_hi) + margin).min(1.0);
+    // Does [lo, hi] (padded) contain c + 2kπ for some integer k?
+    let contains = |c: f64| {
+        let pad = 1e-9 * (1.0 + a.lo.abs().max(a.hi.abs()));
+        let k = ((a.lo - pad - c) / TAU).ceil();
+        c + k * TAU <= a.hi + pad
+    };
+    if contains(FRAC_PI_2) {
+        hi = 1.0;
+    }
+    if contains(-FRAC_PI_2) {
+        lo = -1.0;
+    }
+    Iv::new(lo, hi)
 }
 
 /// sgn is monotone, so the endpoints' signs bound it (NaN never reaches here:
@@ -134,7 +217,7 @@ pub(crate) fn enclose(
     var: &dyn Fn(crate::expr::VarId) -> Iv,
 ) -> Iv {
     match pool.node(e) {
-        Node::Num(n) => Iv::point(n.0),
+        Node::Num(n) => literal(n.0),
         Node::Var(v) => var(*v),
         Node::Unary(op, a) => unary(*op, of(*a)),
         Node::Binary(op, a, b) => binary(pool, *op, of(*a), of(*b), *b),
@@ -149,7 +232,8 @@ fn unary(op: Op1, a: Iv) -> Iv {
         Op1::Neg => a.neg(),
         Op1::Abs => a.abs(),
         Op1::Sgn => Iv::new(sgn(a.lo), sgn(a.hi)),
-        Op1::Sin | Op1::Cos => Iv::new(-1.0, 1.0),
+        Op1::Sin => sin(a),
+        Op1::Cos => sin(quarter_turn(a)),
         Op1::Exp => Iv::new(lib_down(a.lo.exp()).max(0.0), lib_up(a.hi.exp())),
         Op1::Log if a.hi > 0.0 => {
             let lo = if a.lo > 0.0 {

@@ -68,10 +68,12 @@
 //! are independent. Time limits are enforced by a watchdog thread that
 //! interrupts z3 (see `watchdog.rs`); z3's own timeout is never used.
 
+mod certify;
 mod funcs;
 mod interval;
 mod lift;
 mod num;
+mod prune;
 mod term;
 mod translate;
 mod watchdog;
@@ -111,16 +113,56 @@ pub struct Limits {
 pub enum SatOutcome {
     /// No state in domain ∩ constraint satisfies the formula (a proof).
     Unsat,
-    /// A state, re-evaluated in f64 on the ORIGINAL formula, domain and constraint, that satisfies it.
+    /// A state at or next to which the ORIGINAL formula, box and
+    /// constraint are certified satisfiable over the reals.
     Sat(Witness),
-    /// With the reason (timeout, incomplete theory, spurious witness that did not validate, ...).
-    Unknown(String),
+    /// With the reason.
+    Unknown(Unknown),
 }
 
-/// A validated state, one value per [`Problem::states`] entry.
+/// A certified state, one value per [`Problem::states`] entry.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Witness {
     pub state: Vec<f64>,
+    /// How the state was certified (at the point, or a real solution
+    /// within a small box around it).
+    pub certificate: Certificate,
+}
+
+pub use certify::Certificate;
+
+/// Why a query was not decided: data, not text, so that callers can act on
+/// it (retry with more time, refine) without reading messages.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Unknown {
+    /// The per-query time limit was reached.
+    Timeout(Duration),
+    /// z3 gave up (incomplete theory) or the query could not be encoded.
+    Solver(String),
+    /// A model was found but no real witness could be certified from it
+    /// (spurious after refinement, or a violation within rounding).
+    NotCertified(String),
+}
+
+impl std::fmt::Display for Unknown {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Unknown::Timeout(limit) => {
+                write!(f, "timeout after {} s (raise --timeout)", fmt_secs(*limit))
+            }
+            Unknown::Solver(why) => f.write_str(why),
+            Unknown::NotCertified(why) => write!(f, "no certified witness: {why}"),
+        }
+    }
+}
+
+fn fmt_secs(d: Duration) -> String {
+    let s = d.as_secs_f64();
+    if s.fract() == 0.0 {
+        format!("{s:.0}")
+    } else {
+        format!("{s}")
+    }
 }
 
 /// What one query cost.
@@ -162,16 +204,80 @@ pub fn check_sat_with_stats(
     QUERIES_STARTED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let mut checks = 0;
     let outcome = match validate_problem(problem, formula) {
-        Err(why) => SatOutcome::Unknown(format!("invalid query: {why}")),
-        Ok(()) => {
-            let deadline = start.checked_add(limits.timeout);
-            z3::with_z3_config(&Config::new(), || {
-                solve(problem, formula, deadline, limits.timeout, &mut checks)
-            })
-        }
+        Err(why) => SatOutcome::Unknown(Unknown::Solver(format!("invalid query: {why}"))),
+        Ok(()) => match cheap(problem, formula) {
+            Some(outcome) => outcome,
+            None => {
+                let deadline = start.checked_add(limits.timeout);
+                z3::with_z3_config(&Config::new(), || {
+                    solve(problem, formula, deadline, limits.timeout, &mut checks)
+                })
+            }
+        },
     };
     let millis = u64::try_from(start.elapsed().as_millis()).unwrap_or(u64::MAX);
     (outcome, QueryStats { millis, checks })
+}
+
+/// True if on the box of relative half-width `delta` around `centre` every
+/// formula (and the constraint) certainly holds and `straddle` takes both
+/// strict signs (outward-rounded interval evaluation).
+pub fn certain_on_box(
+    problem: &Problem,
+    centre: &[f64],
+    delta: f64,
+    formulas: &[ExprId],
+    straddle: ExprId,
+) -> bool {
+    certify::certain_on_box(problem, centre, delta, formulas, straddle)
+}
+
+/// True if every formula (and the constraint) certainly holds on every
+/// state of the box (which must lie inside the domain box).
+pub fn certain_over(problem: &Problem, bx: &[(f64, f64)], formulas: &[ExprId]) -> bool {
+    certify::certain_over(problem, bx, formulas)
+}
+
+/// An outward-rounded box containing every state of the box ∩ constraint
+/// that satisfies `formula` (interval propagation; not tight). `None`
+/// proves that no state does.
+pub fn enclosing_box(problem: &Problem, formula: ExprId) -> Option<Vec<(f64, f64)>> {
+    let mut bx = prune::start_box(&problem.domain);
+    let mut roots = vec![formula];
+    roots.extend(problem.constraint);
+    for r in roots {
+        bx = prune::contract(problem.pool, &problem.states, bx, r)?;
+    }
+    Some(bx.iter().map(|iv| (iv.lo, iv.hi)).collect())
+}
+
+/// An outward-rounded enclosure of the numeric term `e` over a box.
+pub fn enclose_over(problem: &Problem, bx: &[(f64, f64)], e: ExprId) -> (f64, f64) {
+    let bx: Vec<interval::Iv> = bx
+        .iter()
+        .map(|&(lo, hi)| interval::Iv::new(lo, hi))
+        .collect();
+    let ev = certify::BoxEval::new(problem.pool, &problem.states, &bx, &[e]);
+    ev.enclosure(e)
+        .map_or((f64::NEG_INFINITY, f64::INFINITY), |iv| (iv.lo, iv.hi))
+}
+
+/// Decides a query without z3 when intervals can: an empty contracted box
+/// is a proof of unsat; a certified centre of the box is a witness.
+fn cheap(problem: &Problem, formula: ExprId) -> Option<SatOutcome> {
+    let mut roots = vec![formula];
+    roots.extend(problem.constraint);
+    let mut bx = prune::start_box(&problem.domain);
+    for r in roots {
+        bx = match prune::contract(problem.pool, &problem.states, bx, r) {
+            None => return Some(SatOutcome::Unsat),
+            Some(b) => b,
+        };
+    }
+    let centre = prune::centre(&bx)?;
+    certify::certify(problem, formula, &centre)
+        .ok()
+        .map(|(state, certificate)| SatOutcome::Sat(Witness { state, certificate }))
 }
 
 /// One fresh context's worth of work: lift, check, validate, refine once.
@@ -184,9 +290,8 @@ fn solve(
 ) -> SatOutcome {
     let lifted = match translate::lift(problem, formula) {
         Ok(l) => l,
-        Err(why) => return SatOutcome::Unknown(why),
+        Err(why) => return SatOutcome::Unknown(Unknown::Solver(why)),
     };
-    let validator = witness::Validator::new(problem, formula);
     let solver = Tactic::new("qfnra-nlsat").solver();
     // z3 would otherwise install a process-wide SIGINT handler for each
     // check (racy across threads, and it swallows the user's Ctrl-C).
@@ -201,19 +306,20 @@ fn solve(
         *checks += 1;
         let model = match watchdog::check(&solver, deadline, limit) {
             Checked::Unsat => return SatOutcome::Unsat,
-            Checked::Unknown(why) => return SatOutcome::Unknown(why),
+            Checked::Timeout => return SatOutcome::Unknown(Unknown::Timeout(limit)),
+            Checked::Unknown(why) => return SatOutcome::Unknown(Unknown::Solver(why)),
             Checked::Sat(m) => m,
         };
         let spurious = match witness::read(&model, &lifted.states, &problem.domain) {
-            Ok(x) => match validator.validate(x) {
-                Ok(state) => return SatOutcome::Sat(Witness { state }),
+            Ok(x) => match certify::certify(problem, formula, &x) {
+                Ok((state, certificate)) => return SatOutcome::Sat(Witness { state, certificate }),
                 Err(why) => why,
             },
-            Err(why) => why,
+            Err(why) => why.to_string(),
         };
         // Refinement facts are sound, so a later Unsat still proves.
         let Some(level) = levels.next() else {
-            return SatOutcome::Unknown(format!("spurious witness: {spurious}"));
+            return SatOutcome::Unknown(Unknown::NotCertified(spurious));
         };
         for r in level {
             solver.assert(r);

@@ -34,6 +34,43 @@ pub(crate) fn exact(v: f64) -> Option<Real> {
     Real::from_rational_str(&format!("{sign}{num}"), &den)
 }
 
+/// The shortest decimal that rounds to a finite f64, as an exact z3
+/// rational: `0.9` is 9/10. This is how literals, parameters and box
+/// bounds are read (what the user wrote), while computed bounds use
+/// [`exact`] (their binary value, rounded outward by the caller).
+pub(crate) fn decimal_literal(v: f64) -> Option<Real> {
+    let (num, den) = decimal_parts(v)?;
+    Real::from_rational_str(&num, &den)
+}
+
+/// Numerator and denominator digit strings of the shortest decimal of `v`.
+pub(crate) fn decimal_parts(v: f64) -> Option<(String, String)> {
+    if !v.is_finite() {
+        return None;
+    }
+    // `{:e}` is the shortest round-trip form: `-1.25e-3`.
+    let text = format!("{v:e}");
+    let (mantissa, exp) = text.split_once('e')?;
+    let exp: i32 = exp.parse().ok()?;
+    let (sign, mantissa) = match mantissa.strip_prefix('-') {
+        Some(m) => ("-", m),
+        None => ("", mantissa),
+    };
+    let (int, frac) = mantissa.split_once('.').unwrap_or((mantissa, ""));
+    let digits = format!("{int}{frac}");
+    let scale = exp - frac.len() as i32;
+    let digits = digits.trim_start_matches('0');
+    if digits.is_empty() {
+        return Some(("0".into(), "1".into()));
+    }
+    let zeros = |n: i32| "0".repeat(n.unsigned_abs() as usize);
+    Some(if scale >= 0 {
+        (format!("{sign}{digits}{}", zeros(scale)), "1".into())
+    } else {
+        (format!("{sign}{digits}"), format!("1{}", zeros(scale)))
+    })
+}
+
 /// A small integer as a z3 rational (exact; `from_rational` takes C ints).
 pub(crate) fn int(n: i32) -> Real {
     Real::from_rational(i64::from(n), 1)
@@ -176,6 +213,19 @@ mod tests {
         }
         assert!(exact(f64::NAN).is_none());
         assert!(exact(f64::INFINITY).is_none());
+    }
+
+    #[test]
+    fn literals_are_their_shortest_decimals() {
+        let parts = |v| decimal_parts(v).expect("finite");
+        assert_eq!(parts(0.9), ("9".into(), "10".into()));
+        assert_eq!(parts(-1.25e-3), ("-125".into(), "100000".into()));
+        assert_eq!(parts(20.0), ("20".into(), "1".into()));
+        assert_eq!(parts(0.0), ("0".into(), "1".into()));
+        assert_eq!(parts(1e300).0.len(), 301);
+        assert!(decimal_parts(f64::NAN).is_none());
+        let r = decimal_literal(0.9).expect("finite");
+        assert_eq!(r.as_rational(), Some((9, 10)));
     }
 
     #[test]

@@ -136,7 +136,9 @@ impl<'p> Translator<'p> {
         for (i, &v) in self.problem.states.iter().enumerate() {
             let name = &symbol(&self.pool.var(v).name);
             let dom = self.problem.domain[i];
-            let iv = dom.map_or(Iv::FULL, |(lo, hi)| Iv::new(lo, hi));
+            let iv = dom.map_or(Iv::FULL, |(lo, hi)| {
+                super::interval::literal(lo).hull(super::interval::literal(hi))
+            });
             let enc = match var_terms.get(&v) {
                 Some(&e) if self.angles.contains(&v) => {
                     let (s, c) = lift::circle_point(&mut self.facts, name, iv);
@@ -161,12 +163,14 @@ impl<'p> Translator<'p> {
     fn enclosure(&self, e: ExprId) -> Iv {
         let of = |c: ExprId| self.ivs.get(&c).copied().unwrap_or(Iv::FULL);
         let var = |v: VarId| match self.pool.var(v).kind {
-            VarKind::Param(p) => Iv::point(p),
+            VarKind::Param(p) => super::interval::literal(p),
             _ => self
                 .index
                 .get(&v)
                 .and_then(|&i| self.problem.domain[i])
-                .map_or(Iv::FULL, |(lo, hi)| Iv::new(lo, hi)),
+                .map_or(Iv::FULL, |(lo, hi)| {
+                    super::interval::literal(lo).hull(super::interval::literal(hi))
+                }),
         };
         enclose(self.pool, e, &of, &var)
     }
@@ -376,6 +380,9 @@ fn symbol(name: &str) -> String {
     }
 }
 
+/// A literal, parameter or box bound as z3 sees it: the shortest decimal
+/// that rounds to the f64 (`0.9` is 9/10, what the user wrote), not the
+/// f64's binary value (see the module docs of `smt`).
 fn exact(v: f64) -> Result<Real, String> {
-    num::exact(v).ok_or_else(|| format!("the literal {v} is not a finite number"))
+    num::decimal_literal(v).ok_or_else(|| format!("the literal {v} is not a finite number"))
 }

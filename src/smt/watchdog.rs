@@ -20,14 +20,18 @@ use z3::{ContextHandle, Model, SatResult, Solver};
 pub(crate) enum Checked {
     Sat(Model),
     Unsat,
+    /// The deadline passed (the watchdog interrupted z3, or it had passed
+    /// before the check started).
+    Timeout,
     Unknown(String),
 }
 
 /// Runs `solver.check()`, interrupted at `deadline` (None: no limit).
 /// `limit` is only used to word the timeout reason.
 pub(crate) fn check(solver: &Solver, deadline: Option<Instant>, limit: Duration) -> Checked {
+    let _ = limit; // the caller words the reason (smt::Unknown::Timeout)
     if deadline.is_some_and(|d| Instant::now() >= d) {
-        return Checked::Unknown(timeout_reason(limit));
+        return Checked::Timeout;
     }
     let ctx = solver.get_context();
     let handle = ctx.handle();
@@ -47,9 +51,7 @@ pub(crate) fn check(solver: &Solver, deadline: Option<Instant>, limit: Duration)
             Checked::Sat,
         ),
         SatResult::Unsat => Checked::Unsat,
-        SatResult::Unknown if fired.load(Ordering::SeqCst) => {
-            Checked::Unknown(timeout_reason(limit))
-        }
+        SatResult::Unknown if fired.load(Ordering::SeqCst) => Checked::Timeout,
         SatResult::Unknown => {
             let why = solver.get_reason_unknown().unwrap_or_default();
             Checked::Unknown(format!(
@@ -86,7 +88,8 @@ fn watch(
     }
 }
 
-pub(crate) fn timeout_reason(limit: Duration) -> String {
+#[cfg(test)]
+fn timeout_reason(limit: Duration) -> String {
     format!("timeout after {} s", limit.as_secs_f64())
 }
 
@@ -110,6 +113,7 @@ mod tests {
             match check(&solver, Some(Instant::now() + limit), limit) {
                 Checked::Sat(_) => "sat".to_string(),
                 Checked::Unsat => "unsat".to_string(),
+                Checked::Timeout => timeout_reason(limit),
                 Checked::Unknown(why) => why,
             }
         });

@@ -1,16 +1,13 @@
-//! From a z3 model back to a state, and the f64 check that decides whether
-//! that state is a witness. The lifted formula over-approximates, so a model
-//! proves nothing by itself: only a state that satisfies the ORIGINAL
-//! formula, box and constraint in f64 is returned as Sat.
+//! From a z3 model back to a state. The lifted formula over-approximates,
+//! so a model proves nothing by itself: `certify.rs` decides whether the
+//! state is a witness over the reals.
 
 use std::f64::consts::TAU;
 
 use z3::Model;
 
-use super::num::{next_down, next_up, to_f64};
+use super::num::to_f64;
 use super::translate::StateEnc;
-use super::Problem;
-use crate::expr::{ExprId, Program, VarKind};
 
 /// The state a model stands for: kept states by value, dropped angles as
 /// atan2(s, c) wrapped into their box.
@@ -51,113 +48,6 @@ fn wrap(theta: f64, dom: Option<(f64, f64)>) -> f64 {
     } else {
         hi
     }
-}
-
-/// The original formula and constraint compiled for f64 evaluation.
-pub(crate) struct Validator<'a> {
-    problem: &'a Problem<'a>,
-    program: Program,
-    /// Values by VarId: parameters set, everything else NaN.
-    template: Vec<f64>,
-}
-
-impl<'a> Validator<'a> {
-    pub fn new(problem: &'a Problem<'a>, formula: ExprId) -> Self {
-        let mut roots = vec![formula];
-        roots.extend(problem.constraint);
-        let program = Program::compile(problem.pool, &roots);
-        let template = problem
-            .pool
-            .vars()
-            .iter()
-            .map(|v| match v.kind {
-                VarKind::Param(p) => p,
-                _ => f64::NAN,
-            })
-            .collect();
-        Validator {
-            problem,
-            program,
-            template,
-        }
-    }
-
-    /// None if `x` is in the box and satisfies formula and constraint in f64;
-    /// otherwise what fails.
-    pub fn failure(&self, x: &[f64]) -> Option<&'static str> {
-        for (v, dom) in x.iter().zip(&self.problem.domain) {
-            if !v.is_finite() {
-                return Some("a coordinate is not finite");
-            }
-            if dom.is_some_and(|(lo, hi)| !(lo <= *v && *v <= hi)) {
-                return Some("it lies outside the domain box");
-            }
-        }
-        let mut vars = self.template.clone();
-        for (v, value) in self.problem.states.iter().zip(x) {
-            vars[v.index()] = *value;
-        }
-        let out = self.program.eval(&vars);
-        if out.first() != Some(&1.0) {
-            return Some("the formula is false there in f64");
-        }
-        if out.len() > 1 && out[1] != 1.0 {
-            return Some("the constraint is false there in f64");
-        }
-        None
-    }
-
-    /// `x` itself if it validates, else the first validating state among
-    /// small per-coordinate nudges (model values are rounded to f64, which
-    /// can break equalities and boundary cases).
-    pub fn validate(&self, x: Vec<f64>) -> Result<Vec<f64>, String> {
-        let Some(first) = self.failure(&x) else {
-            return Ok(x);
-        };
-        for i in 0..x.len() {
-            for v in nudges(x[i]) {
-                let mut y = x.clone();
-                y[i] = match self.problem.domain[i] {
-                    Some((lo, hi)) => v.max(lo).min(hi),
-                    None => v,
-                };
-                if self.failure(&y).is_none() {
-                    return Ok(y);
-                }
-            }
-        }
-        Err(format!(
-            "the lifted model maps to {}, but {first} (nor do nearby f64 states validate)",
-            self.show(&x)
-        ))
-    }
-
-    fn show(&self, x: &[f64]) -> String {
-        let parts: Vec<String> = self
-            .problem
-            .states
-            .iter()
-            .zip(x)
-            .take(8)
-            .map(|(v, value)| format!("{} = {value:?}", self.problem.pool.var(*v).name))
-            .collect();
-        let more = if x.len() > 8 { ", ..." } else { "" };
-        format!("({}{more})", parts.join(", "))
-    }
-}
-
-fn nudges(v: f64) -> [f64; 8] {
-    let scale = v.abs().max(f64::MIN_POSITIVE);
-    [
-        next_up(v),
-        next_down(v),
-        next_up(next_up(v)),
-        next_down(next_down(v)),
-        v + scale * 1e-12,
-        v - scale * 1e-12,
-        v + scale * 1e-9,
-        v - scale * 1e-9,
-    ]
 }
 
 #[cfg(test)]

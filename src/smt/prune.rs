@@ -1,0 +1,224 @@
+//! Cheap before expensive: interval constraint propagation (HC4-revise, as
+//! interval solvers such as dReal and ibex do) over the domain box. Most of
+//! the analysis's low-dimensional queries are decided here without z3:
+//! an empty contracted box proves the query unsatisfiable, and the centre
+//! of a non-empty one is a candidate witness for `certify`.
+//!
+//! Invariant: contraction never removes a state that satisfies the formula
+//! over the reals — every interval operation rounds outward, literals are
+//! enclosed by their f64 neighbours, and operations without a sound inverse
+//! simply do not narrow.
+
+use super::interval::{enclose, literal, Iv};
+use crate::expr::{ExprId, ExprPool, Node, Op1, Op2, Type, VarId, VarKind};
+use std::collections::HashMap;
+
+/// Rounds of propagation over the whole formula.
+const ROUNDS: usize = 6;
+
+/// The box of `states` contracted by `formula`; `None` if it is empty (no
+/// state of the box satisfies the formula).
+pub(crate) fn contract(
+    pool: &ExprPool,
+    states: &[VarId],
+    start: Vec<Iv>,
+    formula: ExprId,
+) -> Option<Vec<Iv>> {
+    let mut bx = start;
+    for _ in 0..ROUNDS {
+        let before = bx.clone();
+        bx = contract_bool(pool, states, bx, formula, true)?;
+        if !shrank(&before, &bx) {
+            break;
+        }
+    }
+    Some(bx)
+}
+
+fn shrank(a: &[Iv], b: &[Iv]) -> bool {
+    a.iter().zip(b).any(|(x, y)| {
+        let w = (x.hi - x.lo).abs();
+        let gain = (y.lo - x.lo) + (x.hi - y.hi);
+        gain > 1e-9 * w.max(1e-300) || (x.hi - x.lo).is_infinite() && (y.hi - y.lo).is_finite()
+    })
+}
+
+/// Contracts by `e` (when `positive`) or by `not e`.
+fn contract_bool(
+    pool: &ExprPool,
+    states: &[VarId],
+    bx: Vec<Iv>,
+    e: ExprId,
+    positive: bool,
+) -> Option<Vec<Iv>> {
+    match pool.node(e) {
+        Node::Bool(b) => (*b == positive).then_some(bx),
+        Node::Unary(Op1::Not, a) => contract_bool(pool, states, bx, *a, !positive),
+        Node::And(ts) if positive => ts
+            .iter()
+            .try_fold(bx, |b, &t| contract_bool(pool, states, b, t, true)),
+        Node::Or(ts) if !positive => ts
+            .iter()
+            .try_fold(bx, |b, &t| contract_bool(pool, states, b, t, false)),
+        Node::And(ts) | Node::Or(ts) => {
+            let mut hull: Option<Vec<Iv>> = None;
+            for &t in ts.iter() {
+                if let Some(b) = contract_bool(pool, states, bx.clone(), t, positive) {
+                    hull = Some(match hull {
+                        None => b,
+                        Some(h) => h.iter().zip(&b).map(|(x, y)| x.hull(*y)).collect(),
+                    });
+                }
+            }
+            hull
+        }
+        Node::Binary(op, a, b) if op.is_comparison() => {
+            let op = if positive { *op } else { negate(*op) };
+            revise(pool, states, bx, op, *a, *b)
+        }
+        _ => Some(bx),
+    }
+}
+
+fn negate(op: Op2) -> Op2 {
+    match op {
+        Op2::Lt => Op2::Ge,
+        Op2::Le => Op2::Gt,
+        Op2::Gt => Op2::Le,
+        Op2::Ge => Op2::Lt,
+        Op2::Eq => Op2::Ne,
+        Op2::Ne => Op2::Eq,
+        other => other,
+    }
+}
+
+fn meet(a: Iv, b: Iv) -> Option<Iv> {
+    let (lo, hi) = (a.lo.max(b.lo), a.hi.min(b.hi));
+    (lo <= hi).then_some(Iv { lo, hi })
+}
+
+/// HC4-revise of `a op b`: forward enclosures, then narrowing back down
+/// to the variables.
+fn revise(
+    pool: &ExprPool,
+    states: &[VarId],
+    mut bx: Vec<Iv>,
+    op: Op2,
+    a: ExprId,
+    b: ExprId,
+) -> Option<Vec<Iv>> {
+    if op == Op2::Ne {
+        return Some(bx);
+    }
+    let order = pool.topological(&[a, b]);
+    if order.iter().any(|&e| pool.ty(e) != Type::Number) {
+        return Some(bx);
+    }
+    let var_iv = |bx: &[Iv], v: VarId| match pool.var(v).kind {
+        VarKind::Param(p) => literal(p),
+        _ => states
+            .iter()
+            .position(|s| *s == v)
+            .map_or(Iv::FULL, |i| bx[i]),
+    };
+    let mut iv: HashMap<ExprId, Iv> = HashMap::new();
+    for &e in &order {
+        let of = |c: ExprId| iv.get(&c).copied().unwrap_or(Iv::FULL);
+        let v = enclose(pool, e, &of, &|v| var_iv(&bx, v));
+        iv.insert(e, v);
+    }
+    let (ia, ib) = (iv[&a], iv[&b]);
+    let (na, nb) = match op {
+        Op2::Le | Op2::Lt => (
+            meet(ia, Iv::new(f64::NEG_INFINITY, ib.hi))?,
+            meet(ib, Iv::new(ia.lo, f64::INFINITY))?,
+        ),
+        Op2::Ge | Op2::Gt => (
+            meet(ia, Iv::new(ib.lo, f64::INFINITY))?,
+            meet(ib, Iv::new(f64::NEG_INFINITY, ia.hi))?,
+        ),
+        Op2::Eq => (meet(ia, ib)?, meet(ib, ia)?),
+        _ => return Some(bx),
+    };
+    // Strict comparisons of two equal points are false.
+    if matches!(op, Op2::Lt | Op2::Gt) && na.lo == na.hi && nb.lo == nb.hi && na.lo == nb.lo {
+        return None;
+    }
+    iv.insert(a, meet(iv[&a], na)?);
+    iv.insert(b, meet(iv[&b], nb)?);
+    for &e in order.iter().rev() {
+        let z = iv[&e];
+        match *pool.node(e) {
+            Node::Var(v) => {
+                if let Some(i) = states.iter().position(|s| *s == v) {
+                    bx[i] = meet(bx[i], z)?;
+                }
+            }
+            Node::Unary(Op1::Neg, x) => narrow(&mut iv, x, z.neg())?,
+            Node::Binary(Op2::Add, x, y) => {
+                let (vx, vy) = (iv[&x], iv[&y]);
+                narrow(&mut iv, x, z.add(vy.neg()))?;
+                narrow(&mut iv, y, z.add(vx.neg()))?;
+            }
+            Node::Binary(Op2::Sub, x, y) => {
+                let (vx, vy) = (iv[&x], iv[&y]);
+                narrow(&mut iv, x, z.add(vy))?;
+                narrow(&mut iv, y, vx.add(z.neg()))?;
+            }
+            Node::Binary(Op2::Mul, x, y) => {
+                let (vx, vy) = (iv[&x], iv[&y]);
+                if let Some(q) = quotient(z, vy) {
+                    narrow(&mut iv, x, q)?;
+                }
+                if let Some(q) = quotient(z, vx) {
+                    narrow(&mut iv, y, q)?;
+                }
+            }
+            Node::Binary(Op2::Div, x, y) => {
+                // x = z·y wherever the quotient is defined.
+                let vy = iv[&y];
+                if vy.lo > 0.0 || vy.hi < 0.0 {
+                    narrow(&mut iv, x, z.mul(vy))?;
+                }
+            }
+            _ => {}
+        }
+    }
+    Some(bx)
+}
+
+/// z / y as an enclosure of every x with x·y ∈ z, when y excludes 0.
+fn quotient(z: Iv, y: Iv) -> Option<Iv> {
+    (y.lo > 0.0 || y.hi < 0.0).then(|| z.mul(y.recip()))
+}
+
+fn narrow(iv: &mut HashMap<ExprId, Iv>, e: ExprId, with: Iv) -> Option<()> {
+    let cur = iv.get(&e).copied().unwrap_or(Iv::FULL);
+    iv.insert(e, meet(cur, with)?);
+    Some(())
+}
+
+/// The box of the problem's states (box bounds enclosed as literals).
+pub(crate) fn start_box(domain: &[Option<(f64, f64)>]) -> Vec<Iv> {
+    domain
+        .iter()
+        .map(|d| d.map_or(Iv::FULL, |(lo, hi)| literal(lo).hull(literal(hi))))
+        .collect()
+}
+
+/// A candidate witness: the centre of a bounded box (None if unbounded).
+pub(crate) fn centre(bx: &[Iv]) -> Option<Vec<f64>> {
+    bx.iter()
+        .map(|iv| {
+            if iv.is_bounded() {
+                Some(iv.lo + 0.5 * (iv.hi - iv.lo))
+            } else if iv.lo.is_finite() {
+                Some(iv.lo)
+            } else if iv.hi.is_finite() {
+                Some(iv.hi)
+            } else {
+                Some(0.0)
+            }
+        })
+        .collect()
+}
