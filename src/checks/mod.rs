@@ -11,9 +11,11 @@
 
 mod domain;
 mod exit_time;
+mod preflight;
 mod theorem2;
 mod theorem3;
 mod theorem4;
+pub mod upward;
 
 use crate::design::Design;
 use crate::dynamics;
@@ -21,7 +23,9 @@ use crate::expr::{ExprId, ExprPool, Program};
 use crate::smt;
 use std::time::{Duration, Instant};
 
-pub use theorem4::{Bounds, OrderSource, PreparesResult};
+pub use preflight::{analyse_checked, apply_evidence, claimed_order, preflight};
+pub use theorem4::{claimed_cycle, Bounds, OrderSource, PreparesResult};
+pub use upward::{upper_add, upper_div, upper_ln, upper_sub};
 
 /// Limits for one analysis run.
 #[derive(Clone, Debug)]
@@ -103,12 +107,46 @@ pub struct Analysis {
     /// Per model leaf: τ and how it is known.
     pub tau: Vec<(Option<f64>, Verdict)>,
     pub bounds: Option<Bounds>,
+    /// Contract checks not run, with the reason (e.g. Theorem 4 when
+    /// Theorem 2 is refuted: its premises failed).
+    pub not_run: Vec<(&'static str, String)>,
+    /// Why the abstraction may be missing cells or moves (then the derived
+    /// prepares edges are only those found so far); `None` when complete
+    /// or not built.
+    pub abstraction_incomplete: Option<String>,
 }
+
+/// The checks that need Theorem 2's partition (and the abstraction).
+const DOWNSTREAM: [&str; 7] = [
+    "theorem4.acyclic",
+    "theorem4.sinks",
+    "theorem4.invariance",
+    "theorem4.exit_time",
+    "domain.invariance",
+    "theorem3.manifold",
+    "theorem3.surface",
+];
+
+/// The Theorem 2 obligations whose refutation voids everything after them.
+const PARTITION: [&str; 3] = ["leaf.partition", "operating.disjoint", "operating.cover"];
 
 /// Runs every obligation: Theorem 2, then the abstraction and Theorems 3
 /// and 4 and the domain's invariance.
+///
+/// Theorem 3, Theorem 4 and `domain.invariance` rest on Theorem 2: when a
+/// partition obligation is refuted, or P is empty, they are listed in
+/// `not_run` with the reason instead of being run. (An empty P also adds a
+/// refuted `domain.nonempty`: nothing proved about an empty space counts;
+/// the CLI refuses such specs with exit code 2 before, see
+/// [`analyse_checked`].)
 pub fn analyse(design: &mut Design, settings: &Settings) -> Analysis {
     let mut analysis = theorem2::analyse(design, settings);
+    if let Some((reason, check)) = premise_failure(design, &analysis) {
+        analysis.checks.extend(check);
+        analysis.not_run = DOWNSTREAM.iter().map(|c| (*c, reason.clone())).collect();
+        timeout_hints(&mut analysis, settings);
+        return analysis;
+    }
     let solver = dynamics::solve::SolverSettings {
         timeout: settings.timeout,
         jobs: settings.jobs,
@@ -116,12 +154,21 @@ pub fn analyse(design: &mut Design, settings: &Settings) -> Analysis {
     let abs = dynamics::abstraction::Abstraction::build(design, solver);
     analysis.queries += abs.queries;
     analysis.solver_millis += abs.millis;
+    analysis.abstraction_incomplete = abs.incomplete.clone();
     let active = analysis.active_leaves.clone();
-    let (graph_checks, prepares) = theorem4::graph_checks(design, &abs, &active);
+    let (graph_checks, mut prepares) = theorem4::graph_checks(design, &abs, &active);
     analysis.checks.extend(graph_checks);
+    // A claim "holds" only over the complete set of moves; a graph whose
+    // acyclicity is unknown cannot have been shown to follow it either.
+    if (abs.incomplete.is_some() || prepares.acyclic.is_none())
+        && prepares.claimed_order_holds == Some(true)
+    {
+        prepares.claimed_order_holds = None;
+    }
     let mut tau = vec![(None, Verdict::Unknown); design.model.leaves.len()];
     for &leaf in &active {
-        let (check, value, queries) = exit_time::exit_time(design, &abs, leaf, solver);
+        let (mut check, value, queries) = exit_time::exit_time(design, &abs, leaf, solver);
+        let value = finite_tau(&mut check, value);
         tau[leaf] = (value, check.verdict);
         analysis.queries += queries;
         analysis.checks.push(check);
@@ -129,12 +176,6 @@ pub fn analyse(design: &mut Design, settings: &Settings) -> Analysis {
     analysis
         .checks
         .extend(domain::analyse(design, &abs, &active));
-    let premises = analysis
-        .checks
-        .iter()
-        .filter(|c| c.name.starts_with("theorem4.") || c.name == "domain.invariance")
-        .all(|c| matches!(c.verdict, Verdict::Proved | Verdict::Assumed));
-    analysis.bounds = Some(theorem4::bounds(&prepares.order, &active, &tau, premises));
     let (t3, queries) = theorem3::analyse(design, &abs, solver);
     analysis.checks.extend(t3);
     analysis.queries += queries;
@@ -146,7 +187,100 @@ pub fn analyse(design: &mut Design, settings: &Settings) -> Analysis {
         .sum::<u64>();
     analysis.tau = tau;
     analysis.prepares = Some(prepares);
+    recompute_bounds(&mut analysis);
+    timeout_hints(&mut analysis, settings);
     analysis
+}
+
+/// Why Theorems 3 and 4 cannot be run: P empty (then also a refuted
+/// `domain.nonempty` check), or a refuted partition obligation.
+fn premise_failure(design: &Design, analysis: &Analysis) -> Option<(String, Option<Check>)> {
+    if analysis.active_leaves.is_empty() {
+        let reason = "P is empty: no leaf's operating region is non-empty, so the analysed space (domain box ∩ constraint) has no state".to_string();
+        let check = Check {
+            name: "domain.nonempty",
+            subject: vec![design.model.name.clone()],
+            verdict: Verdict::Refuted,
+            witness: None,
+            detail: format!("{reason}; every proof over it would be vacuous"),
+            severity: Severity::Error,
+            engine: crate::smt::engine_name(),
+            millis: 0,
+            path: if design.model.constraint.is_some() {
+                "constraint".into()
+            } else {
+                "domain".into()
+            },
+        };
+        return Some((reason, Some(check)));
+    }
+    let failed = analysis
+        .checks
+        .iter()
+        .find(|c| PARTITION.contains(&c.name) && c.verdict == Verdict::Refuted)?;
+    let reason = format!(
+        "Theorem 2 is refuted ({} of {}): the operating regions do not partition the space, so Theorems 3 and 4 have no premise",
+        failed.name,
+        failed.subject.join(", ")
+    );
+    Some((reason, None))
+}
+
+/// A τ that is proved or assumed must be a finite number; otherwise the
+/// check is unknown (e.g. a progress rate of 5e-324 gives τ = ∞).
+fn finite_tau(check: &mut Check, value: Option<f64>) -> Option<f64> {
+    if !matches!(check.verdict, Verdict::Proved | Verdict::Assumed) {
+        return value.and_then(upward::finite);
+    }
+    match value.and_then(upward::finite) {
+        Some(t) => Some(t),
+        None => {
+            check.verdict = Verdict::Unknown;
+            check.witness = None;
+            check.detail += &format!(
+                "; but τ = {} is not a finite number, so no exit time is known (a rate too small or bounds too wide for f64)",
+                value.map_or("none".to_string(), |t| t.to_string())
+            );
+            None
+        }
+    }
+}
+
+/// The premises of t′: every error-severity obligation other than the exit
+/// times (which enter through τ) proved — Theorem 2, H1, acyclicity,
+/// sinks, domain invariance.
+fn premises_hold(checks: &[Check]) -> bool {
+    checks
+        .iter()
+        .filter(|c| c.severity == Severity::Error && c.name != "theorem4.exit_time")
+        .all(|c| c.verdict == Verdict::Proved)
+}
+
+/// N and t′ from the analysis' order, τ and checks.
+fn recompute_bounds(analysis: &mut Analysis) {
+    let Some(p) = &analysis.prepares else {
+        return;
+    };
+    let premises = premises_hold(&analysis.checks);
+    analysis.bounds = Some(theorem4::bounds(
+        &p.order,
+        &analysis.active_leaves,
+        &analysis.tau,
+        premises,
+    ));
+}
+
+/// Unknowns caused by the solver's time limit say which flag to raise.
+fn timeout_hints(analysis: &mut Analysis, settings: &Settings) {
+    let hint = format!(
+        "; raise --timeout (now {} s)",
+        settings.timeout.as_secs_f64()
+    );
+    for c in &mut analysis.checks {
+        if c.verdict == Verdict::Unknown && c.detail.contains("timeout after") {
+            c.detail += &hint;
+        }
+    }
 }
 
 /// Only the Theorem 2 obligations (partitions, P, Lemma 3 per node).

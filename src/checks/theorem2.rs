@@ -68,6 +68,8 @@ pub(super) fn analyse(design: &mut Design, settings: &Settings) -> Analysis {
         prepares: None,
         tau: vec![],
         bounds: None,
+        not_run: vec![],
+        abstraction_incomplete: None,
     }
 }
 

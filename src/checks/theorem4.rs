@@ -5,7 +5,7 @@
 use super::{format_state, Check, Severity, Verdict};
 use crate::design::Design;
 use crate::dynamics::abstraction::{Abstraction, Move, Target};
-use crate::dynamics::graph::{longest_chains, Prepares};
+use crate::dynamics::graph::Prepares;
 use crate::dynamics::solve::Answer;
 use crate::tree::Status;
 
@@ -184,18 +184,12 @@ fn order(
     acyclic: Option<bool>,
 ) -> (Vec<Vec<bool>>, OrderSource, Option<bool>) {
     let n = design.model.leaves.len();
-    if !design.model.prepares.is_empty() {
-        let mut claim = Prepares {
-            leaves: graph.leaves.clone(),
-            edges: vec![],
-        };
-        for &(a, b) in &design.model.prepares {
-            claim.edges.push(crate::dynamics::graph::Edge {
-                from: a,
-                to: b,
-                witness: None,
-            });
-        }
+    // A cyclic claim is no partial order: the CLI refuses it as bad input
+    // (`claimed_cycle`); a library caller gets it reported as not holding
+    // and the order derived as if there were no claim.
+    let cyclic_claim = claimed_cycle(&design.model).is_some();
+    if !design.model.prepares.is_empty() && !cyclic_claim {
+        let claim = claimed_graph(&design.model, graph.leaves.clone());
         let le = claim.reachability(n);
         let violations: Vec<_> = graph.edges.iter().filter(|e| !le[e.from][e.to]).collect();
         let holds = if violations.is_empty() {
@@ -207,11 +201,42 @@ fn order(
         };
         return (le, OrderSource::Claimed, holds);
     }
+    let holds = Some(false).filter(|_| cyclic_claim);
     if acyclic == Some(true) {
-        return (graph.reachability(n), OrderSource::Derived, None);
+        return (graph.reachability(n), OrderSource::Derived, holds);
     }
     let le = (0..n).map(|i| (0..n).map(|j| i <= j).collect()).collect();
-    (le, OrderSource::TreeOrder, None)
+    (le, OrderSource::TreeOrder, holds)
+}
+
+/// The spec's claimed `prepares` pairs as a graph over `leaves`.
+fn claimed_graph(model: &crate::spec::Model, leaves: Vec<usize>) -> Prepares {
+    Prepares {
+        leaves,
+        edges: model
+            .prepares
+            .iter()
+            .map(|&(from, to)| crate::dynamics::graph::Edge {
+                from,
+                to,
+                witness: None,
+            })
+            .collect(),
+    }
+}
+
+/// A cycle in the spec's claimed `prepares` order (leaves, the first
+/// repeated at the end), including a leaf claimed to prepare itself.
+pub fn claimed_cycle(model: &crate::spec::Model) -> Option<Vec<usize>> {
+    if model.prepares.is_empty() {
+        return None;
+    }
+    let n = model.leaves.len();
+    let claim = claimed_graph(model, (0..n).collect());
+    if claim.edges.iter().any(|e| e.from >= n || e.to >= n) {
+        return None;
+    }
+    claim.cycle(n)
 }
 
 /// Cells without any move out that are not in S_0: trajectories entering
@@ -395,20 +420,35 @@ pub struct Bounds {
 }
 
 /// N and t′ from the order and the exit times (`tau[k]`: value and verdict).
+///
+/// t′ is an upper bound: sums are rounded upward, and a τ that is unknown
+/// (no value, NaN, infinite, or a verdict other than proved or assumed) on
+/// any chain makes that chain's t′ unknown, and so the global t′. The
+/// verdict of t′ is unknown unless `premises_hold` (Theorem 2 and H1,
+/// acyclicity, sinks and domain invariance all proved).
 pub(super) fn bounds(
     order: &[Vec<bool>],
     active: &[usize],
     tau: &[(Option<f64>, Verdict)],
     premises_hold: bool,
 ) -> Bounds {
-    let chains = longest_chains(order, active, &|k| tau[k].0.unwrap_or(f64::NAN));
+    let known_tau = |k: usize| {
+        tau.get(k)
+            .filter(|t| matches!(t.1, Verdict::Proved | Verdict::Assumed))
+            .and_then(|t| t.0)
+            .and_then(super::upward::finite)
+    };
+    let chains = chains(order, active, &known_tau);
     let n = chains.iter().map(|c| c.1).max().unwrap_or(0);
-    let known = |t: f64| t.is_finite().then_some(t);
     let t_prime = chains
         .iter()
         .map(|c| c.2)
-        .try_fold(0f64, |acc, t| known(t).map(|t| acc.max(t)));
-    let verdicts: Vec<Verdict> = active.iter().map(|&k| tau[k].1).collect();
+        .try_fold(0f64, |acc, t| t.map(|t| acc.max(t)))
+        .and_then(super::upward::finite);
+    let verdicts: Vec<Verdict> = active
+        .iter()
+        .map(|&k| tau.get(k).map_or(Verdict::Unknown, |t| t.1))
+        .collect();
     let t_prime_verdict = if !premises_hold
         || t_prime.is_none()
         || verdicts
@@ -421,14 +461,53 @@ pub(super) fn bounds(
     } else {
         Verdict::Proved
     };
-    let per_leaf = chains
-        .iter()
-        .map(|&(k, count, t)| (k, count, known(t)))
-        .collect();
     Bounds {
         n,
         t_prime,
         t_prime_verdict,
-        per_leaf,
+        per_leaf: chains,
     }
+}
+
+/// Per start leaf in `among`: (leaf, most leaves on a chain of the strict
+/// part of `le` starting there, the largest Σ τ over those chains rounded
+/// upward — `None` if any leaf reachable on a chain has an unknown τ).
+/// `le` is transitive (a reachability relation), so an element's strict
+/// successors are a strict subset of its predecessors' and sorting by their
+/// number is a topological order.
+fn chains(
+    le: &[Vec<bool>],
+    among: &[usize],
+    tau: &dyn Fn(usize) -> Option<f64>,
+) -> Vec<(usize, usize, Option<f64>)> {
+    let n = le.len();
+    let strict = |i: usize, j: usize| i != j && le[i][j] && !le[j][i];
+    let successors = |i: usize| -> Vec<usize> {
+        among
+            .iter()
+            .copied()
+            .filter(|&j| j < n && strict(i, j))
+            .collect()
+    };
+    let mut order: Vec<usize> = among.iter().copied().filter(|&i| i < n).collect();
+    order.sort_by_key(|&i| successors(i).len());
+    let mut count = vec![0usize; n];
+    let mut total: Vec<Option<f64>> = vec![None; n];
+    for &i in &order {
+        let (mut best_c, mut best_t) = (0usize, Some(0f64));
+        for j in successors(i) {
+            best_c = best_c.max(count[j]);
+            best_t = best_t.zip(total[j]).map(|(a, b)| a.max(b));
+        }
+        count[i] = best_c + 1;
+        total[i] = best_t
+            .zip(tau(i))
+            .map(|(a, b)| super::upward::upper_add(a, b))
+            .and_then(super::upward::finite);
+    }
+    among
+        .iter()
+        .filter(|&&i| i < n)
+        .map(|&i| (i, count[i], total[i]))
+        .collect()
 }

@@ -76,10 +76,24 @@ fn settings(common: &Common) -> Result<Settings, CliError> {
             "error: --jobs {jobs} must be between 1 and 1024"
         )));
     }
+    let jobs = cap_jobs(jobs);
     Ok(Settings {
         timeout: Duration::from_secs_f64(common.timeout),
         jobs,
     })
+}
+
+/// `--jobs` above the available cores is capped, with a warning.
+pub(super) fn cap_jobs(jobs: usize) -> usize {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if jobs > cores {
+        eprintln!(
+            "warning: --jobs {jobs} is more than the {cores} available core(s); using {cores}"
+        );
+        cores
+    } else {
+        jobs
+    }
 }
 
 pub(super) fn load(path: &Path) -> Result<Design, CliError> {
@@ -90,7 +104,10 @@ pub(super) fn load(path: &Path) -> Result<Design, CliError> {
             w.message, w.file, w.pos.line, w.pos.column, w.path
         );
     }
-    Ok(Design::new(model))
+    let design = Design::new(model);
+    // A cyclic claimed `prepares` order is bad input for every command.
+    checks::claimed_order(&design)?;
+    Ok(design)
 }
 
 pub(super) fn emit(common: &Common, text: &str) -> Result<(), CliError> {
@@ -160,20 +177,33 @@ fn check(
         match load(path) {
             Ok(mut design) => {
                 let name = design.model.name.clone();
-                let analysis =
-                    with_progress(common, &name, || checks::analyse(&mut design, &settings));
+                // An empty analysed space or P is bad input (exit 2).
+                let analysis = match with_progress(common, &name, || {
+                    checks::analyse_checked(&mut design, &settings)
+                }) {
+                    Ok(a) => a,
+                    Err(e) => {
+                        eprint!("{e}");
+                        sarif.add_failure(&path.display().to_string(), &e);
+                        bad_input = true;
+                        continue;
+                    }
+                };
+                let mut analysis = analysis;
+                // Evidence wins over assumptions: a contradicted assumed τ
+                // is refuted before the report and its verdict are made.
+                let sim = if evidence.runs > 0 {
+                    let sim = simulate_evidence(&mut design, &analysis, &evidence, settings.jobs)?;
+                    checks::apply_evidence(&design, &mut analysis, &sim);
+                    Some(sim)
+                } else {
+                    None
+                };
                 if common.format == Format::Sarif {
                     sarif.add(&design, &analysis);
                 }
                 let mut report = Report::new(&design, &analysis, gate);
-                if evidence.runs > 0 {
-                    report.evidence = Some(simulate_evidence(
-                        &mut design,
-                        &analysis,
-                        &evidence,
-                        settings.jobs,
-                    )?);
-                }
+                report.evidence = sim;
                 reports.push(report);
             }
             Err(e) => {
@@ -292,7 +322,7 @@ fn graph(spec: &Path, what: GraphKind, common: &Common) -> Result<i32, CliError>
     let graph = match what {
         GraphKind::Tree => ctbt::report::tree_graph(&design),
         GraphKind::Prepares => {
-            let analysis = checks::analyse(&mut design, &settings);
+            let analysis = checks::analyse_checked(&mut design, &settings)?;
             ctbt::report::prepares_graph(&design, &analysis)
         }
     };
@@ -316,6 +346,7 @@ fn regions(spec: &Path, common: &Common) -> Result<i32, CliError> {
     no_sarif("regions", common)?;
     let settings = settings(common)?;
     let mut design = load(spec)?;
+    checks::preflight(&mut design, &settings)?;
     let active = checks::active_leaves(&mut design, &settings);
     let report = RegionsReport::new(&design, &active);
     let out = match common.format {

@@ -16,7 +16,7 @@ use std::time::Duration;
 #[derive(clap::Args, Debug)]
 #[command(group(clap::ArgGroup::new("start").required(true).args(["from", "samples"])))]
 #[command(
-    after_help = "Examples:\n  ctbt simulate specs/thermostat.json --from x=10\n  ctbt simulate specs/pendulum-published.json --samples 1000 --seed 7 --format json\n\nSimulation is evidence, never proof. Exit codes: 0 ran, 2 bad input or usage."
+    after_help = "Examples:\n  ctbt simulate specs/thermostat.json --from x=10\n  ctbt simulate specs/pendulum-published.json --samples 1000 --seed 7 --format json\n\nSimulation is evidence, never proof. Exit codes: 0 ran, 1 a transition the derived prepares graph excludes (with --check-transitions; a soundness bug), 2 bad input or usage."
 )]
 pub struct SimulateArgs {
     #[arg(value_name = "SPEC")]
@@ -100,13 +100,20 @@ pub fn run(args: &SimulateArgs) -> Result<i32, CliError> {
     } else {
         None
     };
-    let report = SimReport::new(&sys, &runs, &summarise(&runs, allowed.as_ref()));
+    let summary = summarise(&runs, allowed.as_ref());
+    let report = SimReport::new(&sys, &runs, &summary);
     let out = match args.common.format {
         Format::Json => report.to_json(),
         Format::Text => report.to_text(20),
         Format::Sarif => unreachable!("refused by no_sarif"),
     };
     emit(&args.common, &out)?;
+    // A simulated transition the derived graph rules out is a soundness
+    // failure: it fails the command.
+    if !summary.unexpected_transitions.is_empty() {
+        eprintln!("error: SOUNDNESS BUG: {} simulated transition(s) that the derived prepares graph excludes (see the output); please report it", summary.unexpected_transitions.len());
+        return Ok(1);
+    }
     Ok(0)
 }
 
@@ -175,7 +182,7 @@ fn jobs(common: &Common) -> Result<usize, CliError> {
             "error: --jobs {jobs} must be between 1 and 1024"
         )));
     }
-    Ok(jobs)
+    Ok(super::commands::cap_jobs(jobs))
 }
 
 fn many(

@@ -151,7 +151,11 @@ pub fn prepares_graph(design: &Design, analysis: &Analysis) -> GraphReport {
         .iter()
         .map(|&k| {
             let tau = match analysis.tau.get(k) {
-                Some((Some(t), v)) => format!("τ = {t:.3} ({})", v.name()),
+                Some((Some(t), v)) => format!(
+                    "τ = {} ({})",
+                    crate::checks::upward::upper_decimal_digits(*t, 4),
+                    v.name()
+                ),
                 _ => "τ unknown".into(),
             };
             GraphNode {

@@ -86,12 +86,19 @@ pub struct PreparesReport {
     pub claimed_order_holds: Option<bool>,
     /// `claimed`, `derived` or `tree-order` (extension to v1).
     pub order: String,
+    /// False when the abstraction is incomplete (some moves undecided, e.g.
+    /// on a timeout): `edges` are only those found, and `acyclic`,
+    /// `sinks_in_success` and `claimed_order_holds` are null unless a
+    /// witnessed fact decides them (extension to v1).
+    pub edges_complete: bool,
 }
 
 #[derive(Serialize, Debug, Clone, JsonSchema)]
 pub struct BoundsReport {
     #[serde(rename = "N")]
     pub n: usize,
+    /// An upper bound: written as a number at least the computed (upward
+    /// rounded) value; null when unknown.
     pub t_prime: Option<f64>,
     pub t_prime_verdict: String,
     pub tau: IndexMap<String, TauReport>,
@@ -202,13 +209,20 @@ impl Report {
             prepares: analysis
                 .prepares
                 .as_ref()
-                .map(|p| prepares_report(design, p)),
+                .map(|p| prepares_report(design, p, analysis.abstraction_incomplete.is_none())),
             bounds: analysis
                 .bounds
                 .as_ref()
                 .map(|b| bounds_report(design, analysis, b)),
             evidence: None,
-            not_run: Vec::new(),
+            not_run: analysis
+                .not_run
+                .iter()
+                .map(|(check, reason)| NotRun {
+                    check: check.to_string(),
+                    reason: reason.clone(),
+                })
+                .collect(),
             queries: analysis.queries,
             solver_millis: analysis.solver_millis,
             spec_warnings: design
@@ -241,7 +255,11 @@ impl Report {
     }
 }
 
-fn prepares_report(design: &Design, p: &crate::checks::PreparesResult) -> PreparesReport {
+fn prepares_report(
+    design: &Design,
+    p: &crate::checks::PreparesResult,
+    complete: bool,
+) -> PreparesReport {
     let name = |k: usize| design.model.leaves[k].name.clone();
     PreparesReport {
         edges: p
@@ -259,6 +277,7 @@ fn prepares_report(design: &Design, p: &crate::checks::PreparesResult) -> Prepar
             crate::checks::OrderSource::TreeOrder => "tree-order",
         }
         .into(),
+        edges_complete: complete,
     }
 }
 
@@ -269,9 +288,10 @@ fn bounds_report(design: &Design, analysis: &Analysis, b: &crate::checks::Bounds
         Verdict::Assumed => "assumed",
         _ => "unknown",
     };
+    let upper = |t: Option<f64>| t.map(crate::checks::upward::printable_upper);
     BoundsReport {
         n: b.n,
-        t_prime: b.t_prime,
+        t_prime: upper(b.t_prime),
         t_prime_verdict: source(b.t_prime_verdict).into(),
         tau: analysis
             .active_leaves
@@ -280,7 +300,7 @@ fn bounds_report(design: &Design, analysis: &Analysis, b: &crate::checks::Bounds
                 (
                     name(k),
                     TauReport {
-                        value: analysis.tau[k].0,
+                        value: upper(analysis.tau[k].0),
                         source: source(analysis.tau[k].1).into(),
                     },
                 )
@@ -289,7 +309,15 @@ fn bounds_report(design: &Design, analysis: &Analysis, b: &crate::checks::Bounds
         per_leaf: b
             .per_leaf
             .iter()
-            .map(|&(k, n, t)| (name(k), LeafBounds { n, t_prime: t }))
+            .map(|&(k, n, t)| {
+                (
+                    name(k),
+                    LeafBounds {
+                        n,
+                        t_prime: upper(t),
+                    },
+                )
+            })
             .collect(),
     }
 }

@@ -79,21 +79,28 @@ pub fn render_text_coloured(report: &Report, colour: bool) -> String {
     }
     if let Some(p) = &report.prepares {
         let edges: Vec<String> = p.edges.iter().map(|[a, b]| format!("{a} → {b}")).collect();
-        let _ = writeln!(
-            out,
-            "  prepares graph: {} (order ≤_f: {})",
-            if edges.is_empty() {
-                "no edges".into()
+        let graph = if !p.edges_complete {
+            let found = if edges.is_empty() {
+                String::new()
             } else {
-                edges.join(", ")
-            },
-            p.order
-        );
+                format!(": {}", edges.join(", "))
+            };
+            format!(
+                "unknown ({} edges found, some moves undecided){found}",
+                edges.len()
+            )
+        } else if edges.is_empty() {
+            "no edges".into()
+        } else {
+            edges.join(", ")
+        };
+        let _ = writeln!(out, "  prepares graph: {graph} (order ≤_f: {})", p.order);
     }
     if let Some(b) = &report.bounds {
+        // An upper bound: printed upward, never truncated.
         let t = b
             .t_prime
-            .map_or("unknown".to_string(), |t| format!("{t:.4}"));
+            .map_or("unknown".to_string(), crate::checks::upward::upper_decimal);
         let _ = writeln!(
             out,
             "  bounds: N = {}, t′ = {t} ({})",

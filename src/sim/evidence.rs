@@ -50,6 +50,22 @@ pub struct ContradictedAssumption {
     pub initial: IndexMap<String, f64>,
 }
 
+/// Per leaf whose assumed τ some run exceeded: how many runs did, and the
+/// longest such stay (the witness a refutation cites).
+#[derive(Clone, Debug, PartialEq, Serialize, schemars::JsonSchema)]
+pub struct ContradictedLeaf {
+    pub leaf: String,
+    pub assumed_tau: f64,
+    /// Runs with a stay in Ω_i \ S_0 longer than τ.
+    pub runs: usize,
+    /// The longest stay observed, in run `run` from `initial`.
+    pub observed: f64,
+    /// False when that run ended still inside.
+    pub exited: bool,
+    pub run: usize,
+    pub initial: IndexMap<String, f64>,
+}
+
 /// What a Monte Carlo sample of the design shows.
 #[derive(Clone, Debug, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Evidence {
@@ -72,6 +88,9 @@ pub struct Evidence {
     pub unexpected_transitions: Vec<UnexpectedTransition>,
     pub contradicted_assumption_count: usize,
     pub contradicted_assumptions: Vec<ContradictedAssumption>,
+    /// One entry per contradicted leaf, complete (extension): the runs
+    /// that contradict it and its longest stay.
+    pub contradicted_leaves: Vec<ContradictedLeaf>,
 }
 
 /// Runs `samples` simulations (seeded, on `jobs` threads) and condenses
@@ -132,7 +151,8 @@ pub fn condense(
             initial: initial(u.run),
         })
         .collect();
-    let (contradicted_count, contradicted) = contradictions(sys, runs, assumed_tau, &initial);
+    let (contradicted_count, contradicted, contradicted_leaves) =
+        contradictions(sys, runs, assumed_tau, &initial);
     Evidence {
         runs: runs.len(),
         seed,
@@ -156,6 +176,7 @@ pub fn condense(
         unexpected_transitions: unexpected,
         contradicted_assumption_count: contradicted_count,
         contradicted_assumptions: contradicted,
+        contradicted_leaves,
     }
 }
 
@@ -182,15 +203,17 @@ fn exit_times(runs: &[Run], leaf: usize, name: &str) -> LeafExitTimes {
     }
 }
 
-/// One witness per (run, leaf): that run's longest stay above τ.
+/// One witness per (run, leaf): that run's longest stay above τ; and per
+/// leaf the number of such runs and the longest stay of all.
 fn contradictions(
     sys: &System,
     runs: &[Run],
     assumed_tau: &[Option<f64>],
     initial: &dyn Fn(usize) -> IndexMap<String, f64>,
-) -> (usize, Vec<ContradictedAssumption>) {
+) -> (usize, Vec<ContradictedAssumption>, Vec<ContradictedLeaf>) {
     let mut count = 0;
     let mut out = Vec::new();
+    let mut per_leaf: Vec<Option<ContradictedLeaf>> = vec![None; sys.leaf_names().len()];
     for (i, run) in runs.iter().enumerate() {
         for (k, tau) in assumed_tau.iter().enumerate().take(sys.leaf_names().len()) {
             let Some(tau) = *tau else { continue };
@@ -201,6 +224,22 @@ fn contradictions(
                 .max_by(|a, b| a.duration().total_cmp(&b.duration()));
             let Some(v) = worst else { continue };
             count += 1;
+            let entry = per_leaf[k].get_or_insert_with(|| ContradictedLeaf {
+                leaf: sys.leaf_names()[k].clone(),
+                assumed_tau: tau,
+                runs: 0,
+                observed: f64::NEG_INFINITY,
+                exited: v.exited,
+                run: i,
+                initial: IndexMap::new(),
+            });
+            entry.runs += 1;
+            if v.duration() > entry.observed {
+                entry.observed = v.duration();
+                entry.exited = v.exited;
+                entry.run = i;
+                entry.initial = initial(i);
+            }
             if out.len() < MAX_LISTED {
                 out.push(ContradictedAssumption {
                     leaf: sys.leaf_names()[k].clone(),
@@ -213,5 +252,5 @@ fn contradictions(
             }
         }
     }
-    (count, out)
+    (count, out, per_leaf.into_iter().flatten().collect())
 }
