@@ -167,7 +167,7 @@ fn step_down(s: &str) -> String {
 }
 
 /// Exactly: is the decimal `s` (as `{}` prints an f64: no exponent) ≥ x?
-fn decimal_ge(s: &str, x: f64) -> bool {
+pub fn decimal_ge(s: &str, x: f64) -> bool {
     // `{:.1100}` prints the exact binary value (Rust's float formatting is
     // exact at any precision; 1074 fraction digits suffice for any f64).
     let exact = format!("{x:.1100}");

@@ -1,0 +1,451 @@
+//! A verdict states a fact about the real numbers, or it is unknown: the
+//! gate's exit code per verdict class, every unknown path, and the defects
+//! of issues 9 and 12 with their true verdicts, end to end.
+
+mod common;
+use common::*;
+use predicates::prelude::*;
+use serde_json::Value;
+use std::path::PathBuf;
+
+fn fixture(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/verdicts")
+        .join(name)
+}
+
+/// `ctbt check ARGS... --format json` → (exit code, report, stderr).
+fn check_json(spec: &std::path::Path, args: &[&str]) -> (i32, Value, String) {
+    let out = ctbt()
+        .arg("check")
+        .arg(spec)
+        .args(args)
+        .args(["--format", "json"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    let report =
+        serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("not JSON ({e}): {stderr}"));
+    (out.status.code().unwrap(), report, stderr)
+}
+
+fn check_named<'a>(report: &'a Value, name: &str) -> Vec<&'a Value> {
+    report["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["check"] == name)
+        .collect()
+}
+
+/// The number after `t′ = ` in the text report.
+fn text_t_prime(text: &str) -> String {
+    let line = text.lines().find(|l| l.contains("bounds:")).unwrap();
+    let rest = line.split("t′ = ").nth(1).unwrap();
+    rest.split(' ').next().unwrap().to_string()
+}
+
+// ---- The gate's exit code for each verdict class -------------------------
+
+#[test]
+fn proved_exits_0() {
+    let (code, r, _) = check_json(&fixture("decay-proved.json"), &[]);
+    assert_eq!(code, 0);
+    assert_eq!(r["verdict"], "proved");
+    assert_eq!(r["bounds"]["t_prime_verdict"], "proved");
+}
+
+#[test]
+fn proved_with_assumptions_exits_0() {
+    let (code, r, _) = check_json(&fixture("assumed-ok.json"), &[]);
+    assert_eq!(code, 0);
+    assert_eq!(r["verdict"], "proved-with-assumptions");
+    assert_eq!(r["bounds"]["t_prime_verdict"], "assumed");
+    assert_eq!(r["bounds"]["t_prime"], 5.0);
+}
+
+#[test]
+fn refuted_exits_1() {
+    ctbt()
+        .arg("check")
+        .arg(fixture("overlap.json"))
+        .assert()
+        .code(1)
+        .stdout(predicate::str::contains("REFUTED leaf.partition"))
+        .stdout(predicate::str::contains("verdict: refuted"));
+}
+
+#[test]
+fn unknown_exits_1_and_allow_unknown_lets_it_pass() {
+    let spec = fixture("decay-proved.json");
+    let (code, r, _) = check_json(&spec, &["--timeout", "0.001"]);
+    assert_eq!(code, 1);
+    assert_eq!(r["verdict"], "unknown");
+    let (code, r, _) = check_json(&spec, &["--timeout", "0.001", "--allow-unknown"]);
+    assert_eq!(code, 0);
+    assert_eq!(r["verdict"], "unknown");
+    // --allow-unknown never lets a refutation through.
+    ctbt()
+        .arg("check")
+        .arg(fixture("overlap.json"))
+        .arg("--allow-unknown")
+        .assert()
+        .code(1);
+}
+
+#[test]
+fn bad_input_exits_2() {
+    ctbt()
+        .arg("check")
+        .arg(fixture("empty-constraint.json"))
+        .assert()
+        .code(2);
+    ctbt()
+        .arg("check")
+        .arg(fixture("cyclic-claim.json"))
+        .assert()
+        .code(2);
+}
+
+// ---- Unknowns are honest (9.6, 9.7) --------------------------------------
+
+#[test]
+fn timeout_makes_every_check_unknown_and_names_the_flag() {
+    let (code, r, _) = check_json(&spec("kitchen.json"), &["--timeout", "0.001"]);
+    assert_eq!(code, 1);
+    assert_eq!(r["verdict"], "unknown");
+    let checks = r["checks"].as_array().unwrap();
+    assert!(!checks.is_empty());
+    for c in checks {
+        assert_eq!(c["verdict"], "unknown", "{c}");
+    }
+    assert!(
+        checks.iter().any(|c| c["detail"]
+            .as_str()
+            .unwrap()
+            .contains("raise --timeout (now 0.001 s)")),
+        "{checks:?}"
+    );
+    for c in checks {
+        let d = c["detail"].as_str().unwrap();
+        if d.contains("timeout after") {
+            assert!(d.contains("raise --timeout (now 0.001 s)"), "{d}");
+        }
+    }
+    // Graph facts resting on undecided moves are unknown.
+    let p = &r["prepares"];
+    assert_eq!(p["edges_complete"], false);
+    assert_eq!(p["acyclic"], Value::Null);
+    assert_eq!(p["sinks_in_success"], Value::Null);
+    assert_eq!(p["claimed_order_holds"], Value::Null, "{p}");
+    assert_eq!(r["bounds"]["t_prime"], Value::Null);
+    assert_eq!(r["bounds"]["t_prime_verdict"], "unknown");
+}
+
+#[test]
+fn timeout_text_says_the_graph_is_unknown() {
+    let out = ctbt()
+        .arg("check")
+        .arg(spec("kitchen.json"))
+        .args(["--timeout", "0.001"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("prepares graph: unknown (") && text.contains("some moves undecided"),
+        "{text}"
+    );
+    assert!(!text.contains("prepares graph: no edges"), "{text}");
+    assert!(text.contains("t′ = unknown (unknown)"), "{text}");
+    assert!(text.contains("verdict: unknown"), "{text}");
+}
+
+#[test]
+fn a_complete_graph_is_not_marked_unknown() {
+    let out = ctbt()
+        .arg("check")
+        .arg(fixture("decay-proved.json"))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("prepares graph: no edges"), "{text}");
+    let (_, r, _) = check_json(&fixture("decay-proved.json"), &[]);
+    assert_eq!(r["prepares"]["edges_complete"], true);
+    assert_eq!(r["prepares"]["acyclic"], true);
+}
+
+#[test]
+fn theorem4_is_not_run_on_a_refuted_theorem2() {
+    let (code, r, _) = check_json(&fixture("overlap.json"), &[]);
+    assert_eq!(code, 1);
+    assert_eq!(r["verdict"], "refuted");
+    // Nothing of Theorems 3 and 4 is run, let alone proved.
+    for c in r["checks"].as_array().unwrap() {
+        let name = c["check"].as_str().unwrap();
+        assert!(
+            !name.starts_with("theorem") && !name.starts_with("domain.invariance"),
+            "{c}"
+        );
+    }
+    let not_run: Vec<&str> = r["not_run"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n["check"].as_str().unwrap())
+        .collect();
+    for n in [
+        "theorem4.acyclic",
+        "theorem4.sinks",
+        "theorem4.invariance",
+        "theorem4.exit_time",
+        "domain.invariance",
+        "theorem3.surface",
+    ] {
+        assert!(not_run.contains(&n), "{n} missing from {not_run:?}");
+    }
+    assert!(r["not_run"][0]["reason"]
+        .as_str()
+        .unwrap()
+        .contains("Theorem 2 is refuted (leaf.partition of go)"));
+    // No t′ is claimed, proved or otherwise.
+    assert!(
+        r.get("bounds").is_none() || r["bounds"]["t_prime_verdict"] != "proved",
+        "{}",
+        r["bounds"]
+    );
+}
+
+#[test]
+fn jobs_above_the_cores_are_capped_with_a_warning() {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let jobs = (cores + 1).to_string();
+    ctbt()
+        .arg("check")
+        .arg(fixture("decay-proved.json"))
+        .args(["--jobs", &jobs])
+        .assert()
+        .code(0)
+        .stderr(predicate::str::contains(format!(
+            "warning: --jobs {jobs} is more than the {cores} available core(s); using {cores}"
+        )));
+    // At the number of cores: no warning.
+    ctbt()
+        .arg("check")
+        .arg(fixture("decay-proved.json"))
+        .args(["--jobs", &cores.to_string()])
+        .assert()
+        .code(0)
+        .stderr(predicate::str::contains("--jobs").not());
+}
+
+// ---- Bounds are upper bounds (9.4, 12.1) ---------------------------------
+
+#[test]
+fn an_infinite_tau_is_never_proved() {
+    // progress rate 5e-324: τ = 8 / 5e-324 = ∞.
+    let (code, r, _) = check_json(&fixture("tiny-rate.json"), &[]);
+    assert_eq!(code, 1);
+    assert_eq!(r["verdict"], "unknown");
+    let exit = check_named(&r, "theorem4.exit_time");
+    assert_eq!(exit.len(), 1);
+    assert_eq!(exit[0]["verdict"], "unknown");
+    assert!(
+        exit[0]["detail"]
+            .as_str()
+            .unwrap()
+            .contains("not a finite number"),
+        "{}",
+        exit[0]
+    );
+    assert_eq!(
+        r["bounds"]["tau"]["go"],
+        serde_json::json!({"value": null, "source": "unknown"})
+    );
+    assert_eq!(r["bounds"]["t_prime"], Value::Null);
+    assert_eq!(r["bounds"]["t_prime_verdict"], "unknown");
+}
+
+#[test]
+fn an_unknown_tau_on_a_chain_makes_its_t_prime_unknown() {
+    // lamp_b has no exit time; lamp_a ≤ lamp_b and go_to_kitchen ≤ both.
+    let (code, r, _) = check_json(&fixture("kitchen-no-tau.json"), &[]);
+    assert_eq!(code, 1);
+    let b = &r["bounds"];
+    assert_eq!(b["tau"]["lamp_b"]["value"], Value::Null);
+    assert_eq!(b["tau"]["lamp_a"]["source"], "proved");
+    assert_eq!(b["per_leaf"]["lamp_b"]["t_prime"], Value::Null);
+    assert_eq!(b["per_leaf"]["lamp_a"]["t_prime"], Value::Null, "{b}");
+    assert_eq!(
+        b["per_leaf"]["go_to_kitchen"]["t_prime"],
+        Value::Null,
+        "{b}"
+    );
+    assert_eq!(b["t_prime"], Value::Null);
+    assert_eq!(b["t_prime_verdict"], "unknown");
+}
+
+#[test]
+fn t_prime_is_printed_upward_in_text_and_json() {
+    // The kitchen's t′ = 9 + 1 + 0.9…/0.35 = 12.5714…: `{:.4}` printed
+    // 12.5714, below the bound.
+    let (code, r, _) = check_json(&spec("kitchen.json"), &[]);
+    assert_eq!(code, 0);
+    let json_t = r["bounds"]["t_prime"].as_f64().unwrap();
+    let tau: f64 = ["go_to_kitchen", "lamp_a", "lamp_b"]
+        .iter()
+        .map(|k| r["bounds"]["tau"][k]["value"].as_f64().unwrap())
+        .sum();
+    assert!(json_t >= tau, "{json_t} < {tau}");
+    assert!(json_t > 12.5714, "{json_t}");
+    let out = ctbt()
+        .arg("check")
+        .arg(spec("kitchen.json"))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let printed = text_t_prime(&text);
+    assert!(printed != "12.5714", "truncated: {text}");
+    let value: f64 = printed.parse().unwrap();
+    assert!(value >= json_t, "{printed} < {json_t}");
+    // Exactly, not just after rounding the decimal back to a float.
+    assert!(ctbt::checks::upward::decimal_ge(&printed, json_t));
+    let raw = serde_json::to_string(&r["bounds"]["t_prime"]).unwrap();
+    assert!(ctbt::checks::upward::decimal_ge(&raw, json_t), "{raw}");
+}
+
+#[test]
+fn every_printed_bound_is_at_least_its_value() {
+    let (_, r, _) = check_json(&fixture("decay-proved.json"), &[]);
+    let t = r["bounds"]["t_prime"].as_f64().unwrap();
+    assert!(t >= 9f64.ln(), "{t}");
+    let out = ctbt()
+        .arg("check")
+        .arg(fixture("decay-proved.json"))
+        .output()
+        .unwrap();
+    let printed = text_t_prime(&String::from_utf8_lossy(&out.stdout));
+    assert!(
+        ctbt::checks::upward::decimal_ge(&printed, 9f64.ln()),
+        "{printed}"
+    );
+    assert!(
+        ctbt::checks::upward::decimal_ge(&printed, t),
+        "{printed} < {t}"
+    );
+}
+
+// ---- Claimed order and empty spaces are bad input ------------------------
+
+#[test]
+fn a_cyclic_claimed_order_is_refused_with_its_path() {
+    for command in [
+        vec!["check"],
+        vec!["graph", "--what", "prepares"],
+        vec!["regions"],
+    ] {
+        ctbt()
+            .args(&command)
+            .arg(fixture("cyclic-claim.json"))
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains("cyclic-claim.json:"))
+            .stderr(predicate::str::contains("at prepares[0]"))
+            .stderr(predicate::str::contains("heat → cool → heat"));
+    }
+}
+
+#[test]
+fn an_empty_analysed_space_is_refused_not_proved() {
+    // The thermostat with "constraint": "false" was `verdict: proved`, t′ = 0.
+    for command in [vec!["check"], vec!["graph", "--what", "prepares"]] {
+        ctbt()
+            .args(&command)
+            .arg(fixture("empty-constraint.json"))
+            .assert()
+            .code(2)
+            .stdout(predicate::str::contains("proved").not())
+            .stderr(predicate::str::contains("empty-constraint.json:"))
+            .stderr(predicate::str::contains("at constraint"))
+            .stderr(predicate::str::contains(
+                "domain box ∩ constraint) is empty",
+            ));
+    }
+    // A constraint that misses the box is just as empty.
+    let text = std::fs::read_to_string(spec("thermostat.json"))
+        .unwrap()
+        .replace("\"domain\"", "\"constraint\": \"x > 50\", \"domain\"");
+    let (_dir, path) = temp_spec(&text);
+    ctbt()
+        .arg("check")
+        .arg(&path)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("at constraint"));
+    // SARIF: a tool notification, still exit 2.
+    ctbt()
+        .arg("check")
+        .arg(fixture("empty-constraint.json"))
+        .args(["--format", "sarif"])
+        .assert()
+        .code(2)
+        .stdout(predicate::str::contains("is empty"));
+}
+
+// ---- Evidence wins over assumptions (9.5) --------------------------------
+
+#[test]
+fn a_contradicted_assumption_is_refuted() {
+    // τ = 1 assumed; from x near 0 the leaf needs ln 9 ≈ 2.2.
+    let (code, r, stderr) = check_json(&fixture("assumed-wrong.json"), &["--simulate", "200"]);
+    assert_eq!(code, 1, "{stderr}");
+    assert_eq!(r["verdict"], "refuted");
+    let exit = check_named(&r, "theorem4.exit_time");
+    assert_eq!(exit[0]["verdict"], "refuted", "{}", exit[0]);
+    assert_eq!(exit[0]["engine"], "simulation");
+    let x0 = exit[0]["witness"]["x"].as_f64().unwrap();
+    assert!((0.0..9.0 - std::f64::consts::E).contains(&x0), "{x0}");
+    let detail = exit[0]["detail"].as_str().unwrap();
+    assert!(detail.contains("τ = 1 assumed"), "{detail}");
+    assert!(detail.contains("stayed"), "{detail}");
+    let leaf = &r["evidence"]["contradicted_leaves"][0];
+    assert_eq!(leaf["leaf"], "go");
+    assert!(leaf["runs"].as_u64().unwrap() > 0);
+    assert_eq!(leaf["initial"]["x"].as_f64().unwrap(), x0);
+    assert!(detail.contains(&leaf["observed"].as_f64().unwrap().to_string()));
+    assert_eq!(r["bounds"]["t_prime"], Value::Null);
+    assert_eq!(r["bounds"]["t_prime_verdict"], "unknown");
+    assert_eq!(r["bounds"]["tau"]["go"]["value"], Value::Null);
+    // The text agrees.
+    ctbt()
+        .arg("check")
+        .arg(fixture("assumed-wrong.json"))
+        .args(["--simulate", "200"])
+        .assert()
+        .code(1)
+        .stdout(predicate::str::contains("REFUTED theorem4.exit_time"))
+        .stdout(predicate::str::contains("t′ = unknown"))
+        .stdout(predicate::str::contains("verdict: refuted"));
+}
+
+#[test]
+fn an_assumption_the_evidence_agrees_with_stays_assumed() {
+    let (code, r, _) = check_json(&fixture("assumed-ok.json"), &["--simulate", "100"]);
+    assert_eq!(code, 0);
+    assert_eq!(r["verdict"], "proved-with-assumptions");
+    assert_eq!(
+        check_named(&r, "theorem4.exit_time")[0]["verdict"],
+        "assumed"
+    );
+    assert_eq!(r["evidence"]["contradicted_assumption_count"], 0);
+    assert_eq!(r["bounds"]["t_prime"], 5.0);
+}
+
+#[test]
+fn without_simulation_a_wrong_assumption_is_only_assumed() {
+    // Nothing contradicts it: assumptions are allowed and listed.
+    let (code, r, _) = check_json(&fixture("assumed-wrong.json"), &[]);
+    assert_eq!(code, 0);
+    assert_eq!(r["verdict"], "proved-with-assumptions");
+    assert_eq!(r["bounds"]["t_prime_verdict"], "assumed");
+}
