@@ -449,3 +449,37 @@ fn without_simulation_a_wrong_assumption_is_only_assumed() {
     assert_eq!(r["verdict"], "proved-with-assumptions");
     assert_eq!(r["bounds"]["t_prime_verdict"], "assumed");
 }
+
+#[test]
+fn apply_evidence_refutes_through_the_library_too() {
+    let model = ctbt::spec::load(&fixture("assumed-wrong.json")).unwrap();
+    let mut design = ctbt::design::Design::new(model);
+    let settings = ctbt::Settings {
+        timeout: std::time::Duration::from_secs(10),
+        jobs: 1,
+    };
+    let mut analysis = ctbt::checks::analyse_checked(&mut design, &settings).unwrap();
+    let go = design.model.leaf_index("go").unwrap();
+    assert_eq!(analysis.tau[go], (Some(1.0), ctbt::Verdict::Assumed));
+    let mut tau = vec![None; design.model.leaves.len()];
+    tau[go] = Some(1.0);
+    let ev = ctbt::sim::evidence(&mut design, 50, 3, 10.0, 1, None, &tau).unwrap();
+    assert!(ev.contradicted_assumption_count > 0);
+    // One complete entry per contradicted leaf, the longest stay.
+    assert_eq!(ev.contradicted_leaves.len(), 1);
+    let leaf = &ev.contradicted_leaves[0];
+    assert_eq!(leaf.runs, ev.contradicted_assumption_count);
+    let longest = ev
+        .contradicted_assumptions
+        .iter()
+        .map(|c| c.observed)
+        .fold(0f64, f64::max);
+    assert_eq!(leaf.observed, longest);
+    ctbt::checks::apply_evidence(&design, &mut analysis, &ev);
+    assert_eq!(analysis.tau[go].1, ctbt::Verdict::Refuted);
+    let b = analysis.bounds.as_ref().unwrap();
+    assert_eq!(b.t_prime, None);
+    assert_eq!(b.t_prime_verdict, ctbt::Verdict::Unknown);
+    let report = ctbt::report::Report::new(&design, &analysis, Default::default());
+    assert_eq!(report.verdict, "refuted");
+}
