@@ -180,9 +180,9 @@ impl Ctx<'_> {
             if lo <= 0.0 {
                 return (Verdict::Unknown, None, None, format!("V is not bounded away from 0 on cl(Ω \\ S_0) (inf ≤ {lo}); a decay certificate needs V ≥ V_lo > 0"));
             }
-            (hi / lo).ln() / c.rate
+            super::upward::decay_tau(lo, hi, c.rate)
         } else {
-            (hi - lo) / c.rate
+            super::upward::progress_tau(lo, hi, c.rate)
         };
         let kind = if decay {
             format!("decay: d/dt V ≤ -{}·V", c.rate)
@@ -193,7 +193,10 @@ impl Ctx<'_> {
             Verdict::Proved,
             Some(tau),
             None,
-            format!("{kind} on cl(Ω \\ S_0) with V ∈ [{lo}, {hi}] there, so τ = {tau:.4}"),
+            format!(
+                "{kind} on cl(Ω \\ S_0) with V ∈ [{lo}, {hi}] there, so τ ≤ {}",
+                super::upward::upper_decimal(tau)
+            ),
         )
     }
 
