@@ -357,6 +357,23 @@ impl FieldEvaluator {
 /// Reads a JSON array of objects `{state name: number}` into state vectors
 /// (model order). Errors name the file, the array index and the fix.
 pub fn parse_states(text: &str, file: &str, names: &[&str]) -> Result<Vec<Vec<f64>>, String> {
+    // Duplicate keys (serde would keep the last) and trailing content.
+    if let Err(errors) = crate::spec::source::scan(text) {
+        return Err(errors
+            .iter()
+            .map(|e| {
+                let help = e
+                    .help
+                    .as_ref()
+                    .map_or(String::new(), |h| format!("\n   = help: {h}"));
+                format!(
+                    "error: {file}:{}:{}: {}{help}",
+                    e.pos.line, e.pos.column, e.message
+                )
+            })
+            .collect::<Vec<_>>()
+            .join("\n"));
+    }
     let value: serde_json::Value = serde_json::from_str(text).map_err(|e| {
         format!(
             "error: {file}: not JSON: {e}\n   = help: give an array like [{{\"{}\": 1.0}}]",

@@ -608,6 +608,59 @@ fn run3<'c>(op: Op3, done: &[f64], out: &mut [f64], code: &'c [u32]) -> &'c [u32
     }
 }
 
+/// One operation on constants, with the semantics of [`Program::run`]
+/// (the parser folds constant subexpressions with it to refuse the ones
+/// that are not finite).
+pub(crate) fn eval1(op: Op1, a: f64) -> f64 {
+    match op {
+        Op1::Neg => -a,
+        Op1::Not => truth(a == 0.0),
+        Op1::Sin => a.sin(),
+        Op1::Cos => a.cos(),
+        Op1::Tan => a.tan(),
+        Op1::Exp => a.exp(),
+        Op1::Log => a.ln(),
+        Op1::Sqrt => a.sqrt(),
+        Op1::Abs => a.abs(),
+        Op1::Sgn => sgn(a),
+    }
+}
+
+/// See [`eval1`].
+pub(crate) fn eval2(op: Op2, a: f64, b: f64) -> f64 {
+    match op {
+        Op2::Add => a + b,
+        Op2::Sub => a - b,
+        Op2::Mul => a * b,
+        Op2::Div => a / b,
+        Op2::Pow => pow(a, b),
+        Op2::Min => a.min(b),
+        Op2::Max => a.max(b),
+        Op2::Atan2 => a.atan2(b),
+        Op2::Sat => clamp(a, -b, b),
+        Op2::Lt => truth(a < b),
+        Op2::Le => truth(a <= b),
+        Op2::Gt => truth(a > b),
+        Op2::Ge => truth(a >= b),
+        Op2::Eq => truth(a == b),
+        Op2::Ne => truth(a != b),
+    }
+}
+
+/// See [`eval1`].
+pub(crate) fn eval3(op: Op3, a: f64, b: f64, c: f64) -> f64 {
+    match op {
+        Op3::Clamp => clamp(a, b, c),
+        Op3::If => {
+            if a != 0.0 {
+                b
+            } else {
+                c
+            }
+        }
+    }
+}
+
 fn truth(b: bool) -> f64 {
     f64::from(u8::from(b))
 }

@@ -24,7 +24,10 @@ mod print;
 use std::collections::HashMap;
 
 pub use compile::Program;
-pub use parse::{parse, parse_typed, suggest, ParseError, Resolve, Resolved, MAX_NESTING};
+pub use parse::{
+    parse, parse_strict, parse_typed, parse_value, suggest, ParseError, Resolve, Resolved,
+    MAX_NESTING,
+};
 
 /// True if `name` is a function of the expression language.
 pub fn is_function(name: &str) -> bool {

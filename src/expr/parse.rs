@@ -8,7 +8,8 @@
 //! associative, binds tighter than unary minus: `-x^2` is `-(x^2)`, and its
 //! exponent may carry a sign: `x^-2`), atoms.
 
-use super::{ExprId, ExprPool, Op1, Op2, Op3, Type, VarId};
+use super::compile::{eval1, eval2, eval3};
+use super::{ExprId, ExprPool, Op1, Op2, Op3, Type, VarId, VarKind};
 
 /// The deepest nesting the parser accepts: each parenthesis, function call,
 /// unary `-`/`not` and exponent opens one level. Deeper input is refused,
@@ -31,6 +32,12 @@ pub trait Resolve {
     fn resolve(&self, name: &str) -> Resolved;
     /// Names that could have been meant, for "did you mean" suggestions.
     fn candidates(&self) -> Vec<String>;
+    /// The value of a name that resolves to a constant term (a define of
+    /// parameters and literals), so constant subexpressions that use it can
+    /// be checked for finiteness. `None` when unknown or not constant.
+    fn value(&self, _name: &str) -> Option<f64> {
+        None
+    }
 }
 
 /// A parse or type error at a column of the expression text.
@@ -221,6 +228,24 @@ pub fn parse(
     expect: Type,
 ) -> Result<ExprId, ParseError> {
     let (e, ty) = parse_typed(src, pool, names)?;
+    check_type(src, ty, expect)?;
+    Ok(e)
+}
+
+/// [`parse`], and refuses constant subexpressions that are not finite
+/// (see [`parse_value`]). The spec layer parses every expression this way.
+pub fn parse_strict(
+    src: &str,
+    pool: &mut ExprPool,
+    names: &dyn Resolve,
+    expect: Type,
+) -> Result<ExprId, ParseError> {
+    let (e, ty, _) = parse_value(src, pool, names)?;
+    check_type(src, ty, expect)?;
+    Ok(e)
+}
+
+fn check_type(src: &str, ty: Type, expect: Type) -> Result<(), ParseError> {
     if ty != expect {
         // Point at the whole expression, leading and trailing blanks excluded.
         let at = src.chars().take_while(|c| c.is_whitespace()).count();
@@ -236,15 +261,52 @@ pub fn parse(
             Some(help.into()),
         ));
     }
-    Ok(e)
+    Ok(())
 }
 
-/// Parses `src` into `pool` and returns the term with its type.
+/// Parses `src` into `pool` and returns the term with its type. Constant
+/// subexpressions may be non-finite here (`1e300 * 1e300` is a term); use
+/// [`parse_value`] or [`parse_strict`] to refuse them.
 pub fn parse_typed(
     src: &str,
     pool: &mut ExprPool,
     names: &dyn Resolve,
 ) -> Result<(ExprId, Type), ParseError> {
+    parse_operand(src, pool, names).map(|o| (o.e, o.ty))
+}
+
+/// [`parse_typed`], also returning the value of the expression when it is
+/// constant (literals, parameters and constant defines only; booleans are
+/// 1 or 0).
+///
+/// Every constant numeric subexpression must be finite: one that evaluates
+/// to ±inf or NaN (`1e308*1e308`, `log(-1)`, `1/k` with `k = 0`) is an error
+/// at its column. A branch of `if` that a constant condition never takes is
+/// exempt (`if(k > 0, 1/k, 0)` with `k = 0` is fine).
+pub fn parse_value(
+    src: &str,
+    pool: &mut ExprPool,
+    names: &dyn Resolve,
+) -> Result<(ExprId, Type, Option<f64>), ParseError> {
+    let done = parse_operand(src, pool, names)?;
+    if let Some((span, v)) = done.bad {
+        let text: String = src.chars().skip(span.at).take(span.width).collect();
+        return Err(span.error(
+            format!("`{text}` is a constant that evaluates to {v}, not a finite number"),
+            Some(
+                "check the parameters and literals it uses (a division by zero, log or sqrt of a negative number, an overflow)"
+                    .into(),
+            ),
+        ));
+    }
+    Ok((done.e, done.ty, done.value))
+}
+
+fn parse_operand(
+    src: &str,
+    pool: &mut ExprPool,
+    names: &dyn Resolve,
+) -> Result<Operand, ParseError> {
     if src.len() > MAX_LENGTH {
         return Err(err(
             0,
@@ -385,6 +447,38 @@ struct Operand {
     /// A comparison outside parentheses: no comparison may follow it
     /// (`a < b < c` is refused rather than read as `(a < b) < c`).
     bare_comparison: bool,
+    /// The value, when the operand is constant (booleans as 1 or 0).
+    value: Option<f64>,
+    /// The first constant numeric subexpression that is not finite.
+    bad: Option<(Span, f64)>,
+}
+
+impl Operand {
+    /// A built operand of type `ty` over `args`: constant when every
+    /// argument is and `eval` gives its value; records the first argument's
+    /// non-finite constant subexpression, else its own.
+    fn built(
+        e: ExprId,
+        ty: Type,
+        span: Span,
+        args: &[Operand],
+        eval: impl FnOnce(&[f64]) -> Option<f64>,
+    ) -> Operand {
+        let values: Option<Vec<f64>> = args.iter().map(|a| a.value).collect();
+        let value = values.and_then(|v| eval(&v));
+        let bad = args.iter().find_map(|a| a.bad).or(match value {
+            Some(v) if ty == Type::Number && !v.is_finite() => Some((span, v)),
+            _ => None,
+        });
+        Operand {
+            e,
+            ty,
+            span,
+            bare_comparison: false,
+            value,
+            bad,
+        }
+    }
 }
 
 /// An operator or bracket waiting for the operand being parsed.
@@ -398,6 +492,9 @@ enum Frame {
         op: Infix,
         terms: Vec<ExprId>,
         first: Span,
+        /// Constant values of the terms so far (None once one is not).
+        values: Option<Vec<f64>>,
+        bad: Option<(Span, f64)>,
     },
     /// `- _` or `not _`.
     Prefix { op: Op1, at: Span },
@@ -477,11 +574,11 @@ impl Parser<'_> {
 
     /// The whole expression: operands alternate with the operators and
     /// brackets they complete.
-    fn expression(&mut self) -> Result<Typed, ParseError> {
+    fn expression(&mut self) -> Result<Operand, ParseError> {
         loop {
             let a = self.operand()?;
             if let Some(done) = self.reduce(a)? {
-                return Ok((done.e, done.ty));
+                return Ok(done);
             }
         }
     }
@@ -506,15 +603,29 @@ impl Parser<'_> {
 
     fn atom(&mut self, t: &Token) -> Result<Operand, ParseError> {
         let at = Span::of(t);
-        let (e, ty) = match &t.tok {
-            Tok::Num(v) => (self.pool.num(*v), Type::Number),
-            Tok::Ident(w) if w == "true" || w == "false" => {
-                (self.pool.bool(w == "true"), Type::Boolean)
-            }
+        let (e, ty, value) = match &t.tok {
+            Tok::Num(v) => (self.pool.num(*v), Type::Number, Some(*v)),
+            Tok::Ident(w) if w == "true" || w == "false" => (
+                self.pool.bool(w == "true"),
+                Type::Boolean,
+                Some(f64::from(u8::from(w == "true"))),
+            ),
             Tok::Ident(w) if w == "and" || w == "or" => {
                 return Err(at.error(format!("`{w}` needs an operand before it"), None))
             }
-            Tok::Ident(name) => self.name(name, at)?,
+            Tok::Ident(name) => {
+                let (e, ty) = self.name(name, at)?;
+                let value = match self.pool.node(e) {
+                    super::Node::Num(n) => Some(n.0),
+                    super::Node::Bool(b) => Some(f64::from(u8::from(*b))),
+                    super::Node::Var(v) => match self.pool.var(*v).kind {
+                        VarKind::Param(x) => Some(x),
+                        _ => None,
+                    },
+                    _ => self.names.value(name),
+                };
+                (e, ty, value)
+            }
             other => {
                 return Err(at.error(
                     format!(
@@ -530,6 +641,8 @@ impl Parser<'_> {
             ty,
             span: at,
             bare_comparison: false,
+            value,
+            bad: None,
         })
     }
 
@@ -552,7 +665,13 @@ impl Parser<'_> {
             };
             operand = match frame {
                 Frame::Infix { op, lhs, .. } => self.apply(op, lhs, operand)?,
-                Frame::Junction { op, terms, first } => self.junction(op, terms, first, operand)?,
+                Frame::Junction {
+                    op,
+                    terms,
+                    first,
+                    values,
+                    bad,
+                } => self.junction(op, (terms, values, bad), first, operand)?,
                 Frame::Prefix { op, at } => self.prefix(op, at, operand)?,
                 Frame::Group { open } => self.close_group(open, operand)?,
                 Frame::Call { name, at, mut args } => {
@@ -596,6 +715,8 @@ impl Parser<'_> {
                     op,
                     terms: vec![lhs.e],
                     first: lhs.span,
+                    values: lhs.value.map(|v| vec![v]),
+                    bad: lhs.bad,
                 }
             }
         };
@@ -617,8 +738,16 @@ impl Parser<'_> {
             Type::Boolean,
             "the right side of a logical operator",
         )?;
-        if let Some(Frame::Junction { terms, .. }) = self.frames.last_mut() {
+        if let Some(Frame::Junction {
+            terms, values, bad, ..
+        }) = self.frames.last_mut()
+        {
             terms.push(operand.e);
+            match (values.as_mut(), operand.value) {
+                (Some(vs), Some(v)) => vs.push(v),
+                _ => *values = None,
+            }
+            *bad = bad.or(operand.bad);
         }
         self.next();
         Ok(true)
@@ -627,12 +756,21 @@ impl Parser<'_> {
     fn junction(
         &mut self,
         op: Infix,
-        mut terms: Vec<ExprId>,
+        (mut terms, values, bad): (Vec<ExprId>, Option<Vec<f64>>, Option<(Span, f64)>),
         first: Span,
         last: Operand,
     ) -> Result<Operand, ParseError> {
         self.want(last, Type::Boolean, "the right side of a logical operator")?;
         terms.push(last.e);
+        let value = values.zip(last.value).map(|(vs, v)| {
+            let truths = vs.iter().chain([&v]).map(|x| *x != 0.0);
+            let b = if op == Infix::Or {
+                truths.into_iter().any(|t| t)
+            } else {
+                truths.into_iter().all(|t| t)
+            };
+            f64::from(u8::from(b))
+        });
         let e = if op == Infix::Or {
             self.pool.or(terms)
         } else {
@@ -643,6 +781,8 @@ impl Parser<'_> {
             ty: Type::Boolean,
             span: first.to(last.span),
             bare_comparison: false,
+            value,
+            bad: bad.or(last.bad),
         })
     }
 
@@ -684,10 +824,10 @@ impl Parser<'_> {
         };
         let e = self.pool.binary(o, lhs.e, rhs.e);
         Ok(Operand {
-            e,
-            ty,
-            span: lhs.span.to(rhs.span),
             bare_comparison: o.is_comparison(),
+            ..Operand::built(e, ty, lhs.span.to(rhs.span), &[lhs, rhs], |v| {
+                Some(eval2(o, v[0], v[1]))
+            })
         })
     }
 
@@ -703,12 +843,10 @@ impl Parser<'_> {
             "the operand of `not`"
         };
         self.want(a, ty, role)?;
-        Ok(Operand {
-            e: self.pool.unary(op, a.e),
-            ty,
-            span: at.to(a.span),
-            bare_comparison: false,
-        })
+        let e = self.pool.unary(op, a.e);
+        Ok(Operand::built(e, ty, at.to(a.span), &[a], |v| {
+            Some(eval1(op, v[0]))
+        }))
     }
 
     fn close_group(&mut self, open: Span, inner: Operand) -> Result<Operand, ParseError> {
@@ -804,21 +942,49 @@ impl Parser<'_> {
         if args.len() != arity {
             return Err(arity_error(name, arity, args.len(), at));
         }
-        let (e, ty) = if name == "if" {
-            self.conditional(args)?
-        } else {
-            for (k, a) in args.iter().enumerate() {
-                self.want(*a, Type::Number, &format!("argument {} of `{name}`", k + 1))?;
-            }
-            let a: Vec<ExprId> = args.iter().map(|a| a.e).collect();
-            (self.function(name, &a), Type::Number)
-        };
-        Ok(Operand {
-            e,
-            ty,
-            span: at,
-            bare_comparison: false,
-        })
+        if name == "if" {
+            let (e, ty) = self.conditional(args)?;
+            let (c, a, b) = (args[0], args[1], args[2]);
+            // A constant condition: the branch not taken does not count.
+            let (value, bad) = match c.value {
+                Some(cv) => {
+                    let taken = if cv != 0.0 { a } else { b };
+                    (taken.value, c.bad.or(taken.bad))
+                }
+                None => (None, c.bad.or(a.bad).or(b.bad)),
+            };
+            return Ok(Operand {
+                e,
+                ty,
+                span: at,
+                bare_comparison: false,
+                value,
+                bad,
+            });
+        }
+        for (k, a) in args.iter().enumerate() {
+            self.want(*a, Type::Number, &format!("argument {} of `{name}`", k + 1))?;
+        }
+        let ids: Vec<ExprId> = args.iter().map(|a| a.e).collect();
+        let e = self.function(name, &ids);
+        Ok(Operand::built(e, Type::Number, at, args, |v| {
+            Some(match (name, v) {
+                ("sin", [x]) => eval1(Op1::Sin, *x),
+                ("cos", [x]) => eval1(Op1::Cos, *x),
+                ("tan", [x]) => eval1(Op1::Tan, *x),
+                ("exp", [x]) => eval1(Op1::Exp, *x),
+                ("log", [x]) => eval1(Op1::Log, *x),
+                ("sqrt", [x]) => eval1(Op1::Sqrt, *x),
+                ("abs", [x]) => eval1(Op1::Abs, *x),
+                ("sgn", [x]) => eval1(Op1::Sgn, *x),
+                ("min", [x, y]) => eval2(Op2::Min, *x, *y),
+                ("max", [x, y]) => eval2(Op2::Max, *x, *y),
+                ("atan2", [x, y]) => eval2(Op2::Atan2, *x, *y),
+                ("sat", [x, y]) => eval2(Op2::Sat, *x, *y),
+                ("clamp", [x, lo, hi]) => eval3(Op3::Clamp, *x, *lo, *hi),
+                _ => return None,
+            })
+        }))
     }
 
     /// `if(c, a, b)`: a boolean condition and two branches of one type

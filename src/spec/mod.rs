@@ -44,13 +44,22 @@ pub fn parse_str(text: &str, file: &str) -> Result<Model, SpecError> {
             snippet: None,
         }],
     };
-    let map = source::index(text).map_err(|(pos, msg)| {
-        one(
-            pos,
-            String::new(),
-            msg,
-            Some("a behavior tree rarely needs more than a few dozen levels".into()),
-        )
+    let map = source::scan(text).map_err(|errors| SpecError {
+        diagnostics: errors
+            .into_iter()
+            .map(|e| Diagnostic {
+                file: file.to_string(),
+                pos: e.pos,
+                path: e.path,
+                help: e.help.or_else(|| {
+                    e.message.contains("nests deeper").then(|| {
+                        "a behavior tree rarely needs more than a few dozen levels".to_string()
+                    })
+                }),
+                message: e.message,
+                snippet: None,
+            })
+            .collect(),
     })?;
     let mut de = serde_json::Deserializer::from_str(text);
     de.disable_recursion_limit();
@@ -70,6 +79,18 @@ pub fn parse_str(text: &str, file: &str) -> Result<Model, SpecError> {
             .to_string();
         let help = unknown_field_help(&message);
         one(pos, path, message, help)
+    })?;
+    // The scanner refuses trailing content first; this is the safety net.
+    de.end().map_err(|e| {
+        one(
+            Pos {
+                line: e.line(),
+                column: e.column(),
+            },
+            String::new(),
+            "unexpected content after the end of the top-level JSON value".into(),
+            Some("a file holds one JSON value: remove what follows its closing bracket".into()),
+        )
     })?;
     validate::validate(raw, file, map).map_err(|diagnostics| SpecError { diagnostics })
 }

@@ -3,7 +3,9 @@
 //!
 //! An iterative scanner, not a parser: serde does the parsing. The scanner
 //! runs first and refuses nesting deeper than [`MAX_JSON_DEPTH`], which is
-//! what makes it safe to give serde_json an unbounded recursion limit.
+//! what makes it safe to give serde_json an unbounded recursion limit. It
+//! also refuses what serde would accept silently: a key given twice in one
+//! object (serde keeps the last) and content after the top-level value.
 
 use std::collections::HashMap;
 
@@ -59,18 +61,68 @@ pub fn index_path(parent: &str, index: usize) -> String {
 }
 
 enum Frame {
-    Object { path: String, key: Option<String> },
-    Array { path: String, next: usize },
+    Object {
+        path: String,
+        key: Option<String>,
+        /// Keys seen so far in this object, with their positions.
+        seen: HashMap<String, Pos>,
+    },
+    Array {
+        path: String,
+        next: usize,
+    },
 }
 
+/// Something the scanner refuses: where, the JSON path, what and the fix.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SourceError {
+    pub pos: Pos,
+    /// JSON path of the offending value (empty for the document).
+    pub path: String,
+    pub message: String,
+    pub help: Option<String>,
+}
+
+/// Most duplicate-key errors reported for one document.
+const MAX_REPORTED: usize = 20;
+
 /// Indexes `text`. Malformed JSON is left for serde to report (it has
-/// better messages); only excessive depth is an error here.
+/// better messages); only excessive depth is an error here. See [`scan`]
+/// for the strict variant that also refuses duplicate keys and trailing
+/// content.
 pub fn index(text: &str) -> Result<SourceMap, (Pos, String)> {
+    scan_with(text, false).map_err(|mut e| {
+        let e = e.remove(0);
+        (e.pos, e.message)
+    })
+}
+
+/// Indexes `text` and refuses, besides excessive depth, a key that occurs
+/// twice in one object (naming both places) and any content after the
+/// top-level value. Returns every such problem (the first
+/// [`MAX_REPORTED`]); a depth error comes alone.
+pub fn scan(text: &str) -> Result<SourceMap, Vec<SourceError>> {
+    scan_with(text, true)
+}
+
+/// `in params`, `in leaves.heat`, `at the top level`.
+fn describe_object(path: &str) -> String {
+    if path.is_empty() {
+        "at the top level".into()
+    } else {
+        format!("in {path}")
+    }
+}
+
+fn scan_with(text: &str, strict: bool) -> Result<SourceMap, Vec<SourceError>> {
     let mut map = SourceMap::default();
+    let mut errors: Vec<SourceError> = Vec::new();
     let mut stack: Vec<Frame> = Vec::new();
     let (mut line, mut column) = (1usize, 1usize);
     let mut chars = text.chars().peekable();
     let mut pending_key: Option<String> = None;
+    // The top-level value has ended: anything but whitespace is trailing.
+    let mut done = false;
     while let Some(c) = chars.next() {
         let here = Pos { line, column };
         if c == '\n' {
@@ -79,14 +131,51 @@ pub fn index(text: &str) -> Result<SourceMap, (Pos, String)> {
             continue;
         }
         column += 1;
+        if done && strict && !c.is_whitespace() {
+            errors.push(SourceError {
+                pos: here,
+                path: String::new(),
+                message: "unexpected content after the end of the top-level JSON value".into(),
+                help: Some(
+                    "a file holds one JSON value: remove what follows its closing bracket".into(),
+                ),
+            });
+            break;
+        }
         match c {
             '"' => {
                 let s = scan_string(&mut chars, &mut column);
                 match stack.last_mut() {
-                    Some(Frame::Object { key, .. }) if key.is_none() && pending_key.is_none() => {
+                    Some(Frame::Object { key, seen, path })
+                        if key.is_none() && pending_key.is_none() =>
+                    {
+                        if strict {
+                            if let Some(first) = seen.get(&s) {
+                                if errors.len() < MAX_REPORTED {
+                                    errors.push(SourceError {
+                                        pos: here,
+                                        path: key_path(path, &s),
+                                        message: format!(
+                                            "duplicate key \"{s}\" {} (first at line {}:{}); remove one",
+                                            describe_object(path),
+                                            first.line,
+                                            first.column
+                                        ),
+                                        help: Some(
+                                            "JSON readers disagree on which of the two counts (ctbt's would silently take the last)".into(),
+                                        ),
+                                    });
+                                }
+                            } else {
+                                seen.insert(s.clone(), here);
+                            }
+                        }
                         pending_key = Some(s);
                     }
-                    _ => record(&mut map, &mut stack, &mut pending_key, here),
+                    _ => {
+                        record(&mut map, &mut stack, &mut pending_key, here);
+                        done = stack.is_empty();
+                    }
                 }
             }
             ':' => {
@@ -103,24 +192,31 @@ pub fn index(text: &str) -> Result<SourceMap, (Pos, String)> {
                 let path = value_path(&mut stack, &mut pending_key);
                 map.positions.entry(path.clone()).or_insert(here);
                 if stack.len() >= MAX_JSON_DEPTH {
-                    return Err((
-                        here,
-                        format!("the JSON nests deeper than {MAX_JSON_DEPTH} levels"),
-                    ));
+                    return Err(vec![SourceError {
+                        pos: here,
+                        path,
+                        message: format!("the JSON nests deeper than {MAX_JSON_DEPTH} levels"),
+                        help: None,
+                    }]);
                 }
                 stack.push(if c == '{' {
-                    Frame::Object { path, key: None }
+                    Frame::Object {
+                        path,
+                        key: None,
+                        seen: HashMap::new(),
+                    }
                 } else {
                     Frame::Array { path, next: 0 }
                 });
             }
             '}' | ']' => {
-                stack.pop();
+                done = stack.pop().is_some() && stack.is_empty();
             }
             c if c.is_whitespace() => {}
             _ => {
                 // A number, true, false or null: record it, skip the rest.
                 record(&mut map, &mut stack, &mut pending_key, here);
+                done = stack.is_empty();
                 while let Some(&n) = chars.peek() {
                     if n.is_alphanumeric() || matches!(n, '.' | '-' | '+') {
                         chars.next();
@@ -132,7 +228,11 @@ pub fn index(text: &str) -> Result<SourceMap, (Pos, String)> {
             }
         }
     }
-    Ok(map)
+    if errors.is_empty() {
+        Ok(map)
+    } else {
+        Err(errors)
+    }
 }
 
 fn scan_string(chars: &mut std::iter::Peekable<std::str::Chars>, column: &mut usize) -> String {
@@ -157,7 +257,7 @@ fn scan_string(chars: &mut std::iter::Peekable<std::str::Chars>, column: &mut us
 fn value_path(stack: &mut [Frame], pending_key: &mut Option<String>) -> String {
     match stack.last_mut() {
         None => String::new(),
-        Some(Frame::Object { path, key }) => key_path(
+        Some(Frame::Object { path, key, .. }) => key_path(
             path,
             key.as_deref().or(pending_key.as_deref()).unwrap_or(""),
         ),
@@ -204,6 +304,34 @@ mod tests {
                 column: 38
             }
         );
+    }
+
+    #[test]
+    fn duplicate_keys_name_both_places() {
+        let text =
+            "{\"params\": {\"T\": 20,\n  \"T\": 50}, \"a\": {\"b\": [{\"x\": 1, \"x\": 2}]}}";
+        let errs = scan(text).unwrap_err();
+        assert_eq!(errs.len(), 2);
+        assert_eq!(errs[0].pos, Pos { line: 2, column: 3 });
+        assert_eq!(errs[0].path, "params.T");
+        assert_eq!(
+            errs[0].message,
+            "duplicate key \"T\" in params (first at line 1:13); remove one"
+        );
+        assert!(errs[1].message.contains("in a.b[0]"), "{}", errs[1].message);
+        // The same key in sibling objects is fine; the lax index ignores it.
+        assert!(scan("{\"a\": {\"x\": 1}, \"b\": {\"x\": 1}}").is_ok());
+        assert!(index(text).is_ok());
+    }
+
+    #[test]
+    fn trailing_content_is_refused() {
+        let errs = scan("{\"a\": 1}\n\n  {\"b\": 2}").unwrap_err();
+        assert_eq!(errs[0].pos, Pos { line: 3, column: 3 });
+        assert!(errs[0].message.contains("after the end"));
+        assert!(scan("{\"a\": 1}\n \t\n").is_ok());
+        assert!(scan("[1, 2] x").is_err());
+        assert!(scan("3 4").is_err());
     }
 
     #[test]

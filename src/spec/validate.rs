@@ -30,6 +30,8 @@ struct Names<'a> {
     vars: &'a HashMap<String, VarId>,
     kinds: &'a HashMap<String, VarKind>,
     defines: &'a IndexMap<String, ExprId>,
+    /// Values of the defines that are constant.
+    values: &'a HashMap<String, f64>,
     /// Defines declared later than the one being parsed.
     later: &'a HashSet<String>,
     scope: Scope,
@@ -61,6 +63,10 @@ impl Resolve for Names<'_> {
             .cloned()
             .collect()
     }
+
+    fn value(&self, name: &str) -> Option<f64> {
+        self.values.get(name).copied()
+    }
 }
 
 struct Validator<'a> {
@@ -72,6 +78,10 @@ struct Validator<'a> {
     vars: HashMap<String, VarId>,
     kinds: HashMap<String, VarKind>,
     defines: IndexMap<String, ExprId>,
+    /// Values of the constant defines (parameters and literals only).
+    define_values: HashMap<String, f64>,
+    /// The leaves the tree uses (a hash set: large trees load in linear time).
+    used_leaves: HashSet<String>,
 }
 
 /// Validates a deserialised spec. `file` names it in diagnostics.
@@ -85,6 +95,8 @@ pub fn validate(raw: RawSpec, file: &str, source: SourceMap) -> Result<Model, Ve
         vars: HashMap::new(),
         kinds: HashMap::new(),
         defines: IndexMap::new(),
+        define_values: HashMap::new(),
+        used_leaves: HashSet::new(),
     };
     if raw.ctbt != SPEC_VERSION {
         v.error(
@@ -118,12 +130,15 @@ pub fn validate(raw: RawSpec, file: &str, source: SourceMap) -> Result<Model, Ve
         &idle,
         &mut leaves,
     );
-    for (name, _) in &raw.leaves {
-        if !leaves.iter().any(|l: &Leaf| &l.name == name) {
+    for (name, raw_leaf) in &raw.leaves {
+        if !v.used_leaves.contains(name) {
             v.warn(
                 &key_path("leaves", name),
                 format!("leaf `{name}` is not used in the tree"),
             );
+            // Validated all the same: a broken leaf is an error wherever it
+            // stands (and `ctbt import` copies leaves files whole).
+            let _ = v.leaf(name, raw_leaf, &inputs, &idle);
         }
     }
     let prepares = v.prepares(&raw.prepares, &leaves);
@@ -252,12 +267,16 @@ impl Validator<'_> {
                 vars: &self.vars,
                 kinds: &self.kinds,
                 defines: &self.defines,
+                values: &self.define_values,
                 later: &later,
                 scope: Scope::State,
             };
-            match expr::parse_typed(text, &mut self.pool, &names) {
-                Ok((e, _)) => {
+            match expr::parse_value(text, &mut self.pool, &names) {
+                Ok((e, _, value)) => {
                     self.defines.insert(name.clone(), e);
+                    if let Some(x) = value {
+                        self.define_values.insert(name.clone(), x);
+                    }
                 }
                 Err(err) => self.expr_error(&path, text, err),
             }
@@ -281,10 +300,11 @@ impl Validator<'_> {
             vars: &self.vars,
             kinds: &self.kinds,
             defines: &self.defines,
+            values: &self.define_values,
             later: &none,
             scope,
         };
-        match expr::parse(text, &mut self.pool, &names, ty) {
+        match expr::parse_strict(text, &mut self.pool, &names, ty) {
             Ok(e) => Some(e),
             Err(err) => {
                 self.expr_error(path, text, err);
@@ -333,8 +353,9 @@ impl Validator<'_> {
         what: &str,
         kind: &str,
     ) {
+        let set: HashSet<&String> = known.iter().collect();
         for k in keys {
-            if !known.contains(k) {
+            if !set.contains(k) {
                 let help = expr::suggest(k, known)
                     .map(|s| format!("did you mean `{s}`?"))
                     .or_else(|| Some(format!("known: {}", known.join(", "))));
@@ -576,7 +597,7 @@ impl Validator<'_> {
             self.error(path, format!("unknown leaf `{name}`"), Some(help));
             return None;
         };
-        if leaves.iter().any(|l| l.name == name) {
+        if self.used_leaves.contains(name) {
             self.error(
                 path,
                 format!("leaf `{name}` is used twice in the tree"),
@@ -584,6 +605,8 @@ impl Validator<'_> {
             );
             return None;
         }
+        // Marked used even when invalid: its errors are reported once.
+        self.used_leaves.insert(name.to_string());
         let leaf = self.leaf(name, raw, inputs, idle)?;
         leaves.push(leaf);
         Some(NodeSpec::Leaf {
@@ -708,10 +731,15 @@ impl Validator<'_> {
 
     fn prepares(&mut self, raw: &[[String; 2]], leaves: &[Leaf]) -> Vec<(usize, usize)> {
         let names: Vec<String> = leaves.iter().map(|l| l.name.clone()).collect();
+        let index: HashMap<&str, usize> = names
+            .iter()
+            .enumerate()
+            .map(|(i, n)| (n.as_str(), i))
+            .collect();
         let mut out = Vec::new();
         for (i, [a, b]) in raw.iter().enumerate() {
             let mut find = |n: &String, k: usize| {
-                let found = names.iter().position(|x| x == n);
+                let found = index.get(n.as_str()).copied();
                 if found.is_none() {
                     let help = expr::suggest(n, &names).map(|s| format!("did you mean `{s}`?"));
                     self.error(
