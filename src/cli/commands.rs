@@ -1,5 +1,6 @@
 //! One function per command, each: validate flags → library call → output.
 
+use super::output::{emit_to, print_stdout};
 use super::{CliError, ColorChoice, Command, Common, Format, GraphKind};
 use ctbt::checks::{self, Settings};
 use ctbt::design::Design;
@@ -40,13 +41,10 @@ pub fn dispatch(command: Command) -> Result<i32, CliError> {
         Command::Regions { spec, common } => regions(&spec, &common),
         Command::Graph { spec, what, common } => graph(&spec, what, &common),
         Command::Schema { which } => {
-            print!(
-                "{}",
-                match which {
-                    super::SchemaKind::Spec => ctbt::report::spec_schema(),
-                    super::SchemaKind::Report => ctbt::report::report_schema(),
-                }
-            );
+            print_stdout(&match which {
+                super::SchemaKind::Spec => ctbt::report::spec_schema(),
+                super::SchemaKind::Report => ctbt::report::report_schema(),
+            })?;
             Ok(0)
         }
         Command::Eval {
@@ -61,7 +59,17 @@ pub fn dispatch(command: Command) -> Result<i32, CliError> {
     }
 }
 
-fn settings(common: &Common) -> Result<Settings, CliError> {
+/// Largest number of simulated runs (`simulate --samples`, `check
+/// --simulate`): every run's record is kept in memory (docs/limits.md).
+pub(super) const MAX_SAMPLES: usize = 1_000_000;
+
+/// The one place the common flags (`--format`, `--timeout`, `--jobs`)
+/// become settings; every command calls it before any work, whether or not
+/// it ends up using them, so a bad flag is exit 2 everywhere.
+pub(super) fn settings(command: &str, common: &Common) -> Result<Settings, CliError> {
+    if command != "check" {
+        no_sarif(command, common)?;
+    }
     if !(common.timeout.is_finite() && common.timeout > 0.0 && common.timeout <= 86_400.0) {
         return Err(CliError::Usage(format!(
             "error: --timeout {} is not a number of seconds in (0, 86400]",
@@ -93,17 +101,9 @@ pub(super) fn load(path: &Path) -> Result<Design, CliError> {
     Ok(Design::new(model))
 }
 
+/// The command's output to `-o FILE` (written atomically) or standard output.
 pub(super) fn emit(common: &Common, text: &str) -> Result<(), CliError> {
-    match &common.output {
-        Some(path) => std::fs::write(path, text)
-            .map_err(|e| CliError::Usage(format!("error: cannot write {}: {e}", path.display()))),
-        None => {
-            if !common.quiet {
-                print!("{text}");
-            }
-            Ok(())
-        }
-    }
+    emit_to(common.output.as_deref(), common.quiet, text)
 }
 
 /// `--format sarif` is for `check` only (exit code 2 elsewhere).
@@ -145,12 +145,18 @@ fn check(
     evidence: Evidence,
     color: ColorChoice,
 ) -> Result<i32, CliError> {
-    let settings = settings(common)?;
+    let settings = settings("check", common)?;
     let colour = use_colour(color, common);
-    if !(evidence.horizon.is_finite() && evidence.horizon > 0.0) {
+    if !(evidence.horizon.is_finite() && evidence.horizon > 0.0 && evidence.horizon <= 1e9) {
         return Err(CliError::Usage(format!(
-            "error: --horizon {} must be a positive number of seconds",
+            "error: --horizon {} is not a time in (0, 1e9]",
             evidence.horizon
+        )));
+    }
+    if evidence.runs > MAX_SAMPLES {
+        return Err(CliError::Usage(format!(
+            "error: --simulate {} is more runs than the limit of {MAX_SAMPLES}\n   = help: every run is kept in memory; split the runs over several seeds (--seed) (docs/limits.md)",
+            evidence.runs
         )));
     }
     let mut reports = Vec::new();
@@ -195,7 +201,18 @@ fn check(
         Format::Json => serde_json::to_string_pretty(&reports).unwrap_or_default() + "\n",
         Format::Sarif => sarif.to_json(),
     };
-    emit(common, &out)?;
+    // A report missing a spec that could not be read must not replace a
+    // complete one: `-o` is left untouched on bad input (SARIF excepted:
+    // it reports unreadable specs as tool notifications).
+    match &common.output {
+        Some(path) if bad_input && common.format != Format::Sarif => {
+            eprintln!(
+                "error: {} not written: a spec could not be read (see above)",
+                path.display()
+            );
+        }
+        _ => emit(common, &out)?,
+    }
     Ok(if bad_input {
         2
     } else if reports.iter().all(|r| r.passes(gate)) {
@@ -286,8 +303,7 @@ fn simulate_evidence(
 }
 
 fn graph(spec: &Path, what: GraphKind, common: &Common) -> Result<i32, CliError> {
-    no_sarif("graph", common)?;
-    let settings = settings(common)?;
+    let settings = settings("graph", common)?;
     let mut design = load(spec)?;
     let graph = match what {
         GraphKind::Tree => ctbt::report::tree_graph(&design),
@@ -313,8 +329,7 @@ fn graph(spec: &Path, what: GraphKind, common: &Common) -> Result<i32, CliError>
 }
 
 fn regions(spec: &Path, common: &Common) -> Result<i32, CliError> {
-    no_sarif("regions", common)?;
-    let settings = settings(common)?;
+    let settings = settings("regions", common)?;
     let mut design = load(spec)?;
     let active = checks::active_leaves(&mut design, &settings);
     let report = RegionsReport::new(&design, &active);
@@ -329,7 +344,7 @@ fn regions(spec: &Path, common: &Common) -> Result<i32, CliError> {
 }
 
 fn eval(spec: &Path, states: &Path, common: &Common) -> Result<i32, CliError> {
-    no_sarif("eval", common)?;
+    settings("eval", common)?;
     let mut design = load(spec)?;
     let text = if states.as_os_str() == "-" {
         let mut s = String::new();

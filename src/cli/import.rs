@@ -63,14 +63,7 @@ fn read(path: &Path) -> Result<String, CliError> {
 }
 
 fn write(output: &Option<PathBuf>, text: &str) -> Result<(), CliError> {
-    match output {
-        Some(p) => std::fs::write(p, text)
-            .map_err(|e| CliError::Usage(format!("error: cannot write {}: {e}", p.display()))),
-        None => {
-            print!("{text}");
-            Ok(())
-        }
-    }
+    super::output::emit_to(output.as_deref(), false, text)
 }
 
 pub fn import(c: &ImportCommand) -> Result<i32, CliError> {

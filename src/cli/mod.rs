@@ -4,6 +4,7 @@
 
 mod commands;
 mod import;
+mod output;
 mod plot;
 mod simulate;
 

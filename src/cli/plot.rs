@@ -103,12 +103,7 @@ pub fn run(args: &PlotArgs) -> Result<i32, CliError> {
     for note in notes {
         eprintln!("warning: {note}");
     }
-    std::fs::write(&args.output, svg).map_err(|e| {
-        CliError::Usage(format!(
-            "error: cannot write {}: {e}",
-            args.output.display()
-        ))
-    })?;
+    super::output::write_atomic(&args.output, svg.as_bytes())?;
     Ok(0)
 }
 

@@ -1,6 +1,7 @@
 //! `ctbt simulate`: flags → runs → JSON/text, optional trajectory CSV.
 
-use super::commands::{emit, load};
+use super::commands::{emit, load, MAX_SAMPLES};
+use super::output::write_atomic;
 use super::{CliError, Common, Format};
 use ctbt::design::Design;
 use ctbt::dynamics::abstraction::Abstraction;
@@ -11,7 +12,6 @@ use ctbt::sim::{monte_carlo, simulate, summarise, Run, Settings, System, Toleran
 use std::collections::HashSet;
 use std::io::IsTerminal;
 use std::path::PathBuf;
-use std::time::Duration;
 
 #[derive(clap::Args, Debug)]
 #[command(group(clap::ArgGroup::new("start").required(true).args(["from", "samples"])))]
@@ -68,13 +68,27 @@ pub struct SimulateArgs {
     pub common: Common,
 }
 
-/// Largest --samples accepted (each run keeps its record in memory).
-const MAX_SAMPLES: usize = 10_000_000;
+/// Most runs `--trajectories` records (each keeps every step in memory;
+/// docs/limits.md).
+const MAX_TRAJECTORY_RUNS: usize = 10_000;
 
 pub fn run(args: &SimulateArgs) -> Result<i32, CliError> {
-    super::commands::no_sarif("simulate", &args.common)?;
+    // Every flag is checked before the spec is read and before anything is
+    // written; both outputs are written only once the runs are done.
+    let solver = super::commands::settings("simulate", &args.common)?;
+    let jobs = solver.jobs;
     let settings = settings(args)?;
-    let jobs = jobs(&args.common)?;
+    if let Some(n) = args.samples {
+        samples_in_range(n, args.trajectories.is_some())?;
+    }
+    if let (Some(t), Some(o)) = (&args.trajectories, &args.common.output) {
+        if same_file(t, o) {
+            return Err(CliError::Usage(format!(
+                "error: --trajectories and -o both name {}\n   = help: give two different files",
+                t.display()
+            )));
+        }
+    }
     let mut design = load(&args.spec)?;
     let sys = System::new(&mut design);
     let runs = match (&args.from, args.samples) {
@@ -89,14 +103,20 @@ pub fn run(args: &SimulateArgs) -> Result<i32, CliError> {
             ))
         }
     };
-    if let Some(path) = &args.trajectories {
-        std::fs::write(path, trajectories_csv(&sys, &runs))
-            .map_err(|e| CliError::Usage(format!("error: cannot write {}: {e}", path.display())))?;
-    }
+    let csv = args
+        .trajectories
+        .as_ref()
+        .map(|path| (path, trajectories_csv(&sys, &runs)));
     // Without --check-transitions (or when the abstraction is incomplete)
     // the summary says `unexpected_transitions_checked: false`.
     let allowed = if args.check_transitions {
-        prepares_edges(&mut design, &args.common, jobs)?
+        prepares_edges(
+            &mut design,
+            SolverSettings {
+                timeout: solver.timeout,
+                jobs,
+            },
+        )
     } else {
         None
     };
@@ -104,37 +124,62 @@ pub fn run(args: &SimulateArgs) -> Result<i32, CliError> {
     let out = match args.common.format {
         Format::Json => report.to_json(),
         Format::Text => report.to_text(20),
-        Format::Sarif => unreachable!("refused by no_sarif"),
+        Format::Sarif => unreachable!("refused by settings"),
     };
+    if let Some((path, csv)) = csv {
+        write_atomic(path, csv.as_bytes())?;
+    }
     emit(&args.common, &out)?;
     Ok(0)
 }
 
-/// The leaf edges of the derived prepares graph, or None (with a warning)
-/// when the abstraction may be missing moves.
-fn prepares_edges(
-    design: &mut Design,
-    common: &Common,
-    jobs: usize,
-) -> Result<Option<HashSet<(usize, usize)>>, CliError> {
-    if !(common.timeout.is_finite() && common.timeout > 0.0 && common.timeout <= 86_400.0) {
+/// `--samples N`: at least one run, at most [`MAX_SAMPLES`] (or
+/// [`MAX_TRAJECTORY_RUNS`] when every trajectory is recorded).
+fn samples_in_range(n: usize, trajectories: bool) -> Result<(), CliError> {
+    if n == 0 {
+        return Err(CliError::Usage(
+            "error: --samples 0: give at least one run".into(),
+        ));
+    }
+    if n > MAX_SAMPLES {
         return Err(CliError::Usage(format!(
-            "error: --timeout {} is not a number of seconds in (0, 86400]",
-            common.timeout
+            "error: --samples {n} is more runs than the limit of {MAX_SAMPLES}\n   = help: every run is kept in memory; split the runs over several seeds (--seed) (docs/limits.md)"
         )));
     }
-    let solver = SolverSettings {
-        timeout: Duration::from_secs_f64(common.timeout),
-        jobs,
+    if trajectories && n > MAX_TRAJECTORY_RUNS {
+        return Err(CliError::Usage(format!(
+            "error: --samples {n} with --trajectories is more than the limit of {MAX_TRAJECTORY_RUNS} recorded runs\n   = help: record fewer runs, or drop --trajectories (docs/limits.md)"
+        )));
+    }
+    Ok(())
+}
+
+/// Whether two output paths name one file (as written, or once resolved).
+fn same_file(a: &std::path::Path, b: &std::path::Path) -> bool {
+    if a == b {
+        return true;
+    }
+    let resolve = |p: &std::path::Path| {
+        let dir = p.parent().filter(|d| !d.as_os_str().is_empty());
+        let dir = dir.map_or_else(|| std::path::PathBuf::from("."), |d| d.to_path_buf());
+        dir.canonicalize()
+            .ok()
+            .zip(p.file_name().map(|n| n.to_owned()))
     };
+    matches!((resolve(a), resolve(b)), (Some(x), Some(y)) if x == y)
+}
+
+/// The leaf edges of the derived prepares graph, or None (with a warning)
+/// when the abstraction may be missing moves.
+fn prepares_edges(design: &mut Design, solver: SolverSettings) -> Option<HashSet<(usize, usize)>> {
     let abs = Abstraction::build(design, solver);
     if let Some(why) = &abs.incomplete {
         eprintln!("warning: transitions not checked: the abstraction is incomplete ({why})");
-        return Ok(None);
+        return None;
     }
     let leaves: Vec<usize> = (0..design.model.leaves.len()).collect();
     let graph = Prepares::new(&abs, &leaves);
-    Ok(Some(graph.edges.iter().map(|e| (e.from, e.to)).collect()))
+    Some(graph.edges.iter().map(|e| (e.from, e.to)).collect())
 }
 
 fn settings(args: &SimulateArgs) -> Result<Settings, CliError> {
@@ -166,18 +211,6 @@ fn settings(args: &SimulateArgs) -> Result<Settings, CliError> {
     Ok(settings)
 }
 
-fn jobs(common: &Common) -> Result<usize, CliError> {
-    let jobs = common
-        .jobs
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    if jobs == 0 || jobs > 1024 {
-        return Err(CliError::Usage(format!(
-            "error: --jobs {jobs} must be between 1 and 1024"
-        )));
-    }
-    Ok(jobs)
-}
-
 fn many(
     sys: &System,
     settings: &Settings,
@@ -186,11 +219,6 @@ fn many(
     jobs: usize,
     quiet: bool,
 ) -> Result<Vec<Run>, CliError> {
-    if n == 0 || n > MAX_SAMPLES {
-        return Err(CliError::Usage(format!(
-            "error: --samples {n} must be between 1 and {MAX_SAMPLES}"
-        )));
-    }
     // A bar only on a terminal: never mixed into piped or captured output.
     let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
         let bar = indicatif::ProgressBar::new(n as u64);
