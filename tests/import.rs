@@ -373,21 +373,40 @@ fn auto_leaves(xml: &str) -> String {
     .to_string()
 }
 
-#[test]
-fn corpus_never_panics_and_every_refusal_has_a_line() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/corpus/btcpp");
-    let Ok(entries) = std::fs::read_dir(&dir) else {
-        eprintln!(
-            "skipped: {} not found (CI clones only the repo)",
-            dir.display()
-        );
-        return;
-    };
-    let mut files: Vec<PathBuf> = entries.map(|e| e.unwrap().path()).collect();
+/// What importing every file of a corpus directory gave.
+#[derive(Debug, Default, PartialEq)]
+struct CorpusCounts {
+    files: usize,
+    malformed: usize,
+    /// Imported as is.
+    strict: usize,
+    /// Imported with --treat-as-reactive.
+    reactive: usize,
+    /// With --copy-duplicate-leaves, without and with --treat-as-reactive.
+    copies_strict: usize,
+    copies_reactive: usize,
+    /// Refusals that remain with both options, by kind.
+    kinds: std::collections::BTreeMap<String, usize>,
+}
+
+/// Imports every file of `dir` four ways (with and without
+/// --treat-as-reactive and --copy-duplicate-leaves): never a panic, every
+/// accepted result a valid spec, every refusal at a line and (unless the
+/// file is not a BT.CPP tree) naming its node. `CTBT_CORPUS_VERBOSE=1`
+/// prints one line per file.
+fn import_corpus(dir: &Path) -> CorpusCounts {
+    let entries = std::fs::read_dir(dir)
+        .unwrap_or_else(|e| panic!("corpus directory {}: {e}", dir.display()));
+    let mut files: Vec<PathBuf> = entries
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "xml"))
+        .collect();
     files.sort();
-    let (mut strict, mut reactive, mut copied, mut malformed) = (0, 0, 0, 0);
-    let (mut composites_ok_strict, mut composites_ok_reactive) = (0, 0);
-    let mut kinds = std::collections::BTreeMap::new();
+    let verbose = std::env::var_os("CTBT_CORPUS_VERBOSE").is_some();
+    let mut counts = CorpusCounts {
+        files: files.len(),
+        ..CorpusCounts::default()
+    };
     for p in &files {
         let name = p.file_name().unwrap().to_string_lossy().to_string();
         let bytes = std::fs::read(p).unwrap();
@@ -424,7 +443,10 @@ fn corpus_never_panics_and_every_refusal_has_a_line() {
         let a = run(false, false);
         check(&a);
         if matches!(&a, Err(e) if e.kind == ErrorKind::Xml) {
-            malformed += 1;
+            counts.malformed += 1;
+            if verbose {
+                eprintln!("corpus-file {name} malformed");
+            }
             continue;
         }
         let b = run(true, false);
@@ -433,26 +455,78 @@ fn corpus_never_panics_and_every_refusal_has_a_line() {
         check(&c);
         let d = run(true, true);
         check(&d);
-        strict += a.is_ok() as usize;
-        reactive += b.is_ok() as usize;
-        copied += d.is_ok() as usize;
-        composites_ok_strict += c.is_ok() as usize;
-        composites_ok_reactive += d.is_ok() as usize;
-        if let Err(e) = &d {
-            if std::env::var_os("CTBT_CORPUS_VERBOSE").is_some() {
-                eprint!("{e}");
-            }
-            *kinds.entry(format!("{:?}", e.kind)).or_insert(0) += 1;
+        counts.strict += a.is_ok() as usize;
+        counts.reactive += b.is_ok() as usize;
+        counts.copies_strict += c.is_ok() as usize;
+        counts.copies_reactive += d.is_ok() as usize;
+        let kind = |r: &Result<ctbt::import::Imported, ImportError>| match r {
+            Ok(_) => "ok".to_string(),
+            Err(e) => format!("{:?}", e.kind),
+        };
+        if verbose {
+            eprintln!(
+                "corpus-file {name} {} {} {} {}",
+                kind(&a),
+                kind(&b),
+                kind(&c),
+                kind(&d)
+            );
+        }
+        if d.is_err() {
+            *counts.kinds.entry(kind(&d)).or_insert(0) += 1;
         }
     }
-    let well = files.len() - malformed;
-    eprintln!(
-        "corpus: {} files, {malformed} malformed, {well} well-formed; import as is: {strict} strict, {reactive} with --treat-as-reactive; with --copy-duplicate-leaves: {composites_ok_strict} strict, {composites_ok_reactive} (= {copied}) with --treat-as-reactive; remaining refusals (reactive+copies) by kind: {kinds:?}",
-        files.len()
-    );
-    assert_eq!(files.len(), 595);
-    assert_eq!(malformed, 16);
+    counts
+}
+
+/// The shipped subset of the corpus (tests/fixtures/btcpp/corpus/, see its
+/// README.md): runs everywhere, CI included, and pins what is accepted.
+#[test]
+fn corpus_fixtures_import_as_pinned() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/btcpp/corpus");
+    let counts = import_corpus(&dir);
+    eprintln!("corpus fixtures: {counts:?}");
+    assert_eq!(counts.files, FIXTURE_FILES);
     // Pinned so a change in what is accepted is noticed (update with care).
-    assert_eq!((strict, reactive), (16, 124));
-    assert_eq!((composites_ok_strict, composites_ok_reactive), (17, 197));
+    assert_eq!(counts, fixture_counts());
+}
+
+/// The full corpus (595 files, outside the repository): `cargo test --test
+/// import -- --ignored` where /work/shared/corpus (or CTBT_CORPUS) exists.
+#[test]
+#[ignore = "needs the full corpus outside the repository (CTBT_CORPUS or ../shared/corpus/btcpp)"]
+fn full_corpus_never_panics_and_every_refusal_has_a_line() {
+    let dir = std::env::var_os("CTBT_CORPUS").map_or_else(
+        || Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/corpus/btcpp"),
+        PathBuf::from,
+    );
+    let counts = import_corpus(&dir);
+    eprintln!("corpus: {counts:?}");
+    assert_eq!(counts.files, 595);
+    assert_eq!(counts.malformed, 16);
+    // Pinned so a change in what is accepted is noticed (update with care).
+    assert_eq!((counts.strict, counts.reactive), (16, 124));
+    assert_eq!((counts.copies_strict, counts.copies_reactive), (17, 197));
+}
+
+/// Files in tests/fixtures/btcpp/corpus/ (35 from the corpus, 4 written v4).
+const FIXTURE_FILES: usize = 39;
+
+/// What the fixture subset gives today (see its README.md for the files of
+/// each outcome).
+fn fixture_counts() -> CorpusCounts {
+    CorpusCounts {
+        files: FIXTURE_FILES,
+        malformed: 6,
+        strict: 7,
+        reactive: 13,
+        copies_strict: 8,
+        copies_reactive: 18,
+        kinds: [
+            ("Structure".to_string(), 4),
+            ("Unsupported".to_string(), 11),
+        ]
+        .into_iter()
+        .collect(),
+    }
 }

@@ -1,7 +1,7 @@
 //! `ctbt import bt-cpp` and `ctbt export bt-cpp`: files → library → files.
 
 use super::CliError;
-use ctbt::import::{bt_cpp_with, export_bt_cpp, Options};
+use ctbt::import::{bt_cpp_limited, export_bt_cpp, Limits, Options, DEFAULT_MAX_NODES};
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Subcommand, Debug)]
@@ -39,6 +39,10 @@ pub struct ImportArgs {
     /// warning) instead of a refusal.
     #[arg(long)]
     pub copy_duplicate_leaves: bool,
+    /// Most nodes of the tree once SubTrees are inlined (each use of a
+    /// SubTree copies it); a larger tree is refused (docs/limits.md).
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_MAX_NODES)]
+    pub max_nodes: usize,
     /// Write the spec to FILE instead of standard output.
     #[arg(short = 'o', long = "output", value_name = "FILE")]
     pub output: Option<PathBuf>,
@@ -68,6 +72,11 @@ fn write(output: &Option<PathBuf>, text: &str) -> Result<(), CliError> {
 
 pub fn import(c: &ImportCommand) -> Result<i32, CliError> {
     let ImportCommand::BtCpp(a) = c;
+    if a.max_nodes == 0 {
+        return Err(CliError::Usage(
+            "error: --max-nodes 0: a tree has at least one node".into(),
+        ));
+    }
     let xml = read(&a.xml)?;
     let leaves = read(&a.leaves)?;
     let opts = Options {
@@ -75,7 +84,10 @@ pub fn import(c: &ImportCommand) -> Result<i32, CliError> {
         copy_duplicate_leaves: a.copy_duplicate_leaves,
         leaves_file: Some(a.leaves.display().to_string()),
     };
-    let imported = bt_cpp_with(&xml, &a.xml.display().to_string(), &leaves, &opts)
+    let limits = Limits {
+        max_nodes: a.max_nodes,
+    };
+    let imported = bt_cpp_limited(&xml, &a.xml.display().to_string(), &leaves, &opts, limits)
         .map_err(|e| CliError::Usage(e.to_string()))?;
     for w in &imported.warnings {
         eprintln!("{w}");

@@ -1,6 +1,7 @@
 //! BehaviorTree.CPP v3/v4 XML → ctbt spec `tree`.
 
 use super::{ErrorKind, ImportError, Warning};
+use crate::spec::MAX_TREE_DEPTH;
 use roxmltree::{Document, Node};
 use serde_json::{json, Map, Value};
 use std::collections::HashMap;
@@ -16,6 +17,25 @@ pub struct Options {
     pub copy_duplicate_leaves: bool,
     /// How to name the leaves file in diagnostics (default `leaves`).
     pub leaves_file: Option<String>,
+}
+
+/// Bounds on the work an import may do (docs/limits.md).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Limits {
+    /// Most nodes of the tree once every SubTree is inlined (a SubTree used
+    /// k times is copied k times, so a small file can describe a huge tree).
+    pub max_nodes: usize,
+}
+
+/// Default [`Limits::max_nodes`]; `ctbt import bt-cpp --max-nodes N` raises it.
+pub const DEFAULT_MAX_NODES: usize = 100_000;
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits {
+            max_nodes: DEFAULT_MAX_NODES,
+        }
+    }
 }
 
 /// A successful import.
@@ -71,7 +91,15 @@ enum Kind {
 }
 
 struct Ctx<'a, 'i> {
-    doc: &'a Document<'i>,
+    /// Byte offset of the start of every line, for positions in O(log n)
+    /// (roxmltree's `text_pos_at` rescans the text from the start).
+    lines: &'a LineIndex<'i>,
+    limits: Limits,
+    /// Nodes produced so far (SubTrees counted at every use).
+    nodes: usize,
+    /// Next free suffix per base name for synthesised and copied leaves, so
+    /// naming the k-th copy does not retry the k - 1 names before it.
+    next_suffix: HashMap<String, usize>,
     file: &'a str,
     opts: &'a Options,
     trees: HashMap<&'a str, Node<'a, 'i>>,
@@ -90,8 +118,19 @@ struct Ctx<'a, 'i> {
 
 impl<'a, 'i> Ctx<'a, 'i> {
     fn pos(&self, n: Node) -> (u32, u32) {
-        let p = self.doc.text_pos_at(n.range().start);
-        (p.row, p.col)
+        self.lines.pos(n.range().start)
+    }
+
+    /// A fresh name `base_k` (k ≥ 2) not in the leaves file and not used.
+    fn fresh(&mut self, base: &str) -> String {
+        let k = self.next_suffix.entry(base.to_string()).or_insert(2);
+        loop {
+            let name = format!("{base}_{k}");
+            *k += 1;
+            if !self.leaves.contains_key(&name) && !self.used.contains_key(&name) {
+                return name;
+            }
+        }
     }
 
     fn err(&self, n: Node, kind: ErrorKind, message: String, help: Option<String>) -> ImportError {
@@ -129,8 +168,42 @@ impl<'a, 'i> Ctx<'a, 'i> {
         }
     }
 
-    fn convert(&mut self, n: Node<'a, 'i>, stack: &mut Vec<String>) -> Result<Value, ImportError> {
+    fn convert(
+        &mut self,
+        n: Node<'a, 'i>,
+        stack: &mut Vec<String>,
+        depth: usize,
+    ) -> Result<Value, ImportError> {
         let tag = n.tag_name().name();
+        if depth > MAX_TREE_DEPTH {
+            return Err(self.err(
+                n,
+                ErrorKind::Limit,
+                format!("<{tag}> is nested deeper than {MAX_TREE_DEPTH} levels (SubTrees inlined)"),
+                Some(format!(
+                    "ctbt reads trees of at most {MAX_TREE_DEPTH} levels (docs/limits.md); flatten nested nodes of the same kind"
+                )),
+            ));
+        }
+        let subtree_tag = matches!(tag, "SubTree" | "SubTreePlus" | "SubTreeWrapper");
+        // A SubTree element is not a node of the result: its body is.
+        if !subtree_tag {
+            self.nodes += 1;
+        }
+        if self.nodes > self.limits.max_nodes {
+            let max = self.limits.max_nodes;
+            return Err(self.err(
+                n,
+                ErrorKind::Limit,
+                format!(
+                    "the tree has more than {max} nodes once SubTrees are inlined (every use of a SubTree copies it); <{tag}> is node {}",
+                    max + 1
+                ),
+                Some(format!(
+                    "raise the limit with --max-nodes N (default {DEFAULT_MAX_NODES}; docs/limits.md) if the tree really is this large"
+                )),
+            ));
+        }
         let explicit = match tag {
             "Action" | "Condition" => Some(Kind::Leaf),
             "Control" => Some(Kind::Control),
@@ -153,7 +226,7 @@ impl<'a, 'i> Ctx<'a, 'i> {
         let name_attr = n.attribute("name").filter(|s| !s.is_empty());
         let kids = Self::children(n);
         if explicit == Some(Kind::SubTree) {
-            return self.subtree(n, id, stack);
+            return self.subtree(n, id, stack, depth);
         }
         let (line, _) = self.pos(n);
         let composite = |key: &str, this: &mut Self, stack: &mut Vec<String>| {
@@ -167,7 +240,7 @@ impl<'a, 'i> Ctx<'a, 'i> {
             }
             let mut cs = Vec::new();
             for c in &kids {
-                cs.push(this.convert(*c, stack)?);
+                cs.push(this.convert(*c, stack, depth + 1)?);
             }
             let mut m = Map::new();
             m.insert(key.into(), Value::Array(cs));
@@ -186,7 +259,7 @@ impl<'a, 'i> Ctx<'a, 'i> {
                 ));
             }
             let mut m = Map::new();
-            m.insert(key.into(), this.convert(kids[0], stack)?);
+            m.insert(key.into(), this.convert(kids[0], stack, depth + 1)?);
             if let Some(nm) = name_attr {
                 m.insert("name".into(), nm.into());
             }
@@ -252,7 +325,12 @@ impl<'a, 'i> Ctx<'a, 'i> {
                 format!("leaf {shown} has child nodes"),
                 Some("an Action or Condition has no children".into()),
             )),
-            Kind::SubTree => self.subtree(n, id, stack),
+            Kind::SubTree => {
+                // Declared a SubTree in TreeNodesModel: counted above as a
+                // node, but only its body is one.
+                self.nodes -= 1;
+                self.subtree(n, id, stack, depth)
+            }
             Kind::Control | Kind::Decorator => Err(self.err(
                 n,
                 ErrorKind::Unsupported,
@@ -274,6 +352,7 @@ impl<'a, 'i> Ctx<'a, 'i> {
         n: Node<'a, 'i>,
         id: &str,
         stack: &mut Vec<String>,
+        depth: usize,
     ) -> Result<Value, ImportError> {
         if let Some(at) = stack.iter().position(|s| s == id) {
             let mut cycle: Vec<String> = stack[at..].to_vec();
@@ -297,7 +376,7 @@ impl<'a, 'i> Ctx<'a, 'i> {
             ));
         };
         stack.push(id.to_string());
-        let v = self.tree_body(tree, stack);
+        let v = self.tree_body(tree, stack, depth);
         stack.pop();
         v
     }
@@ -306,6 +385,7 @@ impl<'a, 'i> Ctx<'a, 'i> {
         &mut self,
         tree: Node<'a, 'i>,
         stack: &mut Vec<String>,
+        depth: usize,
     ) -> Result<Value, ImportError> {
         let kids = Self::children(tree);
         if kids.len() != 1 {
@@ -317,19 +397,14 @@ impl<'a, 'i> Ctx<'a, 'i> {
                 Some("a BehaviorTree has exactly one root node".into()),
             ));
         }
-        self.convert(kids[0], stack)
+        self.convert(kids[0], stack, depth)
     }
 
     fn use_leaf(&mut self, n: Node, shown: &str, name: &str) -> Result<Value, ImportError> {
         let (line, _) = self.pos(n);
         if let Some(first) = self.used.get(name).copied() {
             if self.opts.copy_duplicate_leaves {
-                let mut k = 2;
-                let mut copy = format!("{name}_{k}");
-                while self.leaves.contains_key(&copy) || self.used.contains_key(&copy) {
-                    k += 1;
-                    copy = format!("{name}_{k}");
-                }
+                let copy = self.fresh(name);
                 self.used.insert(copy.clone(), line);
                 self.copies.push((copy.clone(), name.to_string()));
                 self.warn(n, format!("{shown} uses leaf `{name}` again (first at line {first}); it became a copy `{copy}`"));
@@ -396,13 +471,11 @@ impl<'a, 'i> Ctx<'a, 'i> {
                 return Value::String(c.to_string());
             }
         }
-        let base = id.to_string();
-        let mut name = base.clone();
-        let mut k = 2;
-        while self.leaves.contains_key(&name) || self.used.contains_key(&name) {
-            name = format!("{base}_{k}");
-            k += 1;
-        }
+        let name = if self.leaves.contains_key(id) || self.used.contains_key(id) {
+            self.fresh(id)
+        } else {
+            id.to_string()
+        };
         let (line, _) = self.pos(n);
         self.used.insert(name.clone(), line);
         self.synthesised.push((name.clone(), success));
@@ -428,12 +501,136 @@ fn structure(file: &str, message: String, help: Option<String>) -> ImportError {
     }
 }
 
-/// Imports BehaviorTree.CPP XML (v3 or v4) against a leaves file.
+/// Deepest element nesting read: roxmltree's tokenizer recurses once per
+/// level, so deeper XML is refused before it is parsed. A tree of
+/// [`MAX_TREE_DEPTH`] levels needs a few more (root, BehaviorTree).
+pub const MAX_XML_DEPTH: usize = 2 * MAX_TREE_DEPTH + 56;
+
+/// Refuses XML that nests elements deeper than [`MAX_XML_DEPTH`]: an
+/// iterative scan of tags (comments, CDATA, processing instructions,
+/// DOCTYPE and quoted attribute values skipped). Malformed XML is left to
+/// roxmltree's messages.
+fn check_xml_depth(xml: &str, file: &str, lines: &LineIndex) -> Result<(), ImportError> {
+    let b = xml.as_bytes();
+    let find = |from: usize, pat: &str| {
+        xml.get(from..)
+            .and_then(|rest| rest.find(pat))
+            .map_or(b.len(), |k| from + k + pat.len())
+    };
+    let (mut i, mut depth) = (0usize, 0usize);
+    while i < b.len() {
+        if b[i] != b'<' {
+            i += 1;
+            continue;
+        }
+        let rest = &b[i..];
+        if rest.starts_with(b"<!--") {
+            i = find(i + 4, "-->");
+        } else if rest.starts_with(b"<![CDATA[") {
+            i = find(i + 9, "]]>");
+        } else if rest.starts_with(b"<?") {
+            i = find(i + 2, "?>");
+        } else if rest.starts_with(b"<!") {
+            // DOCTYPE, possibly with an internal subset in brackets.
+            let mut brackets = 0usize;
+            let mut quote = None;
+            i += 2;
+            while i < b.len() {
+                match (quote, b[i]) {
+                    (Some(q), c) if c == q => quote = None,
+                    (Some(_), _) => {}
+                    (None, c @ (b'"' | b'\'')) => quote = Some(c),
+                    (None, b'[') => brackets += 1,
+                    (None, b']') => brackets = brackets.saturating_sub(1),
+                    (None, b'>') if brackets == 0 => break,
+                    _ => {}
+                }
+                i += 1;
+            }
+            i += 1;
+        } else if rest.starts_with(b"</") {
+            depth = depth.saturating_sub(1);
+            i = find(i + 2, ">");
+        } else {
+            let start = i;
+            let mut quote = None;
+            i += 1;
+            while i < b.len() {
+                match (quote, b[i]) {
+                    (Some(q), c) if c == q => quote = None,
+                    (Some(_), _) => {}
+                    (None, c @ (b'"' | b'\'')) => quote = Some(c),
+                    (None, b'>') => break,
+                    _ => {}
+                }
+                i += 1;
+            }
+            let self_closing = i > start && b.get(i - 1) == Some(&b'/');
+            i += 1;
+            if !self_closing {
+                depth += 1;
+                if depth > MAX_XML_DEPTH {
+                    let (line, column) = lines.pos(start);
+                    return Err(ImportError {
+                        kind: ErrorKind::Limit,
+                        file: file.into(),
+                        line,
+                        column,
+                        message: format!("the XML nests elements deeper than {MAX_XML_DEPTH} levels"),
+                        help: Some(format!(
+                            "ctbt reads trees of at most {MAX_TREE_DEPTH} levels (docs/limits.md); flatten nested nodes of the same kind"
+                        )),
+                    });
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Line starts of a text, for 1-based (line, column in characters) of a
+/// byte offset in O(log n), as roxmltree's `text_pos_at` reports them.
+struct LineIndex<'i> {
+    text: &'i str,
+    starts: Vec<usize>,
+}
+
+impl<'i> LineIndex<'i> {
+    fn new(text: &'i str) -> Self {
+        let mut starts = vec![0];
+        starts.extend(text.match_indices('\n').map(|(i, _)| i + 1));
+        LineIndex { text, starts }
+    }
+
+    fn pos(&self, byte: usize) -> (u32, u32) {
+        let line = self.starts.partition_point(|&s| s <= byte).max(1) - 1;
+        let start = self.starts[line];
+        let column = self
+            .text
+            .get(start..byte.min(self.text.len()))
+            .map_or(0, |s| s.chars().count());
+        (line as u32 + 1, column as u32 + 1)
+    }
+}
+
+/// Imports BehaviorTree.CPP XML (v3 or v4) against a leaves file, with the
+/// default [`Limits`].
 pub fn bt_cpp_with(
     xml: &str,
     file: &str,
     leaves_text: &str,
     opts: &Options,
+) -> Result<Imported, ImportError> {
+    bt_cpp_limited(xml, file, leaves_text, opts, Limits::default())
+}
+
+/// [`bt_cpp_with`] with explicit [`Limits`].
+pub fn bt_cpp_limited(
+    xml: &str,
+    file: &str,
+    leaves_text: &str,
+    opts: &Options,
+    limits: Limits,
 ) -> Result<Imported, ImportError> {
     let leaves_file = opts.leaves_file.clone().unwrap_or_else(|| "leaves".into());
     let leaves_err = |message: String, help: Option<String>| ImportError {
@@ -472,6 +669,8 @@ pub fn bt_cpp_with(
         }
     };
 
+    let lines = LineIndex::new(xml);
+    check_xml_depth(xml, file, &lines)?;
     let doc = Document::parse(xml).map_err(|e| {
         let p = e.pos();
         ImportError {
@@ -600,7 +799,10 @@ pub fn bt_cpp_with(
     };
     let known: Vec<String> = leaves.keys().cloned().collect();
     let mut ctx = Ctx {
-        doc: &doc,
+        lines: &lines,
+        limits,
+        nodes: 0,
+        next_suffix: HashMap::new(),
         file,
         opts,
         trees,
@@ -615,7 +817,7 @@ pub fn bt_cpp_with(
     };
     let main_node = ctx.trees[main.as_str()];
     let mut stack = vec![main.clone()];
-    let tree = ctx.tree_body(main_node, &mut stack)?;
+    let tree = ctx.tree_body(main_node, &mut stack, 0)?;
 
     // The leaves file with `tree` inserted before `leaves`.
     if spec.contains_key("tree") {

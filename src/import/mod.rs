@@ -26,7 +26,7 @@
 mod btcpp;
 mod export;
 
-pub use btcpp::{bt_cpp_with, Imported, Options};
+pub use btcpp::{bt_cpp_limited, bt_cpp_with, Imported, Limits, Options, DEFAULT_MAX_NODES};
 pub use export::export_bt_cpp;
 
 use std::fmt;
@@ -51,6 +51,9 @@ pub enum ErrorKind {
     DuplicateLeaf,
     /// The leaves file (or the resulting spec) is not a valid spec.
     Spec,
+    /// The tree exceeds a documented limit (nesting depth, or nodes once
+    /// SubTrees are inlined; docs/limits.md).
+    Limit,
 }
 
 /// A refusal: file, 1-based line and column, message and a suggested fix.
