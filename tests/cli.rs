@@ -17,12 +17,18 @@ fn check_kitchen_passes_the_gate() {
 
 #[test]
 fn check_thermostat_fails_the_gate_on_its_switching_cycle() {
+    // Heat and cool slide on x = T: cool → heat is a certified crossing
+    // (H1 of cool refuted); heat → cool stands for the sliding and is not
+    // certified, so acyclicity is unknown, not refuted.
     ctbt()
         .args(["check"])
         .arg(spec("thermostat.json"))
         .assert()
         .code(1)
-        .stdout(predicate::str::contains("REFUTED theorem4.acyclic"))
+        .stdout(predicate::str::contains("UNKNOWN theorem4.acyclic"))
+        .stdout(predicate::str::contains(
+            "REFUTED theorem4.invariance  cool",
+        ))
         .stdout(predicate::str::contains(
             "sufficient for Theorem 4, not necessary",
         ))

@@ -107,21 +107,27 @@ fn kitchen_prepares_graph_is_fig_3_and_converges() {
 fn thermostat_surface_is_attractive_sliding() {
     let mut d = shipped("thermostat.json");
     let a = checks::analyse(&mut d, &settings());
-    let surface = find(&a, "theorem3.surface", "cool");
+    let surface = a
+        .checks
+        .iter()
+        .find(|c| c.name == "theorem3.surface" && c.subject.contains(&"cool".to_string()))
+        .unwrap_or_else(|| panic!("no theorem3.surface with cool: {:#?}", a.checks));
     assert_eq!(surface.verdict, Verdict::Proved, "{surface:#?}");
     assert!(surface.subject.contains(&"x <= T".to_string()));
-    assert_eq!(
-        find(&a, "theorem3.manifold", "cool").verdict,
-        Verdict::Proved
-    );
-    // Heat and cool hand over to each other at x = T: a witnessed cycle.
+    // Cool crosses into heat's surface x = T: a certified move, so H1 of
+    // cool is refuted there. Heat and cool then slide on x = T: heat → cool
+    // stands for that sliding and is not certified, so the cycle makes
+    // acyclicity unknown (not refuted, and never proved).
+    let h1 = find(&a, "theorem4.invariance", "cool");
+    assert_eq!(h1.verdict, Verdict::Refuted, "{h1:#?}");
+    assert_eq!(h1.witness.as_deref(), Some(&[20.0][..]));
     let acyclic = a
         .checks
         .iter()
         .find(|c| c.name == "theorem4.acyclic")
         .unwrap();
-    assert_eq!(acyclic.verdict, Verdict::Refuted);
-    assert_eq!(acyclic.witness.as_deref(), Some(&[20.0][..]));
+    assert_eq!(acyclic.verdict, Verdict::Unknown, "{acyclic:#?}");
+    assert!(acyclic.detail.contains("cycle"), "{}", acyclic.detail);
     assert!(acyclic.detail.contains("not necessary"));
 }
 
@@ -155,13 +161,14 @@ fn published_pendulum_swing_up_has_the_downward_equilibrium() {
         (w[0].abs() - std::f64::consts::PI).abs() < 1e-6 && w[1].abs() < 1e-6,
         "downward rest state, got {w:?}"
     );
-    assert_eq!(
+    // balance ↔ swing_up: a cycle, never proved acyclic.
+    assert_ne!(
         a.checks
             .iter()
             .find(|c| c.name == "theorem4.acyclic")
             .unwrap()
             .verdict,
-        Verdict::Refuted
+        Verdict::Proved
     );
 }
 

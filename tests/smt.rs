@@ -144,7 +144,7 @@ fn xy_in(lo: f64, hi: f64) -> Space {
 
 fn unknown_reason(out: SatOutcome) -> String {
     match out {
-        SatOutcome::Unknown(why) => why,
+        SatOutcome::Unknown(why) => why.to_string(),
         other => panic!("expected unknown, got {other:?}"),
     }
 }
@@ -178,10 +178,27 @@ fn algebraic_witness_is_validated_near_the_root() {
 /// (0.7071067811865475² rounds to 0.4999999999999999, the next f64 to
 /// 0.5000000000000001): the answer must not be Sat, and not Unsat either.
 #[test]
-fn equality_without_f64_solution_is_a_spurious_witness() {
-    let why = unknown_reason(x_in(0.0, 1.0).check("x^2 == 0.5"));
-    assert!(why.contains("spurious witness"), "{why}");
-    assert!(why.contains("0.707106781186547"), "{why}");
+fn equality_without_f64_solution_is_certified_by_a_box() {
+    // x² = 0.5 has no f64 solution: the witness is certified by the
+    // intermediate value theorem on a tiny box around 1/√2.
+    match x_in(0.0, 1.0).check("x^2 == 0.5") {
+        SatOutcome::Sat(w) => {
+            assert!(
+                matches!(w.certificate, ctbt::smt::Certificate::Box(_)),
+                "{w:?}"
+            );
+            assert!((w.state[0] - 0.5f64.sqrt()).abs() < 1e-9, "{w:?}");
+        }
+        other => panic!("expected a box-certified witness, got {other:?}"),
+    }
+}
+
+#[test]
+fn a_violation_within_rounding_is_not_a_witness() {
+    // Two equalities whose only real solution f64 cannot hold, with the
+    // second one in no box coordinate of its own: no certificate.
+    let why = unknown_reason(x_in(0.0, 1.0).check("x^2 == 0.5 and x * x * 2 == 1"));
+    assert!(why.contains("certified"), "{why}");
 }
 
 #[test]
@@ -410,9 +427,12 @@ fn kept_angle_needs_refinement() {
     let f = s.f("theta > 0.1 and sin(theta) < 0.05");
     let (out, stats) = check_sat_with_stats(&s.problem(None), f, &limits(10));
     assert_eq!(out, SatOutcome::Unsat);
-    assert_eq!(
-        stats.checks, 2,
-        "the first, unrefined model should have been spurious"
+    // Interval propagation decides it before z3 (0 checks), or z3 needs the
+    // refinement after a spurious first model (2 checks).
+    assert!(
+        stats.checks == 0 || stats.checks == 2,
+        "checks: {}",
+        stats.checks
     );
     let w = s.sat("theta > 0.3 and sin(theta) > 0.29");
     assert!(w[0] > 0.3);
@@ -512,8 +532,9 @@ fn deep_terms_do_not_overflow_the_stack() {
 
 #[test]
 fn zero_timeout_is_a_timeout() {
-    let mut s = x_in(0.0, 1.0);
-    let f = s.f("x > 0.5");
+    // A query that interval propagation cannot decide, so z3 must run.
+    let mut s = xy_in(-2.0, 2.0);
+    let f = s.f("x * y > 1.5 and x + y < 0.1 and x * x * y > 0.2");
     let (out, stats) = check_sat_with_stats(
         &s.problem(None),
         f,
@@ -527,11 +548,18 @@ fn zero_timeout_is_a_timeout() {
 
 #[test]
 fn stats_count_checks() {
+    // Decided by intervals: no z3 check.
     let mut s = x_in(0.0, 1.0);
     let f = s.f("x > 0.5");
     let (out, stats) = check_sat_with_stats(&s.problem(None), f, &limits(10));
     assert!(matches!(out, SatOutcome::Sat(_)));
-    assert_eq!(stats.checks, 1);
+    assert_eq!(stats.checks, 0);
+    // Needs z3: one check.
+    let mut s = xy_in(-2.0, 2.0);
+    let f = s.f("x * y > 1.5 and x + y < -0.1");
+    let (out, stats) = check_sat_with_stats(&s.problem(None), f, &limits(10));
+    assert!(matches!(out, SatOutcome::Sat(_)), "{out:?}");
+    assert!(stats.checks >= 1);
 }
 
 #[test]

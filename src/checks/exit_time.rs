@@ -137,6 +137,22 @@ impl Ctx<'_> {
                 format!("V = {v_text} is not continuous; give a smooth certificate"),
             );
         }
+        // A periodic state wraps: V must take the same values on both sides
+        // of the wrap. Through sin/cos it does; any other use (V = −θ jumps
+        // by 2π there) voids the decrease argument.
+        let model = &self.design.model;
+        if let Some(v) = model.states.iter().enumerate().find_map(|(j, &v)| {
+            (model.periodic[j] && crate::dynamics::occurs_outside_trig(&model.pool, c.v, v))
+                .then_some(v)
+        }) {
+            let name = &model.pool.var(v).name;
+            return (
+                Verdict::Unknown,
+                None,
+                None,
+                format!("V = {v_text} is not continuous across the wrap of the periodic state `{name}` (it uses `{name}` outside sin/cos); write V with sin({name}) and cos({name})"),
+            );
+        }
         let rate_text = if decay {
             format!("-{}·V", c.rate)
         } else {

@@ -9,6 +9,7 @@
 //! validated witness (the solver layer validates every witness in f64);
 //! everything else is `Unknown` with the reason.
 
+mod defined;
 mod domain;
 mod exit_time;
 mod preflight;
@@ -117,7 +118,8 @@ pub struct Analysis {
 }
 
 /// The checks that need Theorem 2's partition (and the abstraction).
-const DOWNSTREAM: [&str; 7] = [
+const DOWNSTREAM: [&str; 8] = [
+    "domain.defined",
     "theorem4.acyclic",
     "theorem4.sinks",
     "theorem4.invariance",
@@ -177,6 +179,9 @@ pub fn analyse(design: &mut Design, settings: &Settings) -> Analysis {
     analysis
         .checks
         .extend(domain::analyse(design, &abs, &active));
+    analysis
+        .checks
+        .extend(defined::analyse(design, &active, solver));
     let (t3, queries) = theorem3::analyse(design, &abs, solver);
     analysis.checks.extend(t3);
     analysis.queries += queries;

@@ -351,7 +351,7 @@ fn invariance(
     let path = design.model.leaves[leaf].path.clone();
     if let Some(m) = violations
         .iter()
-        .find(|m| matches!(m.answer, Answer::Yes(_)))
+        .find(|m| m.escape.is_some())
         .or(violations.first())
     {
         let Target::Part(d) = m.target else {
@@ -367,7 +367,13 @@ fn invariance(
             )
         };
         let surface = design.model.pool.display(m.crossed.term);
-        return match &m.answer {
+        // H1 is about the leaf's own field f(x, u_i(x)): a certified escape
+        // under it refutes, even where the closed loop would slide.
+        let answer = match &m.escape {
+            Some(w) => Answer::Yes(w.clone()),
+            None => m.answer.clone(),
+        };
+        return match &answer {
             Answer::Yes(w) => {
                 let rate = crossing_rate(design, leaf, m, w);
                 let detail = format!("at {}: on the surface of `{surface}`, {rate}: the controller of `{name}` drives the state out of Λ_{name} into {into}", format_state(design, w));

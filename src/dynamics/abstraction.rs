@@ -110,8 +110,13 @@ pub struct Move {
     pub from: usize,
     pub target: Target,
     pub crossed: Crossed,
-    /// Certain (with a certified crossing state) or only not excluded.
+    /// Certain (with a certified crossing state of the closed loop) or
+    /// only not excluded.
     pub answer: Answer,
+    /// A certified state from which the source leaf's *own* field carries
+    /// the state across (what H1 and domain invariance are about, even
+    /// where the closed loop would slide instead).
+    pub escape: Option<Vec<f64>>,
 }
 
 /// One leaf's closed-loop field split into smooth modes.
@@ -449,9 +454,9 @@ impl Abstraction {
         // the first-order L_1 g ≷ 0 of some mode (also under sliding).
         let cross = match t {
             Transition::Arrive { up } => self.weak(design, part.leaf, g, up),
-            // The target's field may act after the state leaves s: no
-            // field condition at this stage.
-            Transition::Leave { .. } => design.model.pool.bool(true),
+            // The target's field acts after the state leaves s; here only
+            // whether it could have stayed on s.
+            Transition::Leave { .. } => self.stayed_on(design, p, s),
         };
         let exact = design.model.pool.and([source, outside, cross]);
         (
@@ -469,12 +474,6 @@ impl Abstraction {
     /// below (`up`) or above, at a point of g = 0.
     fn arrival(&self, design: &mut Design, leaf: usize, g: ExprId, up: bool) -> ExprId {
         self.field_condition(design, leaf, g, up, true)
-    }
-
-    /// The necessary condition for leaf `leaf`'s field to take the state
-    /// off g = 0 into g > 0 (`up`) or g < 0.
-    fn departure(&self, design: &mut Design, leaf: usize, g: ExprId, up: bool) -> ExprId {
-        self.field_condition(design, leaf, g, up, false)
     }
 
     /// Per mode: the Lie-series condition (arrival or departure), or, on an
@@ -513,6 +512,53 @@ impl Abstraction {
         pool.or(options)
     }
 
+    /// Leaving s = {g = 0} into its `up` side, into part q, after moving
+    /// along s inside part p: right after, the state is in q's region on
+    /// that side, under q's field, so q's field does not push it back
+    /// (first order, weakly). See also [`Self::stayed_on`].
+    fn leave_condition(
+        &self,
+        design: &mut Design,
+        p: usize,
+        q: usize,
+        s: usize,
+        up: bool,
+    ) -> ExprId {
+        let g = self.surfaces.surfaces[s].g;
+        let into_q = self.weak(design, self.parts[q].leaf, g, up);
+        let stayed = self.stayed_on(design, p, s);
+        design.model.pool.and([into_q, stayed])
+    }
+
+    /// The state moved along s inside part p before leaving it: if p lies
+    /// on one side σ of s only and x* touches that side, p's field there
+    /// must not push the state strictly into p's interior (it could not
+    /// have stayed on s). Independent of the target, so exits are pruned
+    /// by it before any target is tried.
+    fn stayed_on(&self, design: &mut Design, p: usize, s: usize) -> ExprId {
+        let g = self.surfaces.surfaces[s].g;
+        let formula = self.parts[p].formula;
+        let pool = &mut design.model.pool;
+        let on_pos = self.surfaces.at_sign(pool, formula, s, Sign::Pos);
+        let on_neg = self.surfaces.at_sign(pool, formula, s, Sign::Neg);
+        let side = match (
+            pool.as_bool(on_pos) == Some(false),
+            pool.as_bool(on_neg) == Some(false),
+        ) {
+            (false, true) => Some((true, on_pos)),
+            (true, false) => Some((false, on_neg)),
+            _ => None,
+        };
+        let Some((p_up, region)) = side else {
+            return pool.bool(true);
+        };
+        let touches = super::closure::closure(pool, region);
+        let away = pool.not(touches);
+        // p's side is up (g > 0): p's field must have L_1 g ≤ 0 there.
+        let stays = self.weak(design, self.parts[p].leaf, g, !p_up);
+        design.model.pool.or([away, stays])
+    }
+
     /// Some mode of `leaf` has L_1 g ≥ 0 (`up`) or ≤ 0 at the point.
     fn weak(&self, design: &mut Design, leaf: usize, g: ExprId, up: bool) -> ExprId {
         let states = design.model.states.clone();
@@ -520,11 +566,15 @@ impl Abstraction {
         let options: Vec<ExprId> = self.fields[leaf]
             .modes
             .iter()
-            .map(|(_, closure, field)| {
+            .filter_map(|(_, closure, field)| {
                 let l1 = lie(pool, g, field, &states);
+                // g conserved under this mode (L_1 g ≡ 0): it never crosses.
+                if pool.as_num(l1) == Some(0.0) {
+                    return None;
+                }
                 let zero = pool.num(0.0);
                 let w = pool.binary(if up { Op2::Ge } else { Op2::Le }, l1, zero);
-                pool.and([*closure, w])
+                Some(pool.and([*closure, w]))
             })
             .collect();
         pool.or(options)
@@ -595,7 +645,7 @@ impl Abstraction {
                 if q == e.part {
                     continue;
                 }
-                let to_leaf = self.parts[q].leaf;
+                let _to_leaf = self.parts[q].leaf;
                 let pool = &mut design.model.pool;
                 let target: Vec<ExprId> = e
                     .transition
@@ -619,9 +669,8 @@ impl Abstraction {
                         self.arrival(design, from_leaf, g, up),
                     ),
                     Transition::Leave { up } => {
-                        let a = self.departure(design, from_leaf, g, up);
-                        let b = self.departure(design, to_leaf, g, up);
-                        (None, design.model.pool.or([a, b]))
+                        let g = self.surfaces.surfaces[e.surface].g;
+                        (None, self.weak(design, self.parts[q].leaf, g, up))
                     }
                 };
                 let corners = self.corners(design, e, q, meet, closure);
@@ -658,7 +707,7 @@ impl Abstraction {
         for (c, s) in candidates.into_iter().zip(solved) {
             match (&s.answer, c.first_order) {
                 (Answer::Yes(w), Some(_)) => {
-                    let certain =
+                    let (certain, own) =
                         self.certify_move(design, c.from, c.to, c.surface, c.transition, w);
                     let answer = if certain {
                         Answer::Yes(w.clone())
@@ -676,6 +725,9 @@ impl Abstraction {
                         c.target,
                         c.transition,
                     );
+                    if let (true, Some(m)) = (own, self.moves.last_mut()) {
+                        m.escape = Some(w.clone());
+                    }
                 }
                 _ => rest.push(c),
             }
@@ -751,7 +803,7 @@ impl Abstraction {
         if vanishing.len() <= JOINT_CORNERS {
             return self.joint_corners(design, e, q, &vanishing);
         }
-        let (from_leaf, to_leaf) = (self.parts[p].leaf, self.parts[q].leaf);
+        let (from_leaf, _to_leaf) = (self.parts[p].leaf, self.parts[q].leaf);
         let mut each = Vec::new();
         let zero = design.model.pool.num(0.0);
         for &r in &vanishing {
@@ -787,14 +839,12 @@ impl Abstraction {
                     }
                     let cross = match (before, after) {
                         _ if before == after => pool.bool(true),
-                        (Sign::Neg, _) => self.arrival(design, from_leaf, g, true),
-                        (Sign::Pos, _) => self.arrival(design, from_leaf, g, false),
-                        (Sign::Zero, a) => {
-                            let up = a == Sign::Pos;
-                            let x = self.departure(design, from_leaf, g, up);
-                            let y = self.departure(design, to_leaf, g, up);
-                            design.model.pool.or([x, y])
-                        }
+                        // First order only at corners: every arrival or
+                        // departure condition implies it, and it keeps the
+                        // queries small.
+                        (Sign::Neg, _) => self.weak(design, from_leaf, g, true),
+                        (Sign::Pos, _) => self.weak(design, from_leaf, g, false),
+                        (Sign::Zero, a) => self.leave_condition(design, p, q, r, a == Sign::Pos),
                     };
                     sides.push(design.model.pool.and([src, tgt, cross]));
                 }
@@ -822,7 +872,7 @@ impl Abstraction {
         vanishing: &[usize],
     ) -> ExprId {
         let (p, s) = (e.part, e.surface);
-        let (from_leaf, to_leaf) = (self.parts[p].leaf, self.parts[q].leaf);
+        let (from_leaf, _to_leaf) = (self.parts[p].leaf, self.parts[q].leaf);
         let vectors = sign_vectors(vanishing.len());
         let mut befores = Vec::new();
         let mut afters = Vec::new();
@@ -869,14 +919,12 @@ impl Abstraction {
                     parts.push(design.model.pool.binary(Op2::Eq, g, zero));
                     let cross = match (b, a) {
                         _ if b == a => continue,
-                        (Sign::Neg, _) => self.arrival(design, from_leaf, g, true),
-                        (Sign::Pos, _) => self.arrival(design, from_leaf, g, false),
-                        (Sign::Zero, a) => {
-                            let up = a == Sign::Pos;
-                            let x = self.departure(design, from_leaf, g, up);
-                            let y = self.departure(design, to_leaf, g, up);
-                            design.model.pool.or([x, y])
-                        }
+                        // First order only at corners: every arrival or
+                        // departure condition implies it, and it keeps the
+                        // queries small.
+                        (Sign::Neg, _) => self.weak(design, from_leaf, g, true),
+                        (Sign::Pos, _) => self.weak(design, from_leaf, g, false),
+                        (Sign::Zero, a) => self.leave_condition(design, p, q, r, a == Sign::Pos),
                     };
                     parts.push(cross);
                 }
@@ -916,9 +964,9 @@ impl Abstraction {
         s: usize,
         t: Transition,
         w: &[f64],
-    ) -> bool {
+    ) -> (bool, bool) {
         let Transition::Arrive { up } = t else {
-            return false;
+            return (false, false);
         };
         let g = self.surfaces.surfaces[s].g;
         let (from_leaf, to_leaf) = (self.parts[p].leaf, self.parts[q].leaf);
@@ -953,7 +1001,8 @@ impl Abstraction {
             .at_sign(pool, self.parts[q].formula, s, Sign::Zero);
         let beyond = self.surfaces.at_sign(pool, self.parts[q].formula, s, far);
         let solver = Solver::new(&design.model, settings_for_certificates());
-        [1e-9, 1e-7, 1e-5, 1e-3].into_iter().any(|delta| {
+        let deltas = [1e-9, 1e-7, 1e-5, 1e-3];
+        let closed_loop = deltas.into_iter().any(|delta| {
             from_modes.iter().any(|[open, push]| {
                 let arrive = [before, *open, *push, owns];
                 if solver.certain_on_box(w, delta, &arrive, g) {
@@ -964,7 +1013,16 @@ impl Abstraction {
                     solver.certain_on_box(w, delta, &through, g)
                 })
             })
-        })
+        });
+        // The source leaf's own flow (whatever the target's field does).
+        let own = closed_loop
+            || deltas.into_iter().any(|delta| {
+                from_modes.iter().any(|[open, push]| {
+                    let across = [before, *open, *push, beyond];
+                    solver.certain_on_box(w, delta, &across, g)
+                })
+            });
+        (closed_loop, own)
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -1006,11 +1064,16 @@ impl Abstraction {
                 });
             }
         }
+        let escape = match &answer {
+            Answer::Yes(w) => Some(w.clone()),
+            _ => None,
+        };
         self.moves.push(Move {
             from,
             target,
             crossed,
             answer,
+            escape,
         });
     }
 
@@ -1081,7 +1144,18 @@ impl Abstraction {
                             .surfaces
                             .at_sign(pool, self.parts[p].formula, s, before);
                         let src = super::closure::closure(pool, src);
-                        let cross = self.arrival(design, leaf, g, up);
+                        // A closed constraint keeps its surface: leaving
+                        // means crossing to the far side, not touching it.
+                        let surface_inside = {
+                            let pool = &mut design.model.pool;
+                            let on = self.surfaces.at_sign(pool, c, s, Sign::Zero);
+                            pool.as_bool(on) == Some(true)
+                        };
+                        let cross = if surface_inside {
+                            self.crossing(design, leaf, g, up)
+                        } else {
+                            self.arrival(design, leaf, g, up)
+                        };
                         let pool = &mut design.model.pool;
                         let query = surface_query(pool, g, &[src, inside, out, cross]).exact;
                         let term = self.surfaces.surfaces[s].term;
@@ -1133,11 +1207,16 @@ impl Abstraction {
                 }
                 other => other,
             };
+            let escape = match &answer {
+                Answer::Yes(w) => Some(w.clone()),
+                _ => None,
+            };
             self.moves.push(Move {
                 from: c.from,
                 target: c.target,
                 crossed: c.crossed,
                 answer,
+                escape,
             });
         }
     }
@@ -1186,14 +1265,27 @@ impl Abstraction {
     /// Leaving through g = 0 into g < 0 (a box face): the first
     /// non-vanishing Lie derivative is negative.
     fn leaving(&self, design: &mut Design, leaf: usize, g: ExprId) -> ExprId {
+        self.crossing(design, leaf, g, false)
+    }
+
+    /// Crossing g = 0 from one open side to the other under `leaf`'s field
+    /// ([`cross_series`] per mode), or first order on the leaf's own
+    /// sliding set (convex combinations of its modes).
+    fn crossing(&self, design: &mut Design, leaf: usize, g: ExprId, up: bool) -> ExprId {
         let states = design.model.states.clone();
+        let lf = &self.fields[leaf];
         let pool = &mut design.model.pool;
-        let options: Vec<ExprId> = self.fields[leaf]
+        let options: Vec<ExprId> = lf
             .modes
             .iter()
             .map(|(_, closure, field)| {
-                let c = leave_series(pool, g, field, &states, false);
-                pool.and([*closure, c])
+                let c = cross_series(pool, g, field, &states, up);
+                let l1 = lie(pool, g, field, &states);
+                let zero = pool.num(0.0);
+                let weak = pool.binary(if up { Op2::Ge } else { Op2::Le }, l1, zero);
+                let sliding = pool.and([lf.sliding, weak]);
+                let cond = pool.or([c, sliding]);
+                pool.and([*closure, cond])
             })
             .collect();
         pool.or(options)
@@ -1342,6 +1434,7 @@ impl Abstraction {
                 target: Target::Part(q),
                 crossed,
                 answer,
+                escape: None,
             });
         }
     }
@@ -1439,7 +1532,20 @@ fn arrive_series(
     states: &[VarId],
     up: bool,
 ) -> ExprId {
-    series(pool, g, field, states, |k| (k % 2 == 1) == up)
+    series(pool, g, field, states, |k| (k % 2 == 1) == up, |_| true)
+}
+
+/// Crossing g = 0 upward (`up`) or downward — from one open side to the
+/// other: the first non-zero Lie derivative has odd order and that sign
+/// (an even order only touches the surface and turns back).
+fn cross_series(
+    pool: &mut ExprPool,
+    g: ExprId,
+    field: &[ExprId],
+    states: &[VarId],
+    up: bool,
+) -> ExprId {
+    series(pool, g, field, states, |_| up, |k| k % 2 == 1)
 }
 
 /// Leaving g = 0 upward (`up`) or downward: the first non-zero Lie
@@ -1451,7 +1557,7 @@ fn leave_series(
     states: &[VarId],
     up: bool,
 ) -> ExprId {
-    series(pool, g, field, states, |_| up)
+    series(pool, g, field, states, |_| up, |_| true)
 }
 
 /// "The first non-vanishing L_k is positive iff `positive(k)`", over
@@ -1462,6 +1568,7 @@ fn series(
     field: &[ExprId],
     states: &[VarId],
     positive: impl Fn(usize) -> bool,
+    allowed: impl Fn(usize) -> bool,
 ) -> ExprId {
     let ls = lie_series(pool, g, field, states, LIE_ORDER);
     let zero = pool.num(0.0);
@@ -1473,9 +1580,11 @@ fn series(
             return pool.or(options);
         }
         let k = m + 1;
-        let op = if positive(k) { Op2::Gt } else { Op2::Lt };
-        let here = pool.binary(op, l, zero);
-        options.push(pool.and(vanished.iter().copied().chain([here])));
+        if allowed(k) {
+            let op = if positive(k) { Op2::Gt } else { Op2::Lt };
+            let here = pool.binary(op, l, zero);
+            options.push(pool.and(vanished.iter().copied().chain([here])));
+        }
         vanished.push(pool.binary(Op2::Eq, l, zero));
     }
     let moving: Vec<ExprId> = field

@@ -179,10 +179,15 @@ pub fn prepares_graph(design: &Design, analysis: &Analysis) -> GraphReport {
             vec![],
             Some("the prepares graph is cyclic: no longest chain".to_string()),
         ),
-        Some(p) if p.acyclic.is_none() => (
-            vec![],
-            Some("acyclicity of the prepares graph is unknown: no longest chain".to_string()),
-        ),
+        Some(p) if p.acyclic.is_none() => {
+            let n = p.graph.leaves.iter().max().map_or(0, |m| m + 1);
+            let note = if p.graph.cycle(n).is_some() {
+                "the prepares graph is cyclic (not every edge on the cycle is confirmed): no longest chain"
+            } else {
+                "acyclicity of the prepares graph is unknown: no longest chain"
+            };
+            (vec![], Some(note.to_string()))
+        }
         Some(p) => {
             let tau = |k: usize| analysis.tau.get(k).and_then(|t| t.0).unwrap_or(f64::NAN);
             let chain = longest_chain(&p.order, &analysis.active_leaves, &tau);

@@ -65,6 +65,9 @@ type Value = Option<Iv>;
 pub(crate) struct BoxEval<'a> {
     pool: &'a ExprPool,
     states: &'a [VarId],
+    /// Per state: an exact point (sin, cos) of the circle for an angle the
+    /// solver represents by that point (then sin/cos of the state are exact).
+    circle: Vec<Option<(f64, f64)>>,
     num: HashMap<ExprId, Value>,
     truth: HashMap<ExprId, Tri>,
 }
@@ -77,9 +80,21 @@ impl<'a> BoxEval<'a> {
         bx: &[Iv],
         roots: &[ExprId],
     ) -> Self {
+        Self::with_circle(pool, states, bx, roots, vec![])
+    }
+
+    /// Like `new`, with exact circle points for some angle states.
+    pub(crate) fn with_circle(
+        pool: &'a ExprPool,
+        states: &'a [VarId],
+        bx: &[Iv],
+        roots: &[ExprId],
+        circle: Vec<Option<(f64, f64)>>,
+    ) -> Self {
         let mut ev = BoxEval {
             pool,
             states,
+            circle,
             num: HashMap::new(),
             truth: HashMap::new(),
         };
@@ -129,6 +144,14 @@ impl<'a> BoxEval<'a> {
             }
         }
         let of = |c: ExprId| self.value(c).unwrap_or(Iv::FULL);
+        if let Node::Unary(op @ (Op1::Sin | Op1::Cos), a) = pool.node(e) {
+            if let Node::Var(v) = pool.node(*a) {
+                let i = self.states.iter().position(|s| s == v);
+                if let Some(Some((sn, cs))) = i.and_then(|i| self.circle.get(i)) {
+                    return Some(Iv::point(if *op == Op1::Sin { *sn } else { *cs }));
+                }
+            }
+        }
         match pool.node(e) {
             Node::Var(v) => {
                 return match pool.var(*v).kind {
@@ -138,7 +161,7 @@ impl<'a> BoxEval<'a> {
             }
             Node::Unary(Op1::Sqrt, a) if of(*a).lo < 0.0 => return None,
             Node::Unary(Op1::Log, a) if of(*a).lo <= 0.0 => return None,
-            Node::Unary(Op1::Tan, _) => return None,
+            Node::Unary(Op1::Tan, a) => return super::interval::tan(of(*a)),
             Node::Binary(Op2::Div, _, b) if of(*b).lo <= 0.0 && of(*b).hi >= 0.0 => return None,
             Node::Binary(Op2::Pow, a, b) => {
                 let n = super::interval::small_int_exponent(pool, *b);
@@ -250,6 +273,7 @@ pub(crate) fn certify(
     problem: &Problem,
     formula: ExprId,
     x: &[f64],
+    circle: &[Option<(f64, f64)>],
 ) -> Result<(Vec<f64>, Certificate), String> {
     let pool = problem.pool;
     if x.iter().any(|v| !v.is_finite()) {
@@ -267,6 +291,16 @@ pub(crate) fn certify(
         // so the rest is checked part by part.
         rest
     };
+    if circle.iter().any(Option::is_some) && in_domain_or_wrapped(problem, x) {
+        // The solver's own circle point, exactly: sin/cos of those angles
+        // are the rationals (s, c) of the model.
+        let all: Vec<ExprId> = equalities.iter().chain(&rest).copied().collect();
+        let bx: Vec<Iv> = x.iter().map(|&v| Iv::point(v)).collect();
+        let ev = BoxEval::with_circle(pool, &problem.states, &bx, &all, circle.to_vec());
+        if all.iter().all(|&t| ev.certainly(t)) {
+            return Ok((x.to_vec(), Certificate::Point));
+        }
+    }
     if let Some(state) = point_certificate(problem, &equalities, &rest, x) {
         return Ok((state, Certificate::Point));
     }
@@ -329,6 +363,19 @@ fn point_certificate(
         }
     }
     None
+}
+
+/// In the box, where angles count as inside when they sit at their box's
+/// ends up to rounding (they live on the circle).
+fn in_domain_or_wrapped(problem: &Problem, y: &[f64]) -> bool {
+    y.iter()
+        .zip(&problem.domain)
+        .enumerate()
+        .all(|(i, (v, dom))| {
+            v.is_finite()
+                && (problem.periodic.get(i) == Some(&true)
+                    || dom.is_none_or(|(lo, hi)| literal(lo).hi <= *v && *v <= literal(hi).lo))
+        })
 }
 
 fn in_domain(problem: &Problem, y: &[f64]) -> bool {

@@ -181,6 +181,32 @@ fn sin(a: Iv) -> Iv {
     Iv::new(lo, hi)
 }
 
+/// √x rounded down (exact when the f64 root squares back to x exactly).
+fn sqrt_down(x: f64) -> f64 {
+    let r = x.sqrt();
+    if r.mul_add(r, -x) == 0.0 && (r == 0.0 || r * r >= 1e-290) {
+        r
+    } else {
+        next_down(r).max(0.0)
+    }
+}
+
+/// √x rounded up.
+fn sqrt_up(x: f64) -> f64 {
+    let r = x.sqrt();
+    if r.mul_add(r, -x) == 0.0 && (r == 0.0 || r * r >= 1e-290) {
+        r
+    } else {
+        next_up(r)
+    }
+}
+
+/// tan a = sin a / cos a where cos keeps one sign on the interval.
+pub(crate) fn tan(a: Iv) -> Option<Iv> {
+    let c = sin(quarter_turn(a));
+    (c.lo > 0.0 || c.hi < 0.0).then(|| sin(a).mul(c.recip()))
+}
+
 /// sgn is monotone, so the endpoints' signs bound it (NaN never reaches here:
 /// `Iv::new` replaced it by an infinite end).
 fn sgn(x: f64) -> f64 {
@@ -193,19 +219,22 @@ fn sgn(x: f64) -> f64 {
     }
 }
 
-/// x^n for an integer 0 ≤ n ≤ 64 (monotone for odd n, via |x| for even n).
+/// x^n for an integer 0 ≤ n ≤ 64: repeated outward-rounded products (exact
+/// while the products are), over |x| for even n so the result is ≥ 0.
 pub(crate) fn powi(x: Iv, n: i32) -> Iv {
     if n == 0 {
         return Iv::point(1.0);
     }
-    let (base, odd) = if n % 2 == 1 {
-        (x, true)
+    let base = if n % 2 == 0 { x.abs() } else { x };
+    let mut acc = base;
+    for _ in 1..n {
+        acc = acc.mul(base);
+    }
+    if n % 2 == 0 {
+        Iv::new(acc.lo.max(0.0), acc.hi)
     } else {
-        (x.abs(), false)
-    };
-    let lo = lib_down(base.lo.powi(n));
-    let hi = lib_up(base.hi.powi(n));
-    Iv::new(if odd { lo } else { lo.max(0.0) }, hi)
+        acc
+    }
 }
 
 /// The enclosure of term `e` from its children's enclosures (`of`) and the
@@ -243,10 +272,7 @@ fn unary(op: Op1, a: Iv) -> Iv {
             };
             Iv::new(lo, lib_up(a.hi.ln()))
         }
-        Op1::Sqrt if a.hi >= 0.0 => Iv::new(
-            next_down(a.lo.max(0.0).sqrt()).max(0.0),
-            next_up(a.hi.sqrt()),
-        ),
+        Op1::Sqrt if a.hi >= 0.0 => Iv::new(sqrt_down(a.lo.max(0.0)), sqrt_up(a.hi)),
         Op1::Tan | Op1::Log | Op1::Sqrt | Op1::Not => Iv::FULL,
     }
 }

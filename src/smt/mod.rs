@@ -275,7 +275,7 @@ fn cheap(problem: &Problem, formula: ExprId) -> Option<SatOutcome> {
         };
     }
     let centre = prune::centre(&bx)?;
-    certify::certify(problem, formula, &centre)
+    certify::certify(problem, formula, &centre, &[])
         .ok()
         .map(|(state, certificate)| SatOutcome::Sat(Witness { state, certificate }))
 }
@@ -310,8 +310,9 @@ fn solve(
             Checked::Unknown(why) => return SatOutcome::Unknown(Unknown::Solver(why)),
             Checked::Sat(m) => m,
         };
+        let circle = witness::exact_circle(&model, &lifted.states);
         let spurious = match witness::read(&model, &lifted.states, &problem.domain) {
-            Ok(x) => match certify::certify(problem, formula, &x) {
+            Ok(x) => match certify::certify(problem, formula, &x, &circle) {
                 Ok((state, certificate)) => return SatOutcome::Sat(Witness { state, certificate }),
                 Err(why) => why,
             },

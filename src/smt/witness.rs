@@ -33,6 +33,25 @@ pub(crate) fn read(
         .collect()
 }
 
+/// Per state: the model's circle point (sin, cos) of an angle when both are
+/// rationals that f64 represents exactly (0, ±1, ±1/2, …), else None.
+pub(crate) fn exact_circle(model: &Model, states: &[StateEnc]) -> Vec<Option<(f64, f64)>> {
+    let exact = |r: &z3::ast::Real| {
+        let v = model.eval(r, true)?;
+        let (n, d) = v.as_rational()?;
+        let pow2 = d > 0 && (d & (d - 1)) == 0;
+        (pow2 && n.unsigned_abs() < (1u64 << 53) && (d as u64) < (1u64 << 53))
+            .then(|| n as f64 / d as f64)
+    };
+    states
+        .iter()
+        .map(|enc| match enc {
+            StateEnc::Real(_) => None,
+            StateEnc::Angle { s, c } => Some((exact(s)?, exact(c)?)),
+        })
+        .collect()
+}
+
 /// θ + 2πk inside [lo, hi] if some k fits; else the nearer box end (the arc
 /// is a hair looser than the box, so θ may sit just outside it).
 fn wrap(theta: f64, dom: Option<(f64, f64)>) -> f64 {

@@ -1,0 +1,220 @@
+//! `domain.defined`: every field, predicate and certificate of a leaf is
+//! defined (finite over the reals) on the analysed space. The solver reads
+//! a comparison with an undefined operand as false, so an undefined field
+//! would otherwise silently drop states from every query (and a proof over
+//! the rest says nothing about them).
+//!
+//! The partial operations and the condition each needs: sqrt(e): e ≥ 0;
+//! log(e): e > 0; a / b: b ≠ 0; tan(e): cos(e) ≠ 0; x^p: x ≠ 0 for a
+//! negative integer p, x ≥ 0 for a fractional p > 0, x > 0 for a
+//! fractional p < 0 or a non-constant p. Conditions are *guarded*: inside
+//! `if(c, a, b)` the branch a needs them only where c holds; in `a and b`
+//! (`a or b`), b is evaluated only where a holds (fails).
+
+use super::{format_state, Check, Severity, Verdict};
+use crate::design::Design;
+use crate::dynamics::solve::{Answer, Query, Solver, SolverSettings};
+use crate::expr::{ExprId, ExprPool, Node, Op1, Op2, Op3, Type};
+use crate::spec::ExitTime;
+
+/// One check per leaf of P (its field, its predicates, its certificate),
+/// and one for the constraint and the other leaves' predicates.
+pub(super) fn analyse(
+    design: &mut Design,
+    active: &[usize],
+    settings: SolverSettings,
+) -> Vec<Check> {
+    let mut groups: Vec<(Vec<String>, String, Vec<(ExprId, String)>)> = Vec::new();
+    for &k in active {
+        let leaf = design.model.leaves[k].clone();
+        let field = design.closed_loop(k);
+        let mut terms: Vec<(ExprId, String)> = field
+            .iter()
+            .zip(design.model.state_names())
+            .map(|(&f, x)| (f, format!("d/dt {x}")))
+            .collect();
+        terms.push((leaf.success, "success".into()));
+        terms.push((leaf.failure, "failure".into()));
+        if let Some(r) = leaf.running {
+            terms.push((r, "running".into()));
+        }
+        match &leaf.exit_time {
+            Some(ExitTime::Progress(c) | ExitTime::Decay(c)) => terms.push((c.v, "V".into())),
+            _ => {}
+        }
+        groups.push((vec![leaf.name.clone()], leaf.path.clone(), terms));
+    }
+    let mut rest: Vec<(ExprId, String)> = Vec::new();
+    if let Some(c) = design.model.constraint {
+        rest.push((c, "constraint".into()));
+    }
+    for (k, leaf) in design.model.leaves.iter().enumerate() {
+        if !active.contains(&k) {
+            rest.push((leaf.success, format!("{}.success", leaf.name)));
+            rest.push((leaf.failure, format!("{}.failure", leaf.name)));
+        }
+    }
+    if !rest.is_empty() {
+        groups.push((vec![], "constraint".into(), rest));
+    }
+    let mut checks = Vec::new();
+    for (subject, path, terms) in groups {
+        checks.push(check_group(design, subject, path, &terms, settings));
+    }
+    checks
+}
+
+fn check_group(
+    design: &mut Design,
+    subject: Vec<String>,
+    path: String,
+    terms: &[(ExprId, String)],
+    settings: SolverSettings,
+) -> Check {
+    let mut conditions: Vec<(ExprId, String)> = Vec::new();
+    for (t, what) in terms {
+        let pool = &mut design.model.pool;
+        let truth = pool.bool(true);
+        let mut found = Vec::new();
+        undefined_where(pool, *t, truth, &mut found);
+        conditions.extend(
+            found
+                .into_iter()
+                .map(|(c, op)| (c, format!("{op} in {what}"))),
+        );
+    }
+    let check = |verdict, witness, detail: String| Check {
+        name: "domain.defined",
+        subject: subject.clone(),
+        verdict,
+        witness,
+        detail,
+        severity: Severity::Error,
+        engine: "z3",
+        millis: 0,
+        path: path.clone(),
+    };
+    if conditions.is_empty() {
+        return check(Verdict::Proved, None, "no partial operation (sqrt, log, division, tan, powers) occurs: every term is defined everywhere".into());
+    }
+    let queries: Vec<Query> = conditions.iter().map(|(c, _)| Query::from(*c)).collect();
+    let solved = Solver::new(&design.model, settings).ask_all(&queries);
+    let mut open = None;
+    for ((_, what), s) in conditions.iter().zip(&solved) {
+        match &s.answer {
+            Answer::No => {}
+            Answer::Yes(w) => {
+                return check(
+                    Verdict::Refuted,
+                    Some(w.clone()),
+                    format!(
+                        "at {}: {what} is undefined there (the analysed space must keep every field, predicate and certificate finite; restrict the domain or the constraint, or guard the term with if(...))",
+                        format_state(design, w)
+                    ),
+                )
+            }
+            Answer::Maybe(why) => {
+                open.get_or_insert(format!("could not rule out that {what} is undefined somewhere: {why}"));
+            }
+        }
+    }
+    match open {
+        Some(detail) => check(Verdict::Unknown, None, detail),
+        None => check(
+            Verdict::Proved,
+            None,
+            format!(
+                "every partial operation ({}) is defined on the analysed space",
+                conditions.len()
+            ),
+        ),
+    }
+}
+
+/// Pushes (guard ∧ "the operation is undefined", the operation's name) for
+/// every partial operation inside `e`, evaluated where `guard` holds.
+fn undefined_where(
+    pool: &mut ExprPool,
+    e: ExprId,
+    guard: ExprId,
+    out: &mut Vec<(ExprId, &'static str)>,
+) {
+    let zero = pool.num(0.0);
+    match pool.node(e).clone() {
+        Node::Num(_) | Node::Bool(_) | Node::Var(_) => {}
+        Node::Ternary(Op3::If, c, a, b) => {
+            undefined_where(pool, c, guard, out);
+            let yes = pool.and([guard, c]);
+            let not_c = pool.not(c);
+            let no = pool.and([guard, not_c]);
+            undefined_where(pool, a, yes, out);
+            undefined_where(pool, b, no, out);
+        }
+        Node::And(ts) | Node::Or(ts) => {
+            let is_and = matches!(pool.node(e), Node::And(_));
+            let mut g = guard;
+            for &t in ts.iter() {
+                undefined_where(pool, t, g, out);
+                let pass = if is_and { t } else { pool.not(t) };
+                g = pool.and([g, pass]);
+            }
+        }
+        node => {
+            for c in pool.children(e) {
+                undefined_where(pool, c, guard, out);
+            }
+            let bad = match node {
+                Node::Unary(Op1::Sqrt, a) => {
+                    Some((pool.binary(Op2::Lt, a, zero), "sqrt of a negative number"))
+                }
+                Node::Unary(Op1::Log, a) => Some((
+                    pool.binary(Op2::Le, a, zero),
+                    "log of a non-positive number",
+                )),
+                Node::Unary(Op1::Tan, a) => {
+                    let c = pool.unary(Op1::Cos, a);
+                    Some((pool.binary(Op2::Eq, c, zero), "tan where cos = 0"))
+                }
+                Node::Binary(Op2::Div, _, b) => {
+                    Some((pool.binary(Op2::Eq, b, zero), "division by zero"))
+                }
+                Node::Binary(Op2::Pow, x, p) => power_condition(pool, x, p, zero),
+                _ => None,
+            };
+            if let Some((cond, what)) = bad {
+                if pool.ty(cond) == Type::Boolean && pool.as_bool(cond) != Some(false) {
+                    out.push((pool.and([guard, cond]), what));
+                }
+            }
+        }
+    }
+}
+
+fn power_condition(
+    pool: &mut ExprPool,
+    x: ExprId,
+    p: ExprId,
+    zero: ExprId,
+) -> Option<(ExprId, &'static str)> {
+    let value = match pool.node(p) {
+        Node::Var(v) => match pool.var(*v).kind {
+            crate::expr::VarKind::Param(k) => Some(k),
+            _ => None,
+        },
+        _ => pool.as_num(p),
+    };
+    match value {
+        Some(n) if n.fract() == 0.0 && n >= 0.0 => None,
+        Some(n) if n.fract() == 0.0 => {
+            Some((pool.binary(Op2::Eq, x, zero), "a negative power of zero"))
+        }
+        Some(n) if n > 0.0 => Some((
+            pool.binary(Op2::Lt, x, zero),
+            "a fractional power of a negative number",
+        )),
+        _ => Some((
+            pool.binary(Op2::Le, x, zero),
+            "a fractional or variable power of a non-positive number",
+        )),
+    }
+}
