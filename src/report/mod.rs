@@ -25,19 +25,33 @@ pub use text::{render_text, render_text_coloured};
 /// Report format version.
 pub const REPORT_VERSION: u32 = 1;
 
+/// The report of `ctbt check --format json` for one spec
+/// (docs/report-format.md).
 #[derive(Serialize, Debug, Clone, JsonSchema)]
 pub struct Report {
+    /// Report format version (1).
     pub ctbt_report: u32,
+    /// The spec's `name`.
     pub spec: String,
     /// The spec file (extension to v1).
     pub file: String,
-    /// `proved`, `proved-with-assumptions`, `refuted` or `unknown`.
+    /// The overall verdict over the checks that count (error severity, or
+    /// all with `--strict`): `proved`, `proved-with-assumptions`, `refuted`
+    /// or `unknown` (docs/verdicts.md).
     pub verdict: String,
+    /// Every tree node, in pre-order (root first, id 0).
     pub nodes: Vec<NodeReport>,
+    /// P: the leaves whose operating region is non-empty, i.e. that can ever
+    /// run, in tree order.
     pub active_leaves: Vec<String>,
+    /// Every proof obligation with its verdict.
     pub checks: Vec<CheckReport>,
+    /// The prepares graph derived from the dynamics; absent when it was not
+    /// computed (see `not_run`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub prepares: Option<PreparesReport>,
+    /// The bounds of Theorem 4 (N, t′, τ per leaf); absent when they were
+    /// not computed (see `not_run`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bounds: Option<BoundsReport>,
     /// Monte Carlo evidence (`ctbt check --simulate N`): never a proof.
@@ -54,35 +68,69 @@ pub struct Report {
     pub spec_warnings: Vec<String>,
 }
 
+/// One tree node.
 #[derive(Serialize, Debug, Clone, JsonSchema)]
 pub struct NodeReport {
+    /// Pre-order number; the root is 0.
     pub id: usize,
+    /// The leaf name, the composite's or decorator's `name`, or `<kind>#<id>`.
     pub name: String,
+    /// `sequence`, `fallback`, `not`, `force_success`, `force_failure`,
+    /// `action` or `condition`.
     pub kind: String,
+    /// The parent's id; null for the root.
     pub parent: Option<usize>,
+    /// The children's ids, in order.
     pub children: Vec<usize>,
+    /// True when the node's success can reach the root unchanged: no right
+    /// uncle has a Sequence parent.
     pub success_pathway: bool,
+    /// True when the node's failure can reach the root unchanged: no right
+    /// uncle has a Fallback parent.
     pub failure_pathway: bool,
 }
 
+/// One proof obligation.
 #[derive(Serialize, Debug, Clone, JsonSchema)]
 pub struct CheckReport {
+    /// The obligation, e.g. `leaf.partition` or `theorem4.invariance`
+    /// (docs/verdicts.md lists them all).
     pub check: String,
+    /// What it is about: leaf or node names (one, or two for a surface
+    /// between two leaves' regions).
     pub subject: Vec<String>,
+    /// `proved`, `refuted`, `unknown`, or `assumed` (`theorem4.exit_time`
+    /// only).
     pub verdict: String,
+    /// A state (value per state variable) where the obligation fails,
+    /// certified over the reals; only on refuted checks.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub witness: Option<IndexMap<String, f64>>,
+    /// What was shown, or why it failed, or why it is unknown.
     pub detail: String,
+    /// `error` (fails the gate when refuted or unknown) or `warning`
+    /// (fails it only with `--strict`).
     pub severity: String,
+    /// What decided it: `z3` (the solver) or `simulation` (evidence that
+    /// refuted an assumption).
     pub engine: String,
+    /// Wall-clock time spent on this check, in milliseconds.
     pub millis: u64,
 }
 
+/// The prepares graph: which leaf can hand over to which.
 #[derive(Serialize, Debug, Clone, JsonSchema)]
 pub struct PreparesReport {
+    /// [from, to]: the closed loop of `from` can move the state into the
+    /// operating region of `to`.
     pub edges: Vec<[String; 2]>,
+    /// The graph has no cycle; null when undecided.
     pub acyclic: Option<bool>,
+    /// Every leaf without outgoing edges (a sink) lies in the root's success
+    /// region S_0; null when undecided.
     pub sinks_in_success: Option<bool>,
+    /// The spec's `prepares` order agrees with the derived graph; null when
+    /// undecided (and when acyclicity is undecided).
     pub claimed_order_holds: Option<bool>,
     /// `claimed`, `derived` or `tree-order` (extension to v1).
     pub order: String,
@@ -93,35 +141,51 @@ pub struct PreparesReport {
     pub edges_complete: bool,
 }
 
+/// The bounds of Theorem 4.
 #[derive(Serialize, Debug, Clone, JsonSchema)]
 pub struct BoundsReport {
+    /// The largest number of leaves on a chain of the prepares order: at
+    /// most N − 1 switches of the active leaf before success.
     #[serde(rename = "N")]
     pub n: usize,
-    /// An upper bound: written as a number at least the computed (upward
-    /// rounded) value; null when unknown.
+    /// t′, an upper bound on the time to reach S_0: the largest sum of τ over
+    /// a chain. Written as a number at least the computed (upward rounded)
+    /// value; null when unknown.
     pub t_prime: Option<f64>,
+    /// `proved` (every premise and τ proved), `assumed` (some τ assumed) or
+    /// `unknown`.
     pub t_prime_verdict: String,
+    /// The exit time τ of every active leaf.
     pub tau: IndexMap<String, TauReport>,
+    /// N and t′ for runs that start in each leaf (chains that start there).
     pub per_leaf: IndexMap<String, LeafBounds>,
 }
 
+/// One leaf's exit time τ.
 #[derive(Serialize, Debug, Clone, JsonSchema)]
 pub struct TauReport {
+    /// An upper bound in seconds, rounded upward; null when unknown.
     pub value: Option<f64>,
     /// `proved`, `assumed` or `unknown`.
     pub source: String,
 }
 
+/// N and t′ for runs that start in one leaf.
 #[derive(Serialize, Debug, Clone, JsonSchema)]
 pub struct LeafBounds {
+    /// The most leaves on a chain that starts at this leaf.
     #[serde(rename = "N")]
     pub n: usize,
+    /// The largest Σ τ over those chains (upper bound); null when unknown.
     pub t_prime: Option<f64>,
 }
 
+/// A contract check that was not decided because its premises failed.
 #[derive(Serialize, Debug, Clone, JsonSchema)]
 pub struct NotRun {
+    /// The check's name.
     pub check: String,
+    /// Why it was not run.
     pub reason: String,
 }
 
