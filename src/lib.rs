@@ -22,9 +22,14 @@
 //! let verdict = |name: &str| analysis.checks.iter().find(|c| c.name == name).unwrap().verdict;
 //! // Unique Filippov solutions: the two fields slide attractively at x = T ...
 //! assert_eq!(verdict("theorem3.surface"), Verdict::Proved);
-//! // ... but heat and cool hand over to each other there, so Theorem 4's
-//! // acyclic prepares graph does not exist (a sufficient condition fails).
-//! assert_eq!(verdict("theorem4.acyclic"), Verdict::Refuted);
+//! // ... and cool certainly crosses into heat's surface x = T, leaving
+//! // Λ_cool (H1 refuted with a certified witness); heat → cool stands for
+//! // the sliding, so the cycle leaves acyclicity unknown, never proved.
+//! assert_eq!(verdict("theorem4.invariance"), Verdict::Proved); // heat's
+//! let cool = analysis.checks.iter()
+//!     .find(|c| c.name == "theorem4.invariance" && c.subject == ["cool"]).unwrap();
+//! assert_eq!(cool.verdict, Verdict::Refuted);
+//! assert_eq!(verdict("theorem4.acyclic"), Verdict::Unknown);
 //! ```
 
 pub mod checks;

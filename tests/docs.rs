@@ -64,7 +64,10 @@ fn a_schema_key_validates_against_the_shipped_schema() {
             .unwrap();
     let validator = jsonschema::validator_for(&schema).unwrap();
     let value: serde_json::Value = serde_json::from_str(PARK_WITH_SCHEMA).unwrap();
-    let errors: Vec<String> = validator.iter_errors(&value).map(|e| e.to_string()).collect();
+    let errors: Vec<String> = validator
+        .iter_errors(&value)
+        .map(|e| e.to_string())
+        .collect();
     assert!(errors.is_empty(), "{errors:?}");
 }
 
@@ -163,7 +166,10 @@ fn every_relative_markdown_link_points_at_a_file() {
     let mut pages = vec![root.join("README.md"), root.join("specs/README.md")];
     let mut docs = Vec::new();
     files_under(&root.join("docs"), &mut docs);
-    pages.extend(docs.into_iter().filter(|p| p.extension().is_some_and(|e| e == "md")));
+    pages.extend(
+        docs.into_iter()
+            .filter(|p| p.extension().is_some_and(|e| e == "md")),
+    );
     assert!(pages.len() >= 8, "{pages:?}");
     let mut broken = Vec::new();
     for page in &pages {
@@ -184,7 +190,10 @@ fn every_relative_markdown_link_points_at_a_file() {
             // A relative link must stay inside the repository.
             if let Ok(canonical) = resolved.canonicalize() {
                 if !canonical.starts_with(root.canonicalize().unwrap()) {
-                    broken.push(format!("{}: ({target}) leaves the repository", page.display()));
+                    broken.push(format!(
+                        "{}: ({target}) leaves the repository",
+                        page.display()
+                    ));
                 }
             }
         }

@@ -26,6 +26,7 @@ pub(super) fn exit_time(
     let path = format!("{}.exit_time", design.model.leaves[leaf].path);
     let field = &abs.fields[leaf];
     let set = outside_success(design, leaf);
+    let set = abs.localise(design, leaf, set);
     // The certificate is checked on the set Ω_i \ S_0 itself, not on an
     // over-approximation of its closure: V̇ is continuous on each mode's
     // closure, so V̇ ≤ −c on the set gives it on the closure, and sup/inf

@@ -108,6 +108,27 @@ fn build(design: &mut Design) -> (Vec<Obligation>, Vec<ExprId>) {
     let omega = design
         .regions
         .lower_all(&mut design.model.pool, &node_omegas);
+    // Outer boxes of every node's Ω (interval propagation over the
+    // relaxed formula): children whose boxes do not meet cannot overlap, so
+    // each disjointness query only names the earlier siblings that might.
+    let boxes: Vec<Option<Vec<(f64, f64)>>> = {
+        let relaxed: Vec<ExprId> = omega
+            .iter()
+            .map(|&o| crate::dynamics::closure::closure(&mut design.model.pool, o))
+            .collect();
+        let solver = crate::dynamics::solve::Solver::new(
+            &design.model,
+            crate::dynamics::solve::SolverSettings {
+                timeout: std::time::Duration::from_secs(1),
+                jobs: 1,
+            },
+        );
+        relaxed.iter().map(|&r| solver.enclosing_box(r)).collect()
+    };
+    let meet = |a: usize, b: usize| match (&boxes[a], &boxes[b]) {
+        (Some(x), Some(y)) => x.iter().zip(y).all(|(p, q)| p.0 <= q.1 && q.0 <= p.1),
+        _ => false,
+    };
     let pool = &mut design.model.pool;
     for k in 0..design.tree.leaf_count() {
         let q = ask(&mut formulas, omega[design.tree.leaf_node(k)]);
@@ -124,9 +145,14 @@ fn build(design: &mut Design) -> (Vec<Obligation>, Vec<ExprId>) {
         }
         let mut disjoint = Vec::new();
         let mut earlier = Vec::new();
-        for &c in &children {
-            if !earlier.is_empty() {
-                let union = pool.or(earlier.clone());
+        for (k, &c) in children.iter().enumerate() {
+            if k > 0 {
+                let near: Vec<ExprId> = children[..k]
+                    .iter()
+                    .filter(|&&b| meet(b, c))
+                    .map(|&b| omega[b])
+                    .collect();
+                let union = pool.or(near);
                 let overlap = pool.and([omega[c], union]);
                 disjoint.push(ask(&mut formulas, overlap));
             }

@@ -57,6 +57,7 @@ use super::surface::{Sign, SurfaceTable};
 use crate::design::Design;
 use crate::expr::{ExprId, ExprPool, Op1, Op2, VarId};
 use crate::tree::Status;
+use std::collections::HashMap;
 
 /// Most switching surfaces per field that are split into modes.
 pub const MAX_SWITCHES: usize = 8;
@@ -154,6 +155,8 @@ pub struct Abstraction {
     pub moves: Vec<Move>,
     pub fields: Vec<LeafField>,
     pub adjacencies: Vec<Adjacency>,
+    /// Per part: an outer box of its closure (`None`: empty).
+    pub boxes: Vec<Option<Vec<(f64, f64)>>>,
     /// Per leaf: its field mentions a periodic state outside sin/cos, so it
     /// may jump at the wrap (sliding there is not analysed).
     pub wrap_discontinuous: Vec<bool>,
@@ -233,6 +236,7 @@ impl Abstraction {
             moves: vec![],
             fields: vec![],
             adjacencies: vec![],
+            boxes: vec![],
             wrap_discontinuous: vec![false; design.model.leaves.len()],
             incomplete: None,
             queries: 0,
@@ -391,6 +395,51 @@ impl Abstraction {
             .model
             .constraint
             .map(|c| super::closure::closure(&mut design.model.pool, c));
+        // 0. Locality: an outer box of each part's closure (interval
+        // propagation); only surfaces that may vanish on it can be crossed,
+        // and only parts whose boxes meet can be neighbours.
+        self.boxes = {
+            let relaxed: Vec<ExprId> = self
+                .parts
+                .iter()
+                .map(|p| p.formula)
+                .collect::<Vec<_>>()
+                .into_iter()
+                .map(|f| super::closure::closure(&mut design.model.pool, f))
+                .collect();
+            let solver = Self::solver(design, quick, closure);
+            relaxed.iter().map(|&r| solver.enclosing_box(r)).collect()
+        };
+        // A surface that keeps one sign on (a neighbourhood of) a part's
+        // box is constant there: its comparisons become literals, so the
+        // part's formula shrinks to what matters locally (Ω of the i-th leaf
+        // of a sequence mentions i surfaces, of which two can vanish on it).
+        for p in 0..self.parts.len() {
+            let signs: HashMap<usize, Sign> = {
+                let solver = Self::solver(design, quick, closure);
+                match &self.boxes[p] {
+                    None => HashMap::new(),
+                    Some(bx) => self.parts[p]
+                        .surfaces
+                        .iter()
+                        .filter_map(|&s| {
+                            solver
+                                .sign_on(bx, self.surfaces.surfaces[s].g)
+                                .map(|sign| (s, sign))
+                        })
+                        .collect(),
+                }
+            };
+            let part = &mut self.parts[p];
+            if self.boxes[p].is_none() {
+                part.surfaces.clear();
+                continue;
+            }
+            part.formula = self
+                .surfaces
+                .at_signs(&mut design.model.pool, part.formula, &signs);
+            part.surfaces.retain(|s| !signs.contains_key(s));
+        }
         // 1. Which (part, surface, transition) can be left at all.
         let mut exits = Vec::new();
         let mut queries = Vec::new();
@@ -641,8 +690,11 @@ impl Abstraction {
         for e in open {
             let g = self.surfaces.surfaces[e.surface].g;
             let from_leaf = self.parts[e.part].leaf;
+            let here =
+                Self::solver(design, settings_for_certificates(), closure).enclosing_box(e.source);
+            let Some(here) = here else { continue };
             for q in 0..self.parts.len() {
-                if q == e.part {
+                if q == e.part || !boxes_meet(&here, self.boxes[q].as_deref()) {
                     continue;
                 }
                 let _to_leaf = self.parts[q].leaf;
@@ -1146,11 +1198,8 @@ impl Abstraction {
                         let src = super::closure::closure(pool, src);
                         // A closed constraint keeps its surface: leaving
                         // means crossing to the far side, not touching it.
-                        let surface_inside = {
-                            let pool = &mut design.model.pool;
-                            let on = self.surfaces.at_sign(pool, c, s, Sign::Zero);
-                            pool.as_bool(on) == Some(true)
-                        };
+                        let surface_inside =
+                            self.surfaces.same_truth(&design.model.pool, c, s, Sign::Zero, before);
                         let cross = if surface_inside {
                             self.crossing(design, leaf, g, up)
                         } else {
@@ -1439,6 +1488,61 @@ impl Abstraction {
         }
     }
 
+    /// `e` restricted to an outer box of leaf `leaf`'s operating region:
+    /// `e ∧ box`, with every comparison whose surface keeps one sign on the
+    /// box replaced by its truth there (exact on the box). Keeps the
+    /// per-leaf queries of deep trees small (the i-th leaf of a sequence
+    /// mentions every earlier leaf's success).
+    pub fn localise(&self, design: &mut Design, leaf: usize, e: ExprId) -> ExprId {
+        let boxes: Vec<&Vec<(f64, f64)>> = self
+            .parts
+            .iter()
+            .zip(&self.boxes)
+            .filter(|(p, _)| p.leaf == leaf)
+            .filter_map(|(_, b)| b.as_ref())
+            .collect();
+        let Some(first) = boxes.first() else {
+            return e;
+        };
+        let hull: Vec<(f64, f64)> = (0..first.len())
+            .map(|k| {
+                boxes.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), b| {
+                    (lo.min(b[k].0), hi.max(b[k].1))
+                })
+            })
+            .collect();
+        let signs: HashMap<usize, Sign> = {
+            let solver = Solver::new(&design.model, settings_for_certificates());
+            self.surfaces
+                .surfaces_of(&design.model.pool, e)
+                .into_iter()
+                .filter_map(|s| {
+                    solver
+                        .sign_on(&hull, self.surfaces.surfaces[s].g)
+                        .map(|sign| (s, sign))
+                })
+                .collect()
+        };
+        let states = design.model.states.clone();
+        let pool = &mut design.model.pool;
+        let local = self.surfaces.at_signs(pool, e, &signs);
+        // The box as a formula, a hair wider than the f64 bounds (literals
+        // are read as decimals, which may lie inside the f64 value).
+        let mut parts = vec![local];
+        for (k, &(lo, hi)) in hull.iter().enumerate() {
+            let x = pool.var_ref(states[k]);
+            if lo.is_finite() {
+                let l = pool.num(crate::smt::below(lo));
+                parts.push(pool.binary(Op2::Ge, x, l));
+            }
+            if hi.is_finite() {
+                let h = pool.num(crate::smt::above(hi));
+                parts.push(pool.binary(Op2::Le, x, h));
+            }
+        }
+        pool.and(parts)
+    }
+
     /// Moves out of part `p`.
     pub fn moves_from(&self, p: usize) -> impl Iterator<Item = &Move> {
         self.moves.iter().filter(move |m| m.from == p)
@@ -1482,6 +1586,11 @@ fn sliding_region(
         }
     }
     pool.or(options)
+}
+
+/// Whether two outer boxes may intersect (closed intervals; no box: empty).
+fn boxes_meet(a: &[(f64, f64)], b: Option<&[(f64, f64)]>) -> bool {
+    b.is_some_and(|b| a.iter().zip(b).all(|(x, y)| x.0 <= y.1 && y.0 <= x.1))
 }
 
 /// Every vector of k signs.

@@ -183,6 +183,19 @@ impl<'a> Solver<'a> {
         !(lo > 0.0 || hi < 0.0)
     }
 
+    /// The sign numeric term `e` keeps on the whole box, if it keeps one
+    /// strictly (outward-rounded).
+    pub fn sign_on(&self, bx: &[(f64, f64)], e: ExprId) -> Option<super::surface::Sign> {
+        let (lo, hi) = smt::enclose_over(&self.problem, bx, e);
+        if lo > 0.0 {
+            Some(super::surface::Sign::Pos)
+        } else if hi < 0.0 {
+            Some(super::surface::Sign::Neg)
+        } else {
+            None
+        }
+    }
+
     /// Decides every query, on `jobs` threads.
     pub fn ask_all(&self, queries: &[Query]) -> Vec<Solved> {
         parallel_map(self.jobs, queries, |q| self.ask(*q))

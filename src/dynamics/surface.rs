@@ -128,6 +128,37 @@ impl SurfaceTable {
         out
     }
 
+    /// True if every comparison of `e` on surface `k` has the same truth
+    /// at signs `a` and `b` (then, as far as s is concerned, e cannot change
+    /// between those sides: an exit through s must reach its far side).
+    pub fn same_truth(&self, pool: &ExprPool, e: ExprId, k: usize, a: Sign, b: Sign) -> bool {
+        comparisons(pool, &[e]).into_iter().all(|c| match self.comparisons.get(&c) {
+            Some(&(surface, truth)) if surface == k => truth[a.index()] == truth[b.index()],
+            _ => true,
+        })
+    }
+
+    /// `e` with every comparison on a surface of `signs` replaced by its
+    /// truth at that sign (one pass).
+    pub fn at_signs(&self, pool: &mut ExprPool, e: ExprId, signs: &HashMap<usize, Sign>) -> ExprId {
+        if signs.is_empty() {
+            return e;
+        }
+        let mut with = HashMap::new();
+        for c in comparisons(pool, &[e]) {
+            if let Some(&(surface, truth)) = self.comparisons.get(&c) {
+                if let Some(&s) = signs.get(&surface) {
+                    let b = pool.bool(truth[s.index()]);
+                    with.insert(c, b);
+                }
+            }
+        }
+        if with.is_empty() {
+            return e;
+        }
+        super::modes::replace_terms(pool, e, &with)
+    }
+
     /// `e` with every comparison on surface `k` replaced by its truth when
     /// g_k has sign `s`.
     pub fn at_sign(&self, pool: &mut ExprPool, e: ExprId, k: usize, s: Sign) -> ExprId {

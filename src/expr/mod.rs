@@ -387,27 +387,61 @@ impl ExprPool {
 
     /// The terms reachable from `roots`, children before parents.
     pub fn topological(&self, roots: &[ExprId]) -> Vec<ExprId> {
-        let mut seen = vec![false; self.len()];
-        let mut order = Vec::new();
-        // Explicit stack: terms can be deep (long sums from large trees).
-        let mut stack: Vec<(ExprId, bool)> = roots.iter().rev().map(|&r| (r, false)).collect();
-        while let Some((e, expanded)) = stack.pop() {
-            if expanded {
-                order.push(e);
-                continue;
+        // A per-thread stamp array instead of a fresh `vec![false; len]`:
+        // the pool can be large while a query's term is small, and zeroing
+        // the whole pool per call made many small queries quadratic.
+        thread_local! {
+            static STAMPS: std::cell::RefCell<(Vec<u32>, u32)> =
+                const { std::cell::RefCell::new((Vec::new(), 0)) };
+        }
+        STAMPS.with(|cell| {
+            let mut guard = cell.borrow_mut();
+            let (stamps, generation) = &mut *guard;
+            if stamps.len() < self.len() {
+                stamps.resize(self.len(), 0);
             }
-            if seen[e.index()] {
-                continue;
+            *generation = generation.wrapping_add(1);
+            if *generation == 0 {
+                stamps.iter_mut().for_each(|s| *s = 0);
+                *generation = 1;
             }
-            seen[e.index()] = true;
-            stack.push((e, true));
-            for c in self.children(e).into_iter().rev() {
-                if !seen[c.index()] {
-                    stack.push((c, false));
+            let mark = *generation;
+            let mut order = Vec::new();
+            // Explicit stack: terms can be deep (long sums from large trees).
+            let mut stack: Vec<(ExprId, bool)> =
+                roots.iter().rev().map(|&r| (r, false)).collect();
+            while let Some((e, expanded)) = stack.pop() {
+                if expanded {
+                    order.push(e);
+                    continue;
+                }
+                if stamps[e.index()] == mark {
+                    continue;
+                }
+                stamps[e.index()] = mark;
+                stack.push((e, true));
+                let mut push = |c: ExprId| {
+                    if stamps[c.index()] != mark {
+                        stack.push((c, false));
+                    }
+                };
+                match self.node(e) {
+                    Node::Num(_) | Node::Bool(_) | Node::Var(_) => {}
+                    Node::Unary(_, a) => push(*a),
+                    Node::Binary(_, a, b) => {
+                        push(*b);
+                        push(*a);
+                    }
+                    Node::Ternary(_, a, b, c) => {
+                        push(*c);
+                        push(*b);
+                        push(*a);
+                    }
+                    Node::And(ts) | Node::Or(ts) => ts.iter().rev().for_each(|&t| push(t)),
                 }
             }
-        }
-        order
+            order
+        })
     }
 
     /// Rebuilds `e` bottom-up, replacing each variable by `subst(var)` where

@@ -3,13 +3,15 @@
 //!
 //! # Verdicts
 //! [`check_sat`] answers [`SatOutcome::Unsat`] (a proof: no state in
-//! domain ∩ constraint satisfies the formula), [`SatOutcome::Sat`] with a
-//! witness state that has been re-evaluated in f64 on the original formula,
-//! box and constraint, or [`SatOutcome::Unknown`] with the reason.
+//! domain ∩ constraint satisfies the formula — from z3, or from an empty
+//! box of the interval propagation in `prune.rs`), [`SatOutcome::Sat`] with
+//! a witness certified over the reals on the original formula, box and
+//! constraint (`certify.rs`), or [`SatOutcome::Unknown`] with a typed reason.
 //!
 //! # Semantics
-//! Formulas are read over the reals, with literals and parameters as the
-//! exact binary rationals of their f64 values. Partial operations (sqrt of
+//! Formulas are read over the reals, with literals, parameters and box
+//! bounds as the shortest decimal that rounds to their f64 (`0.9` is 9/10:
+//! what the user wrote). Partial operations (sqrt of
 //! a negative, log of a non-positive, division by zero, tan where cos = 0,
 //! fractional powers of negatives) are *undefined* there, and a comparison
 //! with an undefined operand is false — as IEEE comparisons with NaN are
@@ -21,9 +23,10 @@
 //! # Lifting (everything before z3 is polynomial)
 //! Every rule is a sound over-approximation: each real state satisfying the
 //! original formula maps to a model of the lifted one, so Unsat proves. A
-//! Sat model is mapped back and validated in f64; if that fails the
-//! enclosures are refined (at most twice) and the query retried, and if the
-//! witness still does not validate the answer is Unknown("spurious witness ...").
+//! Sat model is mapped back and certified (outward-rounded intervals at the
+//! point or on a Miranda box); if that fails the enclosures are refined (at
+//! most twice) and the query retried, and if no witness can be certified the
+//! answer is `Unknown::NotCertified`.
 //! - sin a, cos a → a point (c_a, s_a), c² + s² = 1, one per distinct
 //!   argument term. A state θ occurring only as trig argument is dropped:
 //!   its box becomes an outward-rounded arc on the circle (exact up to a
@@ -148,7 +151,7 @@ impl std::fmt::Display for Unknown {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Unknown::Timeout(limit) => {
-                write!(f, "timeout after {} s (raise --timeout)", fmt_secs(*limit))
+                write!(f, "timeout after {} s", fmt_secs(*limit))
             }
             Unknown::Solver(why) => f.write_str(why),
             Unknown::NotCertified(why) => write!(f, "no certified witness: {why}"),
@@ -260,6 +263,17 @@ pub fn enclose_over(problem: &Problem, bx: &[(f64, f64)], e: ExprId) -> (f64, f6
     let ev = certify::BoxEval::new(problem.pool, &problem.states, &bx, &[e]);
     ev.enclosure(e)
         .map_or((f64::NEG_INFINITY, f64::INFINITY), |iv| (iv.lo, iv.hi))
+}
+
+/// A value below `x` whose shortest decimal is also below `x` (for bounds
+/// written back as literals).
+pub fn below(x: f64) -> f64 {
+    num::next_down(num::next_down(x))
+}
+
+/// A value above `x` whose shortest decimal is also above `x`.
+pub fn above(x: f64) -> f64 {
+    num::next_up(num::next_up(x))
 }
 
 /// Decides a query without z3 when intervals can: an empty contracted box

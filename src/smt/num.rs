@@ -14,8 +14,8 @@ pub(crate) const TRIG_ABS: f64 = 1e-14;
 
 /// The exact value of a finite f64 as a z3 rational (None for NaN/±inf).
 ///
-/// A literal `0.1` is the binary rational 3602879701896397/2^55, not 1/10:
-/// the formula means what the f64 evaluator computes with.
+/// Used for computed bounds (already rounded outward by their callers);
+/// literals use [`decimal_literal`] instead.
 pub(crate) fn exact(v: f64) -> Option<Real> {
     if !v.is_finite() {
         return None;
