@@ -46,6 +46,61 @@ fn check_scaling(c: &mut Criterion) {
     group.finish();
 }
 
+/// The issue-8 chain: a Sequence of K one-dimensional waypoints
+/// (`x >= i+1`, u = 1, a progress certificate each; the last leaf brakes so
+/// the space stays invariant). Fully checked and proved; K = 100 is the
+/// same-run baseline for t(1000)/t(100).
+fn waypoints(k: usize) -> Design {
+    let names: Vec<String> = (0..k).map(|i| format!("\"w{i}\"")).collect();
+    let leaves: Vec<String> = (0..k)
+        .map(|i| {
+            let (u, rate) = if i + 1 == k {
+                (format!("{k} + 0.5 - x"), 0.5)
+            } else {
+                ("1".to_string(), 1.0)
+            };
+            format!(
+                r#""w{i}": {{"control": {{"u": "{u}"}}, "success": "x >= {n}", "exit_time": {{"progress": {{"V": "{n} - x", "rate": {rate}}}}}}}"#,
+                n = i + 1
+            )
+        })
+        .collect();
+    let text = format!(
+        r#"{{"ctbt": 1, "name": "chain", "state": ["x"], "input": ["u"], "dynamics": {{"x": "u"}}, "domain": {{"x": [0, {}]}},
+            "tree": {{"sequence": [{}]}}, "leaves": {{{}}}}}"#,
+        k + 1,
+        names.join(", "),
+        leaves.join(", ")
+    );
+    Design::new(ctbt::spec::parse_str(&text, "chain.json").expect("valid spec"))
+}
+
+fn check_chain(c: &mut Criterion) {
+    let settings = Settings {
+        timeout: Duration::from_secs(10),
+        jobs: 2,
+    };
+    let mut group = c.benchmark_group("check_chain");
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(30));
+    for k in [100usize, 1000] {
+        let design = waypoints(k);
+        let a = analyse(&mut design.clone(), &settings);
+        assert!(
+            a.checks
+                .iter()
+                .all(|c| c.verdict == ctbt::checks::Verdict::Proved),
+            "chain K = {k} is fully proved"
+        );
+        eprintln!("chain K = {k}: {} queries per leaf", a.queries / k);
+        group.bench_with_input(BenchmarkId::from_parameter(k), &design, |b, d| {
+            b.iter(|| analyse(&mut d.clone(), &settings).checks.len())
+        });
+    }
+    group.finish();
+}
+
 /// The full check of shipped specs at 1 and 2 solver threads (the 1-thread
 /// run is the baseline for the speed-up).
 fn check_jobs(c: &mut Criterion) {
@@ -71,5 +126,5 @@ fn check_jobs(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, check_scaling, check_jobs);
+criterion_group!(benches, check_scaling, check_chain, check_jobs);
 criterion_main!(benches);

@@ -113,7 +113,12 @@ fn num(v: f64) -> String {
 
 /// A random tree with exactly `n` leaves; `leaf(g, name)` gives each
 /// leaf's JSON body. Names are l0, l1, … in pre-order (the model order).
-fn tree_of(g: &mut Gen, n: usize, leaves: &mut Vec<String>, leaf: &mut dyn FnMut(&mut Gen) -> String) -> String {
+fn tree_of(
+    g: &mut Gen,
+    n: usize,
+    leaves: &mut Vec<String>,
+    leaf: &mut dyn FnMut(&mut Gen) -> String,
+) -> String {
     let node = if n == 1 {
         let name = format!("l{}", leaves.len());
         let body = leaf(g);
@@ -125,7 +130,11 @@ fn tree_of(g: &mut Gen, n: usize, leaves: &mut Vec<String>, leaf: &mut dyn FnMut
         for s in sizes.iter_mut().take(n % parts) {
             *s += 1;
         }
-        let kind = if g.below(2) == 0 { "sequence" } else { "fallback" };
+        let kind = if g.below(2) == 0 {
+            "sequence"
+        } else {
+            "fallback"
+        };
         let kids: Vec<String> = sizes.iter().map(|&k| tree_of(g, k, leaves, leaf)).collect();
         format!(r#"{{"{kind}": [{}]}}"#, kids.join(", "))
     };
@@ -207,14 +216,20 @@ struct OneD {
 /// constant fields), 2–5 leaves, thresholds from a few shared cut values.
 fn one_d(seed: u64, periodic: bool) -> OneD {
     let mut g = Gen(seed);
-    let (v, lo, hi) = if periodic { ("theta", -PI, PI) } else { ("x", 0.0, 10.0) };
+    let (v, lo, hi) = if periodic {
+        ("theta", -PI, PI)
+    } else {
+        ("x", 0.0, 10.0)
+    };
     // Multiples of 0.5 strictly inside the box.
     let grid: Vec<f64> = if periodic {
         (-5..=5).map(|k| k as f64 * 0.5).collect()
     } else {
         (1..=19).map(|k| k as f64 * 0.5).collect()
     };
-    let shared: Vec<f64> = (0..2 + g.below(3)).map(|_| grid[g.below(grid.len() as u64) as usize]).collect();
+    let shared: Vec<f64> = (0..2 + g.below(3))
+        .map(|_| grid[g.below(grid.len() as u64) as usize])
+        .collect();
     let mut cuts: Vec<f64> = Vec::new();
     let n = 2 + g.below(4) as usize;
     let mut leaves = Vec::new();
@@ -242,7 +257,10 @@ fn one_d(seed: u64, periodic: bool) -> OneD {
                 return format!(r#"{{"condition": "{success}"}}"#);
             }
             let field = field_1d(g, v, &grid, periodic);
-            return format!(r#"{{"control": {{"u": "{}"}}, "success": "{success}", "failure": "false"{}}}"#, field.0, field.1);
+            return format!(
+                r#"{{"control": {{"u": "{}"}}, "success": "{success}", "failure": "false"{}}}"#,
+                field.0, field.1
+            );
         }
         if g.below(5) == 0 {
             return format!(r#"{{"condition": "{success}"}}"#);
@@ -265,14 +283,18 @@ fn one_d(seed: u64, periodic: bool) -> OneD {
             }
         };
         let field = field_1d(g, v, &grid, periodic);
-        format!(r#"{{"control": {{"u": "{}"}}, "success": "{success}", "failure": "{failure}"{}}}"#, field.0, field.1)
+        format!(
+            r#"{{"control": {{"u": "{}"}}, "success": "{success}", "failure": "{failure}"{}}}"#,
+            field.0, field.1
+        )
     };
     let tree = tree_of(&mut g, n, &mut leaves, &mut leaf);
     cuts.retain(|&c| c > lo && c < hi);
     cuts.sort_by(f64::total_cmp);
     cuts.dedup();
     let domain = if periodic {
-        r#""domain": {"theta": [-3.141592653589793, 3.141592653589793]}, "periodic": ["theta"]"#.to_string()
+        r#""domain": {"theta": [-3.141592653589793, 3.141592653589793]}, "periodic": ["theta"]"#
+            .to_string()
     } else {
         r#""domain": {"x": [0, 10]}"#.to_string()
     };
@@ -280,7 +302,13 @@ fn one_d(seed: u64, periodic: bool) -> OneD {
         r#"{{"ctbt": 1, "name": "fuzz1d", "state": ["{v}"], "input": ["u"], "dynamics": {{"{v}": "u"}}, {domain}, "tree": {tree}, "leaves": {{{}}}}}"#,
         leaves.join(", ")
     );
-    OneD { text, cuts, lo, hi, periodic }
+    OneD {
+        text,
+        cuts,
+        lo,
+        hi,
+        periodic,
+    }
 }
 
 /// A field u and (sometimes) an exit-time certificate for it, as a JSON tail.
@@ -288,15 +316,31 @@ fn field_1d(g: &mut Gen, v: &str, grid: &[f64], periodic: bool) -> (String, Stri
     let kind = if periodic { g.below(3) } else { g.below(6) };
     let certificate = g.below(4) != 0;
     let (u, cert) = match kind {
-        0 => ("1".to_string(), format!(r#"{{"progress": {{"V": "-{v}", "rate": {}}}}}"#, [1.0, 0.5, 2.0][g.below(3) as usize])),
-        1 => ("-1".to_string(), format!(r#"{{"progress": {{"V": "{v}", "rate": {}}}}}"#, [1.0, 0.5, 2.0][g.below(3) as usize])),
+        0 => (
+            "1".to_string(),
+            format!(
+                r#"{{"progress": {{"V": "-{v}", "rate": {}}}}}"#,
+                [1.0, 0.5, 2.0][g.below(3) as usize]
+            ),
+        ),
+        1 => (
+            "-1".to_string(),
+            format!(
+                r#"{{"progress": {{"V": "{v}", "rate": {}}}}}"#,
+                [1.0, 0.5, 2.0][g.below(3) as usize]
+            ),
+        ),
         2 => ("0".to_string(), r#"{"assume": 1}"#.to_string()),
         3 | 4 => {
             let a = [0.5, 1.0, 2.0][g.below(3) as usize];
             let c = grid[g.below(grid.len() as u64) as usize];
             (
                 format!("{} * ({} - {v})", num(a), num(c)),
-                format!(r#"{{"decay": {{"V": "({v} - {})^2", "rate": {}}}}}"#, num(c), num(2.0 * a)),
+                format!(
+                    r#"{{"decay": {{"V": "({v} - {})^2", "rate": {}}}}}"#,
+                    num(c),
+                    num(2.0 * a)
+                ),
             )
         }
         _ => {
@@ -304,7 +348,11 @@ fn field_1d(g: &mut Gen, v: &str, grid: &[f64], periodic: bool) -> (String, Stri
             (format!("{v} - {}", num(c)), r#"{"assume": 2}"#.to_string())
         }
     };
-    let tail = if certificate { format!(r#", "exit_time": {cert}"#) } else { String::new() };
+    let tail = if certificate {
+        format!(r#", "exit_time": {cert}"#)
+    } else {
+        String::new()
+    };
     (u, tail)
 }
 
@@ -331,10 +379,15 @@ impl Geom {
         let m = cuts.len();
         let mut interval: Vec<Option<usize>> = vec![None; m + 1];
         let which = |x: f64| cuts.iter().filter(|&&c| c < x).count();
-        let note = |k: usize, leaf: usize, x: f64, interval: &mut Vec<Option<usize>>| match interval[k] {
-            None => interval[k] = Some(leaf),
-            Some(l) => assert_eq!(l, leaf, "active leaf not constant on interval {k} (at x = {x}):\n{}", s.text),
-        };
+        let note =
+            |k: usize, leaf: usize, x: f64, interval: &mut Vec<Option<usize>>| match interval[k] {
+                None => interval[k] = Some(leaf),
+                Some(l) => assert_eq!(
+                    l, leaf,
+                    "active leaf not constant on interval {k} (at x = {x}):\n{}",
+                    s.text
+                ),
+            };
         for i in 0..=4000 {
             let x = lo + (hi - lo) * i as f64 / 4000.0;
             if cuts.contains(&x) {
@@ -351,7 +404,10 @@ impl Geom {
         }
         let owner = cuts.iter().map(|&c| sys.at(&[c])).collect();
         Geom {
-            interval: interval.into_iter().map(|l| l.expect("every interval sampled")).collect(),
+            interval: interval
+                .into_iter()
+                .map(|l| l.expect("every interval sampled"))
+                .collect(),
             cuts,
             owner,
             lo,
@@ -431,7 +487,14 @@ struct Run {
 /// it, and a cut point is left only into a side whose own field points
 /// away (a classical solution); otherwise the state stays (equilibrium or
 /// sliding on the point, with its owner active).
-fn sim_1d(sys: &mut Sys, geom: &Geom, x0: f64, dt: f64, steps: usize, stop_at_success: bool) -> Run {
+fn sim_1d(
+    sys: &mut Sys,
+    geom: &Geom,
+    x0: f64,
+    dt: f64,
+    steps: usize,
+    stop_at_success: bool,
+) -> Run {
     let mut run = Run::default();
     let mut x = x0;
     let mut t = 0.0;
@@ -485,7 +548,13 @@ fn sim_1d(sys: &mut Sys, geom: &Geom, x0: f64, dt: f64, steps: usize, stop_at_su
             .cuts
             .iter()
             .copied()
-            .filter(|&c| if v > 0.0 { c > from && c <= xn } else { c < from && c >= xn })
+            .filter(|&c| {
+                if v > 0.0 {
+                    c > from && c <= xn
+                } else {
+                    c < from && c >= xn
+                }
+            })
             .min_by(|a, b| (a - from).abs().total_cmp(&(b - from).abs()));
         match hit {
             Some(c) => {
@@ -556,8 +625,6 @@ struct Tally {
     instant_departures_missing: usize,
     /// Runs of proved designs stuck on a point where the next leaf's field
     /// vanishes (known bug; not asserted), with examples.
-    stalled_handovers: usize,
-    stalled_examples: Vec<String>,
     sliding_stops: usize,
 }
 
@@ -583,9 +650,11 @@ fn proved(d: &Design, a: &Analysis) -> bool {
 fn check_convergence(d: &Design, a: &Analysis, run: &Run, start: &[f64], dt: f64, text: &str) {
     let b = a.bounds.as_ref().expect("a proved design has bounds");
     let t_prime = b.t_prime.expect("a proved design has t'");
-    let t = run
-        .success
-        .unwrap_or_else(|| panic!("proved design never reached S_0 from {start:?} (t' = {t_prime}, run {run:?}):\n{text}"));
+    let t = run.success.unwrap_or_else(|| {
+        panic!(
+            "proved design never reached S_0 from {start:?} (t' = {t_prime}, run {run:?}):\n{text}"
+        )
+    });
     assert!(
         t <= t_prime + 0.01 + dt,
         "proved design reached S_0 at t = {t} > t' = {t_prime} from {start:?}:\n{text}"
@@ -632,6 +701,13 @@ fn check_one_d(seed: u64, periodic: bool, dt: f64, random_starts: usize, tally: 
     tally.oracle_transitions += oracle.len();
     tally.zero_owner_departures += zero.len();
     tally.zero_owner_departures_missing += zero.difference(&edges).count();
+    assert!(
+        zero.is_subset(&edges),
+        "seed {seed}: a departure from a boundary equilibrium is missing: {:?} not in {:?}:\n{}",
+        names(&d, &zero),
+        names(&d, &edges),
+        s.text
+    );
     tally.instant_departures += instant.len();
     tally.instant_departures_missing += instant.difference(&edges).count();
     let is_proved = proved(&d, &a);
@@ -653,16 +729,26 @@ fn check_one_d(seed: u64, periodic: bool, dt: f64, random_starts: usize, tally: 
                 names(&d, &oracle),
                 s.text
             );
-            assert!(edges.contains(&(i, j)), "seed {seed}: simulated switch {i} -> {j} from x = {x0} not an edge:\n{}", s.text);
+            assert!(
+                edges.contains(&(i, j)),
+                "seed {seed}: simulated switch {i} -> {j} from x = {x0} not an edge:\n{}",
+                s.text
+            );
         }
-        if is_proved && run.success.is_none() && run.stalled_neutral {
-            tally.stalled_handovers += 1;
-            if tally.stalled_examples.len() < 3 {
-                tally.stalled_examples.push(format!("seed {seed}, x0 = {x0}"));
-            }
-        } else if is_proved {
+        // A proved design that stalls on a hand-over surface was a soundness
+        // bug (sliding with a vanishing neighbour field): never again.
+        assert!(
+            !(is_proved && run.success.is_none() && run.stalled_neutral),
+            "seed {seed}: proved design stalls on a hand-over from x = {x0}:\n{}",
+            s.text
+        );
+        if is_proved {
             tally.proved_runs += 1;
-            assert!(!run.left_box, "seed {seed}: proved design (domain invariant) left the box from {x0}:\n{}", s.text);
+            assert!(
+                !run.left_box,
+                "seed {seed}: proved design (domain invariant) left the box from {x0}:\n{}",
+                s.text
+            );
             check_convergence(&d, &a, &run, &[x0], dt, &s.text);
         }
     }
@@ -686,7 +772,11 @@ impl Line {
     }
     fn same(&self, o: &Line) -> bool {
         // Proportional (coefficients are ± powers of two or zero).
-        let k = if self.a != 0.0 { o.a / self.a } else { o.b / self.b };
+        let k = if self.a != 0.0 {
+            o.a / self.a
+        } else {
+            o.b / self.b
+        };
         k != 0.0 && o.a == k * self.a && o.b == k * self.b && o.c == k * self.c
     }
     /// A point of the segment p → q on the line, exactly (a·x + b·y == c in f64).
@@ -721,7 +811,11 @@ fn two_d(seed: u64) -> TwoD {
         let l = line.unwrap_or_else(|| loop {
             let (a, b) = (coefs[g.below(7) as usize], coefs[g.below(7) as usize]);
             if a != 0.0 || b != 0.0 {
-                break Line { a, b, c: offsets[g.below(7) as usize] };
+                break Line {
+                    a,
+                    b,
+                    c: offsets[g.below(7) as usize],
+                };
             }
         });
         lines.push(l);
@@ -749,7 +843,13 @@ fn two_d(seed: u64) -> TwoD {
             "false".to_string()
         } else {
             let delta = [0.0, 0.5][g.below(2) as usize];
-            let shifted = Line { c: match op { Op::Gt | Op::Ge => line.c - delta, _ => line.c + delta }, ..line };
+            let shifted = Line {
+                c: match op {
+                    Op::Gt | Op::Ge => line.c - delta,
+                    _ => line.c + delta,
+                },
+                ..line
+            };
             atom(g, Some(shifted), op.neg()).0
         };
         let c = || ["0", "0.5", "-0.5", "1", "-1"];
@@ -757,11 +857,18 @@ fn two_d(seed: u64) -> TwoD {
             if g.below(2) == 0 {
                 c()[g.below(5) as usize].to_string()
             } else {
-                format!("{} + {}*x + {}*y", c()[g.below(5) as usize], c()[g.below(5) as usize], c()[g.below(5) as usize])
+                format!(
+                    "{} + {}*x + {}*y",
+                    c()[g.below(5) as usize],
+                    c()[g.below(5) as usize],
+                    c()[g.below(5) as usize]
+                )
             }
         };
         let (vx, vy) = (lin(g), lin(g));
-        format!(r#"{{"control": {{"vx": "{vx}", "vy": "{vy}"}}, "success": "{success}", "failure": "{failure}", "exit_time": {{"assume": 3}}}}"#)
+        format!(
+            r#"{{"control": {{"vx": "{vx}", "vy": "{vy}"}}, "success": "{success}", "failure": "{failure}", "exit_time": {{"assume": 3}}}}"#
+        )
     };
     let tree = tree_of(&mut g, n, &mut leaves, &mut leaf);
     let text = format!(
@@ -778,7 +885,14 @@ type Observed = (usize, usize, Option<usize>);
 
 /// RK4 from `start` until the box is left, an equilibrium, `steps`, or the
 /// first sliding chatter (a switch straight back).
-fn sim_2d(sys: &mut Sys, lines: &[Line], start: [f64; 2], dt: f64, steps: usize, tally: &mut Tally) -> (Vec<Observed>, Run) {
+fn sim_2d(
+    sys: &mut Sys,
+    lines: &[Line],
+    start: [f64; 2],
+    dt: f64,
+    steps: usize,
+    tally: &mut Tally,
+) -> (Vec<Observed>, Run) {
     let mut obs = Vec::new();
     let mut run = Run::default();
     let mut x = start;
@@ -813,15 +927,27 @@ fn sim_2d(sys: &mut Sys, lines: &[Line], start: [f64; 2], dt: f64, steps: usize,
         t += dt;
         let next = sys.at(&xn);
         if next != leaf {
-            let sign = |v: f64| if v > 0.0 { 1 } else if v < 0.0 { -1 } else { 0 };
-            let crossed: Vec<&Line> = lines.iter().filter(|l| sign(l.value(x)) != sign(l.value(xn))).collect();
+            let sign = |v: f64| {
+                if v > 0.0 {
+                    1
+                } else if v < 0.0 {
+                    -1
+                } else {
+                    0
+                }
+            };
+            let crossed: Vec<&Line> = lines
+                .iter()
+                .filter(|l| sign(l.value(x)) != sign(l.value(xn)))
+                .collect();
             let owner = match crossed.first() {
                 Some(l) if crossed.iter().all(|o| l.same(o)) => l.snap(x, xn).map(|p| sys.at(&p)),
                 _ => None,
             };
             obs.push((leaf, next, owner));
             run.switches.push((leaf, next));
-            let back = run.switches.len() >= 2 && run.switches[run.switches.len() - 2] == (next, leaf);
+            let back =
+                run.switches.len() >= 2 && run.switches[run.switches.len() - 2] == (next, leaf);
             if owner.is_some_and(|k| k != leaf && k != next) {
                 tally.third_leaf_lines += 1;
                 break; // the run would have stopped on the line first
@@ -891,7 +1017,12 @@ fn check_two_d(seed: u64, dt: f64, starts: usize, tally: &mut Tally) {
             check_convergence(&d, &a, &run, &start, dt, &s.text);
         }
     }
-    assert!(sys.omega_mismatch.is_empty(), "seed {seed}: Ω disagrees with execution at {:?}:\n{}", sys.omega_mismatch, s.text);
+    assert!(
+        sys.omega_mismatch.is_empty(),
+        "seed {seed}: Ω disagrees with execution at {:?}:\n{}",
+        sys.omega_mismatch,
+        s.text
+    );
 }
 
 // ---------------------------------------------------------------------------
@@ -948,7 +1079,9 @@ fn long_run() {
         check_two_d(300_000 + seed, 1e-3, 30, &mut two);
     }
     eprintln!("2-D: {two:?}");
-    assert!(one.oracle_transitions > 0 && per.oracle_transitions > 0 && two.simulated_transitions > 0);
+    assert!(
+        one.oracle_transitions > 0 && per.oracle_transitions > 0 && two.simulated_transitions > 0
+    );
 }
 
 /// Item 4 on its own: enough random 1-D designs are `proved` that their
@@ -960,7 +1093,10 @@ fn proved_designs_converge_in_simulation() {
         check_one_d(7000 + seed, false, 1e-2, 20, &mut tally);
     }
     eprintln!("proved: {tally:?}");
-    assert!(tally.proved >= 2, "too few proved designs to test: {tally:?}");
+    assert!(
+        tally.proved >= 2,
+        "too few proved designs to test: {tally:?}"
+    );
     assert!(tally.proved_runs > 20, "{tally:?}");
 }
 
@@ -984,7 +1120,12 @@ fn verdicts<'a>(a: &'a Analysis, name: &str) -> Vec<&'a checks::Check> {
 
 #[test]
 fn regression_fixtures_keep_their_verdicts() {
-    for name in ["thermostat-strict.json", "sliding-2d.json", "periodic-certificate.json", "periodic-wrap.json"] {
+    for name in [
+        "thermostat-strict.json",
+        "sliding-2d.json",
+        "periodic-certificate.json",
+        "periodic-wrap.json",
+    ] {
         let (d, a) = fixture(name);
         let verdict = ctbt::Report::new(&d, &a, Default::default()).verdict;
         assert!(
@@ -1000,11 +1141,17 @@ fn regression_fixtures_keep_their_verdicts() {
     }
     let (_, a) = fixture("conserved.json");
     for c in verdicts(&a, "domain.invariance") {
-        assert_ne!(c.verdict, checks::Verdict::Refuted, "conserved.json: {c:#?}");
+        assert_ne!(
+            c.verdict,
+            checks::Verdict::Refuted,
+            "conserved.json: {c:#?}"
+        );
     }
     let (_, a) = fixture("undefined-sqrt.json");
     assert!(
-        verdicts(&a, "domain.defined").iter().any(|c| c.verdict == checks::Verdict::Refuted),
+        verdicts(&a, "domain.defined")
+            .iter()
+            .any(|c| c.verdict == checks::Verdict::Refuted),
         "undefined-sqrt.json: domain.defined must be refuted"
     );
 }
@@ -1019,8 +1166,7 @@ fn regression_fixtures_keep_their_verdicts() {
 /// of the completeness argument in src/dynamics/abstraction.rs. The graph
 /// has no edge hold → down (it has no edges at all).
 #[test]
-#[ignore = "known bug: departure from a boundary point where the owning leaf's field vanishes (hold -> down) is missing from the prepares graph"]
-fn known_bug_departure_from_owner_equilibrium() {
+fn regression_departure_from_owner_equilibrium() {
     let text = r#"{"ctbt": 1, "name": "point-leave", "state": ["x"], "input": ["u"], "dynamics": {"x": "u"}, "domain": {"x": [0, 10]},
       "tree": {"fallback": ["hold", "down"]},
       "leaves": {"hold": {"control": {"u": "0"}, "success": "false", "failure": "x < 5", "exit_time": {"assume": 1}},
@@ -1028,7 +1174,11 @@ fn known_bug_departure_from_owner_equilibrium() {
     let mut d = from_text(text);
     let a = checks::analyse(&mut d, &settings());
     let edges = edge_set(&a.prepares.as_ref().unwrap().graph);
-    assert!(edges.contains(&(0, 1)), "hold -> down missing: {:?}", names(&d, &edges));
+    assert!(
+        edges.contains(&(0, 1)),
+        "hold -> down missing: {:?}",
+        names(&d, &edges)
+    );
 }
 
 /// `l1` (u = 1) runs on [0, 1] (its success `1 >= x` owns x = 1, where the
@@ -1040,8 +1190,7 @@ fn known_bug_departure_from_owner_equilibrium() {
 /// l1 (V = −x, rate 1) is proved under l1's own field. (`ctbt simulate
 /// --from x=0.5` also ends at x = 1 and reports success at t = 0.5.)
 #[test]
-#[ignore = "known bug: a hand-over into a leaf whose field vanishes on the shared surface is proved; the state stalls on the surface outside S_0"]
-fn known_bug_stalled_handover_is_proved() {
+fn regression_stalled_handover_is_not_proved() {
     let text = r#"{"ctbt": 1, "name": "stuck-at-handover", "state": ["x"], "input": ["u"], "dynamics": {"x": "u"}, "domain": {"x": [0, 10]},
       "tree": {"sequence": [{"not": {"fallback": ["l0", "l1"]}}, "l2", {"force_success": "l3"}]},
       "leaves": {"l0": {"control": {"u": "1 * (1 - x)"}, "success": "-x < -3.5", "failure": "3.5 >= x", "exit_time": {"decay": {"V": "(x - 1)^2", "rate": 2}}},
@@ -1054,7 +1203,11 @@ fn known_bug_stalled_handover_is_proved() {
     let mut sys = Sys::new(&mut d);
     assert_eq!(sys.at(&[1.0]), 1, "l1 owns x = 1");
     assert!(!sys.root_succeeded(), "x = 1 is outside S_0");
-    assert_eq!(sys.field(3, &[1.0 + 1e-9])[0], 0.0, "l3's field vanishes next to x = 1");
+    assert_eq!(
+        sys.field(3, &[1.0 + 1e-9])[0],
+        0.0,
+        "l3's field vanishes next to x = 1"
+    );
     let verdict = ctbt::Report::new(&d, &a, Default::default()).verdict;
     assert_ne!(verdict, "proved", "the run from x = 0.5 never reaches S_0");
 }

@@ -6,7 +6,7 @@
 
 use super::{format_state, Check, Severity, Verdict};
 use crate::design::Design;
-use crate::dynamics::abstraction::{Abstraction, LeafField};
+use crate::dynamics::abstraction::Abstraction;
 use crate::dynamics::lie::lie;
 use crate::dynamics::solve::{Answer, Query, Solver, SolverSettings};
 use crate::expr::{ExprId, Op2};
@@ -24,7 +24,6 @@ pub(super) fn exit_time(
 ) -> (Check, Option<f64>, usize) {
     let name = design.model.leaves[leaf].name.clone();
     let path = format!("{}.exit_time", design.model.leaves[leaf].path);
-    let field = &abs.fields[leaf];
     let set = outside_success(design, leaf);
     let set = abs.localise(design, leaf, set);
     // The certificate is checked on the set Ω_i \ S_0 itself, not on an
@@ -41,8 +40,8 @@ pub(super) fn exit_time(
     let never_outside = ctx.ask(Query::from(set)) == Answer::No;
     let (verdict, tau, witness, detail) = match ctx.design.model.leaves[leaf].exit_time.clone() {
         _ if never_outside => (Verdict::Proved, Some(0.0), None, format!("Ω_{name} \\ S_0 is empty: `{name}` only runs inside S_0, so τ = 0")),
-        Some(ExitTime::Progress(c)) => ctx.certificate(region, field, &c, false),
-        Some(ExitTime::Decay(c)) => ctx.certificate(region, field, &c, true),
+        Some(ExitTime::Progress(c)) => ctx.certificate(region, abs, leaf, &c, false),
+        Some(ExitTime::Decay(c)) => ctx.certificate(region, abs, leaf, &c, true),
         Some(ExitTime::Assume(t)) => match ctx.equilibrium(set, leaf) {
             Some(w) => (Verdict::Refuted, None, Some(w.clone()), equilibrium_detail(ctx.design, &name, &w, Some(t))),
             None => (Verdict::Assumed, Some(t), None, format!("τ = {t} assumed by the spec (no equilibrium of `{name}`'s field was found in Ω_{name} \\ S_0)")),
@@ -125,10 +124,12 @@ impl Ctx<'_> {
     fn certificate(
         &mut self,
         region: ExprId,
-        field: &LeafField,
+        abs: &Abstraction,
+        leaf: usize,
         c: &Certificate,
         decay: bool,
     ) -> (Verdict, Option<f64>, Option<Vec<f64>>, String) {
+        let field = &abs.fields[leaf];
         let v_text = self.design.model.pool.display(c.v);
         if crate::dynamics::closure::discontinuous(&self.design.model.pool, c.v) {
             return (
@@ -189,6 +190,9 @@ impl Ctx<'_> {
                 }
             }
         }
+        if let Some(failure) = self.sliding(region, abs, leaf, c, decay, &rate_text, &v_text) {
+            return failure;
+        }
         let (lo, hi) = match self.v_bounds(region, c) {
             Ok(b) => b,
             Err(why) => return (Verdict::Unknown, None, None, why),
@@ -215,6 +219,110 @@ impl Ctx<'_> {
                 super::upward::upper_decimal(tau)
             ),
         )
+    }
+
+    /// On a surface where Ω_i meets a neighbour j, Filippov solutions may
+    /// slide with f_s = (L_i f_j − L_j f_i) / (L_i − L_j) (L = L_f g), the
+    /// combination tangent to g = 0, wherever f_i pushes toward j's side
+    /// and f_j pushes back or is tangent. The certificate must decrease V
+    /// along f_s too (with f_j = 0 beyond the surface the state simply
+    /// stops there). Checked on the surface points inside Ω_i \ S_0, per
+    /// pair of modes, both orientations, and the degenerate L_i = L_j = 0.
+    #[allow(clippy::too_many_arguments)]
+    fn sliding(
+        &mut self,
+        region: ExprId,
+        abs: &Abstraction,
+        leaf: usize,
+        c: &Certificate,
+        decay: bool,
+        rate_text: &str,
+        v_text: &str,
+    ) -> Option<(Verdict, Option<f64>, Option<Vec<f64>>, String)> {
+        use crate::dynamics::abstraction::Target;
+        let mut seen: Vec<(usize, ExprId)> = Vec::new();
+        for m in &abs.moves {
+            let Target::Part(q) = m.target else { continue };
+            let (i, j) = (abs.parts[m.from].leaf, abs.parts[q].leaf);
+            if i != leaf || j == leaf || seen.contains(&(q, m.crossed.g)) {
+                continue;
+            }
+            seen.push((q, m.crossed.g));
+            let g = m.crossed.g;
+            let states = self.design.model.states.clone();
+            let pool = &mut self.design.model.pool;
+            let zero = pool.num(0.0);
+            let rate = pool.num(c.rate);
+            let k = if decay {
+                pool.binary(Op2::Mul, rate, c.v)
+            } else {
+                rate
+            };
+            let on = pool.binary(Op2::Eq, g, zero);
+            let mut options = Vec::new();
+            for (_, mi, fi) in &abs.fields[i].modes {
+                for (_, mj, fj) in &abs.fields[j].modes {
+                    let li = lie(pool, g, fi, &states);
+                    let lj = lie(pool, g, fj, &states);
+                    let vi = lie(pool, c.v, fi, &states);
+                    let vj = lie(pool, c.v, fj, &states);
+                    // ∇V·(L_i f_j − L_j f_i) versus −k·(L_i − L_j).
+                    let a = pool.binary(Op2::Mul, li, vj);
+                    let b = pool.binary(Op2::Mul, lj, vi);
+                    let num = pool.binary(Op2::Sub, a, b);
+                    let d = pool.binary(Op2::Sub, li, lj);
+                    let kd = pool.binary(Op2::Mul, k, d);
+                    let bound = pool.unary(crate::expr::Op1::Neg, kd);
+                    // i pushes up, j back (D ≥ 0): violation num > −k·D.
+                    let up = [
+                        pool.binary(Op2::Ge, li, zero),
+                        pool.binary(Op2::Le, lj, zero),
+                        pool.binary(Op2::Gt, d, zero),
+                        pool.binary(Op2::Gt, num, bound),
+                    ];
+                    // i pushes down, j back (D ≤ 0): violation num < −k·D.
+                    let down = [
+                        pool.binary(Op2::Le, li, zero),
+                        pool.binary(Op2::Ge, lj, zero),
+                        pool.binary(Op2::Lt, d, zero),
+                        pool.binary(Op2::Lt, num, bound),
+                    ];
+                    // Both tangent: any combination, so f_j alone too.
+                    let neg_k = pool.unary(crate::expr::Op1::Neg, k);
+                    let flat = [
+                        pool.binary(Op2::Eq, li, zero),
+                        pool.binary(Op2::Eq, lj, zero),
+                        pool.binary(Op2::Gt, vj, neg_k),
+                    ];
+                    let up = pool.and(up);
+                    let down = pool.and(down);
+                    let flat = pool.and(flat);
+                    let any = pool.or([up, down, flat]);
+                    options.push(pool.and([*mi, *mj, any]));
+                }
+            }
+            let options = pool.or(options);
+            // Only where the two regions meet.
+            let neighbour = crate::dynamics::closure::closure(pool, abs.parts[q].formula);
+            let q = pool.and([on, region, neighbour, options]);
+            let name_j = self.design.model.leaves[j].name.clone();
+            match self.ask(Query::from(q)) {
+                Answer::No => {}
+                Answer::Yes(w) => {
+                    let detail = format!("at {}: the fields of this leaf and of `{name_j}` can hold the state on their shared surface (Filippov sliding), and along the sliding motion d/dt V > {rate_text} (V = {v_text}), so the certificate fails there", format_state(self.design, &w));
+                    return Some((Verdict::Refuted, None, Some(w), detail));
+                }
+                Answer::Maybe(why) => {
+                    return Some((
+                        Verdict::Unknown,
+                        None,
+                        None,
+                        format!("could not check d/dt V <= {rate_text} along sliding on the surface shared with `{name_j}`: {why}"),
+                    ))
+                }
+            }
+        }
+        None
     }
 
     fn value(&self, e: ExprId, w: &[f64]) -> f64 {

@@ -604,8 +604,26 @@ impl Abstraction {
         let touches = super::closure::closure(pool, region);
         let away = pool.not(touches);
         // p's side is up (g > 0): p's field must have L_1 g ≤ 0 there.
-        let stays = self.weak(design, self.parts[p].leaf, g, !p_up);
+        let stays = self.not_pushing(design, self.parts[p].leaf, g, !p_up);
         design.model.pool.or([away, stays])
+    }
+
+    /// Some mode of `leaf` has L_1 g ≥ 0 (`up`) or ≤ 0 at the point,
+    /// conserved modes (L_1 g ≡ 0) included: "does not push the other way".
+    fn not_pushing(&self, design: &mut Design, leaf: usize, g: ExprId, up: bool) -> ExprId {
+        let states = design.model.states.clone();
+        let pool = &mut design.model.pool;
+        let options: Vec<ExprId> = self.fields[leaf]
+            .modes
+            .iter()
+            .map(|(_, closure, field)| {
+                let l1 = lie(pool, g, field, &states);
+                let zero = pool.num(0.0);
+                let w = pool.binary(if up { Op2::Ge } else { Op2::Le }, l1, zero);
+                pool.and([*closure, w])
+            })
+            .collect();
+        pool.or(options)
     }
 
     /// Some mode of `leaf` has L_1 g ≥ 0 (`up`) or ≤ 0 at the point.
@@ -1199,7 +1217,8 @@ impl Abstraction {
                         // A closed constraint keeps its surface: leaving
                         // means crossing to the far side, not touching it.
                         let surface_inside =
-                            self.surfaces.same_truth(&design.model.pool, c, s, Sign::Zero, before);
+                            self.surfaces
+                                .same_truth(&design.model.pool, c, s, Sign::Zero, before);
                         let cross = if surface_inside {
                             self.crossing(design, leaf, g, up)
                         } else {
@@ -1506,9 +1525,11 @@ impl Abstraction {
         };
         let hull: Vec<(f64, f64)> = (0..first.len())
             .map(|k| {
-                boxes.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), b| {
-                    (lo.min(b[k].0), hi.max(b[k].1))
-                })
+                boxes
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), b| {
+                        (lo.min(b[k].0), hi.max(b[k].1))
+                    })
             })
             .collect();
         let signs: HashMap<usize, Sign> = {

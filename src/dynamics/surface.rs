@@ -132,10 +132,12 @@ impl SurfaceTable {
     /// at signs `a` and `b` (then, as far as s is concerned, e cannot change
     /// between those sides: an exit through s must reach its far side).
     pub fn same_truth(&self, pool: &ExprPool, e: ExprId, k: usize, a: Sign, b: Sign) -> bool {
-        comparisons(pool, &[e]).into_iter().all(|c| match self.comparisons.get(&c) {
-            Some(&(surface, truth)) if surface == k => truth[a.index()] == truth[b.index()],
-            _ => true,
-        })
+        comparisons(pool, &[e])
+            .into_iter()
+            .all(|c| match self.comparisons.get(&c) {
+                Some(&(surface, truth)) if surface == k => truth[a.index()] == truth[b.index()],
+                _ => true,
+            })
     }
 
     /// `e` with every comparison on a surface of `signs` replaced by its

@@ -408,8 +408,7 @@ impl ExprPool {
             let mark = *generation;
             let mut order = Vec::new();
             // Explicit stack: terms can be deep (long sums from large trees).
-            let mut stack: Vec<(ExprId, bool)> =
-                roots.iter().rev().map(|&r| (r, false)).collect();
+            let mut stack: Vec<(ExprId, bool)> = roots.iter().rev().map(|&r| (r, false)).collect();
             while let Some((e, expanded)) = stack.pop() {
                 if expanded {
                     order.push(e);

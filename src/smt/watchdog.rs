@@ -39,7 +39,8 @@ pub(crate) fn check(solver: &Solver, deadline: Option<Instant>, limit: Duration)
     let (done, wait) = mpsc::channel::<()>();
     let result = std::thread::scope(|scope| {
         let (handle, fired) = (&handle, &fired);
-        scope.spawn(move || watch(handle, deadline, wait, fired));
+        let clock = ThreadClock::current();
+        scope.spawn(move || watch(handle, deadline, wait, fired, clock));
         let r = solver.check();
         // Dropping the sender wakes the watchdog, also if check() unwinds.
         drop(done);
@@ -71,20 +72,89 @@ fn watch(
     deadline: Option<Instant>,
     wait: mpsc::Receiver<()>,
     fired: &AtomicBool,
+    clock: Option<ThreadClock>,
 ) {
-    let timed_out = match deadline {
-        None => {
-            let _ = wait.recv();
-            false
+    let Some(d) = deadline else {
+        let _ = wait.recv();
+        return;
+    };
+    let budget = d.saturating_duration_since(Instant::now());
+    let timed_out = match clock {
+        // The budget is the solver thread's CPU time, so that load on a
+        // shared machine does not turn a decided query into a timeout; a
+        // wall-clock cap of WALL_FACTOR × budget still bounds the query.
+        Some(clock) => {
+            let start_cpu = clock.now();
+            let hard = Instant::now() + budget * WALL_FACTOR;
+            loop {
+                let step = POLL.min(hard.saturating_duration_since(Instant::now()));
+                match wait.recv_timeout(step) {
+                    Err(RecvTimeoutError::Timeout) => {}
+                    _ => break false,
+                }
+                let used = clock.now().saturating_sub(start_cpu);
+                if used >= budget || Instant::now() >= hard {
+                    break true;
+                }
+            }
         }
-        Some(d) => matches!(
-            wait.recv_timeout(d.saturating_duration_since(Instant::now())),
-            Err(RecvTimeoutError::Timeout)
-        ),
+        None => matches!(wait.recv_timeout(budget), Err(RecvTimeoutError::Timeout)),
     };
     if timed_out {
         fired.store(true, Ordering::SeqCst);
         handle.interrupt();
+    }
+}
+
+/// How often the watchdog reads the solver thread's CPU clock.
+const POLL: Duration = Duration::from_millis(10);
+/// The wall-clock cap, as a multiple of the CPU budget.
+const WALL_FACTOR: u32 = 4;
+
+/// The CPU clock of one thread (Linux: `pthread_getcpuclockid`).
+#[derive(Clone, Copy)]
+struct ThreadClock {
+    #[cfg(target_os = "linux")]
+    id: libc::clockid_t,
+}
+
+impl ThreadClock {
+    /// The calling thread's CPU clock, where the platform has one.
+    fn current() -> Option<ThreadClock> {
+        #[cfg(target_os = "linux")]
+        {
+            let mut id: libc::clockid_t = 0;
+            // SAFETY: pthread_self() is the calling thread, alive for the
+            // whole call; `id` is a valid out-pointer.
+            let rc = unsafe { libc::pthread_getcpuclockid(libc::pthread_self(), &mut id) };
+            (rc == 0).then_some(ThreadClock { id })
+        }
+        #[cfg(not(target_os = "linux"))]
+        {
+            None
+        }
+    }
+
+    fn now(self) -> Duration {
+        #[cfg(target_os = "linux")]
+        {
+            let mut ts = libc::timespec {
+                tv_sec: 0,
+                tv_nsec: 0,
+            };
+            // SAFETY: `ts` is a valid out-pointer; the clock id came from
+            // pthread_getcpuclockid of a thread that outlives the watchdog
+            // (the scope joins the watchdog before the check returns).
+            let rc = unsafe { libc::clock_gettime(self.id, &mut ts) };
+            if rc != 0 {
+                return Duration::MAX;
+            }
+            Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
+        }
+        #[cfg(not(target_os = "linux"))]
+        {
+            Duration::MAX
+        }
     }
 }
 
