@@ -1532,6 +1532,25 @@ impl Abstraction {
                     })
             })
             .collect();
+        // Bounds only where the hull is tighter than the domain box (the
+        // solver keeps states in the box anyway); a periodic state is never
+        // bounded (that would make it occur outside sin/cos, losing the exact
+        // circle encoding), so a tighter hull in one leaves `e` as it is.
+        let tighter: Vec<bool> = hull
+            .iter()
+            .zip(&design.model.domain)
+            .map(|(&(lo, hi), dom)| match dom {
+                Some((dlo, dhi)) => lo > *dlo || hi < *dhi,
+                None => lo.is_finite() || hi.is_finite(),
+            })
+            .collect();
+        if tighter
+            .iter()
+            .zip(&design.model.periodic)
+            .any(|(&t, &p)| t && p)
+        {
+            return e;
+        }
         let signs: HashMap<usize, Sign> = {
             let solver = Solver::new(&design.model, settings_for_certificates());
             self.surfaces
@@ -1551,6 +1570,9 @@ impl Abstraction {
         // are read as decimals, which may lie inside the f64 value).
         let mut parts = vec![local];
         for (k, &(lo, hi)) in hull.iter().enumerate() {
+            if !tighter[k] {
+                continue;
+            }
             let x = pool.var_ref(states[k]);
             if lo.is_finite() {
                 let l = pool.num(crate::smt::below(lo));

@@ -1,6 +1,9 @@
 //! Time limits. A watchdog thread waits for the check to finish or for the
-//! deadline, whichever is first, and at the deadline interrupts the z3
-//! context; the check then returns unknown.
+//! budget to run out, whichever is first, and then interrupts the z3
+//! context; the check returns unknown (a timeout). The budget is the z3
+//! thread's CPU time (Linux: `pthread_getcpuclockid`), so load on a shared
+//! machine does not turn decided queries into timeouts; a wall-clock cap of
+//! `WALL_FACTOR` × the budget still bounds every query.
 //!
 //! Why not z3's `timeout` parameter: in z3 4.8.12 its timer (scoped_timer,
 //! also behind tactics' `try_for`) can deadlock when it fires. So no z3
