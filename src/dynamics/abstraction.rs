@@ -611,23 +611,27 @@ impl Abstraction {
     /// Some mode of `leaf` has L_1 g ≥ 0 (`up`) or ≤ 0 at the point,
     /// conserved modes (L_1 g ≡ 0) included: "does not push the other way".
     fn not_pushing(&self, design: &mut Design, leaf: usize, g: ExprId, up: bool) -> ExprId {
-        let states = design.model.states.clone();
-        let pool = &mut design.model.pool;
-        let options: Vec<ExprId> = self.fields[leaf]
-            .modes
-            .iter()
-            .map(|(_, closure, field)| {
-                let l1 = lie(pool, g, field, &states);
-                let zero = pool.num(0.0);
-                let w = pool.binary(if up { Op2::Ge } else { Op2::Le }, l1, zero);
-                pool.and([*closure, w])
-            })
-            .collect();
-        pool.or(options)
+        let op = if up { Op2::Ge } else { Op2::Le };
+        self.first_order(design, leaf, g, op, false)
     }
 
-    /// Some mode of `leaf` has L_1 g ≥ 0 (`up`) or ≤ 0 at the point.
+    /// Some mode of `leaf` has L_1 g ≥ 0 (`up`) or ≤ 0 at the point; modes
+    /// that conserve g (L_1 g ≡ 0) never cross it and are left out.
     fn weak(&self, design: &mut Design, leaf: usize, g: ExprId, up: bool) -> ExprId {
+        let op = if up { Op2::Ge } else { Op2::Le };
+        self.first_order(design, leaf, g, op, true)
+    }
+
+    /// OR over the modes of `leaf`: the mode's closure ∧ L_1 g `op` 0,
+    /// without the modes where L_1 g is literally 0 when `skip_conserved`.
+    fn first_order(
+        &self,
+        design: &mut Design,
+        leaf: usize,
+        g: ExprId,
+        op: Op2,
+        skip_conserved: bool,
+    ) -> ExprId {
         let states = design.model.states.clone();
         let pool = &mut design.model.pool;
         let options: Vec<ExprId> = self.fields[leaf]
@@ -635,13 +639,12 @@ impl Abstraction {
             .iter()
             .filter_map(|(_, closure, field)| {
                 let l1 = lie(pool, g, field, &states);
-                // g conserved under this mode (L_1 g ≡ 0): it never crosses.
-                if pool.as_num(l1) == Some(0.0) {
+                if skip_conserved && pool.as_num(l1) == Some(0.0) {
                     return None;
                 }
                 let zero = pool.num(0.0);
-                let w = pool.binary(if up { Op2::Ge } else { Op2::Le }, l1, zero);
-                Some(pool.and([*closure, w]))
+                let c = pool.binary(op, l1, zero);
+                Some(pool.and([*closure, c]))
             })
             .collect();
         pool.or(options)
@@ -1009,19 +1012,8 @@ impl Abstraction {
 
     /// Some mode of `leaf` strictly crosses (L_1 g > 0 for `up`) at the point.
     fn strict_first_order(&self, design: &mut Design, leaf: usize, g: ExprId, up: bool) -> ExprId {
-        let states = design.model.states.clone();
-        let pool = &mut design.model.pool;
-        let options: Vec<ExprId> = self.fields[leaf]
-            .modes
-            .iter()
-            .map(|(_, closure, field)| {
-                let l1 = lie(pool, g, field, &states);
-                let zero = pool.num(0.0);
-                let c = pool.binary(if up { Op2::Gt } else { Op2::Lt }, l1, zero);
-                pool.and([*closure, c])
-            })
-            .collect();
-        pool.or(options)
+        let op = if up { Op2::Gt } else { Op2::Lt };
+        self.first_order(design, leaf, g, op, false)
     }
 
     /// A box around `w` on which the move from part p to part q across s

@@ -2,6 +2,7 @@
 //! switching surfaces inside controllers (sgn, abs, min, max, sat, clamp,
 //! if). Both are surfaces g = 0 where the closed loop can change.
 
+use super::surface::comparisons;
 use crate::expr::{ExprId, ExprPool, Node, Op1, Op2, Op3};
 
 /// Which side of g = 0 a comparison's true side is.
@@ -248,26 +249,4 @@ impl AtomTable {
             _ => self.terms.get(&e).map(|&(k, negated)| truth[k] != negated),
         }
     }
-}
-
-/// Comparison terms reachable through the boolean structure of `roots`.
-fn comparisons(pool: &ExprPool, roots: &[ExprId]) -> Vec<ExprId> {
-    let mut stack: Vec<ExprId> = roots.to_vec();
-    let mut seen = std::collections::HashSet::new();
-    let mut out = Vec::new();
-    while let Some(e) = stack.pop() {
-        if !seen.insert(e) {
-            continue;
-        }
-        match pool.node(e) {
-            Node::And(ts) | Node::Or(ts) => stack.extend(ts.iter().rev()),
-            Node::Unary(Op1::Not, a) => stack.push(*a),
-            Node::Ternary(Op3::If, c, a, b) if pool.ty(e) == crate::expr::Type::Boolean => {
-                stack.extend([*b, *a, *c])
-            }
-            Node::Binary(op, _, _) if op.is_comparison() => out.push(e),
-            _ => {}
-        }
-    }
-    out
 }

@@ -37,7 +37,7 @@ fn relax(pool: &mut ExprPool, e: ExprId, positive: bool) -> ExprId {
             if discontinuous(pool, a) || discontinuous(pool, b) {
                 return pool.bool(true);
             }
-            let op = if positive { op } else { negate(op) };
+            let op = if positive { op } else { op.negated() };
             match op {
                 Op2::Lt => pool.binary(Op2::Le, a, b),
                 Op2::Gt => pool.binary(Op2::Ge, a, b),
@@ -48,18 +48,6 @@ fn relax(pool: &mut ExprPool, e: ExprId, positive: bool) -> ExprId {
         // Anything else boolean (a flag) is left as is when positive.
         _ if positive => e,
         _ => pool.not(e),
-    }
-}
-
-fn negate(op: Op2) -> Op2 {
-    match op {
-        Op2::Lt => Op2::Ge,
-        Op2::Le => Op2::Gt,
-        Op2::Gt => Op2::Le,
-        Op2::Ge => Op2::Lt,
-        Op2::Eq => Op2::Ne,
-        Op2::Ne => Op2::Eq,
-        other => other,
     }
 }
 

@@ -128,6 +128,20 @@ pub enum Op2 {
 }
 
 impl Op2 {
+    /// The comparison that holds exactly where this one fails (over values
+    /// where both are defined); other operators are returned unchanged.
+    pub fn negated(self) -> Op2 {
+        match self {
+            Op2::Lt => Op2::Ge,
+            Op2::Le => Op2::Gt,
+            Op2::Gt => Op2::Le,
+            Op2::Ge => Op2::Lt,
+            Op2::Eq => Op2::Ne,
+            Op2::Ne => Op2::Eq,
+            other => other,
+        }
+    }
+
     pub fn is_comparison(self) -> bool {
         matches!(
             self,

@@ -73,22 +73,10 @@ fn contract_bool(
             hull
         }
         Node::Binary(op, a, b) if op.is_comparison() => {
-            let op = if positive { *op } else { negate(*op) };
+            let op = if positive { *op } else { op.negated() };
             revise(pool, states, bx, op, *a, *b)
         }
         _ => Some(bx),
-    }
-}
-
-fn negate(op: Op2) -> Op2 {
-    match op {
-        Op2::Lt => Op2::Ge,
-        Op2::Le => Op2::Gt,
-        Op2::Gt => Op2::Le,
-        Op2::Ge => Op2::Lt,
-        Op2::Eq => Op2::Ne,
-        Op2::Ne => Op2::Eq,
-        other => other,
     }
 }
 
