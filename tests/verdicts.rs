@@ -484,3 +484,28 @@ fn apply_evidence_refutes_through_the_library_too() {
     let report = ctbt::report::Report::new(&design, &analysis, Default::default());
     assert_eq!(report.verdict, "refuted");
 }
+
+#[test]
+fn an_incomplete_abstraction_is_unknown_never_proved() {
+    // Nine switching surfaces in one field: more than the abstraction
+    // splits into modes, so it is incomplete and says so.
+    let (code, r, _) = check_json(&fixture("too-many-switches.json"), &[]);
+    assert_eq!(code, 1);
+    assert_eq!(r["verdict"], "unknown");
+    let checks = r["checks"].as_array().unwrap();
+    let incomplete: Vec<&Value> = checks
+        .iter()
+        .filter(|c| c["detail"].as_str().unwrap().contains("incomplete"))
+        .collect();
+    assert!(!incomplete.is_empty(), "{checks:?}");
+    for c in &incomplete {
+        assert_eq!(c["verdict"], "unknown", "{c}");
+    }
+    assert!(checks
+        .iter()
+        .filter(|c| c["check"].as_str().unwrap().starts_with("theorem4."))
+        .all(|c| c["verdict"] != "proved" || c["check"] == "theorem4.exit_time"));
+    // --allow-unknown lets it pass the gate.
+    let (code, _, _) = check_json(&fixture("too-many-switches.json"), &["--allow-unknown"]);
+    assert_eq!(code, 0);
+}
