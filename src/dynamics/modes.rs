@@ -5,7 +5,7 @@
 
 use super::atoms::{region_atoms, AtomKind, Switch};
 use crate::expr::{ExprId, ExprPool, Node, Op1, Op2, Op3};
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 /// A side (+1 or −1) of every surface of a switch list.
 pub type Mode = Vec<i8>;
@@ -25,7 +25,7 @@ pub fn specialise(
         };
         switches.iter().position(|s| s.g == g).map(|k| mode[k])
     };
-    let mut map: HashMap<ExprId, ExprId> = HashMap::new();
+    let mut map: HashMap<ExprId, ExprId> = HashMap::default();
     for t in pool.topological(roots) {
         let m = |x: &ExprId| map[x];
         let node = pool.node(t).clone();
@@ -85,7 +85,7 @@ fn condition_value(
     mode: &[i8],
 ) -> Option<bool> {
     let atoms = region_atoms(pool, &[c]);
-    let mut known = HashMap::new();
+    let mut known = HashMap::default();
     for a in &atoms {
         let k = switches.iter().position(|s| s.g == a.g)?;
         let truth = match a.kind {
@@ -100,7 +100,7 @@ fn condition_value(
 
 /// Rebuilds `e` with some subterms replaced.
 pub fn replace_terms(pool: &mut ExprPool, e: ExprId, with: &HashMap<ExprId, ExprId>) -> ExprId {
-    let mut map: HashMap<ExprId, ExprId> = HashMap::new();
+    let mut map: HashMap<ExprId, ExprId> = HashMap::default();
     for t in pool.topological(&[e]) {
         let new = match with.get(&t) {
             Some(&r) => r,

@@ -19,6 +19,7 @@
 
 use super::atoms::{normalise, AtomKind};
 use crate::expr::{ExprId, ExprPool, Node, Op1, Op2, Op3, Type, VarKind};
+use rustc_hash::FxHashMap;
 use std::collections::{BTreeMap, HashMap};
 
 /// A sign of g: index 0 is g < 0, 1 is g = 0, 2 is g > 0.
@@ -63,7 +64,7 @@ pub struct Surface {
 pub struct SurfaceTable {
     pub surfaces: Vec<Surface>,
     /// Comparison term → (surface, truth for g < 0, g = 0, g > 0).
-    comparisons: HashMap<ExprId, (usize, [bool; 3])>,
+    comparisons: FxHashMap<ExprId, (usize, [bool; 3])>,
     keys: HashMap<Key, (usize, bool)>,
 }
 
@@ -146,7 +147,7 @@ impl SurfaceTable {
         if signs.is_empty() {
             return e;
         }
-        let mut with = HashMap::new();
+        let mut with = FxHashMap::default();
         for c in comparisons(pool, &[e]) {
             if let Some(&(surface, truth)) = self.comparisons.get(&c) {
                 if let Some(&s) = signs.get(&surface) {
@@ -164,7 +165,7 @@ impl SurfaceTable {
     /// `e` with every comparison on surface `k` replaced by its truth when
     /// g_k has sign `s`.
     pub fn at_sign(&self, pool: &mut ExprPool, e: ExprId, k: usize, s: Sign) -> ExprId {
-        let mut with = HashMap::new();
+        let mut with = FxHashMap::default();
         for c in comparisons(pool, &[e]) {
             if let Some(&(surface, truth)) = self.comparisons.get(&c) {
                 if surface == k {

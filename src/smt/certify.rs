@@ -20,7 +20,7 @@
 use super::interval::{enclose, literal, Iv};
 use super::Problem;
 use crate::expr::{ExprId, ExprPool, Node, Op1, Op2, Op3, Type, VarId, VarKind};
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 /// How a certified witness was obtained.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -95,8 +95,8 @@ impl<'a> BoxEval<'a> {
             pool,
             states,
             circle,
-            num: HashMap::new(),
-            truth: HashMap::new(),
+            num: HashMap::default(),
+            truth: HashMap::default(),
         };
         for e in pool.topological(roots) {
             match pool.ty(e) {

@@ -11,7 +11,7 @@
 
 use super::interval::{enclose, literal, Iv};
 use crate::expr::{ExprId, ExprPool, Node, Op1, Op2, Type, VarId, VarKind};
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 /// Rounds of propagation over the whole formula.
 const ROUNDS: usize = 6;
@@ -109,7 +109,7 @@ fn revise(
             .position(|s| *s == v)
             .map_or(Iv::FULL, |i| bx[i]),
     };
-    let mut iv: HashMap<ExprId, Iv> = HashMap::new();
+    let mut iv: HashMap<ExprId, Iv> = HashMap::default();
     for &e in &order {
         let of = |c: ExprId| iv.get(&c).copied().unwrap_or(Iv::FULL);
         let v = enclose(pool, e, &of, &|v| var_iv(&bx, v));
