@@ -62,6 +62,11 @@ pub(super) fn graph_checks(
     )
 }
 
+/// "1 edge", "3 edges".
+fn plural(n: usize, one: &str, many: &str) -> String {
+    format!("{n} {}", if n == 1 { one } else { many })
+}
+
 fn names(design: &Design, leaves: &[usize]) -> Vec<String> {
     leaves
         .iter()
@@ -127,8 +132,8 @@ fn acyclic(
             return (unknown, None);
         }
         let detail = format!(
-            "the prepares graph over P is acyclic ({} edges)",
-            graph.edges.len()
+            "the prepares graph over P is acyclic ({})",
+            plural(graph.edges.len(), "edge", "edges")
         );
         return (
             new_check(

@@ -108,7 +108,7 @@ pub fn render_text_coloured(report: &Report, colour: bool) -> String {
         );
     }
     if let Some(e) = &report.evidence {
-        let _ = writeln!(out, "  evidence (simulation, not proof): {} runs (seed {}, horizon {}): {:.1}% reached S_0, at most {} transitions, longest time to S_0 {}", e.runs, e.seed, e.horizon, 100.0 * e.fraction_reached, e.max_transitions, e.max_time_to_success.map_or("-".into(), |t| format!("{t:.3}")));
+        let _ = writeln!(out, "  evidence (simulation, not proof): {} runs (seed {}, horizon {}): {:.1}% reached S_0, at most {} transition{}, longest time to S_0 {}", e.runs, e.seed, e.horizon, 100.0 * e.fraction_reached, e.max_transitions, if e.max_transitions == 1 { "" } else { "s" }, e.max_time_to_success.map_or("-".into(), |t| format!("{t:.3}")));
         for x in &e.exit_times {
             if let Some(t) = x.max_exit_time {
                 let _ = writeln!(

@@ -359,7 +359,18 @@ impl Validator<'_> {
                 let help = expr::suggest(k, known)
                     .map(|s| format!("did you mean `{s}`?"))
                     .or_else(|| Some(format!("known: {}", known.join(", "))));
-                self.error(&key_path(what, k), format!("`{k}` is not a {kind}"), help);
+                self.error(
+                    &key_path(what, k),
+                    format!(
+                        "`{k}` is not {} {kind}",
+                        if kind.starts_with(['a', 'e', 'i', 'o', 'u']) {
+                            "an"
+                        } else {
+                            "a"
+                        }
+                    ),
+                    help,
+                );
             }
         }
     }
