@@ -509,3 +509,31 @@ fn an_incomplete_abstraction_is_unknown_never_proved() {
     let (code, _, _) = check_json(&fixture("too-many-switches.json"), &["--allow-unknown"]);
     assert_eq!(code, 0);
 }
+
+#[test]
+fn the_run_time_limit_makes_the_rest_unknown() {
+    // A microsecond for the whole run: every solver question after it is
+    // unknown (the gate fails, nothing is refuted or proved by the solver).
+    let (code, r, _) = check_json(
+        &spec("pendulum-repaired.json"),
+        &["--time-limit", "0.000001"],
+    );
+    assert_eq!(code, 1);
+    assert_eq!(r["verdict"], "unknown");
+    let checks = r["checks"].as_array().unwrap();
+    assert!(checks.iter().any(|c| c["detail"]
+        .as_str()
+        .unwrap()
+        .contains("the run's time limit had passed")));
+    assert!(
+        checks.iter().all(|c| c["verdict"] != "refuted"),
+        "{checks:?}"
+    );
+    ctbt()
+        .arg("check")
+        .arg(spec("kitchen.json"))
+        .args(["--time-limit", "-1"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("--time-limit"));
+}

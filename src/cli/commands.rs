@@ -76,6 +76,16 @@ pub(super) fn settings(command: &str, common: &Common) -> Result<Settings, CliEr
             common.timeout
         )));
     }
+    if !(common.time_limit.is_finite() && common.time_limit > 0.0 && common.time_limit <= 604_800.0)
+    {
+        return Err(CliError::Usage(format!(
+            "error: --time-limit {} is not a number of seconds in (0, 604800]",
+            common.time_limit
+        )));
+    }
+    ctbt::smt::set_run_deadline(
+        std::time::Instant::now() + Duration::from_secs_f64(common.time_limit),
+    );
     let jobs = common
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));

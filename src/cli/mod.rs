@@ -70,6 +70,16 @@ pub struct Common {
         allow_negative_numbers = true
     )]
     pub timeout: f64,
+    /// Time limit for the whole run's solver work, in seconds: once it has
+    /// passed, every remaining query is unknown (a timeout), so a CI gate
+    /// always ends.
+    #[arg(
+        long = "time-limit",
+        value_name = "SECONDS",
+        default_value = "3600",
+        allow_negative_numbers = true
+    )]
+    pub time_limit: f64,
     /// Solver threads (default: the number of cores).
     #[arg(long, value_name = "N")]
     pub jobs: Option<usize>,

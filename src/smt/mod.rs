@@ -142,6 +142,8 @@ pub enum Unknown {
     Timeout(Duration),
     /// z3 gave up (incomplete theory) or the query could not be encoded.
     Solver(String),
+    /// The whole run's time limit had passed.
+    RunLimit,
     /// A model was found but no real witness could be certified from it
     /// (spurious after refinement, or a violation within rounding).
     NotCertified(String),
@@ -154,6 +156,7 @@ impl std::fmt::Display for Unknown {
                 write!(f, "timeout after {} s", fmt_secs(*limit))
             }
             Unknown::Solver(why) => f.write_str(why),
+            Unknown::RunLimit => f.write_str("the run's time limit had passed"),
             Unknown::NotCertified(why) => write!(f, "no certified witness: {why}"),
         }
     }
@@ -191,6 +194,15 @@ pub fn engine_name() -> &'static str {
     "z3"
 }
 
+/// The deadline of the whole run (the CLI's `--time-limit`): past it, every
+/// query is unknown at once. Set once per process; later calls are ignored.
+static RUN_DEADLINE: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
+
+/// Sets the deadline of the whole run (once per process).
+pub fn set_run_deadline(deadline: Instant) {
+    let _ = RUN_DEADLINE.set(deadline);
+}
+
 /// Decides whether some state in domain ∩ constraint satisfies `formula`
 /// (a boolean term over states and parameters).
 pub fn check_sat(problem: &Problem, formula: ExprId, limits: &Limits) -> SatOutcome {
@@ -206,12 +218,20 @@ pub fn check_sat_with_stats(
     let start = Instant::now();
     QUERIES_STARTED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let mut checks = 0;
+    let run_over = RUN_DEADLINE.get().is_some_and(|d| Instant::now() >= *d);
     let outcome = match validate_problem(problem, formula) {
+        _ if run_over => SatOutcome::Unknown(Unknown::RunLimit),
         Err(why) => SatOutcome::Unknown(Unknown::Solver(format!("invalid query: {why}"))),
         Ok(()) => match cheap(problem, formula) {
             Some(outcome) => outcome,
             None => {
-                let deadline = start.checked_add(limits.timeout);
+                let deadline =
+                    start
+                        .checked_add(limits.timeout)
+                        .map(|d| match RUN_DEADLINE.get() {
+                            Some(run) => d.min(*run),
+                            None => d,
+                        });
                 z3::with_z3_config(&Config::new(), || {
                     solve(problem, formula, deadline, limits.timeout, &mut checks)
                 })
