@@ -352,3 +352,38 @@ fn check_with_simulation_adds_evidence_that_agrees_with_the_proof() {
     assert!(e["max_time_to_success"].as_f64().unwrap() <= t_prime);
     assert_eq!(r["verdict"], "proved");
 }
+
+#[test]
+fn check_reads_a_spec_from_standard_input() {
+    let text = std::fs::read_to_string(spec("kitchen.json")).unwrap();
+    ctbt()
+        .args(["check", "-"])
+        .write_stdin(text)
+        .assert()
+        .code(0)
+        .stdout(predicate::str::contains("kitchen-lamps (<stdin>)"))
+        .stdout(predicate::str::contains("verdict: proved"));
+}
+
+#[test]
+fn several_specs_end_with_a_summary_line() {
+    ctbt()
+        .arg("check")
+        .arg(spec("kitchen.json"))
+        .arg(spec("thermostat.json"))
+        .assert()
+        .code(1)
+        .stdout(predicate::str::contains(
+            "summary: 2 specs: 1 proved, 1 refuted",
+        ));
+}
+
+#[test]
+fn an_unreadable_spec_names_the_file_without_a_position() {
+    ctbt()
+        .args(["check", "no-such-spec.json"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("--> no-such-spec.json\n"))
+        .stderr(predicate::str::contains(":0:0").not());
+}

@@ -232,11 +232,17 @@ fn check(
         }
     }
     let out = match common.format {
-        Format::Text => reports
-            .iter()
-            .map(|r| render_text_coloured(r, colour))
-            .collect::<Vec<_>>()
-            .join("\n"),
+        Format::Text => {
+            let mut text = reports
+                .iter()
+                .map(|r| render_text_coloured(r, colour))
+                .collect::<Vec<_>>()
+                .join("\n");
+            if reports.len() > 1 {
+                text += &summary_line(&reports);
+            }
+            text
+        }
         Format::Json if reports.len() == 1 => reports[0].to_json() + "\n",
         Format::Json => serde_json::to_string_pretty(&reports).unwrap_or_default() + "\n",
         Format::Sarif => sarif.to_json(),
@@ -260,6 +266,20 @@ fn check(
     } else {
         1
     })
+}
+
+/// "summary: 3 specs: 1 proved, 2 refuted" after several reports.
+fn summary_line(reports: &[ctbt::Report]) -> String {
+    let mut counts: Vec<(String, usize)> = Vec::new();
+    for r in reports {
+        let v = r.verdict.to_string();
+        match counts.iter_mut().find(|(k, _)| *k == v) {
+            Some((_, n)) => *n += 1,
+            None => counts.push((v, 1)),
+        }
+    }
+    let parts: Vec<String> = counts.iter().map(|(v, n)| format!("{n} {v}")).collect();
+    format!("\nsummary: {} specs: {}\n", reports.len(), parts.join(", "))
 }
 
 /// Runs `work` with a spinner on stderr that counts solver queries; only on

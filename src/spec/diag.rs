@@ -49,6 +49,8 @@ impl fmt::Display for Diagnostic {
                     .collect();
                 writeln!(f, "   | {pad}{}", "^".repeat(s.width))?;
             }
+            // Line 0: the whole file (it could not be read); no position.
+            None if self.pos.line == 0 => writeln!(f, "  --> {}{at}", self.file)?,
             None => writeln!(
                 f,
                 "  --> {}:{}:{}{at}",

@@ -18,8 +18,19 @@ use source::Pos;
 
 /// Reads and validates a spec file.
 pub fn load(path: &std::path::Path) -> Result<Model, SpecError> {
-    let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| SpecError {
+    let stdin = path.as_os_str() == "-";
+    let file = if stdin {
+        "<stdin>".to_string()
+    } else {
+        path.display().to_string()
+    };
+    let read = if stdin {
+        let mut text = String::new();
+        std::io::Read::read_to_string(&mut std::io::stdin(), &mut text).map(|_| text)
+    } else {
+        std::fs::read_to_string(path)
+    };
+    let text = read.map_err(|e| SpecError {
         diagnostics: vec![Diagnostic {
             file: file.clone(),
             pos: Pos { line: 0, column: 0 },
@@ -33,6 +44,8 @@ pub fn load(path: &std::path::Path) -> Result<Model, SpecError> {
 }
 
 /// Validates spec text; `file` names it in diagnostics.
+///
+/// [`load`] reads a file, or standard input when the path is `-`.
 pub fn parse_str(text: &str, file: &str) -> Result<Model, SpecError> {
     let one = |pos: Pos, path: String, message: String, help: Option<String>| SpecError {
         diagnostics: vec![Diagnostic {
