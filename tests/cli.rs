@@ -387,3 +387,22 @@ fn an_unreadable_spec_names_the_file_without_a_position() {
         .stderr(predicate::str::contains("--> no-such-spec.json\n"))
         .stderr(predicate::str::contains(":0:0").not());
 }
+
+#[test]
+fn completions_and_man_page_come_from_the_flags() {
+    let out = ctbt().args(["completions", "bash"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    let script = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        script.contains("--time-limit") && script.contains("check"),
+        "{script}"
+    );
+    let out = ctbt().arg("man").output().unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    let page = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        page.starts_with(".ie") && page.contains(".SH NAME"),
+        "{page}"
+    );
+    ctbt().args(["completions", "nosuch"]).assert().code(2);
+}

@@ -40,6 +40,22 @@ pub fn dispatch(command: Command) -> Result<i32, CliError> {
         }
         Command::Regions { spec, common } => regions(&spec, &common),
         Command::Graph { spec, what, common } => graph(&spec, what, &common),
+        Command::Completions { shell } => {
+            let mut cmd = <super::Cli as clap::CommandFactory>::command();
+            let mut out = Vec::new();
+            clap_complete::generate(shell, &mut cmd, "ctbt", &mut out);
+            print_stdout(&String::from_utf8_lossy(&out))?;
+            Ok(0)
+        }
+        Command::Man => {
+            let cmd = <super::Cli as clap::CommandFactory>::command();
+            let mut out = Vec::new();
+            clap_mangen::Man::new(cmd).render(&mut out).map_err(|e| {
+                CliError::Usage(format!("error: cannot render the manual page: {e}"))
+            })?;
+            print_stdout(&String::from_utf8_lossy(&out))?;
+            Ok(0)
+        }
         Command::Schema { which } => {
             print_stdout(&match which {
                 super::SchemaKind::Spec => ctbt::report::spec_schema(),

@@ -133,6 +133,13 @@ pub enum Command {
         #[command(flatten)]
         common: Common,
     },
+    /// Print a shell completion script (bash, zsh, fish, elvish, powershell).
+    Completions {
+        #[arg(value_enum, value_name = "SHELL")]
+        shell: clap_complete::Shell,
+    },
+    /// Print the manual page (roff), e.g. `ctbt man > ctbt.1`.
+    Man,
     /// Print the JSON Schema of the spec or the report format.
     Schema {
         #[arg(value_enum)]
