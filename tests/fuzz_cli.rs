@@ -736,6 +736,41 @@ fn mutate_xml(r: &mut Rng, text: &str) -> (Vec<u8>, String, bool) {
     (s.into_bytes(), what, invalid)
 }
 
+/// A leaves file with one leaf per name an XML file may look up: every
+/// element name, `ID` and `name` attribute that is not a BT.CPP built-in.
+fn synthetic_leaves(xml: &str) -> String {
+    let mut names = std::collections::BTreeSet::new();
+    if let Ok(doc) = roxmltree::Document::parse(xml) {
+        for n in doc.descendants().filter(|n| n.is_element()) {
+            let tag = n.tag_name().name();
+            if !XML_TAGS.contains(&tag) && tag != "TreeNodesModel" {
+                names.insert(tag.to_string());
+            }
+            for a in ["ID", "name"] {
+                if let Some(v) = n.attribute(a) {
+                    names.insert(v.to_string());
+                }
+            }
+        }
+    }
+    let leaves: Vec<String> = names
+        .iter()
+        .enumerate()
+        .map(|(i, n)| {
+            let leaf = if i % 3 == 0 {
+                r#"{"condition": "x > 0"}"#.to_string()
+            } else {
+                format!(r#"{{"control": {{"u": "{}"}}, "success": "x >= {}"}}"#, if i % 2 == 0 { 1 } else { -1 }, i % 5)
+            };
+            format!("{}: {leaf}", serde_json::to_string(n).unwrap())
+        })
+        .collect();
+    format!(
+        r#"{{"ctbt": 1, "name": "synthetic", "state": ["x"], "input": ["u"], "dynamics": {{"x": "u"}}, "domain": {{"x": [-5, 5]}}, "leaves": {{{}}}}}"#,
+        leaves.join(", ")
+    )
+}
+
 // ---------------------------------------------------------------- cases
 
 #[derive(Clone)]
@@ -888,7 +923,14 @@ fn gen_case(r: &mut Rng, c: &Corpus) -> Case {
         let (name, xml) = r.pick(&c.xml);
         seed_file = name.clone();
         let (xb, xw, xinv) = mutate_xml(r, xml);
-        let (lname, leaves) = r.pick(&c.leaves);
+        // The shipped leaves file fits the hand-written fixtures; for the
+        // corpus files, a leaves file with a leaf for every node name.
+        let synthetic = (String::from("synthetic"), synthetic_leaves(xml));
+        let (lname, leaves) = if name.contains("corpus") && r.chance(0.8) {
+            &synthetic
+        } else {
+            r.pick(&c.leaves)
+        };
         let lnames = names_of(leaves);
         let (lb, lw, linv) = if r.chance(0.3) {
             mutate_json(r, leaves, &lnames, false)
@@ -906,7 +948,7 @@ fn gen_case(r: &mut Rng, c: &Corpus) -> Case {
             invalid = Some("invalid leaves file".into());
         }
         for f in ["--treat-as-reactive", "--copy-duplicate-leaves"] {
-            if r.chance(0.3) {
+            if r.chance(0.6) {
                 push(&mut args, &[f]);
             }
         }
@@ -930,7 +972,12 @@ fn gen_case(r: &mut Rng, c: &Corpus) -> Case {
         }
         what = format!("schema {w}");
     } else {
-        let (name, text) = r.pick(&c.specs);
+        let two_d: Vec<_> = c.specs.iter().filter(|(_, t)| names_of(t).state.len() >= 2).collect();
+        let (name, text) = if cmd == "plot" && r.chance(0.9) {
+            *r.pick(&two_d)
+        } else {
+            r.pick(&c.specs)
+        };
         seed_file = name.clone();
         let names = names_of(text);
         let (sb, sw, sinv) = mutate_json(r, text, &names, true);
@@ -1051,7 +1098,11 @@ fn gen_case(r: &mut Rng, c: &Corpus) -> Case {
     // -o into the run directory, sometimes over a file that already exists.
     let takes_o = !matches!(cmd, "schema");
     if takes_o && (cmd == "plot" || r.chance(0.6)) {
-        let out = *r.pick(&["out.txt", "out.svg", "sub/out.json"]);
+        let out = if cmd == "plot" && r.chance(0.8) {
+            *r.pick(&["out.svg", "sub/out.svg"])
+        } else {
+            *r.pick(&["out.txt", "out.svg", "sub/out.json"])
+        };
         push(&mut args, &["-o", &format!("@/{out}")]);
         let prior = if r.chance(0.3) && !out.starts_with("sub/") {
             let b = b"pre-existing content\n".to_vec();
@@ -1080,6 +1131,9 @@ fn gen_case(r: &mut Rng, c: &Corpus) -> Case {
                 let v = bad_value(r, &flag);
                 if flag_invalid(cmd, &flag, &v) {
                     invalid = Some(format!("{flag} {v:?}"));
+                } else if invalid.as_deref() == Some("--format sarif") && flag == "--format" {
+                    // The value that made the case invalid was replaced.
+                    invalid = None;
                 }
                 what.push_str(&format!(" flag:{flag}={v:?}"));
                 // `--flag=value` so that `-1` and `` stay values.
