@@ -252,7 +252,10 @@ fn names_of(text: &str) -> Names {
     n.params.extend(keys("define"));
     n.leaves = keys("leaves");
     for s in &n.state {
-        let b = v.get("domain").and_then(|d| d.get(s)).and_then(|b| b.as_array());
+        let b = v
+            .get("domain")
+            .and_then(|d| d.get(s))
+            .and_then(|b| b.as_array());
         let (lo, hi) = match b.map(|b| (b[0].as_f64(), b.get(1).and_then(|x| x.as_f64()))) {
             Some((Some(lo), Some(hi))) => (lo, hi),
             _ => (-1.0, 1.0),
@@ -449,12 +452,12 @@ fn json_mutation(r: &mut Rng, text: &str, names: &Names, is_spec: bool) -> Mutat
                 .cloned()
                 .collect();
             let p = r.pick(&objs).clone();
-            let J::Obj(o) = at_mut(&mut j, &p) else { unreachable!() };
+            let J::Obj(o) = at_mut(&mut j, &p) else {
+                unreachable!()
+            };
             let i = r.below(o.len());
             let (k, _) = o.remove(i);
-            invalid = p.is_empty()
-                && REQUIRED.contains(&k.as_str())
-                && (is_spec || k != "tree");
+            invalid = p.is_empty() && REQUIRED.contains(&k.as_str()) && (is_spec || k != "tree");
             what = format!("delete-key:{k}");
         }
         1 => {
@@ -465,7 +468,9 @@ fn json_mutation(r: &mut Rng, text: &str, names: &Names, is_spec: bool) -> Mutat
                 .cloned()
                 .collect();
             let p = r.pick(&objs).clone();
-            let J::Obj(o) = at_mut(&mut j, &p) else { unreachable!() };
+            let J::Obj(o) = at_mut(&mut j, &p) else {
+                unreachable!()
+            };
             let i = r.below(o.len());
             let dup = o[i].clone();
             let at = r.below(o.len() + 1);
@@ -659,7 +664,12 @@ fn mutate_xml(r: &mut Rng, text: &str) -> (Vec<u8>, String, bool) {
             .map(|n| {
                 let rg = n.range();
                 let self_closing = text[..rg.end].ends_with("/>");
-                (rg.start, rg.end, n.tag_name().name().to_string(), self_closing)
+                (
+                    rg.start,
+                    rg.end,
+                    n.tag_name().name().to_string(),
+                    self_closing,
+                )
             })
             .collect(),
         Err(_) => vec![],
@@ -760,7 +770,11 @@ fn synthetic_leaves(xml: &str) -> String {
             let leaf = if i % 3 == 0 {
                 r#"{"condition": "x > 0"}"#.to_string()
             } else {
-                format!(r#"{{"control": {{"u": "{}"}}, "success": "x >= {}"}}"#, if i % 2 == 0 { 1 } else { -1 }, i % 5)
+                format!(
+                    r#"{{"control": {{"u": "{}"}}, "success": "x >= {}"}}"#,
+                    if i % 2 == 0 { 1 } else { -1 },
+                    i % 5
+                )
             };
             format!("{}: {leaf}", serde_json::to_string(n).unwrap())
         })
@@ -827,7 +841,9 @@ fn flag_invalid(cmd: &str, flag: &str, value: &str) -> bool {
         "--seed" => u.is_none(),
         "--resolution" | "--arrows" | "--max-nodes" => u.is_none(),
         "--rtol" | "--atol" => !f.is_some_and(|t| t > 0.0 && t.is_finite()),
-        "--format" => !["text", "json", "sarif"].contains(&value) || (value == "sarif" && cmd != "check"),
+        "--format" => {
+            !["text", "json", "sarif"].contains(&value) || (value == "sarif" && cmd != "check")
+        }
         "--what" => !["tree", "prepares"].contains(&value),
         _ => false,
     }
@@ -837,23 +853,57 @@ fn flag_invalid(cmd: &str, flag: &str, value: &str) -> bool {
 /// legitimate run into a legitimately long one (e.g. 10^6 samples).
 fn bad_value(r: &mut Rng, flag: &str) -> String {
     match flag {
-        "--format" => r.pick(&["xml", "JSON", "", "sarif", "json", "text"]).to_string(),
+        "--format" => r
+            .pick(&["xml", "JSON", "", "sarif", "json", "text"])
+            .to_string(),
         "--what" => r.pick(&["both", "", "Tree"]).to_string(),
         "--samples" | "--simulate" => r
-            .pick(&["-1", "0", "1000001", "10000000", "18446744073709551616", "NaN", "1.5", "", "1001"])
+            .pick(&[
+                "-1",
+                "0",
+                "1000001",
+                "10000000",
+                "18446744073709551616",
+                "NaN",
+                "1.5",
+                "",
+                "1001",
+            ])
             .to_string(),
         "--resolution" | "--arrows" => r
-            .pick(&["0", "1", "-1", "", "2", "18446744073709551615", "4294967296", "100000"])
+            .pick(&[
+                "0",
+                "1",
+                "-1",
+                "",
+                "2",
+                "18446744073709551615",
+                "4294967296",
+                "100000",
+            ])
             .to_string(),
         "--seed" => r
-            .pick(&["-1", "18446744073709551615", "18446744073709551616", "0", "1e3", "x"])
+            .pick(&[
+                "-1",
+                "18446744073709551615",
+                "18446744073709551616",
+                "0",
+                "1e3",
+                "x",
+            ])
             .to_string(),
-        "--max-nodes" => r.pick(&["0", "1", "-1", "18446744073709551615", "3"]).to_string(),
+        "--max-nodes" => r
+            .pick(&["0", "1", "-1", "18446744073709551615", "3"])
+            .to_string(),
         "--timeout" => r
-            .pick(&["-1", "0", "-0", "NaN", "inf", "86401", "1e308", "1e-320", "abc", "", "0.000001"])
+            .pick(&[
+                "-1", "0", "-0", "NaN", "inf", "86401", "1e308", "1e-320", "abc", "", "0.000001",
+            ])
             .to_string(),
         "--horizon" => r
-            .pick(&["-1", "0", "-0", "NaN", "inf", "1e10", "1e308", "1e-300", "abc", "", "1000001"])
+            .pick(&[
+                "-1", "0", "-0", "NaN", "inf", "1e10", "1e308", "1e-300", "abc", "", "1000001",
+            ])
             .to_string(),
         _ => r.pick(&BAD_NUMS).to_string(),
     }
@@ -891,7 +941,9 @@ fn states_file(r: &mut Rng, n: &Names) -> (Vec<u8>, bool) {
             let fields: Vec<String> = n
                 .domain
                 .iter()
-                .map(|(s, lo, hi)| format!("\"{s}\": {}", (r.range(*lo, *hi) * 10.0).round() / 10.0))
+                .map(|(s, lo, hi)| {
+                    format!("\"{s}\": {}", (r.range(*lo, *hi) * 10.0).round() / 10.0)
+                })
                 .collect();
             format!("{{{}}}", fields.join(", "))
         })
@@ -940,7 +992,16 @@ fn gen_case(r: &mut Rng, c: &Corpus) -> Case {
         what = format!("xml:{xw} leaves({lname}):{lw}");
         files.push(("tree.xml".into(), xb));
         files.push(("leaves.json".into(), lb));
-        push(&mut args, &["import", "bt-cpp", "@/tree.xml", "--leaves", "@/leaves.json"]);
+        push(
+            &mut args,
+            &[
+                "import",
+                "bt-cpp",
+                "@/tree.xml",
+                "--leaves",
+                "@/leaves.json",
+            ],
+        );
         if xinv {
             invalid = Some("malformed XML".into());
         }
@@ -972,7 +1033,11 @@ fn gen_case(r: &mut Rng, c: &Corpus) -> Case {
         }
         what = format!("schema {w}");
     } else {
-        let two_d: Vec<_> = c.specs.iter().filter(|(_, t)| names_of(t).state.len() >= 2).collect();
+        let two_d: Vec<_> = c
+            .specs
+            .iter()
+            .filter(|(_, t)| names_of(t).state.len() >= 2)
+            .collect();
         let (name, text) = if cmd == "plot" && r.chance(0.9) {
             *r.pick(&two_d)
         } else {
@@ -1011,7 +1076,19 @@ fn gen_case(r: &mut Rng, c: &Corpus) -> Case {
                 let arr = r.below(6).to_string();
                 let smp = r.below(3).to_string();
                 let hz = format!("{}", 0.5 + r.below(4) as f64);
-                push(&mut args, &["--resolution", &res, "--arrows", &arr, "--samples", &smp, "--horizon", &hz]);
+                push(
+                    &mut args,
+                    &[
+                        "--resolution",
+                        &res,
+                        "--arrows",
+                        &arr,
+                        "--samples",
+                        &smp,
+                        "--horizon",
+                        &hz,
+                    ],
+                );
                 if r.chance(0.3) {
                     let f = state_assign(r, &names);
                     push(&mut args, &["--from", &f]);
@@ -1046,7 +1123,10 @@ fn gen_case(r: &mut Rng, c: &Corpus) -> Case {
                         if r.chance(0.3) {
                             let n = r.below(4).to_string();
                             let s = r.below(100).to_string();
-                            push(&mut args, &["--simulate", &n, "--horizon", "2", "--seed", &s]);
+                            push(
+                                &mut args,
+                                &["--simulate", &n, "--horizon", "2", "--seed", &s],
+                            );
                         }
                     }
                     "graph" => {
@@ -1120,8 +1200,16 @@ fn gen_case(r: &mut Rng, c: &Corpus) -> Case {
             .filter(|&i| {
                 args[i].starts_with("--")
                     && !args[i + 1].starts_with("--")
-                    && !["--from", "--at", "--states", "--leaves", "--x", "--y", "--trajectories"]
-                        .contains(&args[i].as_str())
+                    && ![
+                        "--from",
+                        "--at",
+                        "--states",
+                        "--leaves",
+                        "--x",
+                        "--y",
+                        "--trajectories",
+                    ]
+                    .contains(&args[i].as_str())
             })
             .collect();
         match r.below(4) {
@@ -1143,7 +1231,9 @@ fn gen_case(r: &mut Rng, c: &Corpus) -> Case {
             2 => {
                 let (conflict, must): (Vec<&str>, bool) = match cmd {
                     "simulate" => (vec!["--samples", "2", "--from", "x=1"], true),
-                    "check" | "regions" | "graph" | "eval" => (vec!["--format", "sarif", "--format", "json"], true),
+                    "check" | "regions" | "graph" | "eval" => {
+                        (vec!["--format", "sarif", "--format", "json"], true)
+                    }
                     "plot" => (vec!["--samples", "1001"], true),
                     "import" => (vec!["--leaves", "@/leaves.json"], true),
                     _ => (vec!["-o", "@/a", "-o", "@/b"], true),
@@ -1201,11 +1291,7 @@ fn run_case(case: &Case, dir: &Path) -> Run {
         std::fs::write(dir.join(name), bytes).unwrap();
     }
     let d = dir.to_str().unwrap();
-    let args: Vec<String> = case
-        .args
-        .iter()
-        .map(|a| a.replacen('@', d, 1))
-        .collect();
+    let args: Vec<String> = case.args.iter().map(|a| a.replacen('@', d, 1)).collect();
     let err_path = dir.join(".stderr");
     let start = Instant::now();
     let mut child = Command::new(env!("CARGO_BIN_EXE_ctbt"))
@@ -1234,7 +1320,8 @@ fn run_case(case: &Case, dir: &Path) -> Run {
         std::thread::sleep(Duration::from_millis(5));
     };
     let wall = start.elapsed();
-    let stderr = String::from_utf8_lossy(&std::fs::read(&err_path).unwrap_or_default()).into_owned();
+    let stderr =
+        String::from_utf8_lossy(&std::fs::read(&err_path).unwrap_or_default()).into_owned();
     let mut bugs = Vec::new();
     match &outcome {
         Outcome::Hang => bugs.push(format!("hang (> {LIMIT:?})")),
@@ -1252,7 +1339,10 @@ fn run_case(case: &Case, dir: &Path) -> Run {
         // docs/verdicts.md: on exit 2 `-o` is left untouched, except that
         // `check --format sarif` records the problem in the SARIF file.
         let sarif = case.cmd == "check"
-            && case.args.windows(2).any(|w| w[0] == "--format" && w[1] == "sarif")
+            && case
+                .args
+                .windows(2)
+                .any(|w| w[0] == "--format" && w[1] == "sarif")
             || case.args.iter().any(|a| a == "--format=sarif");
         for (name, prior) in &case.outputs {
             let now = std::fs::read(dir.join(name)).ok();
@@ -1263,13 +1353,22 @@ fn run_case(case: &Case, dir: &Path) -> Run {
                         l["runs"][0]["invocations"][0]["executionSuccessful"] == false
                     });
                     if !ok {
-                        bugs.push(format!("exit 2 and {name} is not a SARIF log of the failure"));
+                        bugs.push(format!(
+                            "exit 2 and {name} is not a SARIF log of the failure"
+                        ));
                     }
                 }
                 continue;
             }
             if now != *prior {
-                bugs.push(format!("exit 2 but {name} was {}", if prior.is_some() { "changed" } else { "written" }));
+                bugs.push(format!(
+                    "exit 2 but {name} was {}",
+                    if prior.is_some() {
+                        "changed"
+                    } else {
+                        "written"
+                    }
+                ));
             }
         }
     }
@@ -1417,14 +1516,33 @@ fn print(rep: &Report) -> String {
     let _ = writeln!(
         s,
         "{:<9} {:>6} {:>7} {:>6} {:>6} {:>6} {:>7} {:>5} {:>5} {:>8} {:>8}",
-        "command", "tried", "clean2", "exit0", "exit1", "panic", "signal", "hang", "other", "nonsense", "worst"
+        "command",
+        "tried",
+        "clean2",
+        "exit0",
+        "exit1",
+        "panic",
+        "signal",
+        "hang",
+        "other",
+        "nonsense",
+        "worst"
     );
     let mut all = Figures::default();
     for (cmd, f) in &rep.per_cmd {
         let _ = writeln!(
             s,
             "{:<9} {:>6} {:>7} {:>6} {:>6} {:>6} {:>7} {:>5} {:>5} {:>8} {:>7.2}s",
-            cmd, f.tried, f.clean2, f.exit0, f.exit1, f.panics, f.signals, f.hangs, f.other, f.nonsense,
+            cmd,
+            f.tried,
+            f.clean2,
+            f.exit0,
+            f.exit1,
+            f.panics,
+            f.signals,
+            f.hangs,
+            f.other,
+            f.nonsense,
             f.worst.as_secs_f64()
         );
         all.tried += f.tried;
@@ -1441,11 +1559,26 @@ fn print(rep: &Report) -> String {
     let _ = writeln!(
         s,
         "{:<9} {:>6} {:>7} {:>6} {:>6} {:>6} {:>7} {:>5} {:>5} {:>8} {:>7.2}s  (total {:.1}s)",
-        "all", all.tried, all.clean2, all.exit0, all.exit1, all.panics, all.signals, all.hangs, all.other,
-        all.nonsense, all.worst.as_secs_f64(), rep.total.as_secs_f64()
+        "all",
+        all.tried,
+        all.clean2,
+        all.exit0,
+        all.exit1,
+        all.panics,
+        all.signals,
+        all.hangs,
+        all.other,
+        all.nonsense,
+        all.worst.as_secs_f64(),
+        rep.total.as_secs_f64()
     );
     for (cmd, f) in &rep.per_cmd {
-        let _ = writeln!(s, "worst {cmd}: {:.2}s {}", f.worst.as_secs_f64(), f.worst_what);
+        let _ = writeln!(
+            s,
+            "worst {cmd}: {:.2}s {}",
+            f.worst.as_secs_f64(),
+            f.worst_what
+        );
     }
     for n in &rep.nonsense {
         let _ = writeln!(s, "NONSENSE {n}");
@@ -1457,16 +1590,15 @@ fn print(rep: &Report) -> String {
 }
 
 fn threads() -> usize {
-    std::thread::available_parallelism().map_or(1, |n| n.get()).min(2)
+    std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(2)
 }
 
 /// Findings already reported (regression tests below, marked `#[ignore]`),
 /// so the quick run stays green while they are open: every substring of an
 /// entry occurs in the finding's description.
-const KNOWN: [&[&str]; 1] = [
-    // known_bug_import_accepts_duplicate_keys_in_the_leaves_file
-    &["ctbt import bt-cpp", "leaves(", "):duplicate-key:"],
-];
+const KNOWN: [&[&str]; 0] = [];
 
 fn unknown_findings(xs: &[String]) -> Vec<&String> {
     xs.iter()
@@ -1488,8 +1620,14 @@ fn quick() {
 #[test]
 #[ignore = "long: thousands of runs; CTBT_FUZZ_RUNS, CTBT_FUZZ_SEED"]
 fn long() {
-    let runs = std::env::var("CTBT_FUZZ_RUNS").ok().and_then(|s| s.parse().ok()).unwrap_or(3000);
-    let seed = std::env::var("CTBT_FUZZ_SEED").ok().and_then(|s| s.parse().ok()).unwrap_or(1);
+    let runs = std::env::var("CTBT_FUZZ_RUNS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(3000);
+    let seed = std::env::var("CTBT_FUZZ_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1);
     let rep = fuzz(seed, runs, threads());
     let text = print(&rep);
     eprintln!("{text}");
@@ -1521,15 +1659,17 @@ fn ctbt_in(dir: &Path, args: &[&str]) -> (Option<i32>, String) {
         .stdin(Stdio::null())
         .output()
         .unwrap();
-    (out.status.code(), String::from_utf8_lossy(&out.stderr).into_owned())
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
 }
 
 /// Found by `quick` (seed 12, case 73): `import bt-cpp` reads its leaves
 /// file without the duplicate-key check every other JSON input has, so the
 /// second `dynamics` silently wins and the imported spec's field flips sign.
 #[test]
-#[ignore = "known bug: import bt-cpp accepts duplicate keys in the --leaves file (the last one silently wins)"]
-fn known_bug_import_accepts_duplicate_keys_in_the_leaves_file() {
+fn regression_import_refuses_duplicate_keys_in_the_leaves_file() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("spec.json");
     let (code, err) = ctbt_in(
@@ -1539,7 +1679,9 @@ fn known_bug_import_accepts_duplicate_keys_in_the_leaves_file() {
             "bt-cpp",
             fixture("btcpp/v4_compact.xml").to_str().unwrap(),
             "--leaves",
-            fixture("fuzz/import-leaves-duplicate-key.json").to_str().unwrap(),
+            fixture("fuzz/import-leaves-duplicate-key.json")
+                .to_str()
+                .unwrap(),
             "-o",
             out.to_str().unwrap(),
         ],
@@ -1571,14 +1713,20 @@ fn exit_2_leaves_output_alone_except_sarif_which_records_it() {
     std::fs::write(dir.path().join("bad.json"), "{\"ctbt\": 1} x").unwrap();
     for (format, kept) in [("text", true), ("json", true), ("sarif", false)] {
         std::fs::write(dir.path().join("out"), "before").unwrap();
-        let (code, err) = ctbt_in(dir.path(), &["check", "bad.json", "--format", format, "-o", "out"]);
+        let (code, err) = ctbt_in(
+            dir.path(),
+            &["check", "bad.json", "--format", format, "-o", "out"],
+        );
         assert_eq!(code, Some(2), "{format}: {err}");
         assert!(err.contains("unexpected content after the end"), "{err}");
         let now = std::fs::read_to_string(dir.path().join("out")).unwrap();
         assert_eq!(now == "before", kept, "{format}: {now}");
         if !kept {
             let log: serde_json::Value = serde_json::from_str(&now).unwrap();
-            assert_eq!(log["runs"][0]["invocations"][0]["executionSuccessful"], false);
+            assert_eq!(
+                log["runs"][0]["invocations"][0]["executionSuccessful"],
+                false
+            );
         }
     }
 }

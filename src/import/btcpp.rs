@@ -641,6 +641,18 @@ pub fn bt_cpp_limited(
         message,
         help,
     };
+    // The leaves file is spec JSON: the same strict scan (duplicate keys,
+    // trailing content, depth) before serde, which keeps the last of two
+    // equal keys silently.
+    if let Err(errors) = crate::spec::source::scan(leaves_text) {
+        if let Some(e) = errors.into_iter().next() {
+            return Err(ImportError {
+                line: e.pos.line as u32,
+                column: e.pos.column as u32,
+                ..leaves_err(e.message, e.help)
+            });
+        }
+    }
     let mut spec: Map<String, Value> = match serde_json::from_str::<Value>(leaves_text) {
         Ok(Value::Object(m)) => m,
         Ok(_) => {
