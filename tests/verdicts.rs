@@ -537,3 +537,21 @@ fn the_run_time_limit_makes_the_rest_unknown() {
         .code(2)
         .stderr(predicate::str::contains("--time-limit"));
 }
+
+#[test]
+fn a_huge_degree_is_unknown_within_the_time_limit() {
+    // A degree-2048 polynomial: nlsat ignores interrupts on such terms (one
+    // query once took 49 s under --timeout 2); it is refused before z3.
+    let start = std::time::Instant::now();
+    let (code, r, _) = check_json(&fixture("high-degree.json"), &["--timeout", "2"]);
+    assert!(
+        start.elapsed() < std::time::Duration::from_secs(30),
+        "{:?}",
+        start.elapsed()
+    );
+    assert_eq!(code, 1);
+    let checks = r["checks"].as_array().unwrap();
+    assert!(checks
+        .iter()
+        .all(|c| c["verdict"] != "proved" || !c["detail"].as_str().unwrap().contains("degree")));
+}

@@ -224,6 +224,11 @@ pub fn check_sat_with_stats(
         Err(why) => SatOutcome::Unknown(Unknown::Solver(format!("invalid query: {why}"))),
         Ok(()) => match cheap(problem, formula) {
             Some(outcome) => outcome,
+            None if degree(problem, formula) > MAX_DEGREE => {
+                SatOutcome::Unknown(Unknown::Solver(format!(
+                    "the query's polynomial degree exceeds {MAX_DEGREE} (z3 cannot be interrupted reliably on such terms); simplify the expression"
+                )))
+            }
             None => {
                 let deadline =
                     start
@@ -294,6 +299,40 @@ pub fn below(x: f64) -> f64 {
 /// A value above `x` whose shortest decimal is also above `x`.
 pub fn above(x: f64) -> f64 {
     num::next_up(num::next_up(x))
+}
+
+/// Largest polynomial degree (after lifting) a query may have before z3:
+/// nlsat's polynomial arithmetic on higher degrees can ignore interrupts
+/// for minutes, breaking the time limit.
+pub const MAX_DEGREE: u64 = 128;
+
+/// An upper bound on the polynomial degree of a term after lifting
+/// (transcendental and partial functions count as fresh variables).
+fn degree(problem: &Problem, formula: ExprId) -> u64 {
+    use crate::expr::{Node, Op2};
+    let pool = problem.pool;
+    let mut deg: std::collections::HashMap<ExprId, u64> = std::collections::HashMap::new();
+    for e in pool.topological(&[formula]) {
+        let d = |x: &ExprId| deg.get(x).copied().unwrap_or(1);
+        let v = match pool.node(e) {
+            Node::Num(_) | Node::Bool(_) => 0,
+            Node::Var(v) => match pool.var(*v).kind {
+                VarKind::Param(_) => 0,
+                _ => 1,
+            },
+            Node::Binary(Op2::Mul, a, b) => d(a).saturating_add(d(b)),
+            Node::Binary(Op2::Pow, a, b) => match interval::small_int_exponent(pool, *b) {
+                Some(n) => d(a).saturating_mul(u64::from(n.unsigned_abs())),
+                None => 1,
+            },
+            Node::Binary(Op2::Div, a, b) => d(a).max(d(b)),
+            Node::Unary(crate::expr::Op1::Neg, a) => d(a),
+            Node::Binary(Op2::Add | Op2::Sub, a, b) => d(a).max(d(b)),
+            _ => pool.children(e).iter().map(d).max().unwrap_or(0).max(1),
+        };
+        deg.insert(e, v);
+    }
+    deg.get(&formula).copied().unwrap_or(0)
 }
 
 /// Decides a query without z3 when intervals can: an empty contracted box
