@@ -117,8 +117,37 @@ pub(super) fn settings(command: &str, common: &Common) -> Result<Settings, CliEr
     })
 }
 
+/// Memory a solver thread may need (z3 contexts on hard queries).
+const MEMORY_PER_JOB: u64 = 512 * 1024 * 1024;
+
+/// `--jobs` capped by the available memory (Linux: MemAvailable), with a
+/// warning: one z3 context per job.
+fn cap_by_memory(jobs: usize) -> usize {
+    let available = std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|text| {
+            text.lines()
+                .find(|l| l.starts_with("MemAvailable:"))
+                .and_then(|l| l.split_whitespace().nth(1))
+                .and_then(|kb| kb.parse::<u64>().ok())
+                .map(|kb| kb * 1024)
+        });
+    let Some(bytes) = available else { return jobs };
+    let fit = usize::try_from((bytes / MEMORY_PER_JOB).max(1)).unwrap_or(usize::MAX);
+    if jobs > fit {
+        eprintln!(
+            "warning: --jobs {jobs} needs more memory than is available ({} MiB); using {fit}",
+            bytes / (1024 * 1024)
+        );
+        fit
+    } else {
+        jobs
+    }
+}
+
 /// `--jobs` above the available cores is capped, with a warning.
 pub(super) fn cap_jobs(jobs: usize) -> usize {
+    let jobs = cap_by_memory(jobs);
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     if jobs > cores {
         eprintln!(

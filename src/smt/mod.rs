@@ -224,6 +224,11 @@ pub fn check_sat_with_stats(
         Err(why) => SatOutcome::Unknown(Unknown::Solver(format!("invalid query: {why}"))),
         Ok(()) => match cheap(problem, formula) {
             Some(outcome) => outcome,
+            None if problem.pool.topological(&[formula]).len() > MAX_NODES => {
+                SatOutcome::Unknown(Unknown::Solver(format!(
+                    "the query has more than {MAX_NODES} distinct subterms; simplify the design"
+                )))
+            }
             None if degree(problem, formula) > MAX_DEGREE => {
                 SatOutcome::Unknown(Unknown::Solver(format!(
                     "the query's polynomial degree exceeds {MAX_DEGREE} (z3 cannot be interrupted reliably on such terms); simplify the expression"
@@ -300,6 +305,9 @@ pub fn below(x: f64) -> f64 {
 pub fn above(x: f64) -> f64 {
     num::next_up(num::next_up(x))
 }
+
+/// Most distinct subterms a query may have before z3.
+pub const MAX_NODES: usize = 200_000;
 
 /// Largest polynomial degree (after lifting) a query may have before z3:
 /// nlsat's polynomial arithmetic on higher degrees can ignore interrupts
