@@ -522,7 +522,7 @@ impl Abstraction {
     /// The necessary condition for leaf `leaf`'s field to bring g to 0 from
     /// below (`up`) or above, at a point of g = 0.
     fn arrival(&self, design: &mut Design, leaf: usize, g: ExprId, up: bool) -> ExprId {
-        self.field_condition(design, leaf, g, up, true)
+        self.field_condition(design, leaf, g, up, arrive_series)
     }
 
     /// Per mode: the Lie-series condition (arrival or departure), or, on an
@@ -535,26 +535,21 @@ impl Abstraction {
         leaf: usize,
         g: ExprId,
         up: bool,
-        arrive: bool,
+        series: Series,
     ) -> ExprId {
         let states = design.model.states.clone();
         let lf = &self.fields[leaf];
         let pool = &mut design.model.pool;
-        let on_switch = lf.sliding;
         let options: Vec<ExprId> = lf
             .modes
             .iter()
             .map(|(_, closure, field)| {
-                let series = if arrive {
-                    arrive_series(pool, g, field, &states, up)
-                } else {
-                    leave_series(pool, g, field, &states, up)
-                };
+                let condition = series(pool, g, field, &states, up);
                 let l1 = lie(pool, g, field, &states);
                 let zero = pool.num(0.0);
                 let weak = pool.binary(if up { Op2::Ge } else { Op2::Le }, l1, zero);
-                let sliding = pool.and([on_switch, weak]);
-                let cond = pool.or([series, sliding]);
+                let sliding = pool.and([lf.sliding, weak]);
+                let cond = pool.or([condition, sliding]);
                 pool.and([*closure, cond])
             })
             .collect();
@@ -1332,23 +1327,7 @@ impl Abstraction {
     /// ([`cross_series`] per mode), or first order on the leaf's own
     /// sliding set (convex combinations of its modes).
     fn crossing(&self, design: &mut Design, leaf: usize, g: ExprId, up: bool) -> ExprId {
-        let states = design.model.states.clone();
-        let lf = &self.fields[leaf];
-        let pool = &mut design.model.pool;
-        let options: Vec<ExprId> = lf
-            .modes
-            .iter()
-            .map(|(_, closure, field)| {
-                let c = cross_series(pool, g, field, &states, up);
-                let l1 = lie(pool, g, field, &states);
-                let zero = pool.num(0.0);
-                let weak = pool.binary(if up { Op2::Ge } else { Op2::Le }, l1, zero);
-                let sliding = pool.and([lf.sliding, weak]);
-                let cond = pool.or([c, sliding]);
-                pool.and([*closure, cond])
-            })
-            .collect();
-        pool.or(options)
+        self.field_condition(design, leaf, g, up, cross_series)
     }
 
     /// An exit certified on a box: through a box face, a box touching the
@@ -1664,6 +1643,9 @@ fn periodic_states(design: &Design) -> impl Iterator<Item = (usize, VarId)> + '_
         .map(|(j, v)| (j, *v))
 }
 
+/// A Lie-series condition at a point of g = 0 for one smooth field.
+type Series = fn(&mut ExprPool, ExprId, &[ExprId], &[VarId], bool) -> ExprId;
+
 /// At a point of g = 0, the field can bring g to 0 from below (`up`) or
 /// above: with g(t* − τ) ≈ L_k (−τ)^k / k! for the first non-zero Lie
 /// derivative L_k, odd k needs L_k of the arrival direction's sign and even
@@ -1690,18 +1672,6 @@ fn cross_series(
     up: bool,
 ) -> ExprId {
     series(pool, g, field, states, |_| up, |k| k % 2 == 1)
-}
-
-/// Leaving g = 0 upward (`up`) or downward: the first non-zero Lie
-/// derivative has that sign.
-fn leave_series(
-    pool: &mut ExprPool,
-    g: ExprId,
-    field: &[ExprId],
-    states: &[VarId],
-    up: bool,
-) -> ExprId {
-    series(pool, g, field, states, |_| up, |_| true)
 }
 
 /// "The first non-vanishing L_k is positive iff `positive(k)`", over
