@@ -525,7 +525,7 @@ impl Abstraction {
         self.field_condition(design, leaf, g, up, arrive_series)
     }
 
-    /// Per mode: the Lie-series condition (arrival or departure), or, on an
+    /// Per mode: a Lie-series condition (arrival or crossing), or, on an
     /// internal switching surface of the controller (where the leaf may
     /// slide between its own modes, a convex combination), the weaker
     /// first-order L_1 g ≷ 0 of some mode.

@@ -136,27 +136,32 @@ fn rebuild(pool: &mut ExprPool, node: &Node, map: &HashMap<ExprId, ExprId>) -> O
 /// The closure of an open mode: spec(g_k) ≥ 0 or ≤ 0 for every surface,
 /// with each surface itself specialised to the mode.
 pub fn mode_closure(pool: &mut ExprPool, switches: &[Switch], mode: &[i8]) -> ExprId {
-    let gs: Vec<ExprId> = switches.iter().map(|s| s.g).collect();
-    let spec = specialise(pool, &gs, switches, mode);
-    let zero = pool.num(0.0);
-    let sides: Vec<ExprId> = spec
-        .iter()
-        .zip(mode)
-        .map(|(&g, &s)| pool.binary(if s > 0 { Op2::Ge } else { Op2::Le }, g, zero))
-        .collect();
-    pool.and(sides)
+    mode_sides(pool, switches, mode, false)
 }
 
 /// The open mode itself: spec(g_k) > 0 or < 0 for every surface (where the
 /// smooth field is the leaf's actual field).
 pub fn mode_open(pool: &mut ExprPool, switches: &[Switch], mode: &[i8]) -> ExprId {
+    mode_sides(pool, switches, mode, true)
+}
+
+/// Every specialised surface on the mode's side, strictly or not.
+fn mode_sides(pool: &mut ExprPool, switches: &[Switch], mode: &[i8], strict: bool) -> ExprId {
     let gs: Vec<ExprId> = switches.iter().map(|s| s.g).collect();
     let spec = specialise(pool, &gs, switches, mode);
     let zero = pool.num(0.0);
     let sides: Vec<ExprId> = spec
         .iter()
         .zip(mode)
-        .map(|(&g, &s)| pool.binary(if s > 0 { Op2::Gt } else { Op2::Lt }, g, zero))
+        .map(|(&g, &s)| {
+            let op = match (s > 0, strict) {
+                (true, false) => Op2::Ge,
+                (true, true) => Op2::Gt,
+                (false, false) => Op2::Le,
+                (false, true) => Op2::Lt,
+            };
+            pool.binary(op, g, zero)
+        })
         .collect();
     pool.and(sides)
 }
