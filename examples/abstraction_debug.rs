@@ -28,8 +28,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     for (p, part) in abs.parts.iter().enumerate() {
         println!(
-            "part {p}: leaf {} root {:?} surfaces {:?}",
-            design.model.leaves[part.leaf].name, part.root, part.surfaces
+            "part {p}: leaf {} root {:?} surfaces {:?} box {:?}\n    {}",
+            design.model.leaves[part.leaf].name,
+            part.root,
+            part.surfaces,
+            abs.boxes[p],
+            pool.display(part.formula)
         );
     }
     for m in &abs.moves {

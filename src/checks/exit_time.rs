@@ -24,8 +24,10 @@ pub(super) fn exit_time(
 ) -> (Check, Option<f64>, usize) {
     let name = design.model.leaves[leaf].name.clone();
     let path = format!("{}.exit_time", design.model.leaves[leaf].path);
-    let set = outside_success(design, leaf);
-    let set = abs.localise(design, leaf, set);
+    let set = match abs.outside_success(design, leaf) {
+        Some(set) => set,
+        None => outside_success(design, leaf),
+    };
     // The certificate is checked on the set Ω_i \ S_0 itself, not on an
     // over-approximation of its closure: V̇ is continuous on each mode's
     // closure, so V̇ ≤ −c on the set gives it on the closure, and sup/inf

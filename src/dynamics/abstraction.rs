@@ -163,6 +163,8 @@ pub struct Abstraction {
     /// Why the abstraction may be missing moves (then nothing that relies
     /// on it may be called proved).
     pub incomplete: Option<String>,
+    /// Per leaf: its parts are in this abstraction.
+    pub built_for: Vec<bool>,
     pub queries: usize,
     pub millis: u64,
 }
@@ -239,10 +241,14 @@ impl Abstraction {
             boxes: vec![],
             wrap_discontinuous: vec![false; design.model.leaves.len()],
             incomplete: None,
+            built_for: (0..design.model.leaves.len())
+                .map(|k| leaves.contains(&k))
+                .collect(),
             queries: 0,
             millis: 0,
         };
         abs.make_parts(design, leaves);
+        abs.localise_parts(design, settings);
         abs.drop_empty_parts(design, settings);
         abs.fields = (0..design.model.leaves.len())
             .map(|k| abs.leaf_field(design, k, leaves.contains(&k), settings))
@@ -305,9 +311,70 @@ impl Abstraction {
         let queries: Vec<Query> = self.parts.iter().map(|p| Query::from(p.formula)).collect();
         let solved = Solver::new(&design.model, settings).ask_all(&queries);
         self.note(&solved);
-        let keep: Vec<bool> = solved.iter().map(|s| s.answer.possible()).collect();
+        let keep: Vec<bool> = solved
+            .iter()
+            .zip(&self.boxes)
+            .map(|(s, b)| b.is_some() && s.answer.possible())
+            .collect();
         let mut k = keep.iter();
         self.parts.retain(|_| *k.next().unwrap_or(&true));
+        let mut k = keep.iter();
+        self.boxes.retain(|_| *k.next().unwrap_or(&true));
+    }
+
+    /// Shrinks each part's formula to what matters near it, exactly. An
+    /// outer box B of the part's closure (interval propagation) is computed
+    /// from the whole formula once; every surface that keeps one strict
+    /// sign on a box slightly wider than B is constant on the part, so its
+    /// comparisons become literals, and B itself (a hair wider) is
+    /// conjoined. The result defines the same set as the part: outside B
+    /// the part is empty and so is the conjunction, inside it the folded
+    /// comparisons have the truth they replaced. The i-th leaf of a
+    /// K-sequence mentions i surfaces, of which two can vanish on it, so
+    /// every later query is small and the analysis linear in K.
+    fn localise_parts(&mut self, design: &mut Design, settings: SolverSettings) {
+        let quick = SolverSettings {
+            timeout: settings.timeout / QUICK_DIVISOR,
+            ..settings
+        };
+        let closure = design
+            .model
+            .constraint
+            .map(|c| super::closure::closure(&mut design.model.pool, c));
+        let relaxed: Vec<ExprId> = (0..self.parts.len())
+            .map(|p| super::closure::closure(&mut design.model.pool, self.parts[p].formula))
+            .collect();
+        self.boxes = {
+            let solver = Self::solver(design, quick, closure);
+            relaxed.iter().map(|&r| solver.enclosing_box(r)).collect()
+        };
+        for p in 0..self.parts.len() {
+            let Some(bx) = self.boxes[p].clone() else {
+                self.parts[p].formula = design.model.pool.bool(false);
+                self.parts[p].surfaces.clear();
+                continue;
+            };
+            let local = local_box(design, &bx);
+            let signs: HashMap<usize, Sign> = {
+                let solver = Self::solver(design, quick, closure);
+                self.parts[p]
+                    .surfaces
+                    .iter()
+                    .filter_map(|&s| {
+                        solver
+                            .sign_on(&local.signs_on, self.surfaces.surfaces[s].g)
+                            .map(|sign| (s, sign))
+                    })
+                    .collect()
+            };
+            let pool = &mut design.model.pool;
+            let folded = self.surfaces.at_signs(pool, self.parts[p].formula, &signs);
+            let mut conjuncts = vec![folded];
+            conjuncts.extend(local.bounds(pool, &design.model.states));
+            let part = &mut self.parts[p];
+            part.formula = pool.and(conjuncts);
+            part.surfaces.retain(|s| !signs.contains_key(s));
+        }
     }
 
     fn leaf_field(
@@ -395,51 +462,6 @@ impl Abstraction {
             .model
             .constraint
             .map(|c| super::closure::closure(&mut design.model.pool, c));
-        // 0. Locality: an outer box of each part's closure (interval
-        // propagation); only surfaces that may vanish on it can be crossed,
-        // and only parts whose boxes meet can be neighbours.
-        self.boxes = {
-            let relaxed: Vec<ExprId> = self
-                .parts
-                .iter()
-                .map(|p| p.formula)
-                .collect::<Vec<_>>()
-                .into_iter()
-                .map(|f| super::closure::closure(&mut design.model.pool, f))
-                .collect();
-            let solver = Self::solver(design, quick, closure);
-            relaxed.iter().map(|&r| solver.enclosing_box(r)).collect()
-        };
-        // A surface that keeps one sign on (a neighbourhood of) a part's
-        // box is constant there: its comparisons become literals, so the
-        // part's formula shrinks to what matters locally (Ω of the i-th leaf
-        // of a sequence mentions i surfaces, of which two can vanish on it).
-        for p in 0..self.parts.len() {
-            let signs: HashMap<usize, Sign> = {
-                let solver = Self::solver(design, quick, closure);
-                match &self.boxes[p] {
-                    None => HashMap::new(),
-                    Some(bx) => self.parts[p]
-                        .surfaces
-                        .iter()
-                        .filter_map(|&s| {
-                            solver
-                                .sign_on(bx, self.surfaces.surfaces[s].g)
-                                .map(|sign| (s, sign))
-                        })
-                        .collect(),
-                }
-            };
-            let part = &mut self.parts[p];
-            if self.boxes[p].is_none() {
-                part.surfaces.clear();
-                continue;
-            }
-            part.formula = self
-                .surfaces
-                .at_signs(&mut design.model.pool, part.formula, &signs);
-            part.surfaces.retain(|s| !signs.contains_key(s));
-        }
         // 1. Which (part, surface, transition) can be left at all.
         let mut exits = Vec::new();
         let mut queries = Vec::new();
@@ -1478,83 +1500,19 @@ impl Abstraction {
         }
     }
 
-    /// `e` restricted to an outer box of leaf `leaf`'s operating region:
-    /// `e ∧ box`, with every comparison whose surface keeps one sign on the
-    /// box replaced by its truth there (exact on the box). Keeps the
-    /// per-leaf queries of deep trees small (the i-th leaf of a sequence
-    /// mentions every earlier leaf's success).
-    pub fn localise(&self, design: &mut Design, leaf: usize, e: ExprId) -> ExprId {
-        let boxes: Vec<&Vec<(f64, f64)>> = self
-            .parts
-            .iter()
-            .zip(&self.boxes)
-            .filter(|(p, _)| p.leaf == leaf)
-            .filter_map(|(_, b)| b.as_ref())
-            .collect();
-        let Some(first) = boxes.first() else {
-            return e;
-        };
-        let hull: Vec<(f64, f64)> = (0..first.len())
-            .map(|k| {
-                boxes
-                    .iter()
-                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), b| {
-                        (lo.min(b[k].0), hi.max(b[k].1))
-                    })
-            })
-            .collect();
-        // Bounds only where the hull is tighter than the domain box (the
-        // solver keeps states in the box anyway); a periodic state is never
-        // bounded (that would make it occur outside sin/cos, losing the exact
-        // circle encoding), so a tighter hull in one leaves `e` as it is.
-        let tighter: Vec<bool> = hull
-            .iter()
-            .zip(&design.model.domain)
-            .map(|(&(lo, hi), dom)| match dom {
-                Some((dlo, dhi)) => lo > *dlo || hi < *dhi,
-                None => lo.is_finite() || hi.is_finite(),
-            })
-            .collect();
-        if tighter
-            .iter()
-            .zip(&design.model.periodic)
-            .any(|(&t, &p)| t && p)
-        {
-            return e;
+    /// Ω_i \\ S_0 of leaf `leaf` as the union of its non-success parts
+    /// (the same set, in their small local formulas); `None` when the
+    /// abstraction was not built for that leaf.
+    pub fn outside_success(&self, design: &mut Design, leaf: usize) -> Option<ExprId> {
+        if !self.built_for.get(leaf).copied().unwrap_or(false) {
+            return None;
         }
-        let signs: HashMap<usize, Sign> = {
-            let solver = Solver::new(&design.model, settings_for_certificates());
-            self.surfaces
-                .surfaces_of(&design.model.pool, e)
-                .into_iter()
-                .filter_map(|s| {
-                    solver
-                        .sign_on(&hull, self.surfaces.surfaces[s].g)
-                        .map(|sign| (s, sign))
-                })
-                .collect()
-        };
-        let states = design.model.states.clone();
-        let pool = &mut design.model.pool;
-        let local = self.surfaces.at_signs(pool, e, &signs);
-        // The box as a formula, a hair wider than the f64 bounds (literals
-        // are read as decimals, which may lie inside the f64 value).
-        let mut parts = vec![local];
-        for (k, &(lo, hi)) in hull.iter().enumerate() {
-            if !tighter[k] {
-                continue;
-            }
-            let x = pool.var_ref(states[k]);
-            if lo.is_finite() {
-                let l = pool.num(crate::smt::below(lo));
-                parts.push(pool.binary(Op2::Ge, x, l));
-            }
-            if hi.is_finite() {
-                let h = pool.num(crate::smt::above(hi));
-                parts.push(pool.binary(Op2::Le, x, h));
-            }
-        }
-        pool.and(parts)
+        let parts: Vec<ExprId> = self
+            .parts_of(leaf)
+            .filter(|(_, p)| p.root != Status::Success)
+            .map(|(_, p)| p.formula)
+            .collect();
+        Some(design.model.pool.or(parts))
     }
 
     /// Moves out of part `p`.
@@ -1608,6 +1566,69 @@ fn boxes_meet(a: &[(f64, f64)], b: Option<&[(f64, f64)]>) -> bool {
 }
 
 /// Every vector of k signs.
+/// How much wider (relative, at least absolute) than a part's outer box
+/// the neighbourhood is on which its formula is folded: twice the widest
+/// box `certify_move` and witness certification put around a state of the
+/// part's closure, so those boxes see the folded formula exactly.
+const LOCAL_MARGIN: f64 = 2e-3;
+
+/// A neighbourhood W of a part's outer box as the solver sees it: the
+/// bounds conjoined to its formula (a hair wider than W, since literals
+/// are read as decimals that may lie just inside the f64 values) and the
+/// box on which folded surfaces must keep their sign (wider still, so that
+/// it contains every point the bounds admit).
+struct LocalBox {
+    /// Per state: the bounds conjoined (none where the box is no tighter
+    /// than the domain, which every query keeps anyway, and never on a
+    /// periodic state, which must occur only inside sin/cos).
+    bounds: Vec<(Option<f64>, Option<f64>)>,
+    signs_on: Vec<(f64, f64)>,
+}
+
+impl LocalBox {
+    fn bounds(&self, pool: &mut ExprPool, states: &[VarId]) -> Vec<ExprId> {
+        let mut out = Vec::new();
+        for (&(lo, hi), &v) in self.bounds.iter().zip(states) {
+            let x = pool.var_ref(v);
+            if let Some(lo) = lo {
+                let l = pool.num(lo);
+                out.push(pool.binary(Op2::Ge, x, l));
+            }
+            if let Some(hi) = hi {
+                let h = pool.num(hi);
+                out.push(pool.binary(Op2::Le, x, h));
+            }
+        }
+        out
+    }
+}
+
+fn local_box(design: &Design, bx: &[(f64, f64)]) -> LocalBox {
+    use crate::smt::{above, below};
+    let mut bounds = Vec::new();
+    let mut signs_on = Vec::new();
+    for (k, &(lo, hi)) in bx.iter().enumerate() {
+        let dom = design.model.domain[k];
+        let whole = dom.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
+        let (lo, hi) = if design.model.periodic[k] {
+            whole
+        } else {
+            (
+                lo - LOCAL_MARGIN * lo.abs().max(1.0),
+                hi + LOCAL_MARGIN * hi.abs().max(1.0),
+            )
+        };
+        let tighter = |b: f64, d: f64, low: bool| {
+            b.is_finite() && !design.model.periodic[k] && if low { b > d } else { b < d }
+        };
+        let l = tighter(lo, whole.0, true).then(|| below(lo));
+        let h = tighter(hi, whole.1, false).then(|| above(hi));
+        bounds.push((l, h));
+        signs_on.push((below(below(lo)), above(above(hi))));
+    }
+    LocalBox { bounds, signs_on }
+}
+
 fn sign_vectors(k: usize) -> Vec<Vec<Sign>> {
     let mut out = vec![vec![]];
     for _ in 0..k {

@@ -119,9 +119,10 @@ impl SurfaceTable {
     /// The surfaces that comparisons inside `e` lie on, in first-occurrence order.
     pub fn surfaces_of(&self, pool: &ExprPool, e: ExprId) -> Vec<usize> {
         let mut out = Vec::new();
+        let mut seen = rustc_hash::FxHashSet::default();
         for c in comparisons(pool, &[e]) {
             if let Some(&(k, _)) = self.comparisons.get(&c) {
-                if !out.contains(&k) {
+                if seen.insert(k) {
                     out.push(k);
                 }
             }
@@ -184,7 +185,7 @@ impl SurfaceTable {
 /// Comparison terms reachable through the boolean structure of `roots`.
 pub fn comparisons(pool: &ExprPool, roots: &[ExprId]) -> Vec<ExprId> {
     let mut stack: Vec<ExprId> = roots.to_vec();
-    let mut seen = std::collections::HashSet::new();
+    let mut seen = rustc_hash::FxHashSet::default();
     let mut out = Vec::new();
     while let Some(e) = stack.pop() {
         if !seen.insert(e) {

@@ -21,7 +21,7 @@ mod diff;
 mod parse;
 mod print;
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 pub use compile::Program;
 pub use parse::{
@@ -142,6 +142,17 @@ impl Op2 {
         }
     }
 
+    /// The order comparison with its operands swapped (`c < e` is `e > c`).
+    pub fn flipped(self) -> Option<Op2> {
+        match self {
+            Op2::Lt => Some(Op2::Gt),
+            Op2::Le => Some(Op2::Ge),
+            Op2::Gt => Some(Op2::Lt),
+            Op2::Ge => Some(Op2::Le),
+            _ => None,
+        }
+    }
+
     pub fn is_comparison(self) -> bool {
         matches!(
             self,
@@ -171,6 +182,28 @@ pub enum Node {
     And(Box<[ExprId]>),
     /// Disjunction of at least two terms.
     Or(Box<[ExprId]>),
+}
+
+/// A one-sided bound of a term by a literal (see `ExprPool::bound`).
+struct Bound {
+    term: ExprId,
+    /// `e ≥ c` or `e > c` (else `e ≤ c` or `e < c`).
+    lower: bool,
+    negated: bool,
+    strict: bool,
+    value: f64,
+}
+
+impl Bound {
+    /// This comparison implies `other` (same term and side): literals
+    /// compare as the decimals they are read as, since shortest decimals
+    /// are ordered like their f64 values.
+    fn dominates(&self, other: &Bound) -> bool {
+        if self.value == other.value {
+            return self.strict || !other.strict;
+        }
+        (self.value > other.value) == self.lower
+    }
 }
 
 /// The sort of a term.
@@ -372,8 +405,11 @@ impl ExprPool {
                 _ => out.push(t),
             }
         }
-        let mut seen = std::collections::HashSet::new();
+        let mut seen = rustc_hash::FxHashSet::default();
         out.retain(|t| seen.insert(*t));
+        if out.len() > 1 {
+            self.subsume_bounds(&mut out, is_and);
+        }
         match out.len() {
             0 => self.bool(unit),
             1 => out[0],
@@ -386,6 +422,72 @@ impl ExprPool {
                 self.intern(node, Type::Boolean)
             }
         }
+    }
+
+    /// Keeps, among the terms of a junction that bound the same term by
+    /// literals from the same side (`e ≥ 1 ∧ e ≥ 2`), only the one that
+    /// decides the junction (`e ≥ 2`; in a disjunction `e ≥ 1`). Exact over
+    /// the reals and in f64 (a NaN fails every bound alike); negated
+    /// bounds are grouped apart, since `¬(e ≥ c)` holds at a NaN where
+    /// `e < c` does not. Without this the i-th leaf of a K-sequence would
+    /// carry all i earlier thresholds into every query about it.
+    fn subsume_bounds(&self, out: &mut Vec<ExprId>, is_and: bool) {
+        let mut first: rustc_hash::FxHashMap<(ExprId, bool, bool), usize> = Default::default();
+        let mut keep = vec![true; out.len()];
+        for k in 0..out.len() {
+            let Some(b) = self.bound(out[k]) else {
+                continue;
+            };
+            let key = (b.term, b.lower, b.negated);
+            let Some(&j) = first.get(&key) else {
+                first.insert(key, k);
+                continue;
+            };
+            let a = self.bound(out[j]).expect("a bound");
+            // The conjunction keeps the tighter bound (of the inner
+            // comparisons when negated: ¬A ∧ ¬B = ¬(A ∨ B)).
+            let tighter = is_and != b.negated;
+            if b.dominates(&a) == tighter {
+                out[j] = out[k];
+            }
+            keep[k] = false;
+        }
+        let mut k = keep.iter();
+        out.retain(|_| *k.next().unwrap_or(&true));
+    }
+
+    /// `e ⋈ c` (or `c ⋈ e`, or its negation) with a literal c and ⋈ an
+    /// order comparison.
+    fn bound(&self, t: ExprId) -> Option<Bound> {
+        let (negated, inner) = match self.node(t) {
+            Node::Unary(Op1::Not, a) => (true, *a),
+            _ => (false, t),
+        };
+        let Node::Binary(op, a, b) = *self.node(inner) else {
+            return None;
+        };
+        let (term, op, value) = match (self.as_num(a), self.as_num(b)) {
+            (None, Some(c)) => (a, op, c),
+            (Some(c), None) => (b, op.flipped()?, c),
+            _ => return None,
+        };
+        if !value.is_finite() {
+            return None;
+        }
+        let (lower, strict) = match op {
+            Op2::Ge => (true, false),
+            Op2::Gt => (true, true),
+            Op2::Le => (false, false),
+            Op2::Lt => (false, true),
+            _ => return None,
+        };
+        Some(Bound {
+            term,
+            lower,
+            negated,
+            strict,
+            value,
+        })
     }
 
     /// The children of a term, in order.
@@ -470,7 +572,7 @@ impl ExprPool {
         subst: &dyn Fn(VarId) -> Option<ExprId>,
     ) -> Vec<ExprId> {
         let order = self.topological(roots);
-        let mut map: HashMap<ExprId, ExprId> = HashMap::new();
+        let mut map: HashMap<ExprId, ExprId> = HashMap::default();
         for t in order {
             let m = |x: &ExprId| map[x];
             let new = match self.node(t).clone() {

@@ -60,7 +60,8 @@
 //! solution has no f64 representative (x² = 0.5): that is Unknown too.
 //!
 //! z3 runs the `qfnra-nlsat` tactic (nlsat, complete for polynomial real
-//! arithmetic) with its SIGINT handler disabled.
+//! arithmetic), or for linear queries its SMT core first, with its SIGINT
+//! handler disabled.
 //!
 //! All constants derived from libm (bounds of exp, log, sin, cos) are
 //! rounded outward by a margin far above glibc's documented < 1 ulp error
@@ -242,9 +243,24 @@ pub fn check_sat_with_stats(
                             Some(run) => d.min(*run),
                             None => d,
                         });
-                z3::with_z3_config(&Config::new(), || {
-                    solve(problem, formula, deadline, limits.timeout, &mut checks)
-                })
+                // Linear queries go to z3's SMT core (simplex and a CDCL
+                // search, fast on the boolean structure of region
+                // formulas), where nlsat takes seconds on the same
+                // disjunctions; the SMT core's unknown (lifted side
+                // conditions can be nonlinear) falls back to nlsat.
+                let linear = degree(problem, formula) <= 1;
+                let first = if linear { Engine::Smt } else { Engine::Nlsat };
+                let outcome = z3::with_z3_config(&Config::new(), || {
+                    solve(problem, formula, first, deadline, limits.timeout, &mut checks)
+                });
+                match outcome {
+                    SatOutcome::Unknown(Unknown::Solver(_)) if linear => {
+                        z3::with_z3_config(&Config::new(), || {
+                            solve(problem, formula, Engine::Nlsat, deadline, limits.timeout, &mut checks)
+                        })
+                    }
+                    other => other,
+                }
             }
         },
     };
@@ -319,7 +335,7 @@ pub const MAX_DEGREE: u64 = 128;
 fn degree(problem: &Problem, formula: ExprId) -> u64 {
     use crate::expr::{Node, Op2};
     let pool = problem.pool;
-    let mut deg: std::collections::HashMap<ExprId, u64> = std::collections::HashMap::new();
+    let mut deg: rustc_hash::FxHashMap<ExprId, u64> = Default::default();
     for e in pool.topological(&[formula]) {
         let d = |x: &ExprId| deg.get(x).copied().unwrap_or(1);
         let v = match pool.node(e) {
@@ -362,9 +378,20 @@ fn cheap(problem: &Problem, formula: ExprId) -> Option<SatOutcome> {
 }
 
 /// One fresh context's worth of work: lift, check, validate, refine once.
+/// Which z3 procedure decides a query. Neither arms a z3 timer (see
+/// `watchdog.rs`).
+#[derive(Clone, Copy)]
+enum Engine {
+    /// The SMT core: complete for linear real arithmetic.
+    Smt,
+    /// nlsat: complete for polynomial real arithmetic.
+    Nlsat,
+}
+
 fn solve(
     problem: &Problem,
     formula: ExprId,
+    engine: Engine,
     deadline: Option<Instant>,
     limit: Duration,
     checks: &mut u32,
@@ -373,7 +400,10 @@ fn solve(
         Ok(l) => l,
         Err(why) => return SatOutcome::Unknown(Unknown::Solver(why)),
     };
-    let solver = Tactic::new("qfnra-nlsat").solver();
+    let solver = match engine {
+        Engine::Smt => Tactic::new("smt").solver(),
+        Engine::Nlsat => Tactic::new("qfnra-nlsat").solver(),
+    };
     // z3 would otherwise install a process-wide SIGINT handler for each
     // check (racy across threads, and it swallows the user's Ctrl-C).
     let mut params = Params::new();
@@ -431,7 +461,7 @@ fn validate_problem(p: &Problem, formula: ExprId) -> Result<(), String> {
             ));
         }
     }
-    let mut seen = std::collections::HashSet::new();
+    let mut seen = rustc_hash::FxHashSet::default();
     for (v, dom) in p.states.iter().zip(&p.domain) {
         let info = p
             .pool
