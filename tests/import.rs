@@ -1,7 +1,9 @@
 //! BehaviorTree.CPP import/export (CONTRACT.md "Import").
 
 use assert_cmd::Command;
-use ctbt::import::{bt_cpp, bt_cpp_with, export_bt_cpp, ErrorKind, ImportError, Options};
+use ctbt::import::{
+    bt_cpp, bt_cpp_with, export_bt_cpp, ErrorKind, ImportError, ImportErrors, Options,
+};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 
@@ -15,7 +17,7 @@ fn read(name: &str) -> String {
     std::fs::read_to_string(fixture(name)).unwrap()
 }
 
-fn import(name: &str) -> Result<String, ImportError> {
+fn import(name: &str) -> Result<String, ImportErrors> {
     bt_cpp(&read(name), name, &read("leaves.json"))
 }
 
@@ -24,8 +26,16 @@ fn tree_of(spec: &str) -> Value {
     v["tree"].clone()
 }
 
+/// The one problem of a file refused for a single reason.
 fn refusal(name: &str) -> ImportError {
-    import(name).expect_err("must be refused")
+    let e = import(name).expect_err("must be refused");
+    assert_eq!(e.len(), 1, "{e}");
+    e[0].clone()
+}
+
+/// The first problem of an import that must fail.
+fn first(r: Result<String, ImportErrors>) -> ImportError {
+    r.expect_err("must be refused")[0].clone()
 }
 
 #[test]
@@ -63,18 +73,23 @@ fn subtree_cycle_is_named() {
     assert_eq!(e.line, 11);
     assert_eq!(
         e.to_string(),
-        "cycle.xml:11: error: <SubTree ID=\"A\"> forms a cycle: A → B → A\n  help: a tree cannot include itself; break the cycle\n"
+        "cycle.xml:11:7: error: <SubTree ID=\"A\"> forms a cycle: A → B → A\n  help: a tree cannot include itself; break the cycle\n"
     );
 }
 
 #[test]
 fn plain_sequence_refused_with_line() {
-    let e = refusal("plain_sequence.xml");
+    // Both memory nodes are listed, each at its line:column.
+    let all = import("plain_sequence.xml").unwrap_err();
+    assert_eq!(all.len(), 2, "{all}");
+    assert_eq!((all[1].line, all[1].column), (4, 7));
+    assert!(all.to_string().ends_with("\n2 problems\n"), "{all}");
+    let e = all[0].clone();
     assert_eq!(e.kind, ErrorKind::Memory);
     assert_eq!((e.line, e.column), (3, 5));
     assert_eq!(
         e.to_string(),
-        "plain_sequence.xml:3: error: <Fallback> at line 3 keeps memory between ticks (a running child is resumed without re-checking the earlier ones); a continuous-time tree re-evaluates every child at every instant\n  help: use <ReactiveFallback> in the XML, or pass --treat-as-reactive to read it as ReactiveFallback\n"
+        "plain_sequence.xml:3:5: error: <Fallback> at line 3 keeps memory between ticks (a running child is resumed without re-checking the earlier ones); a continuous-time tree re-evaluates every child at every instant\n  help: use <ReactiveFallback> in the XML, or pass --treat-as-reactive to read it as ReactiveFallback\n"
     );
 }
 
@@ -138,12 +153,11 @@ fn xml(body: &str) -> String {
 
 #[test]
 fn unknown_leaf_suggests_a_name() {
-    let e = bt_cpp(
+    let e = first(bt_cpp(
         &xml("<ReactiveFallback><heta/><cool/></ReactiveFallback>"),
         "t.xml",
         LEAVES,
-    )
-    .unwrap_err();
+    ));
     assert_eq!(e.kind, ErrorKind::UnknownLeaf);
     assert_eq!(e.line, 3);
     assert_eq!(
@@ -159,7 +173,7 @@ fn unknown_leaf_suggests_a_name() {
 #[test]
 fn duplicate_leaf_refused_or_copied() {
     let x = xml("<ReactiveFallback>\n<heat/>\n<cool/>\n<heat/>\n</ReactiveFallback>");
-    let e = bt_cpp(&x, "t.xml", LEAVES).unwrap_err();
+    let e = first(bt_cpp(&x, "t.xml", LEAVES));
     assert_eq!(e.kind, ErrorKind::DuplicateLeaf);
     assert_eq!(e.line, 6);
     assert!(e.message.contains("first used at line 4"), "{}", e.message);
@@ -200,26 +214,32 @@ fn always_success_is_synthesised() {
 
 #[test]
 fn structural_errors() {
-    let e = bt_cpp("<root><BehaviorTree ID=\"M\"><heat/>", "t.xml", LEAVES).unwrap_err();
+    let e = first(bt_cpp(
+        "<root><BehaviorTree ID=\"M\"><heat/>",
+        "t.xml",
+        LEAVES,
+    ));
     assert_eq!(e.kind, ErrorKind::Xml);
     assert_eq!(e.line, 1);
-    let e = bt_cpp(
+    let e = first(bt_cpp(
         "<root main_tree_to_execute=\"Mian\"><BehaviorTree ID=\"Main\"><heat/></BehaviorTree></root>",
         "t.xml",
         LEAVES,
-    )
-    .unwrap_err();
+    ));
     assert_eq!(e.help.as_deref(), Some("did you mean `Main`?"));
-    let e = bt_cpp(&xml("<Action/>"), "t.xml", LEAVES).unwrap_err();
+    let e = first(bt_cpp(&xml("<Action/>"), "t.xml", LEAVES));
     assert_eq!(e.message, "<Action> has no ID attribute");
-    let e = bt_cpp(&xml("<Inverter><heat/><cool/></Inverter>"), "t.xml", LEAVES).unwrap_err();
+    let e = first(bt_cpp(
+        &xml("<Inverter><heat/><cool/></Inverter>"),
+        "t.xml",
+        LEAVES,
+    ));
     assert_eq!(e.message, "<Inverter> has 2 child nodes");
-    let e = bt_cpp(
+    let e = first(bt_cpp(
         &xml("<Control ID=\"MyControl\"><heat/></Control>"),
         "t.xml",
         LEAVES,
-    )
-    .unwrap_err();
+    ));
     assert_eq!(e.kind, ErrorKind::Unsupported);
     assert!(e
         .message
@@ -314,7 +334,7 @@ fn cli_import_and_export() {
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8(out.stderr).unwrap();
     assert!(
-        err.contains("plain_sequence.xml:3: error: <Fallback> at line 3 keeps memory"),
+        err.contains("plain_sequence.xml:3:5: error: <Fallback> at line 3 keeps memory"),
         "{err}"
     );
     assert!(err.contains("help: use <ReactiveFallback>"), "{err}");
@@ -354,7 +374,7 @@ fn cli_import_and_export() {
 /// Every distinct leaf-like name of a file, as a trivial action leaf.
 fn auto_leaves(xml: &str) -> String {
     let mut names = indexmap::IndexSet::new();
-    if let Ok(doc) = roxmltree::Document::parse(xml) {
+    if let Ok(doc) = roxmltree::Document::parse(&ctbt::import::tolerant_text(xml)) {
         for n in doc.descendants().filter(|n| n.is_element()) {
             names.insert(n.tag_name().name().to_string());
             for a in ["ID", "name"] {
@@ -421,28 +441,30 @@ fn import_corpus(dir: &Path) -> CorpusCounts {
             std::panic::catch_unwind(|| bt_cpp_with(&xml, &name, &leaves, &opts))
                 .unwrap_or_else(|_| panic!("{name}: import panicked"))
         };
-        let check = |r: &Result<ctbt::import::Imported, ImportError>| match r {
+        let check = |r: &Result<ctbt::import::Imported, ImportErrors>| match r {
             Ok(i) => {
                 ctbt::spec::parse_str(&i.spec, &name).unwrap_or_else(|e| panic!("{name}: {e}"));
             }
-            Err(e) => {
-                assert!(e.line >= 1, "{name}: {e}");
-                assert!(e
-                    .to_string()
-                    .starts_with(&format!("{name}:{}: error: ", e.line)));
-                // A refusal names the node (its tag) unless the file is not
-                // a BT.CPP tree at all.
-                if !matches!(
-                    e.kind,
-                    ErrorKind::Xml | ErrorKind::Structure | ErrorKind::Spec
-                ) {
-                    assert!(e.message.contains('<'), "{name}: {e}");
+            Err(es) => {
+                for e in es.iter() {
+                    assert!(e.line >= 1, "{name}: {e}");
+                    assert!(e
+                        .to_string()
+                        .starts_with(&format!("{name}:{}:{}: error: ", e.line, e.column)));
+                    // A refusal names the node (its tag) unless the file is not
+                    // a BT.CPP tree at all.
+                    if !matches!(
+                        e.kind,
+                        ErrorKind::Xml | ErrorKind::Structure | ErrorKind::Spec
+                    ) {
+                        assert!(e.message.contains('<'), "{name}: {e}");
+                    }
                 }
             }
         };
         let a = run(false, false);
         check(&a);
-        if matches!(&a, Err(e) if e.kind == ErrorKind::Xml) {
+        if matches!(&a, Err(e) if e[0].kind == ErrorKind::Xml) {
             counts.malformed += 1;
             if verbose {
                 eprintln!("corpus-file {name} malformed");
@@ -459,9 +481,9 @@ fn import_corpus(dir: &Path) -> CorpusCounts {
         counts.reactive += b.is_ok() as usize;
         counts.copies_strict += c.is_ok() as usize;
         counts.copies_reactive += d.is_ok() as usize;
-        let kind = |r: &Result<ctbt::import::Imported, ImportError>| match r {
+        let kind = |r: &Result<ctbt::import::Imported, ImportErrors>| match r {
             Ok(_) => "ok".to_string(),
-            Err(e) => format!("{:?}", e.kind),
+            Err(e) => format!("{:?}", e[0].kind),
         };
         if verbose {
             eprintln!(
@@ -503,10 +525,13 @@ fn full_corpus_never_panics_and_every_refusal_has_a_line() {
     let counts = import_corpus(&dir);
     eprintln!("corpus: {counts:?}");
     assert_eq!(counts.files, 595);
-    assert_eq!(counts.malformed, 16);
+    // Only mismatched tags, which tinyxml2 refuses too (before the tolerant
+    // reading: 16, with `--` in comments and `<` in attribute values).
+    assert_eq!(counts.malformed, 4);
     // Pinned so a change in what is accepted is noticed (update with care).
-    assert_eq!((counts.strict, counts.reactive), (16, 124));
-    assert_eq!((counts.copies_strict, counts.copies_reactive), (17, 197));
+    // Before the Nav2 and memory-node readings: (16, 124) and (17, 197).
+    assert_eq!((counts.strict, counts.reactive), (16, 150));
+    assert_eq!((counts.copies_strict, counts.copies_reactive), (17, 240));
 }
 
 /// Files in tests/fixtures/btcpp/corpus/ (35 from the corpus, 4 written v4).
@@ -517,14 +542,14 @@ const FIXTURE_FILES: usize = 39;
 fn fixture_counts() -> CorpusCounts {
     CorpusCounts {
         files: FIXTURE_FILES,
-        malformed: 6,
-        strict: 7,
-        reactive: 13,
-        copies_strict: 8,
-        copies_reactive: 18,
+        malformed: 0,
+        strict: 8,
+        reactive: 17,
+        copies_strict: 9,
+        copies_reactive: 22,
         kinds: [
             ("Structure".to_string(), 4),
-            ("Unsupported".to_string(), 11),
+            ("Unsupported".to_string(), 13),
         ]
         .into_iter()
         .collect(),

@@ -1,16 +1,23 @@
-//! BehaviorTree.CPP v3/v4 XML → ctbt spec `tree`.
+//! BehaviorTree.CPP v3/v4 XML → ctbt spec `tree`: one walk over the XML
+//! that records every problem (not just the first), against a leaves file
+//! or — for `--scaffold` and for a structure check before a leaves file
+//! exists — against none, collecting the leaves it meets instead.
 
-use super::{ErrorKind, ImportError, Warning};
+use super::xml::{self, Tolerant};
+use super::{script, ErrorKind, ImportError, Warning};
 use crate::spec::MAX_TREE_DEPTH;
 use roxmltree::{Document, Node};
-use serde_json::{json, Map, Value};
-use std::collections::HashMap;
+use serde_json::{Map, Value};
+use std::collections::{HashMap, HashSet};
 
 /// Import settings.
 #[derive(Clone, Debug, Default)]
 pub struct Options {
-    /// Map plain `Sequence`/`Fallback` to reactive ones (with a warning)
-    /// instead of refusing them.
+    /// Read the nodes that keep memory between ticks (plain and memory
+    /// `Sequence`/`Fallback`, Nav2's `PipelineSequence`, `RecoveryNode`,
+    /// `RoundRobin`, and `_failureIf`/`_successIf`/`_skipIf` on a node that
+    /// can be running) by their reactive reading (docs/import.md), with a
+    /// warning each, instead of refusing them.
     pub treat_as_reactive: bool,
     /// A leaf used at a second vertex becomes a copy of its definition named
     /// `leaf_2`, `leaf_3`, … (with a warning) instead of being refused.
@@ -30,6 +37,9 @@ pub struct Limits {
 /// Default [`Limits::max_nodes`]; `ctbt import bt-cpp --max-nodes N` raises it.
 pub const DEFAULT_MAX_NODES: usize = 100_000;
 
+/// Most problems listed for one file; past it the walk stops.
+pub const MAX_PROBLEMS: usize = 200;
+
 impl Default for Limits {
     fn default() -> Self {
         Limits {
@@ -46,15 +56,36 @@ pub struct Imported {
     pub warnings: Vec<Warning>,
 }
 
-const CONTINUOUS: &str = "only ReactiveSequence, ReactiveFallback, Inverter, ForceSuccess, ForceFailure, AlwaysSuccess, AlwaysFailure, SubTree and leaves have a continuous-time meaning";
+/// A leaf the walk met (for the scaffold), in order of first use.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LeafUse {
+    /// The leaf's name in the spec: the `name` attribute, else the ID.
+    pub name: String,
+    pub id: String,
+    /// Declared a `<Condition>` (never running) rather than an action.
+    pub condition: bool,
+    /// The node's other attributes (its ports), in document order.
+    pub ports: Vec<(String, String)>,
+    pub line: u32,
+    pub column: u32,
+}
+
+/// The names every precondition and postcondition script mentions, in
+/// order (the scaffold proposes them as states).
+#[derive(Clone, Debug, Default)]
+pub struct Walked {
+    pub leaves: Vec<LeafUse>,
+    pub script_names: Vec<String>,
+    pub warnings: Vec<Warning>,
+    /// The main tree's ID.
+    pub main: String,
+}
+
+const CONTINUOUS: &str = "only ReactiveSequence, ReactiveFallback, Inverter, ForceSuccess, ForceFailure, AlwaysSuccess, AlwaysFailure, SubTree and leaves have a continuous-time meaning (docs/import.md)";
 
 /// Why a known BT.CPP node has no continuous-time meaning.
 fn refusal_reason(id: &str) -> Option<&'static str> {
     Some(match id {
-        "SequenceStar" | "SequenceWithMemory" | "FallbackStar" | "ReactiveSequenceStar"
-        | "FallbackWithMemory" => {
-            "it keeps memory between ticks (it resumes at the child that was running); a continuous-time tree re-evaluates every child at every instant"
-        }
         "RetryUntilSuccesful" | "RetryUntilSuccessful" | "Retry" | "Repeat" | "RepeatNode"
         | "RetryNode" => {
             "it counts attempts over discrete ticks; a continuous-time tree has no ticks to count"
@@ -74,10 +105,56 @@ fn refusal_reason(id: &str) -> Option<&'static str> {
         | "BlackboardCheckString" | "BlackboardCheckBool" => {
             "it branches on blackboard values or with memory; ctbt has no blackboard"
         }
-        "PipelineSequence" | "RecoveryNode" | "RoundRobin" | "DistanceController"
-        | "SpeedController" | "GoalUpdater" | "PathLongerOnApproach" => {
-            "this Nav2 control node keeps state between ticks"
+        "DistanceController" | "SpeedController" | "GoalUpdater" | "PathLongerOnApproach" => {
+            "this Nav2 node decides from odometry, goals or tick counts kept between ticks, not from the current state"
         }
+        _ => return None,
+    })
+}
+
+/// A node that keeps memory between ticks and has a reactive reading
+/// under `--treat-as-reactive` (docs/import.md "Memory nodes").
+struct MemoryNode {
+    /// `sequence` or `fallback`.
+    key: &'static str,
+    reading: &'static str,
+    what: &'static str,
+    lost: &'static str,
+}
+
+fn memory_node(id: &str) -> Option<MemoryNode> {
+    const SEQ_LOST: &str = "the resumption of a running child without re-checking the earlier ones";
+    Some(match id {
+        "SequenceStar" | "SequenceWithMemory" => MemoryNode {
+            key: "sequence",
+            reading: "ReactiveSequence",
+            what: "it resumes at the child that was running or failed",
+            lost: SEQ_LOST,
+        },
+        "FallbackStar" | "FallbackWithMemory" => MemoryNode {
+            key: "fallback",
+            reading: "ReactiveFallback",
+            what: "it resumes at the child that was running",
+            lost: SEQ_LOST,
+        },
+        "PipelineSequence" => MemoryNode {
+            key: "sequence",
+            reading: "ReactiveSequence",
+            what: "it keeps ticking an earlier RUNNING child together with the later children it has reached",
+            lost: "the concurrency: where an earlier child is running, it is the only active one and the later children are halted",
+        },
+        "RoundRobin" => MemoryNode {
+            key: "fallback",
+            reading: "ReactiveFallback",
+            what: "each tick starts at the child after the one that last succeeded",
+            lost: "the rotation: every instant starts at the first child",
+        },
+        "RecoveryNode" => MemoryNode {
+            key: "fallback",
+            reading: "ReactiveFallback(first, ForceFailure(recovery))",
+            what: "it counts recoveries up to number_of_retries and runs a recovery to its end without re-checking the first child",
+            lost: "the retry bound (recoveries are unbounded) and the latching of a running recovery (the first child is re-checked at every instant)",
+        },
         _ => return None,
     })
 }
@@ -90,64 +167,112 @@ enum Kind {
     SubTree,
 }
 
-struct Ctx<'a, 'i> {
-    /// Byte offset of the start of every line, for positions in O(log n)
-    /// (roxmltree's `text_pos_at` rescans the text from the start).
-    lines: &'a LineIndex<'i>,
+/// A converted node: its spec tree, where BT.CPP would return SKIPPED
+/// (a ctbt boolean expression; `None` if never), and whether it can be
+/// running.
+struct Conv {
+    value: Value,
+    skip: Option<String>,
+    can_run: bool,
+}
+
+/// The attributes the converter reads itself (not ports).
+fn is_meta(attr: &str) -> bool {
+    matches!(attr, "ID" | "name") || attr.starts_with('_')
+}
+
+const PRECONDITIONS: [&str; 4] = ["_failureIf", "_successIf", "_skipIf", "_while"];
+const POSTCONDITIONS: [&str; 4] = ["_onSuccess", "_onFailure", "_post", "_onHalted"];
+/// Underscore attributes that change nothing in a continuous-time tree.
+const IGNORED: [&str; 4] = ["_autoremap", "_description", "_uid", "_fullpath"];
+
+/// A synthesised precondition leaf: where it came from, for messages.
+struct Origin {
+    line: u32,
+    column: u32,
+    what: String,
+}
+
+pub(super) struct Ctx<'a, 'i> {
+    src: &'a Tolerant<'a>,
     limits: Limits,
     /// Nodes produced so far (SubTrees counted at every use).
     nodes: usize,
-    /// Next free suffix per base name for synthesised and copied leaves, so
-    /// naming the k-th copy does not retry the k - 1 names before it.
     next_suffix: HashMap<String, usize>,
     file: &'a str,
     opts: &'a Options,
     trees: HashMap<&'a str, Node<'a, 'i>>,
     tree_ids: Vec<String>,
-    /// IDs declared in TreeNodesModel, with their kind.
     model: HashMap<String, Kind>,
-    leaves: &'a Map<String, Value>,
+    /// IDs declared `<Condition>` in TreeNodesModel.
+    model_conditions: HashSet<String>,
+    /// The leaves file's leaves; `None` for a structure check or scaffold.
+    leaves: Option<&'a Map<String, Value>>,
     known: Vec<String>,
     /// Leaf name → line of first use.
     used: HashMap<String, u32>,
-    synthesised: Vec<(String, bool)>,
-    /// Copies of duplicated leaves: (new name, original).
+    /// Synthesised leaves: name → definition (`{"condition": …}`).
+    synthesised: Vec<(String, Value)>,
+    origins: HashMap<String, Origin>,
     copies: Vec<(String, String)>,
-    warnings: Vec<Warning>,
+    /// Keys read by a script or a `{key}` port anywhere in the file.
+    read_keys: HashSet<String>,
+    /// States, params and defines of the leaves file.
+    design_names: HashSet<String>,
+    walked: Walked,
+    errors: Vec<ImportError>,
+    /// A limit was hit: stop walking.
+    abort: bool,
 }
 
 impl<'a, 'i> Ctx<'a, 'i> {
     fn pos(&self, n: Node) -> (u32, u32) {
-        self.lines.pos(n.range().start)
+        self.src.pos(n.range().start)
     }
 
-    /// A fresh name `base_k` (k ≥ 2) not in the leaves file and not used.
-    fn fresh(&mut self, base: &str) -> String {
-        let k = self.next_suffix.entry(base.to_string()).or_insert(2);
+    /// `base` if free, else a fresh `base_k` (k ≥ 2) not in the leaves file
+    /// and not used.
+    fn fresh(&mut self, base: &str, allow_base: bool) -> String {
+        let taken = |s: &Self, n: &str| {
+            s.leaves.is_some_and(|l| l.contains_key(n)) || s.used.contains_key(n)
+        };
+        if allow_base && !taken(self, base) {
+            return base.to_string();
+        }
+        let k = *self.next_suffix.get(base).unwrap_or(&2);
+        let mut k = k;
         loop {
             let name = format!("{base}_{k}");
-            *k += 1;
-            if !self.leaves.contains_key(&name) && !self.used.contains_key(&name) {
+            k += 1;
+            if !taken(self, &name) {
+                self.next_suffix.insert(base.to_string(), k);
                 return name;
             }
         }
     }
 
-    fn err(&self, n: Node, kind: ErrorKind, message: String, help: Option<String>) -> ImportError {
+    fn error(&mut self, n: Node, kind: ErrorKind, message: String, help: Option<String>) {
         let (line, column) = self.pos(n);
-        ImportError {
+        if kind == ErrorKind::Limit {
+            self.abort = true;
+        }
+        if self.errors.len() >= MAX_PROBLEMS {
+            self.abort = true;
+            return;
+        }
+        self.errors.push(ImportError {
             kind,
             file: self.file.to_string(),
             line,
             column,
             message,
             help,
-        }
+        });
     }
 
     fn warn(&mut self, n: Node, message: String) {
         let (line, _) = self.pos(n);
-        self.warnings.push(Warning {
+        self.walked.warnings.push(Warning {
             file: self.file.to_string(),
             line,
             message,
@@ -168,31 +293,38 @@ impl<'a, 'i> Ctx<'a, 'i> {
         }
     }
 
-    fn convert(
-        &mut self,
-        n: Node<'a, 'i>,
-        stack: &mut Vec<String>,
-        depth: usize,
-    ) -> Result<Value, ImportError> {
+    /// A synthesised condition leaf with expression `expr`.
+    fn condition_leaf(&mut self, n: Node, base: &str, expr: String, what: String) -> Value {
+        let name = self.fresh(base, true);
+        let (line, column) = self.pos(n);
+        self.used.insert(name.clone(), line);
+        self.synthesised
+            .push((name.clone(), serde_json::json!({ "condition": expr })));
+        self.origins
+            .insert(name.clone(), Origin { line, column, what });
+        Value::String(name)
+    }
+
+    /// Checks the depth and node limits; false (with an error) past one.
+    fn within_limits(&mut self, n: Node, depth: usize, counts: bool) -> bool {
         let tag = n.tag_name().name();
         if depth > MAX_TREE_DEPTH {
-            return Err(self.err(
+            self.error(
                 n,
                 ErrorKind::Limit,
                 format!("<{tag}> is nested deeper than {MAX_TREE_DEPTH} levels (SubTrees inlined)"),
                 Some(format!(
                     "ctbt reads trees of at most {MAX_TREE_DEPTH} levels (docs/limits.md); flatten nested nodes of the same kind"
                 )),
-            ));
+            );
+            return false;
         }
-        let subtree_tag = matches!(tag, "SubTree" | "SubTreePlus" | "SubTreeWrapper");
-        // A SubTree element is not a node of the result: its body is.
-        if !subtree_tag {
+        if counts {
             self.nodes += 1;
         }
         if self.nodes > self.limits.max_nodes {
             let max = self.limits.max_nodes;
-            return Err(self.err(
+            self.error(
                 n,
                 ErrorKind::Limit,
                 format!(
@@ -202,8 +334,30 @@ impl<'a, 'i> Ctx<'a, 'i> {
                 Some(format!(
                     "raise the limit with --max-nodes N (default {DEFAULT_MAX_NODES}; docs/limits.md) if the tree really is this large"
                 )),
-            ));
+            );
+            return false;
         }
+        true
+    }
+
+    /// The node with its preconditions and postconditions applied.
+    fn convert(&mut self, n: Node<'a, 'i>, stack: &mut Vec<String>, depth: usize) -> Option<Conv> {
+        if self.abort {
+            return None;
+        }
+        let conv = self.convert_bare(n, stack, depth);
+        self.postconditions(n);
+        let conv = conv?;
+        self.preconditions(n, conv)
+    }
+
+    fn convert_bare(
+        &mut self,
+        n: Node<'a, 'i>,
+        stack: &mut Vec<String>,
+        depth: usize,
+    ) -> Option<Conv> {
+        let tag = n.tag_name().name();
         let explicit = match tag {
             "Action" | "Condition" => Some(Kind::Leaf),
             "Control" => Some(Kind::Control),
@@ -211,103 +365,328 @@ impl<'a, 'i> Ctx<'a, 'i> {
             "SubTree" | "SubTreePlus" | "SubTreeWrapper" => Some(Kind::SubTree),
             _ => None,
         };
+        // A SubTree element is not a node of the result: its body is.
+        if !self.within_limits(n, depth, explicit != Some(Kind::SubTree)) {
+            return None;
+        }
         let id: &str = match explicit {
-            Some(_) => n.attribute("ID").ok_or_else(|| {
-                self.err(
-                    n,
-                    ErrorKind::Structure,
-                    format!("<{tag}> has no ID attribute"),
-                    Some(format!("write <{tag} ID=\"NodeName\" .../>")),
-                )
-            })?,
+            Some(_) => match n.attribute("ID") {
+                Some(id) => id,
+                None => {
+                    self.error(
+                        n,
+                        ErrorKind::Structure,
+                        format!("<{tag}> has no ID attribute"),
+                        Some(format!("write <{tag} ID=\"NodeName\" .../>")),
+                    );
+                    return None;
+                }
+            },
             None => tag,
         };
-        let shown = Self::show(n, id);
-        let name_attr = n.attribute("name").filter(|s| !s.is_empty());
-        let kids = Self::children(n);
         if explicit == Some(Kind::SubTree) {
             return self.subtree(n, id, stack, depth);
         }
-        let (line, _) = self.pos(n);
-        let composite = |key: &str, this: &mut Self, stack: &mut Vec<String>| {
-            if kids.is_empty() {
-                return Err(this.err(
-                    n,
-                    ErrorKind::Structure,
-                    format!("{shown} has no child nodes"),
-                    Some("a control node needs at least one child".into()),
-                ));
-            }
-            let mut cs = Vec::new();
-            for c in &kids {
-                cs.push(this.convert(*c, stack, depth + 1)?);
-            }
-            let mut m = Map::new();
-            m.insert(key.into(), Value::Array(cs));
-            if let Some(nm) = name_attr {
-                m.insert("name".into(), nm.into());
-            }
-            Ok(Value::Object(m))
-        };
-        let decorator = |key: &str, this: &mut Self, stack: &mut Vec<String>| {
-            if kids.len() != 1 {
-                return Err(this.err(
-                    n,
-                    ErrorKind::Structure,
-                    format!("{shown} has {} child nodes", kids.len()),
-                    Some("a decorator takes exactly one child".into()),
-                ));
-            }
-            let mut m = Map::new();
-            m.insert(key.into(), this.convert(kids[0], stack, depth + 1)?);
-            if let Some(nm) = name_attr {
-                m.insert("name".into(), nm.into());
-            }
-            Ok(Value::Object(m))
-        };
-        match id {
-            "ReactiveSequence" => return composite("sequence", self, stack),
-            "ReactiveFallback" => return composite("fallback", self, stack),
-            "Inverter" => return decorator("not", self, stack),
-            "ForceSuccess" => return decorator("force_success", self, stack),
-            "ForceFailure" => return decorator("force_failure", self, stack),
+        if let Some(conv) = self.known_node(n, id, stack, depth) {
+            return conv;
+        }
+        self.other_node(n, id, explicit, stack, depth)
+    }
+
+    /// Nodes ctbt knows by ID: `Some(result)`, or `None` if not one.
+    fn known_node(
+        &mut self,
+        n: Node<'a, 'i>,
+        id: &str,
+        stack: &mut Vec<String>,
+        depth: usize,
+    ) -> Option<Option<Conv>> {
+        let kids = Self::children(n);
+        Some(match id {
+            "ReactiveSequence" => self.composite(n, id, "sequence", stack, depth),
+            "ReactiveFallback" => self.composite(n, id, "fallback", stack, depth),
+            "Inverter" => self.decorator(n, id, "not", stack, depth),
+            "ForceSuccess" => self.decorator(n, id, "force_success", stack, depth),
+            "ForceFailure" => self.decorator(n, id, "force_failure", stack, depth),
             "Sequence" | "Fallback" => {
-                let reactive = format!("Reactive{id}");
-                if !self.opts.treat_as_reactive {
-                    return Err(self.err(
-                        n,
-                        ErrorKind::Memory,
-                        format!(
-                            "{shown} at line {line} keeps memory between ticks (a running child is resumed without re-checking the earlier ones); a continuous-time tree re-evaluates every child at every instant"
-                        ),
-                        Some(format!(
-                            "use <{reactive}> in the XML, or pass --treat-as-reactive to read it as {reactive}"
-                        )),
-                    ));
+                if !self.plain_memory_allowed(n, id) {
+                    // Still walk the children, for their problems.
+                    self.walk_children(&kids, stack, depth);
+                    return Some(None);
                 }
-                self.warn(
-                    n,
-                    format!("{shown} read as {reactive} (--treat-as-reactive): its memory between ticks is ignored"),
-                );
                 let key = if id == "Sequence" {
                     "sequence"
                 } else {
                     "fallback"
                 };
-                return composite(key, self, stack);
+                self.composite(n, id, key, stack, depth)
             }
             "AlwaysSuccess" | "AlwaysFailure" if kids.is_empty() => {
-                return Ok(self.always(n, id, name_attr, id == "AlwaysSuccess"));
+                let name_attr = n.attribute("name").filter(|s| !s.is_empty());
+                self.always(n, id, name_attr, id == "AlwaysSuccess")
             }
-            _ => {}
+            _ => {
+                let m = memory_node(id)?;
+                self.memory(n, id, m, stack, depth)
+            }
+        })
+    }
+
+    /// Plain Sequence/Fallback: allowed under --treat-as-reactive (with a
+    /// warning); otherwise an error, and false.
+    fn plain_memory_allowed(&mut self, n: Node, id: &str) -> bool {
+        let shown = Self::show(n, id);
+        let reactive = format!("Reactive{id}");
+        if self.opts.treat_as_reactive {
+            self.warn(
+                n,
+                format!("{shown} read as {reactive} (--treat-as-reactive): its memory between ticks is ignored"),
+            );
+            return true;
         }
+        let (line, _) = self.pos(n);
+        self.error(
+            n,
+            ErrorKind::Memory,
+            format!(
+                "{shown} at line {line} keeps memory between ticks (a running child is resumed without re-checking the earlier ones); a continuous-time tree re-evaluates every child at every instant"
+            ),
+            Some(format!(
+                "use <{reactive}> in the XML, or pass --treat-as-reactive to read it as {reactive}"
+            )),
+        );
+        false
+    }
+
+    /// A memory node with a reactive reading (see [`memory_node`]).
+    fn memory(
+        &mut self,
+        n: Node<'a, 'i>,
+        id: &str,
+        m: MemoryNode,
+        stack: &mut Vec<String>,
+        depth: usize,
+    ) -> Option<Conv> {
+        let shown = Self::show(n, id);
+        let kids = Self::children(n);
+        if !self.opts.treat_as_reactive {
+            self.error(
+                n,
+                ErrorKind::Memory,
+                format!(
+                    "{shown} keeps state between ticks ({}); a continuous-time tree re-evaluates every child at every instant",
+                    m.what
+                ),
+                Some(format!(
+                    "pass --treat-as-reactive to read it as {}; what is lost: {} (docs/import.md)",
+                    m.reading, m.lost
+                )),
+            );
+            self.walk_children(&kids, stack, depth);
+            return None;
+        }
+        self.warn(
+            n,
+            format!(
+                "{shown} read as {} (--treat-as-reactive); lost: {}",
+                m.reading, m.lost
+            ),
+        );
+        if id != "RecoveryNode" {
+            return self.composite(n, id, m.key, stack, depth);
+        }
+        if kids.len() != 2 {
+            self.error(
+                n,
+                ErrorKind::Structure,
+                format!("{shown} has {} child nodes", kids.len()),
+                Some("a RecoveryNode has exactly two: the action and its recovery".into()),
+            );
+            self.walk_children(&kids, stack, depth);
+            return None;
+        }
+        let first = self.child_no_skip(n, kids[0], stack, depth);
+        let recovery = self.child_no_skip(n, kids[1], stack, depth);
+        let (first, recovery) = (first?, recovery?);
+        let mut out = Map::new();
+        let recovery_value = serde_json::json!({ "force_failure": recovery.value });
+        out.insert(
+            "fallback".into(),
+            Value::Array(vec![first.value, recovery_value]),
+        );
+        self.named(n, &mut out);
+        Some(Conv {
+            value: Value::Object(out),
+            skip: None,
+            can_run: first.can_run || recovery.can_run,
+        })
+    }
+
+    /// A child of a node that gives SKIPPED no reading: refused if it can
+    /// be skipped.
+    fn child_no_skip(
+        &mut self,
+        parent: Node,
+        c: Node<'a, 'i>,
+        stack: &mut Vec<String>,
+        depth: usize,
+    ) -> Option<Conv> {
+        let conv = self.convert(c, stack, depth + 1)?;
+        if conv.skip.is_some() {
+            let shown = Self::show(
+                parent,
+                parent.attribute("ID").unwrap_or(parent.tag_name().name()),
+            );
+            self.error(
+                c,
+                ErrorKind::Unsupported,
+                format!("this child of {shown} can be skipped (by a _skipIf or _while); ctbt reads SKIPPED only inside a sequence or fallback"),
+                Some("move the _skipIf/_while to a node under a ReactiveSequence or ReactiveFallback".into()),
+            );
+            return None;
+        }
+        Some(conv)
+    }
+
+    fn walk_children(&mut self, kids: &[Node<'a, 'i>], stack: &mut Vec<String>, depth: usize) {
+        for c in kids {
+            let _ = self.convert(*c, stack, depth + 1);
+        }
+    }
+
+    fn named(&self, n: Node, m: &mut Map<String, Value>) {
+        if let Some(nm) = n.attribute("name").filter(|s| !s.is_empty()) {
+            m.insert("name".into(), nm.into());
+        }
+    }
+
+    /// A sequence or fallback: every child converted (all problems listed);
+    /// a child that can be skipped gets the parent's neutral status there.
+    fn composite(
+        &mut self,
+        n: Node<'a, 'i>,
+        id: &str,
+        key: &str,
+        stack: &mut Vec<String>,
+        depth: usize,
+    ) -> Option<Conv> {
+        let kids = Self::children(n);
+        if kids.is_empty() {
+            let shown = Self::show(n, id);
+            self.error(
+                n,
+                ErrorKind::Structure,
+                format!("{shown} has no child nodes"),
+                Some("a control node needs at least one child".into()),
+            );
+            return None;
+        }
+        let mut cs = Vec::new();
+        let mut ok = true;
+        let (mut can_run, mut all_skip) = (false, Some(Vec::new()));
+        for c in &kids {
+            let Some(conv) = self.convert(*c, stack, depth + 1) else {
+                ok = false;
+                continue;
+            };
+            can_run |= conv.can_run;
+            match (&conv.skip, all_skip.as_mut()) {
+                (Some(k), Some(all)) => all.push(k.clone()),
+                (None, _) => all_skip = None,
+                _ => {}
+            }
+            cs.push(self.absorb_skip(*c, key, conv));
+        }
+        if !ok {
+            return None;
+        }
+        let mut m = Map::new();
+        m.insert(key.into(), Value::Array(cs));
+        self.named(n, &mut m);
+        Some(Conv {
+            value: Value::Object(m),
+            // All children skipped: BT.CPP's sequence and fallback skip too.
+            skip: all_skip.map(|ks| and_all(&ks)),
+            can_run,
+        })
+    }
+
+    /// A child that BT.CPP may skip, read in a `key` parent: where it is
+    /// skipped it passes (success in a sequence, failure in a fallback).
+    fn absorb_skip(&mut self, c: Node, key: &str, conv: Conv) -> Value {
+        let Some(k) = conv.skip else {
+            return conv.value;
+        };
+        let base = format!("{}_skipped", self.base_name(c));
+        let what = "where BT.CPP skips this node".to_string();
+        let skipped = self.condition_leaf(c, &base, k, what);
+        if key == "sequence" {
+            serde_json::json!({ "fallback": [skipped, conv.value] })
+        } else {
+            serde_json::json!({ "sequence": [{ "not": skipped }, conv.value] })
+        }
+    }
+
+    fn base_name(&self, n: Node) -> String {
+        n.attribute("name")
+            .filter(|s| !s.is_empty())
+            .or_else(|| n.attribute("ID"))
+            .unwrap_or(n.tag_name().name())
+            .to_string()
+    }
+
+    fn decorator(
+        &mut self,
+        n: Node<'a, 'i>,
+        id: &str,
+        key: &str,
+        stack: &mut Vec<String>,
+        depth: usize,
+    ) -> Option<Conv> {
+        let kids = Self::children(n);
+        if kids.len() != 1 {
+            let shown = Self::show(n, id);
+            self.error(
+                n,
+                ErrorKind::Structure,
+                format!("{shown} has {} child nodes", kids.len()),
+                Some("a decorator takes exactly one child".into()),
+            );
+            self.walk_children(&kids, stack, depth);
+            return None;
+        }
+        let child = self.convert(kids[0], stack, depth + 1)?;
+        let mut m = Map::new();
+        m.insert(key.into(), child.value);
+        self.named(n, &mut m);
+        // BT.CPP's decorators return SKIPPED when their child does.
+        Some(Conv {
+            value: Value::Object(m),
+            skip: child.skip,
+            can_run: child.can_run,
+        })
+    }
+
+    /// Leaves and user-defined controls/decorators.
+    fn other_node(
+        &mut self,
+        n: Node<'a, 'i>,
+        id: &str,
+        explicit: Option<Kind>,
+        stack: &mut Vec<String>,
+        depth: usize,
+    ) -> Option<Conv> {
+        let shown = Self::show(n, id);
+        let kids = Self::children(n);
         if let Some(reason) = refusal_reason(id) {
-            return Err(self.err(
+            self.error(
                 n,
                 ErrorKind::Unsupported,
                 format!("{shown} has no continuous-time meaning: {reason}"),
                 Some(CONTINUOUS.into()),
-            ));
+            );
+            self.walk_children(&kids, stack, depth);
+            return None;
         }
         let kind = explicit
             .filter(|k| *k != Kind::Leaf)
@@ -318,32 +697,37 @@ impl<'a, 'i> Ctx<'a, 'i> {
                 Kind::Control
             });
         match kind {
-            Kind::Leaf if kids.is_empty() => self.leaf(n, &shown, id, name_attr),
-            Kind::Leaf => Err(self.err(
-                n,
-                ErrorKind::Structure,
-                format!("leaf {shown} has child nodes"),
-                Some("an Action or Condition has no children".into()),
-            )),
+            Kind::Leaf if kids.is_empty() => self.leaf(n, &shown, id),
+            Kind::Leaf => {
+                self.error(
+                    n,
+                    ErrorKind::Structure,
+                    format!("leaf {shown} has child nodes"),
+                    Some("an Action or Condition has no children".into()),
+                );
+                None
+            }
             Kind::SubTree => {
-                // Declared a SubTree in TreeNodesModel: counted above as a
-                // node, but only its body is one.
+                // Declared a SubTree in TreeNodesModel: counted as a node,
+                // but only its body is one.
                 self.nodes -= 1;
                 self.subtree(n, id, stack, depth)
             }
-            Kind::Control | Kind::Decorator => Err(self.err(
-                n,
-                ErrorKind::Unsupported,
-                format!(
-                    "{shown} is a {} ctbt cannot give a continuous-time meaning",
-                    if kind == Kind::Control {
-                        "control node"
-                    } else {
-                        "decorator"
-                    }
-                ),
-                Some(CONTINUOUS.into()),
-            )),
+            Kind::Control | Kind::Decorator => {
+                let what = if kind == Kind::Control {
+                    "control node"
+                } else {
+                    "decorator"
+                };
+                self.error(
+                    n,
+                    ErrorKind::Unsupported,
+                    format!("{shown} is a {what} ctbt cannot give a continuous-time meaning"),
+                    Some(CONTINUOUS.into()),
+                );
+                self.walk_children(&kids, stack, depth);
+                None
+            }
         }
     }
 
@@ -353,27 +737,29 @@ impl<'a, 'i> Ctx<'a, 'i> {
         id: &str,
         stack: &mut Vec<String>,
         depth: usize,
-    ) -> Result<Value, ImportError> {
+    ) -> Option<Conv> {
         if let Some(at) = stack.iter().position(|s| s == id) {
             let mut cycle: Vec<String> = stack[at..].to_vec();
             cycle.push(id.to_string());
-            return Err(self.err(
+            self.error(
                 n,
                 ErrorKind::Cycle,
                 format!("<SubTree ID=\"{id}\"> forms a cycle: {}", cycle.join(" → ")),
                 Some("a tree cannot include itself; break the cycle".into()),
-            ));
+            );
+            return None;
         }
         let Some(&tree) = self.trees.get(id) else {
             let help = crate::expr::suggest(id, &self.tree_ids)
                 .map(|s| format!("did you mean `{s}`?"))
                 .unwrap_or_else(|| format!("trees in this file: {}", self.tree_ids.join(", ")));
-            return Err(self.err(
+            self.error(
                 n,
                 ErrorKind::Structure,
                 format!("<SubTree ID=\"{id}\"> names no <BehaviorTree> of this file"),
                 Some(help),
-            ));
+            );
+            return None;
         };
         stack.push(id.to_string());
         let v = self.tree_body(tree, stack, depth);
@@ -386,53 +772,99 @@ impl<'a, 'i> Ctx<'a, 'i> {
         tree: Node<'a, 'i>,
         stack: &mut Vec<String>,
         depth: usize,
-    ) -> Result<Value, ImportError> {
+    ) -> Option<Conv> {
         let kids = Self::children(tree);
         if kids.len() != 1 {
             let id = tree.attribute("ID").unwrap_or("");
-            return Err(self.err(
+            self.error(
                 tree,
                 ErrorKind::Structure,
                 format!("<BehaviorTree ID=\"{id}\"> has {} root nodes", kids.len()),
                 Some("a BehaviorTree has exactly one root node".into()),
-            ));
+            );
+            self.walk_children(&kids, stack, depth.saturating_sub(1));
+            return None;
         }
         self.convert(kids[0], stack, depth)
     }
 
-    fn use_leaf(&mut self, n: Node, shown: &str, name: &str) -> Result<Value, ImportError> {
+    /// Records the leaf for the scaffold (first use only).
+    fn record_leaf(&mut self, n: Node, name: &str, id: &str, condition: bool) {
+        if self.walked.leaves.iter().any(|l| l.name == name) {
+            return;
+        }
+        let (line, column) = self.pos(n);
+        let ports = n
+            .attributes()
+            .filter(|a| !is_meta(a.name()))
+            .map(|a| (a.name().to_string(), a.value().to_string()))
+            .collect();
+        self.walked.leaves.push(LeafUse {
+            name: name.to_string(),
+            id: id.to_string(),
+            condition,
+            ports,
+            line,
+            column,
+        });
+    }
+
+    fn use_leaf(&mut self, n: Node, shown: &str, name: &str) -> Option<String> {
         let (line, _) = self.pos(n);
         if let Some(first) = self.used.get(name).copied() {
             if self.opts.copy_duplicate_leaves {
-                let copy = self.fresh(name);
+                let copy = self.fresh(name, false);
                 self.used.insert(copy.clone(), line);
                 self.copies.push((copy.clone(), name.to_string()));
                 self.warn(n, format!("{shown} uses leaf `{name}` again (first at line {first}); it became a copy `{copy}`"));
-                return Ok(Value::String(copy));
+                return Some(copy);
             }
-            return Err(self.err(
+            self.error(
                 n,
                 ErrorKind::DuplicateLeaf,
                 format!("{shown} uses leaf `{name}` again (first used at line {first}); each vertex of a ctbt tree is a distinct leaf"),
                 Some(format!("give the two nodes distinct name=\"...\" attributes and add a leaf for each to the leaves file (e.g. `{name}_2`)")),
-            ));
+            );
+            return None;
         }
         self.used.insert(name.to_string(), line);
-        Ok(Value::String(name.to_string()))
+        Some(name.to_string())
     }
 
-    fn leaf(
-        &mut self,
-        n: Node,
-        shown: &str,
-        id: &str,
-        name_attr: Option<&str>,
-    ) -> Result<Value, ImportError> {
+    fn leaf(&mut self, n: Node, shown: &str, id: &str) -> Option<Conv> {
+        let name_attr = n.attribute("name").filter(|s| !s.is_empty());
+        let declared_condition =
+            n.tag_name().name() == "Condition" || self.model_conditions.contains(id);
+        let Some(leaves) = self.leaves else {
+            // No leaves file: every leaf is accepted and recorded.
+            let name = name_attr.unwrap_or(id).to_string();
+            self.record_leaf(n, &name, id, declared_condition);
+            let used = self.use_leaf(n, shown, &name)?;
+            return Some(Conv {
+                value: Value::String(used),
+                skip: None,
+                can_run: !declared_condition,
+            });
+        };
         let candidates: Vec<&str> = name_attr.into_iter().chain([id]).collect();
-        if let Some(found) = candidates.iter().find(|c| self.leaves.contains_key(**c)) {
+        if let Some(found) = candidates.iter().find(|c| leaves.contains_key(**c)) {
             let found = found.to_string();
-            return self.use_leaf(n, shown, &found);
+            let condition = leaves[&found]
+                .get("condition")
+                .is_some_and(|c| !c.is_null());
+            self.record_leaf(n, &found, id, condition);
+            let used = self.use_leaf(n, shown, &found)?;
+            return Some(Conv {
+                value: Value::String(used),
+                skip: None,
+                can_run: !condition,
+            });
         }
+        self.unknown_leaf(n, shown, &candidates);
+        None
+    }
+
+    fn unknown_leaf(&mut self, n: Node, shown: &str, candidates: &[&str]) {
         let tried = candidates
             .iter()
             .map(|c| format!("`{c}`"))
@@ -452,444 +884,385 @@ impl<'a, 'i> Ctx<'a, 'i> {
         };
         let help = match suggestion {
             Some(s) => format!("did you mean `{s}`? known leaves: {known}"),
-            None if self.known.is_empty() => "the leaves file has no leaves".into(),
+            None if self.known.is_empty() => {
+                "the leaves file has no leaves (write one with --scaffold)".into()
+            }
             None => format!("add a leaf {tried} to the leaves file; known leaves: {known}"),
         };
-        Err(self.err(
+        self.error(
             n,
             ErrorKind::UnknownLeaf,
             format!("{shown} matches no leaf of the leaves file (looked for {tried})"),
             Some(help),
-        ))
+        );
     }
 
-    fn always(&mut self, n: Node, id: &str, name_attr: Option<&str>, success: bool) -> Value {
+    fn always(
+        &mut self,
+        n: Node,
+        id: &str,
+        name_attr: Option<&str>,
+        success: bool,
+    ) -> Option<Conv> {
+        let leaves = self.leaves;
+        let conv = |name: String| Conv {
+            value: Value::String(name),
+            skip: None,
+            can_run: false,
+        };
         for c in name_attr.into_iter().chain([id]) {
-            if self.leaves.contains_key(c) && !self.used.contains_key(c) {
+            if leaves.is_some_and(|l| l.contains_key(c)) && !self.used.contains_key(c) {
                 let (line, _) = self.pos(n);
                 self.used.insert(c.to_string(), line);
-                return Value::String(c.to_string());
+                return Some(conv(c.to_string()));
             }
         }
-        let name = if self.leaves.contains_key(id) || self.used.contains_key(id) {
-            self.fresh(id)
-        } else {
-            id.to_string()
-        };
+        let name = self.fresh(id, true);
         let (line, _) = self.pos(n);
         self.used.insert(name.clone(), line);
-        self.synthesised.push((name.clone(), success));
+        self.synthesised.push((
+            name.clone(),
+            serde_json::json!({ "condition": success.to_string() }),
+        ));
         self.warn(
             n,
-            format!(
-                "<{id}> became the synthesised condition leaf `{name}` (always {})",
-                success
-            ),
+            format!("<{id}> became the synthesised condition leaf `{name}` (always {success})"),
         );
-        Value::String(name)
+        Some(conv(name))
     }
 }
 
-fn structure(file: &str, message: String, help: Option<String>) -> ImportError {
+/// `(a) && (b) && …` (one term: itself).
+fn and_all(terms: &[String]) -> String {
+    if terms.len() == 1 {
+        return terms[0].clone();
+    }
+    terms
+        .iter()
+        .map(|t| format!("({t})"))
+        .collect::<Vec<_>>()
+        .join(" && ")
+}
+
+mod conditions;
+
+/// The parsed file: its trees and TreeNodesModel.
+pub(super) struct Doc<'a, 'i> {
+    trees: HashMap<&'a str, Node<'a, 'i>>,
+    order: Vec<String>,
+    model: HashMap<String, Kind>,
+    model_conditions: HashSet<String>,
+    main: String,
+    warnings: Vec<Warning>,
+}
+
+fn located(
+    src: &Tolerant,
+    file: &str,
+    n: Node,
+    kind: ErrorKind,
+    message: String,
+    help: &str,
+) -> ImportError {
+    let (line, column) = src.pos(n.range().start);
+    ImportError {
+        kind,
+        file: file.into(),
+        line,
+        column,
+        message,
+        help: Some(help.into()),
+    }
+}
+
+fn structure(file: &str, message: String, help: &str) -> ImportError {
     ImportError {
         kind: ErrorKind::Structure,
         file: file.into(),
         line: 1,
         column: 1,
         message,
-        help,
+        help: Some(help.into()),
     }
 }
 
-/// Deepest element nesting read: roxmltree's tokenizer recurses once per
-/// level, so deeper XML is refused before it is parsed. A tree of
-/// [`MAX_TREE_DEPTH`] levels needs a few more (root, BehaviorTree).
-pub const MAX_XML_DEPTH: usize = 2 * MAX_TREE_DEPTH + 56;
-
-/// Refuses XML that nests elements deeper than [`MAX_XML_DEPTH`]: an
-/// iterative scan of tags (comments, CDATA, processing instructions,
-/// DOCTYPE and quoted attribute values skipped). Malformed XML is left to
-/// roxmltree's messages.
-fn check_xml_depth(xml: &str, file: &str, lines: &LineIndex) -> Result<(), ImportError> {
-    let b = xml.as_bytes();
-    let find = |from: usize, pat: &str| {
-        xml.get(from..)
-            .and_then(|rest| rest.find(pat))
-            .map_or(b.len(), |k| from + k + pat.len())
-    };
-    let (mut i, mut depth) = (0usize, 0usize);
-    while i < b.len() {
-        if b[i] != b'<' {
-            i += 1;
-            continue;
-        }
-        let rest = &b[i..];
-        if rest.starts_with(b"<!--") {
-            i = find(i + 4, "-->");
-        } else if rest.starts_with(b"<![CDATA[") {
-            i = find(i + 9, "]]>");
-        } else if rest.starts_with(b"<?") {
-            i = find(i + 2, "?>");
-        } else if rest.starts_with(b"<!") {
-            // DOCTYPE, possibly with an internal subset in brackets.
-            let mut brackets = 0usize;
-            let mut quote = None;
-            i += 2;
-            while i < b.len() {
-                match (quote, b[i]) {
-                    (Some(q), c) if c == q => quote = None,
-                    (Some(_), _) => {}
-                    (None, c @ (b'"' | b'\'')) => quote = Some(c),
-                    (None, b'[') => brackets += 1,
-                    (None, b']') => brackets = brackets.saturating_sub(1),
-                    (None, b'>') if brackets == 0 => break,
-                    _ => {}
-                }
-                i += 1;
-            }
-            i += 1;
-        } else if rest.starts_with(b"</") {
-            depth = depth.saturating_sub(1);
-            i = find(i + 2, ">");
-        } else {
-            let start = i;
-            let mut quote = None;
-            i += 1;
-            while i < b.len() {
-                match (quote, b[i]) {
-                    (Some(q), c) if c == q => quote = None,
-                    (Some(_), _) => {}
-                    (None, c @ (b'"' | b'\'')) => quote = Some(c),
-                    (None, b'>') => break,
-                    _ => {}
-                }
-                i += 1;
-            }
-            let self_closing = i > start && b.get(i - 1) == Some(&b'/');
-            i += 1;
-            if !self_closing {
-                depth += 1;
-                if depth > MAX_XML_DEPTH {
-                    let (line, column) = lines.pos(start);
-                    return Err(ImportError {
-                        kind: ErrorKind::Limit,
-                        file: file.into(),
-                        line,
-                        column,
-                        message: format!("the XML nests elements deeper than {MAX_XML_DEPTH} levels"),
-                        help: Some(format!(
-                            "ctbt reads trees of at most {MAX_TREE_DEPTH} levels (docs/limits.md); flatten nested nodes of the same kind"
-                        )),
-                    });
-                }
-            }
-        }
-    }
-    Ok(())
-}
-
-/// Line starts of a text, for 1-based (line, column in characters) of a
-/// byte offset in O(log n), as roxmltree's `text_pos_at` reports them.
-struct LineIndex<'i> {
-    text: &'i str,
-    starts: Vec<usize>,
-}
-
-impl<'i> LineIndex<'i> {
-    fn new(text: &'i str) -> Self {
-        let mut starts = vec![0];
-        starts.extend(text.match_indices('\n').map(|(i, _)| i + 1));
-        LineIndex { text, starts }
-    }
-
-    fn pos(&self, byte: usize) -> (u32, u32) {
-        let line = self.starts.partition_point(|&s| s <= byte).max(1) - 1;
-        let start = self.starts[line];
-        let column = self
-            .text
-            .get(start..byte.min(self.text.len()))
-            .map_or(0, |s| s.chars().count());
-        (line as u32 + 1, column as u32 + 1)
-    }
-}
-
-/// Imports BehaviorTree.CPP XML (v3 or v4) against a leaves file, with the
-/// default [`Limits`].
-pub fn bt_cpp_with(
-    xml: &str,
+/// The trees and TreeNodesModel of `<root>`, every problem listed.
+fn read_document<'a, 'i>(
+    doc: &'a Document<'i>,
+    src: &Tolerant,
     file: &str,
-    leaves_text: &str,
-    opts: &Options,
-) -> Result<Imported, ImportError> {
-    bt_cpp_limited(xml, file, leaves_text, opts, Limits::default())
-}
-
-/// [`bt_cpp_with`] with explicit [`Limits`].
-pub fn bt_cpp_limited(
-    xml: &str,
-    file: &str,
-    leaves_text: &str,
-    opts: &Options,
-    limits: Limits,
-) -> Result<Imported, ImportError> {
-    let leaves_file = opts.leaves_file.clone().unwrap_or_else(|| "leaves".into());
-    let leaves_err = |message: String, help: Option<String>| ImportError {
-        kind: ErrorKind::Spec,
-        file: leaves_file.clone(),
-        line: 1,
-        column: 1,
-        message,
-        help,
-    };
-    // The leaves file is spec JSON: the same strict scan (duplicate keys,
-    // trailing content, depth) before serde, which keeps the last of two
-    // equal keys silently.
-    if let Err(errors) = crate::spec::source::scan(leaves_text) {
-        if let Some(e) = errors.into_iter().next() {
-            return Err(ImportError {
-                line: e.pos.line as u32,
-                column: e.pos.column as u32,
-                ..leaves_err(e.message, e.help)
-            });
-        }
-    }
-    let mut spec: Map<String, Value> = match serde_json::from_str::<Value>(leaves_text) {
-        Ok(Value::Object(m)) => m,
-        Ok(_) => {
-            return Err(leaves_err(
-                "the leaves file is not a JSON object".into(),
-                Some("write a spec without `tree`".into()),
-            ))
-        }
-        Err(e) => {
-            return Err(ImportError {
-                line: e.line() as u32,
-                column: e.column() as u32,
-                ..leaves_err(format!("the leaves file is not JSON: {e}"), None)
-            })
-        }
-    };
-    let empty = Map::new();
-    let leaves = match spec.get("leaves") {
-        Some(Value::Object(m)) => m.clone(),
-        None => empty,
-        Some(_) => {
-            return Err(leaves_err(
-                "`leaves` in the leaves file is not an object".into(),
-                Some("write \"leaves\": {\"name\": {...}}".into()),
-            ))
-        }
-    };
-
-    let lines = LineIndex::new(xml);
-    check_xml_depth(xml, file, &lines)?;
-    let doc = Document::parse(xml).map_err(|e| {
-        let p = e.pos();
-        ImportError {
-            kind: ErrorKind::Xml,
-            file: file.into(),
-            line: p.row,
-            column: p.col,
-            message: format!("not well-formed XML: {e}"),
-            help: Some("fix the XML (BehaviorTree.CPP would reject it too)".into()),
-        }
-    })?;
+) -> Result<Doc<'a, 'i>, Vec<ImportError>> {
     let root = doc.root_element();
     if root.tag_name().name() != "root" {
-        return Err(structure(
+        let message = format!(
+            "the document element is <{}>, not <root>",
+            root.tag_name().name()
+        );
+        return Err(vec![structure(
             file,
-            format!(
-                "the document element is <{}>, not <root>",
-                root.tag_name().name()
-            ),
-            Some("a BehaviorTree.CPP file starts with <root BTCPP_format=\"4\">".into()),
-        ));
+            message,
+            "a BehaviorTree.CPP file starts with <root BTCPP_format=\"4\">",
+        )]);
     }
-    let mut warnings = Vec::new();
-    match root.attribute("BTCPP_format") {
-        None | Some("3") | Some("4") => {}
-        Some(v) => {
-            let p = doc.text_pos_at(root.range().start);
-            warnings.push(Warning {
-                file: file.into(),
-                line: p.row,
-                message: format!("BTCPP_format=\"{v}\" is not 3 or 4; read as 4"),
-            });
-        }
+    let mut d = Doc {
+        trees: HashMap::new(),
+        order: Vec::new(),
+        model: HashMap::new(),
+        model_conditions: HashSet::new(),
+        main: String::new(),
+        warnings: Vec::new(),
+    };
+    let mut errors = Vec::new();
+    if let Some(v) = root
+        .attribute("BTCPP_format")
+        .filter(|v| !matches!(*v, "3" | "4"))
+    {
+        let (line, _) = src.pos(root.range().start);
+        d.warnings.push(Warning {
+            file: file.into(),
+            line,
+            message: format!("BTCPP_format=\"{v}\" is not 3 or 4; read as 4"),
+        });
     }
-    let mut trees: HashMap<&str, Node> = HashMap::new();
-    let mut order = Vec::new();
-    let mut model = HashMap::new();
-    let pos = |n: Node| doc.text_pos_at(n.range().start);
     for c in root.children().filter(|c| c.is_element()) {
         match c.tag_name().name() {
             "BehaviorTree" => {
                 let id = c.attribute("ID").unwrap_or("");
-                if trees.insert(id, c).is_some() {
-                    let p = pos(c);
-                    return Err(ImportError {
-                        kind: ErrorKind::Structure,
-                        file: file.into(),
-                        line: p.row,
-                        column: p.col,
-                        message: format!("<BehaviorTree ID=\"{id}\"> is defined twice"),
-                        help: Some("give each BehaviorTree a distinct ID".into()),
-                    });
-                }
-                order.push(id.to_string());
-            }
-            "TreeNodesModel" => {
-                for m in c.children().filter(|m| m.is_element()) {
-                    let kind = match m.tag_name().name() {
-                        "Action" | "Condition" => Kind::Leaf,
-                        "Control" => Kind::Control,
-                        "Decorator" => Kind::Decorator,
-                        "SubTree" => Kind::SubTree,
-                        _ => continue,
-                    };
-                    if let Some(id) = m.attribute("ID") {
-                        model.insert(id.to_string(), kind);
-                    }
+                if d.trees.insert(id, c).is_some() {
+                    let message = format!("<BehaviorTree ID=\"{id}\"> is defined twice");
+                    errors.push(located(
+                        src,
+                        file,
+                        c,
+                        ErrorKind::Structure,
+                        message,
+                        "give each BehaviorTree a distinct ID",
+                    ));
+                } else {
+                    d.order.push(id.to_string());
                 }
             }
+            "TreeNodesModel" => read_model(c, &mut d),
             "include" => {
-                let p = pos(c);
-                return Err(ImportError {
-                    kind: ErrorKind::Structure,
-                    file: file.into(),
-                    line: p.row,
-                    column: p.col,
-                    message: format!(
-                        "<include path=\"{}\"> is not supported",
-                        c.attribute("path").unwrap_or("")
-                    ),
-                    help: Some("paste the included trees into this file".into()),
-                });
+                let path = c.attribute("path").unwrap_or("");
+                let message = format!("<include path=\"{path}\"> is not supported");
+                errors.push(located(
+                    src,
+                    file,
+                    c,
+                    ErrorKind::Structure,
+                    message,
+                    "paste the included trees into this file",
+                ));
             }
             _ => {}
         }
     }
-    if order.is_empty() {
+    match main_tree(root, &d, src, file) {
+        Ok(main) => d.main = main,
+        Err(e) => errors.push(e),
+    }
+    if let Some(w) = main_warning(root, &d, src, file) {
+        d.warnings.push(w);
+    }
+    if errors.is_empty() {
+        Ok(d)
+    } else {
+        Err(errors)
+    }
+}
+
+fn read_model(c: Node, d: &mut Doc) {
+    for m in c.children().filter(|m| m.is_element()) {
+        let kind = match m.tag_name().name() {
+            "Action" | "Condition" => Kind::Leaf,
+            "Control" => Kind::Control,
+            "Decorator" => Kind::Decorator,
+            "SubTree" => Kind::SubTree,
+            _ => continue,
+        };
+        if let Some(id) = m.attribute("ID") {
+            d.model.insert(id.to_string(), kind);
+            if m.tag_name().name() == "Condition" {
+                d.model_conditions.insert(id.to_string());
+            }
+        }
+    }
+}
+
+fn main_tree(root: Node, d: &Doc, src: &Tolerant, file: &str) -> Result<String, ImportError> {
+    if d.order.is_empty() {
         return Err(structure(
             file,
             "the file has no <BehaviorTree>".into(),
-            Some("put the tree in <BehaviorTree ID=\"MainTree\">…</BehaviorTree>".into()),
+            "put the tree in <BehaviorTree ID=\"MainTree\">…</BehaviorTree>",
         ));
     }
-    let main = match root.attribute("main_tree_to_execute") {
-        Some(m) => {
-            if !trees.contains_key(m) {
-                let help = crate::expr::suggest(m, &order)
-                    .map(|s| format!("did you mean `{s}`?"))
-                    .unwrap_or_else(|| format!("trees in this file: {}", order.join(", ")));
-                let p = pos(root);
-                return Err(ImportError {
-                    kind: ErrorKind::Structure,
-                    file: file.into(),
-                    line: p.row,
-                    column: p.col,
-                    message: format!("main_tree_to_execute=\"{m}\" names no <BehaviorTree>"),
-                    help: Some(help),
-                });
-            }
-            m.to_string()
-        }
-        None => {
-            if order.len() > 1 {
-                let p = pos(root);
-                warnings.push(Warning {
-                    file: file.into(),
-                    line: p.row,
-                    message: format!(
-                        "no main_tree_to_execute: importing the first tree, `{}`",
-                        order[0]
-                    ),
-                });
-            }
-            order[0].clone()
-        }
+    let Some(m) = root.attribute("main_tree_to_execute") else {
+        return Ok(d.order[0].clone());
     };
-    let known: Vec<String> = leaves.keys().cloned().collect();
+    if d.trees.contains_key(m) {
+        return Ok(m.to_string());
+    }
+    let help = crate::expr::suggest(m, &d.order)
+        .map(|s| format!("did you mean `{s}`?"))
+        .unwrap_or_else(|| format!("trees in this file: {}", d.order.join(", ")));
+    let message = format!("main_tree_to_execute=\"{m}\" names no <BehaviorTree>");
+    Err(located(
+        src,
+        file,
+        root,
+        ErrorKind::Structure,
+        message,
+        &help,
+    ))
+}
+
+fn main_warning(root: Node, d: &Doc, src: &Tolerant, file: &str) -> Option<Warning> {
+    if root.attribute("main_tree_to_execute").is_some() || d.order.len() < 2 {
+        return None;
+    }
+    let (line, _) = src.pos(root.range().start);
+    Some(Warning {
+        file: file.into(),
+        line,
+        message: format!(
+            "no main_tree_to_execute: importing the first tree, `{}`",
+            d.order[0]
+        ),
+    })
+}
+
+/// The states, params and defines a leaves file declares.
+fn design_names(design: &Map<String, Value>) -> HashSet<String> {
+    let mut names = HashSet::new();
+    if let Some(Value::Array(states)) = design.get("state") {
+        names.extend(states.iter().filter_map(Value::as_str).map(str::to_string));
+    }
+    for key in ["params", "define"] {
+        if let Some(Value::Object(m)) = design.get(key) {
+            names.extend(m.keys().cloned());
+        }
+    }
+    names
+}
+
+/// Every key a `{key}` port or a script of the file reads.
+fn read_keys(doc: &Document) -> HashSet<String> {
+    let mut keys = HashSet::new();
+    for n in doc.descendants().filter(|n| n.is_element()) {
+        for a in n.attributes() {
+            let v = a.value().trim();
+            if PRECONDITIONS.contains(&a.name()) {
+                keys.extend(script::identifiers(v));
+            } else if POSTCONDITIONS.contains(&a.name()) {
+                // Right-hand sides read too.
+                for st in v.split(';') {
+                    let rhs = st.rsplit_once('=').map_or(st, |(_, r)| r);
+                    keys.extend(script::identifiers(rhs));
+                }
+            } else if let Some(k) = v.strip_prefix('{').and_then(|v| v.strip_suffix('}')) {
+                keys.insert(k.trim().to_string());
+            }
+        }
+    }
+    keys
+}
+
+/// The main tree converted against `leaves` (or none): the tree, or every
+/// problem found.
+pub(super) struct WalkOutput {
+    pub tree: Value,
+    pub walked: Walked,
+    pub synthesised: Vec<(String, Value)>,
+    pub copies: Vec<(String, String)>,
+    origins: HashMap<String, Origin>,
+}
+
+impl WalkOutput {
+    /// Where a synthesised leaf came from: (line, column, what).
+    pub(super) fn origin(&self, leaf: &str) -> Option<(u32, u32, &str)> {
+        self.origins
+            .get(leaf)
+            .map(|o| (o.line, o.column, o.what.as_str()))
+    }
+}
+
+/// Parses `xml` tolerantly and walks its main tree.
+pub(super) fn walk(
+    xml: &str,
+    file: &str,
+    design: Option<&Map<String, Value>>,
+    opts: &Options,
+    limits: Limits,
+) -> Result<WalkOutput, (Vec<ImportError>, Vec<Warning>)> {
+    let empty = Map::new();
+    let leaves = design.map(|d| d.get("leaves").and_then(Value::as_object).unwrap_or(&empty));
+    let src = xml::tolerate(xml, file);
+    let mut warnings = src.warnings.clone();
+    xml::check_depth(&src, file).map_err(|e| (vec![e], warnings.clone()))?;
+    let doc = Document::parse(&src.text).map_err(|e| {
+        let p = e.pos();
+        let (line, column) = src.pos_of_row_col(p.row, p.col);
+        let e = ImportError {
+            kind: ErrorKind::Xml,
+            file: file.into(),
+            line,
+            column,
+            message: format!("not well-formed XML: {e}"),
+            help: Some("fix the XML (tinyxml2, BehaviorTree.CPP's parser, rejects it too)".into()),
+        };
+        (vec![e], warnings.clone())
+    })?;
+    let d = read_document(&doc, &src, file).map_err(|e| (e, warnings.clone()))?;
+    warnings.extend(d.warnings);
     let mut ctx = Ctx {
-        lines: &lines,
+        src: &src,
         limits,
         nodes: 0,
         next_suffix: HashMap::new(),
         file,
         opts,
-        trees,
-        tree_ids: order,
-        model,
-        leaves: &leaves,
-        known,
+        trees: d.trees,
+        tree_ids: d.order,
+        model: d.model,
+        model_conditions: d.model_conditions,
+        leaves,
+        known: leaves.map_or_else(Vec::new, |l| l.keys().cloned().collect()),
         used: HashMap::new(),
         synthesised: Vec::new(),
+        origins: HashMap::new(),
         copies: Vec::new(),
-        warnings,
+        read_keys: read_keys(&doc),
+        design_names: design.map_or_else(HashSet::new, design_names),
+        walked: Walked {
+            warnings,
+            main: d.main.clone(),
+            ..Walked::default()
+        },
+        errors: Vec::new(),
+        abort: false,
     };
-    let main_node = ctx.trees[main.as_str()];
-    let mut stack = vec![main.clone()];
-    let tree = ctx.tree_body(main_node, &mut stack, 0)?;
-
-    // The leaves file with `tree` inserted before `leaves`.
-    if spec.contains_key("tree") {
-        ctx.warnings.push(Warning {
-            file: leaves_file.clone(),
-            line: 1,
-            message: "the leaves file already has a `tree`; it is replaced".into(),
-        });
+    let main_node = ctx.trees[d.main.as_str()];
+    let mut stack = vec![d.main.clone()];
+    let tree = ctx.tree_body(main_node, &mut stack, 0);
+    if let Some(Conv { skip: Some(k), .. }) = &tree {
+        let root = Ctx::children(main_node)[0];
+        ctx.error(
+            root,
+            ErrorKind::Unsupported,
+            format!("the root node can be skipped (where {k}); BT.CPP then returns SKIPPED to its caller, which a ctbt tree's root cannot"),
+            Some("move the _skipIf/_while below a ReactiveSequence or ReactiveFallback".into()),
+        );
     }
-    spec.shift_remove("tree");
-    let mut leaves_out = leaves.clone();
-    for (name, success) in &ctx.synthesised {
-        leaves_out.insert(name.clone(), json!({"condition": success.to_string()}));
+    match tree {
+        Some(t) if ctx.errors.is_empty() => Ok(WalkOutput {
+            tree: t.value,
+            walked: ctx.walked,
+            synthesised: ctx.synthesised,
+            copies: ctx.copies,
+            origins: ctx.origins,
+        }),
+        _ => Err((ctx.errors, ctx.walked.warnings)),
     }
-    for (copy, orig) in &ctx.copies {
-        leaves_out.insert(copy.clone(), leaves[orig].clone());
-    }
-    let mut out = Map::new();
-    let mut placed = false;
-    for (k, v) in std::mem::take(&mut spec) {
-        if k == "leaves" {
-            out.insert("tree".into(), tree.clone());
-            out.insert("leaves".into(), Value::Object(leaves_out.clone()));
-            placed = true;
-        } else {
-            out.insert(k, v);
-        }
-    }
-    if !placed {
-        out.insert("tree".into(), tree);
-        out.insert("leaves".into(), Value::Object(leaves_out));
-    }
-    let text = serde_json::to_string_pretty(&Value::Object(out)).unwrap_or_default() + "\n";
-    // The result must be a valid spec: report the leaves file's problems here.
-    if let Err(e) = crate::spec::parse_str(&text, &leaves_file) {
-        let d = e.diagnostics.first();
-        let more = e.diagnostics.len().saturating_sub(1);
-        return Err(ImportError {
-            kind: ErrorKind::Spec,
-            file: leaves_file.clone(),
-            line: 1,
-            column: 1,
-            message: format!(
-                "the imported spec is not valid: {}{}{}",
-                d.map_or(String::new(), |d| d.message.clone()),
-                d.filter(|d| !d.path.is_empty())
-                    .map_or(String::new(), |d| format!(" (at {})", d.path)),
-                if more > 0 {
-                    format!(" (and {more} more)")
-                } else {
-                    String::new()
-                }
-            ),
-            help: d.and_then(|d| d.help.clone()).or(Some(
-                "run `ctbt check` on the leaves file with a tree to see every problem".into(),
-            )),
-        });
-    }
-    Ok(Imported {
-        spec: text,
-        warnings: ctx.warnings,
-    })
 }

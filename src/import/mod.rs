@@ -23,11 +23,18 @@
 //! - A leaves file that already has a `tree` gets it replaced, with a warning
 //!   (so a full spec works as a leaves file, e.g. for a round trip).
 
+mod assemble;
 mod btcpp;
 mod export;
+mod scaffold;
+mod script;
+mod xml;
 
-pub use btcpp::{bt_cpp_limited, bt_cpp_with, Imported, Limits, Options, DEFAULT_MAX_NODES};
+pub use assemble::{bt_cpp_limited, bt_cpp_with, check_structure};
+pub use btcpp::{Imported, LeafUse, Limits, Options, Walked, DEFAULT_MAX_NODES, MAX_PROBLEMS};
 pub use export::export_bt_cpp;
+pub use scaffold::{scaffold, Scaffold, PLACEHOLDER};
+pub use xml::{tolerant_text, MAX_XML_DEPTH};
 
 use std::fmt;
 
@@ -69,7 +76,11 @@ pub struct ImportError {
 
 impl fmt::Display for ImportError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        writeln!(f, "{}:{}: error: {}", self.file, self.line, self.message)?;
+        writeln!(
+            f,
+            "{}:{}:{}: error: {}",
+            self.file, self.line, self.column, self.message
+        )?;
         if let Some(h) = &self.help {
             writeln!(f, "  help: {h}")?;
         }
@@ -78,6 +89,41 @@ impl fmt::Display for ImportError {
 }
 
 impl std::error::Error for ImportError {}
+
+/// Every problem an import found, in the order met (XML file first, then
+/// the leaves file); never empty.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImportErrors(pub Vec<ImportError>);
+
+impl std::ops::Deref for ImportErrors {
+    type Target = [ImportError];
+    fn deref(&self) -> &[ImportError] {
+        &self.0
+    }
+}
+
+impl fmt::Display for ImportErrors {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for e in &self.0 {
+            write!(f, "{e}")?;
+        }
+        let n = self.0.len();
+        if n >= MAX_PROBLEMS {
+            writeln!(f, "stopped after {n} problems; fix these and run again")?;
+        } else if n > 1 {
+            writeln!(f, "{n} problems")?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for ImportErrors {}
+
+impl From<ImportError> for ImportErrors {
+    fn from(e: ImportError) -> Self {
+        ImportErrors(vec![e])
+    }
+}
 
 /// A note about an accepted import (e.g. a plain Sequence mapped as reactive).
 #[derive(Clone, Debug, PartialEq)]
@@ -96,6 +142,6 @@ impl fmt::Display for Warning {
 /// Imports BehaviorTree.CPP XML with default [`Options`]; returns the spec
 /// JSON (the leaves file with `tree` inserted). Warnings are dropped: use
 /// [`bt_cpp_with`] to see them.
-pub fn bt_cpp(xml: &str, file: &str, leaves: &str) -> Result<String, ImportError> {
+pub fn bt_cpp(xml: &str, file: &str, leaves: &str) -> Result<String, ImportErrors> {
     bt_cpp_with(xml, file, leaves, &Options::default()).map(|i| i.spec)
 }

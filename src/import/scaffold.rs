@@ -1,0 +1,106 @@
+//! `--scaffold`: a leaves file with every leaf of the tree and a
+//! placeholder in every field to fill. A placeholder starts with
+//! [`PLACEHOLDER`]; the import refuses a leaves file that still holds one
+//! (naming the leaf, field, line and column), and so does `ctbt check`
+//! (`TODO` is no known name).
+
+use super::assemble::check_structure;
+use super::{ImportErrors, LeafUse, Limits, Options, Warning};
+use serde_json::{json, Map, Value};
+
+/// How every placeholder value starts.
+pub const PLACEHOLDER: &str = "TODO";
+
+/// A scaffolded leaves file.
+#[derive(Clone, Debug)]
+pub struct Scaffold {
+    /// Pretty JSON.
+    pub text: String,
+    /// The leaves listed.
+    pub leaves: usize,
+    pub warnings: Vec<Warning>,
+}
+
+/// The scaffold of `xml`'s main tree, or every structural problem of the
+/// file (the same the import would report; a scaffold cannot fix them).
+pub fn scaffold(
+    xml: &str,
+    file: &str,
+    opts: &Options,
+    limits: Limits,
+) -> Result<Scaffold, ImportErrors> {
+    let walked = check_structure(xml, file, opts, limits)?;
+    let mut states: Vec<String> = Vec::new();
+    for n in &walked.script_names {
+        if !states.contains(n) {
+            states.push(n.clone());
+        }
+    }
+    let from_scripts = !states.is_empty();
+    if !from_scripts {
+        states.push("x".into());
+    }
+    let dynamics: Map<String, Value> = states
+        .iter()
+        .map(|s| {
+            let text =
+                format!("{PLACEHOLDER}: d/dt of `{s}`, an expression of the states and inputs");
+            (s.clone(), Value::String(text))
+        })
+        .collect();
+    let leaves: Map<String, Value> = walked
+        .leaves
+        .iter()
+        .map(|l| (l.name.clone(), leaf_placeholder(l, file)))
+        .collect();
+    let origin = if from_scripts {
+        "the names the preconditions' scripts read"
+    } else {
+        "a placeholder: rename it"
+    };
+    let description = format!(
+        "Leaves of {file} (BehaviorTree `{}`), written by `ctbt import bt-cpp --scaffold`. Replace every value that starts with {PLACEHOLDER} (ctbt refuses them), declare the states (here {origin}) and inputs, give each state its dynamics and a domain, then run `ctbt import bt-cpp {file} --leaves THIS_FILE`. See docs/import.md.",
+        walked.main
+    );
+    let spec = json!({
+        "ctbt": 1,
+        "name": walked.main,
+        "description": description,
+        "state": states,
+        "dynamics": dynamics,
+        "leaves": leaves,
+    });
+    Ok(Scaffold {
+        text: serde_json::to_string_pretty(&spec).unwrap_or_default() + "\n",
+        leaves: walked.leaves.len(),
+        warnings: walked.warnings,
+    })
+}
+
+/// `{"condition": "TODO: …"}` or `{"control": {}, "success": "TODO: …"}`,
+/// the placeholder naming the XML node, its position and its ports.
+fn leaf_placeholder(l: &LeafUse, file: &str) -> Value {
+    let tag = if l.condition { "Condition" } else { "Action" };
+    let ports = if l.ports.is_empty() {
+        String::new()
+    } else {
+        let list: Vec<String> = l
+            .ports
+            .iter()
+            .map(|(k, v)| format!("{k}=\"{v}\""))
+            .collect();
+        format!("; ports {}", list.join(", "))
+    };
+    let node = format!(
+        "<{tag} ID=\"{}\"> at {file}:{}:{}{ports}",
+        l.id, l.line, l.column
+    );
+    if l.condition {
+        json!({ "condition": format!("{PLACEHOLDER}: where {node} holds, a boolean expression over the state") })
+    } else {
+        json!({
+            "control": {},
+            "success": format!("{PLACEHOLDER}: where {node} succeeds, a boolean expression over the state (add `failure`, `control` and `exit_time` as needed)"),
+        })
+    }
+}
