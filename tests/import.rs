@@ -530,8 +530,8 @@ fn full_corpus_never_panics_and_every_refusal_has_a_line() {
     assert_eq!(counts.malformed, 4);
     // Pinned so a change in what is accepted is noticed (update with care).
     // Before the Nav2 and memory-node readings: (16, 124) and (17, 197).
-    assert_eq!((counts.strict, counts.reactive), (16, 150));
-    assert_eq!((counts.copies_strict, counts.copies_reactive), (17, 240));
+    assert_eq!((counts.strict, counts.reactive), (16, 192));
+    assert_eq!((counts.copies_strict, counts.copies_reactive), (17, 309));
 }
 
 /// Files in tests/fixtures/btcpp/corpus/ (35 from the corpus, 4 written v4).

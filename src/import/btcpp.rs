@@ -62,6 +62,8 @@ pub struct LeafUse {
     /// The leaf's name in the spec: the `name` attribute, else the ID.
     pub name: String,
     pub id: String,
+    /// The node as the XML writes it (`<heat>`, `<Action ID="Cooler">`).
+    pub shown: String,
     /// Declared a `<Condition>` (never running) rather than an action.
     pub condition: bool,
     /// The node's other attributes (its ports), in document order.
@@ -90,7 +92,7 @@ fn refusal_reason(id: &str) -> Option<&'static str> {
         | "RetryNode" => {
             "it counts attempts over discrete ticks; a continuous-time tree has no ticks to count"
         }
-        "Timeout" | "Delay" | "RateController" | "TimeoutNode" | "DelayNode" => {
+        "Timeout" | "Delay" | "TimeoutNode" | "DelayNode" => {
             "it depends on wall-clock time; a continuous-time tree's statuses are functions of the state only"
         }
         "Parallel" | "ParallelAll" | "ParallelNode" => {
@@ -148,6 +150,12 @@ fn memory_node(id: &str) -> Option<MemoryNode> {
             reading: "ReactiveFallback",
             what: "each tick starts at the child after the one that last succeeded",
             lost: "the rotation: every instant starts at the first child",
+        },
+        "RateController" => MemoryNode {
+            key: "",
+            reading: "its child, ticked at every instant",
+            what: "after its child succeeds it returns RUNNING until 1/hz seconds have passed",
+            lost: "the throttling: the child's status is passed on at every instant",
         },
         "RecoveryNode" => MemoryNode {
             key: "fallback",
@@ -492,6 +500,19 @@ impl<'a, 'i> Ctx<'a, 'i> {
                 m.reading, m.lost
             ),
         );
+        if id == "RateController" {
+            if kids.len() != 1 {
+                self.error(
+                    n,
+                    ErrorKind::Structure,
+                    format!("{shown} has {} child nodes", kids.len()),
+                    Some("a decorator takes exactly one child".into()),
+                );
+                self.walk_children(&kids, stack, depth);
+                return None;
+            }
+            return self.convert(kids[0], stack, depth + 1);
+        }
         if id != "RecoveryNode" {
             return self.composite(n, id, m.key, stack, depth);
         }
@@ -790,6 +811,7 @@ impl<'a, 'i> Ctx<'a, 'i> {
 
     /// Records the leaf for the scaffold (first use only).
     fn record_leaf(&mut self, n: Node, name: &str, id: &str, condition: bool) {
+        let shown = Self::show(n, id);
         if self.walked.leaves.iter().any(|l| l.name == name) {
             return;
         }
@@ -802,6 +824,7 @@ impl<'a, 'i> Ctx<'a, 'i> {
         self.walked.leaves.push(LeafUse {
             name: name.to_string(),
             id: id.to_string(),
+            shown,
             condition,
             ports,
             line,

@@ -80,7 +80,6 @@ pub fn scaffold(
 /// `{"condition": "TODO: …"}` or `{"control": {}, "success": "TODO: …"}`,
 /// the placeholder naming the XML node, its position and its ports.
 fn leaf_placeholder(l: &LeafUse, file: &str) -> Value {
-    let tag = if l.condition { "Condition" } else { "Action" };
     let ports = if l.ports.is_empty() {
         String::new()
     } else {
@@ -91,10 +90,7 @@ fn leaf_placeholder(l: &LeafUse, file: &str) -> Value {
             .collect();
         format!("; ports {}", list.join(", "))
     };
-    let node = format!(
-        "<{tag} ID=\"{}\"> at {file}:{}:{}{ports}",
-        l.id, l.line, l.column
-    );
+    let node = format!("{} at {file}:{}:{}{ports}", l.shown, l.line, l.column);
     if l.condition {
         json!({ "condition": format!("{PLACEHOLDER}: where {node} holds, a boolean expression over the state") })
     } else {
