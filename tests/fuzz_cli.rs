@@ -16,6 +16,8 @@
 //! * `long` (`#[ignore]`): `CTBT_FUZZ_RUNS` (default 3000) runs from
 //!   `CTBT_FUZZ_SEED` (default 1); prints the figures per command.
 //!   `cargo test --release --test fuzz_cli -- --ignored --nocapture long`
+//!   `CTBT_BIN=/path/to/ctbt` fuzzes that binary instead of this build's
+//!   (before/after figures against an older commit).
 //!
 //! Reproducers of what it found live in tests/fixtures/fuzz/ with a
 //! regression test each at the end of this file.
@@ -1284,6 +1286,14 @@ struct Run {
     nonsense: Option<String>,
 }
 
+/// The binary under test: `CTBT_BIN` when set (to fuzz another build,
+/// e.g. an older commit for before/after figures), else the one cargo built.
+fn binary() -> PathBuf {
+    std::env::var_os("CTBT_BIN")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_BIN_EXE_ctbt")))
+}
+
 fn run_case(case: &Case, dir: &Path) -> Run {
     let _ = std::fs::remove_dir_all(dir);
     std::fs::create_dir_all(dir.join("sub")).unwrap();
@@ -1294,7 +1304,7 @@ fn run_case(case: &Case, dir: &Path) -> Run {
     let args: Vec<String> = case.args.iter().map(|a| a.replacen('@', d, 1)).collect();
     let err_path = dir.join(".stderr");
     let start = Instant::now();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_ctbt"))
+    let mut child = Command::new(binary())
         .args(&args)
         .env("NO_COLOR", "1")
         .env_remove("RUST_BACKTRACE")
@@ -1630,7 +1640,7 @@ fn long() {
         .unwrap_or(1);
     let rep = fuzz(seed, runs, threads());
     let text = print(&rep);
-    eprintln!("{text}");
+    eprintln!("{} (seed {seed}, {runs} runs)\n{text}", binary().display());
     assert!(rep.bugs.is_empty(), "{text}");
 }
 

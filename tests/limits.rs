@@ -153,3 +153,135 @@ fn a_spec_with_many_leaves_loads_in_linear_time() {
     assert!(xml.contains(&format!("<Condition ID=\"l{}\"/>", n - 1)));
     assert!(secs < 60.0, "took {secs} s (quadratic?)");
 }
+
+/// Runs `ctbt check` on `text` with `CTBT_TRACE=1` (every query with its
+/// time): (exit code, the slowest query in seconds, queries, run seconds).
+fn traced_check(text: &str, timeout: &str, time_limit: &str) -> (Option<i32>, f64, usize, f64) {
+    let (dir, path) = temp_spec(text);
+    let start = Instant::now();
+    let out = ctbt()
+        .arg("check")
+        .arg(&path)
+        .args([
+            "--timeout",
+            timeout,
+            "--time-limit",
+            time_limit,
+            "--jobs",
+            "2",
+        ])
+        .arg("-o")
+        .arg(dir.path().join("report.json"))
+        .env("CTBT_TRACE", "1")
+        .timeout(Duration::from_secs(300))
+        .output()
+        .unwrap();
+    let wall = start.elapsed().as_secs_f64();
+    let err = String::from_utf8_lossy(&out.stderr);
+    let times: Vec<f64> = err
+        .lines()
+        .filter_map(|l| l.strip_prefix('[')?.split_once(" ms]"))
+        .filter_map(|(ms, _)| ms.parse::<f64>().ok())
+        .map(|ms| ms / 1000.0)
+        .collect();
+    let worst = times.iter().copied().fold(0.0, f64::max);
+    (out.status.code(), worst, times.len(), wall)
+}
+
+/// Polynomials of degree 120 (just under the limit of 128), in the
+/// leaves' conditions, controls and the dynamics: z3 is interrupted
+/// within a bounded overshoot of `--timeout` (measured: slowest query
+/// 2.7 s under `--timeout 1`, 3.7 s under 2; the run 6.7 s and 9.7 s under
+/// `--time-limit 10`, release, 2 cores; docs/limits.md).
+const DEGREE_120: &str = r#"{"ctbt": 1, "name": "deg120", "state": ["x", "y"], "input": ["u"],
+  "dynamics": {"x": "u", "y": "-y + x^63*y^50"}, "domain": {"x": [-2, 2], "y": [-2, 2]},
+  "tree": {"fallback": ["a", "b"]},
+  "leaves": {"a": {"control": {"u": "1 - x^59*y^2"}, "success": "x^60*y^60 + 3*x^59*y^58 - 2*x^31*y^89 + x^7 >= 0.5", "exit_time": {"assume": 5}},
+             "b": {"control": {"u": "x^61*y^3 - 1"}, "success": "(x^2 + y^2 - 0.3*x*y)^60 - x^3*y^5 >= 1.5", "exit_time": {"assume": 5}}}}"#;
+
+#[test]
+fn timeout_overshoot_is_bounded_on_degree_120_polynomials() {
+    let (code, worst, queries, wall) = traced_check(DEGREE_120, "1", "5");
+    // Unknown verdicts (timeouts) fail the gate: exit 1, never a crash.
+    assert_eq!(code, Some(1));
+    assert!(queries >= 10, "{queries} queries traced");
+    // The spec is hard: some query ran into the limit.
+    assert!(
+        worst >= 0.9,
+        "slowest query {worst} s: no query reached the timeout"
+    );
+    // Generous for a loaded 2-core machine: the CPU budget is 1 s, the
+    // wall-clock cap 4 s, and z3 takes a little longer to stop.
+    assert!(worst < 15.0, "a query took {worst} s under --timeout 1");
+    assert!(
+        wall < 5.0 + 30.0,
+        "the run took {wall} s under --time-limit 5"
+    );
+}
+
+/// 40 products of sines and cosines in one condition: z3 (qfnra-nlsat)
+/// keeps running for ~25 s after the watchdog interrupts it (slowest query
+/// 28.0 s under `--timeout 1`, run 33.9 s under `--time-limit 10`). The
+/// time is inside `Z3_solver_check` called from `smt::watchdog::check`,
+/// after `handle.interrupt()`; not fixed yet (issue 12).
+#[test]
+#[ignore = "z3 does not stop promptly on many transcendental terms (issue 12)"]
+fn timeout_overshoot_is_bounded_on_many_transcendental_terms() {
+    let a: Vec<String> = (1..=40)
+        .map(|k| format!("sin({k}*x)*cos({k}*y)/{k}"))
+        .collect();
+    let b: Vec<String> = (1..=30)
+        .map(|k| format!("cos({k}*x + y)*sin({k}*y - x)"))
+        .collect();
+    let text = format!(
+        r#"{{"ctbt": 1, "name": "trans40", "state": ["x", "y"], "input": ["u"],
+  "dynamics": {{"x": "u", "y": "-y + sin(5*x)"}}, "domain": {{"x": [-2, 2], "y": [-2, 2]}},
+  "tree": {{"fallback": ["a", "b"]}},
+  "leaves": {{"a": {{"control": {{"u": "cos(x) - sin(3*y)"}}, "success": "{} >= 0.3", "exit_time": {{"assume": 5}}}},
+             "b": {{"control": {{"u": "sin(x*y) + cos(2*x)"}}, "success": "{} <= -0.2", "exit_time": {{"assume": 5}}}}}}}}"#,
+        a.join(" + "),
+        b.join(" + ")
+    );
+    let (code, worst, _, wall) = traced_check(&text, "1", "10");
+    assert_eq!(code, Some(1));
+    assert!(worst < 15.0, "a query took {worst} s under --timeout 1");
+    assert!(
+        wall < 10.0 + 30.0,
+        "the run took {wall} s under --time-limit 10"
+    );
+}
+
+#[test]
+fn regions_refuses_a_report_past_the_printed_terms_limit() {
+    // 120 leaves whose predicates each print 2^19 terms (a small DAG: d19
+    // doubles d0 nineteen times): over 5·10⁷ terms, refused at once.
+    let mut defs = vec![r#""d0": "x""#.to_string()];
+    defs.extend((1..=19).map(|i| format!("\"d{i}\": \"d{j} + d{j}\"", j = i - 1)));
+    let names: Vec<String> = (0..120).map(|i| format!("\"l{i}\"")).collect();
+    let leaves: Vec<String> = (0..120)
+        .map(|i| format!("\"l{i}\": {{\"condition\": \"d19 > {i}\"}}"))
+        .collect();
+    let text = format!(
+        r#"{{"ctbt": 1, "name": "w", "state": ["x"], "define": {{{}}}, "dynamics": {{"x": "0"}}, "domain": {{"x": [0, 1]}}, "tree": {{"fallback": [{}]}}, "leaves": {{{}}}}}"#,
+        defs.join(", "),
+        names.join(", "),
+        leaves.join(", ")
+    );
+    let (dir, path) = temp_spec(&text);
+    let report = dir.path().join("regions.txt");
+    let start = Instant::now();
+    let out = ctbt()
+        .arg("regions")
+        .arg(&path)
+        .arg("-o")
+        .arg(&report)
+        .timeout(Duration::from_secs(120))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("more than the limit of 50000000"), "{err}");
+    assert!(err.contains("nest wide composites"), "{err}");
+    assert!(!report.exists());
+    assert!(start.elapsed() < Duration::from_secs(60));
+}

@@ -76,8 +76,8 @@ pub fn dispatch(command: Command) -> Result<i32, CliError> {
 }
 
 /// Largest number of simulated runs (`simulate --samples`, `check
-/// --simulate`): every run's record is kept in memory (docs/limits.md).
-pub(super) const MAX_SAMPLES: usize = 1_000_000;
+/// --simulate`; runs are streamed, the limit bounds the time).
+use ctbt::sim::montecarlo::MAX_SAMPLES;
 
 /// The one place the common flags (`--format`, `--timeout`, `--jobs`)
 /// become settings; every command calls it before any work, whether or not
@@ -227,7 +227,7 @@ fn check(
     }
     if evidence.runs > MAX_SAMPLES {
         return Err(CliError::Usage(format!(
-            "error: --simulate {} is more runs than the limit of {MAX_SAMPLES}\n   = help: every run is kept in memory; split the runs over several seeds (--seed) (docs/limits.md)",
+            "error: --simulate {} is more runs than the limit of {MAX_SAMPLES}\n   = help: the runs would take days; split them over several seeds (--seed), which gives independent samples (docs/limits.md)",
             evidence.runs
         )));
     }
@@ -436,6 +436,7 @@ fn graph(spec: &Path, what: GraphKind, common: &Common) -> Result<i32, CliError>
 fn regions(spec: &Path, common: &Common) -> Result<i32, CliError> {
     let settings = settings("regions", common)?;
     let mut design = load(spec)?;
+    RegionsReport::check_size(&design).map_err(CliError::Usage)?;
     checks::preflight(&mut design, &settings)?;
     let active = checks::active_leaves(&mut design, &settings);
     let report = RegionsReport::new(&design, &active);

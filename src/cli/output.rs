@@ -18,33 +18,100 @@ static STDOUT_CLOSED: AtomicBool = AtomicBool::new(false);
 /// disk, then renamed over `path`. An existing file keeps its permissions.
 /// On any failure the temporary file is removed and `path` is untouched.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
-    let fail =
-        |e: std::io::Error| CliError::Usage(format!("error: cannot write {}: {e}", path.display()));
-    if path.is_dir() {
-        return Err(CliError::Usage(format!(
-            "error: cannot write {}: it is a directory\n   = help: give a file name",
-            path.display()
-        )));
-    }
-    let tmp = temporary_name(path);
-    let result = (|| {
-        let mut f = std::fs::OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .open(&tmp)?;
-        f.write_all(bytes)?;
-        if let Ok(meta) = std::fs::metadata(path) {
-            f.set_permissions(meta.permissions())?;
+    let mut file = AtomicFile::create(path)?;
+    file.write_all(bytes).map_err(|e| file.error(e))?;
+    file.commit()
+}
+
+/// An output file written in pieces (so a large report need not be held
+/// in memory) with the guarantee of [`write_atomic`]: the pieces go to a
+/// temporary file next to `path`, which [`AtomicFile::commit`] renames over
+/// it; dropped without a commit (an error, an early return), the temporary
+/// is removed and `path` is untouched.
+pub struct AtomicFile {
+    path: PathBuf,
+    /// None when `path` is not a regular file (`/dev/null`, a FIFO): it is
+    /// written in place, since renaming over it would replace the device.
+    tmp: Option<PathBuf>,
+    file: Option<std::io::BufWriter<std::fs::File>>,
+}
+
+impl AtomicFile {
+    pub fn create(path: &Path) -> Result<AtomicFile, CliError> {
+        if path.is_dir() {
+            return Err(CliError::Usage(format!(
+                "error: cannot write {}: it is a directory\n   = help: give a file name",
+                path.display()
+            )));
         }
-        f.sync_all()?;
-        drop(f);
-        std::fs::rename(&tmp, path)
-    })();
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(fail(e));
+        let special = std::fs::metadata(path).is_ok_and(|m| !m.file_type().is_file());
+        let tmp = (!special).then(|| temporary_name(path));
+        let file = match &tmp {
+            Some(tmp) => std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(tmp),
+            None => std::fs::OpenOptions::new().write(true).open(path),
+        }
+        .map_err(|e| CliError::Usage(format!("error: cannot write {}: {e}", path.display())))?;
+        Ok(AtomicFile {
+            path: path.to_path_buf(),
+            tmp,
+            file: Some(std::io::BufWriter::with_capacity(1 << 16, file)),
+        })
     }
-    Ok(())
+
+    /// The error to report for a failed write.
+    pub fn error(&self, e: std::io::Error) -> CliError {
+        CliError::Usage(format!("error: cannot write {}: {e}", self.path.display()))
+    }
+
+    /// Flushes to disk and renames the file into place.
+    pub fn commit(mut self) -> Result<(), CliError> {
+        let Some(buffered) = self.file.take() else {
+            return Ok(());
+        };
+        let Some(tmp) = self.tmp.take() else {
+            return buffered
+                .into_inner()
+                .map(drop)
+                .map_err(|e| self.error(e.into_error()));
+        };
+        let result = (|| {
+            let f = buffered.into_inner().map_err(|e| e.into_error())?;
+            if let Ok(meta) = std::fs::metadata(&self.path) {
+                f.set_permissions(meta.permissions())?;
+            }
+            f.sync_all()?;
+            drop(f);
+            std::fs::rename(&tmp, &self.path)
+        })();
+        result.map_err(|e| {
+            let _ = std::fs::remove_file(&tmp);
+            self.error(e)
+        })
+    }
+}
+
+impl Write for AtomicFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        match &mut self.file {
+            Some(f) => f.write(buf),
+            None => Err(std::io::Error::other("the file was already committed")),
+        }
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.file.as_mut().map_or(Ok(()), |f| f.flush())
+    }
+}
+
+impl Drop for AtomicFile {
+    fn drop(&mut self) {
+        if let (Some(_), Some(tmp)) = (self.file.take(), &self.tmp) {
+            let _ = std::fs::remove_file(tmp);
+        }
+    }
 }
 
 /// `dir/.name.ctbt-PID-N.tmp`: hidden, unique within this process, and in
@@ -67,19 +134,33 @@ fn temporary_name(path: &Path) -> PathBuf {
 /// output is dropped (now and later) and the command ends with its usual
 /// exit code.
 pub fn print_stdout(text: &str) -> Result<(), CliError> {
-    if STDOUT_CLOSED.load(Ordering::Relaxed) {
-        return Ok(());
-    }
-    let mut out = std::io::stdout().lock();
-    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
-        Ok(()) => Ok(()),
-        Err(e) if e.kind() == ErrorKind::BrokenPipe => {
-            STDOUT_CLOSED.store(true, Ordering::Relaxed);
-            Ok(())
+    Stdout
+        .write_all(text.as_bytes())
+        .map_err(|e| CliError::Usage(format!("error: cannot write to standard output: {e}")))
+}
+
+/// Standard output as a writer, with [`print_stdout`]'s treatment of a
+/// closed pipe (for output written in pieces; wrap it in a `BufWriter`).
+pub struct Stdout;
+
+impl Write for Stdout {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        if STDOUT_CLOSED.load(Ordering::Relaxed) {
+            return Ok(buf.len());
         }
-        Err(e) => Err(CliError::Usage(format!(
-            "error: cannot write to standard output: {e}"
-        ))),
+        let mut out = std::io::stdout().lock();
+        match out.write_all(buf).and_then(|()| out.flush()) {
+            Ok(()) => Ok(buf.len()),
+            Err(e) if e.kind() == ErrorKind::BrokenPipe => {
+                STDOUT_CLOSED.store(true, Ordering::Relaxed);
+                Ok(buf.len())
+            }
+            Err(e) => Err(e),
+        }
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
     }
 }
 
@@ -111,6 +192,22 @@ mod tests {
         assert!(write_atomic(&dir, b"x").is_err());
         // A missing directory: refused, nothing created.
         assert!(write_atomic(&dir.join("no/such/file"), b"x").is_err());
+        // A FIFO (like /dev/null, not a regular file) is written in
+        // place, never renamed over.
+        let fifo = dir.join("fifo");
+        let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+        assert!(made.is_ok_and(|s| s.success()), "mkfifo failed");
+        let reader = {
+            let fifo = fifo.clone();
+            std::thread::spawn(move || std::fs::read(fifo).unwrap())
+        };
+        write_atomic(&fifo, b"through").unwrap();
+        assert_eq!(reader.join().unwrap(), b"through");
+        let meta = std::fs::metadata(&fifo).unwrap();
+        assert!(
+            !meta.file_type().is_file(),
+            "the FIFO was replaced by a file"
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -1,16 +1,20 @@
 //! `ctbt simulate`: flags → runs → JSON/text, optional trajectory CSV.
 
-use super::commands::{emit, load, MAX_SAMPLES};
-use super::output::write_atomic;
+use super::commands::{emit, load};
+use super::output::{AtomicFile, Stdout};
 use super::{CliError, Common, Format};
 use ctbt::design::Design;
 use ctbt::dynamics::abstraction::Abstraction;
 use ctbt::dynamics::graph::Prepares;
 use ctbt::dynamics::solve::SolverSettings;
-use ctbt::sim::output::{trajectories_csv, SimReport};
-use ctbt::sim::{monte_carlo, simulate, summarise, Run, Settings, System, Tolerances};
+use ctbt::sim::montecarlo::{for_each_run, Summariser, Summary, MAX_SAMPLES};
+use ctbt::sim::output::{
+    trajectories_csv_header, trajectory_rows, JsonStream, RunReport, SummaryReport, TextReport,
+};
+use ctbt::sim::{simulate, Run, Settings, System, Tolerances};
 use std::collections::HashSet;
-use std::io::IsTerminal;
+use std::io::{IsTerminal, Write};
+use std::ops::ControlFlow;
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
@@ -68,13 +72,15 @@ pub struct SimulateArgs {
     pub common: Common,
 }
 
-/// Most runs `--trajectories` records (each keeps every step in memory;
-/// docs/limits.md).
-const MAX_TRAJECTORY_RUNS: usize = 10_000;
+/// Most runs `--trajectories` records: runs are streamed to the CSV, so
+/// memory stays bounded; this bounds the file (each run writes every
+/// integration step; docs/limits.md).
+const MAX_TRAJECTORY_RUNS: usize = 1_000_000;
 
 pub fn run(args: &SimulateArgs) -> Result<i32, CliError> {
-    // Every flag is checked before the spec is read and before anything is
-    // written; both outputs are written only once the runs are done.
+    // Every flag is checked before the spec is read; the outputs go to
+    // temporary files as the runs are made and are renamed into place only
+    // once every run is done.
     let solver = super::commands::settings("simulate", &args.common)?;
     let jobs = solver.jobs;
     let settings = settings(args)?;
@@ -90,25 +96,18 @@ pub fn run(args: &SimulateArgs) -> Result<i32, CliError> {
         }
     }
     let mut design = load(&args.spec)?;
-    let sys = System::new(&mut design);
-    let runs = match (&args.from, args.samples) {
-        (Some(from), _) => {
-            let x0 = parse_from(from, &design)?;
-            vec![simulate(&sys, &x0, &settings)]
-        }
-        (None, Some(n)) => many(&sys, &settings, n, args.seed, jobs, args.common.quiet)?,
+    let start = match (&args.from, args.samples) {
+        (Some(from), _) => Start::From(parse_from(from, &design)?),
+        (None, Some(n)) => Start::Samples(n),
         (None, None) => {
             return Err(CliError::Usage(
                 "error: give --from STATE or --samples N".into(),
             ))
         }
     };
-    let csv = args
-        .trajectories
-        .as_ref()
-        .map(|path| (path, trajectories_csv(&sys, &runs)));
-    // Without --check-transitions (or when the abstraction is incomplete)
-    // the summary says `unexpected_transitions_checked: false`.
+    // The graph is derived before the runs, so each run is checked as it
+    // comes. Without --check-transitions (or when the abstraction is
+    // incomplete) the summary says `unexpected_transitions_checked: false`.
     let allowed = if args.check_transitions {
         prepares_edges(
             &mut design,
@@ -120,17 +119,31 @@ pub fn run(args: &SimulateArgs) -> Result<i32, CliError> {
     } else {
         None
     };
-    let summary = summarise(&runs, allowed.as_ref());
-    let report = SimReport::new(&sys, &runs, &summary);
-    let out = match args.common.format {
-        Format::Json => report.to_json(),
-        Format::Text => report.to_text(20),
-        Format::Sarif => unreachable!("refused by settings"),
+    let sys = System::new(&mut design);
+    let mut outputs = Outputs::open(args, &sys)?;
+    let mut summariser = Summariser::new(allowed.as_ref());
+    let mut failed = None;
+    let mut each = |i: usize, run: Run| {
+        summariser.add(i, &run);
+        match outputs.add(&sys, i, &run) {
+            Ok(()) => ControlFlow::Continue(()),
+            Err(e) => {
+                failed = Some(e);
+                ControlFlow::Break(())
+            }
+        }
     };
-    if let Some((path, csv)) = csv {
-        write_atomic(path, csv.as_bytes())?;
+    match start {
+        Start::From(x0) => {
+            let _ = each(0, simulate(&sys, &x0, &settings));
+        }
+        Start::Samples(n) => many(&sys, &settings, n, args.seed, jobs, args.common.quiet, each)?,
     }
-    emit(&args.common, &out)?;
+    if let Some(e) = failed {
+        return Err(e);
+    }
+    let summary = summariser.finish();
+    outputs.finish(&sys, &summary)?;
     // A simulated transition the derived graph rules out is a soundness
     // failure: it fails the command.
     if !summary.unexpected_transitions.is_empty() {
@@ -138,6 +151,134 @@ pub fn run(args: &SimulateArgs) -> Result<i32, CliError> {
         return Ok(1);
     }
     Ok(0)
+}
+
+/// Where the runs start.
+enum Start {
+    From(Vec<f64>),
+    Samples(usize),
+}
+
+/// Where the JSON report streams to.
+enum Destination {
+    File(AtomicFile),
+    Stdout(std::io::BufWriter<Stdout>),
+    /// `--quiet` without `-o`.
+    Nowhere(std::io::Sink),
+}
+
+impl Destination {
+    fn open(common: &Common) -> Result<Destination, CliError> {
+        Ok(match &common.output {
+            Some(path) => Destination::File(AtomicFile::create(path)?),
+            None if common.quiet => Destination::Nowhere(std::io::sink()),
+            None => Destination::Stdout(std::io::BufWriter::with_capacity(1 << 16, Stdout)),
+        })
+    }
+
+    fn writer(&mut self) -> &mut dyn Write {
+        match self {
+            Destination::File(f) => f,
+            Destination::Stdout(w) => w,
+            Destination::Nowhere(sink) => sink,
+        }
+    }
+
+    fn error(&self, e: std::io::Error) -> CliError {
+        match self {
+            Destination::File(f) => f.error(e),
+            _ => CliError::Usage(format!("error: cannot write to standard output: {e}")),
+        }
+    }
+
+    fn finish(self) -> Result<(), CliError> {
+        match self {
+            Destination::File(f) => f.commit(),
+            Destination::Stdout(mut w) => w.flush().map_err(|e| {
+                CliError::Usage(format!("error: cannot write to standard output: {e}"))
+            }),
+            Destination::Nowhere(_) => Ok(()),
+        }
+    }
+}
+
+/// The report (JSON streamed, or the bounded text) and the trajectory CSV,
+/// fed one run at a time.
+struct Outputs<'a> {
+    common: &'a Common,
+    csv: Option<AtomicFile>,
+    report: Report,
+}
+
+enum Report {
+    Json(JsonStream, Destination),
+    /// The first [`TEXT_RUNS`] runs and the summary: small, written at the end.
+    Text(TextReport),
+}
+
+/// Runs shown in full by the text report.
+const TEXT_RUNS: usize = 20;
+
+impl<'a> Outputs<'a> {
+    fn open(args: &'a SimulateArgs, sys: &System) -> Result<Outputs<'a>, CliError> {
+        let csv = match &args.trajectories {
+            Some(path) => {
+                let mut f = AtomicFile::create(path)?;
+                f.write_all(trajectories_csv_header(sys).as_bytes())
+                    .map_err(|e| f.error(e))?;
+                Some(f)
+            }
+            None => None,
+        };
+        let report = match args.common.format {
+            Format::Json => {
+                let mut to = Destination::open(&args.common)?;
+                let stream = JsonStream::begin(to.writer()).map_err(|e| to.error(e))?;
+                Report::Json(stream, to)
+            }
+            Format::Text => Report::Text(TextReport::new(TEXT_RUNS)),
+            Format::Sarif => unreachable!("refused by settings"),
+        };
+        Ok(Outputs {
+            common: &args.common,
+            csv,
+            report,
+        })
+    }
+
+    fn add(&mut self, sys: &System, i: usize, run: &Run) -> Result<(), CliError> {
+        if let Some(f) = &mut self.csv {
+            f.write_all(trajectory_rows(sys, i, run).as_bytes())
+                .map_err(|e| f.error(e))?;
+        }
+        let report = RunReport::new(sys, run);
+        match &mut self.report {
+            Report::Json(stream, to) => stream.run(to.writer(), &report).map_err(|e| to.error(e)),
+            Report::Text(text) => {
+                text.add(&report);
+                Ok(())
+            }
+        }
+    }
+
+    /// The summary, then every file into place (the CSV first).
+    fn finish(self, sys: &System, summary: &Summary) -> Result<(), CliError> {
+        let summary = SummaryReport::new(sys, summary);
+        let report = match self.report {
+            Report::Json(stream, mut to) => {
+                stream.end(to.writer(), &summary).map_err(|e| to.error(e))?;
+                Ok(to)
+            }
+            Report::Text(text) => Err(text.finish(&summary)),
+        };
+        if let Some(f) = self.csv {
+            f.commit()?;
+        }
+        match report {
+            Ok(to) => to.finish(),
+            Err(text) => emit(self.common, &text),
+        }
+    }
 }
 
 /// `--samples N`: at least one run, at most [`MAX_SAMPLES`] (or
@@ -150,12 +291,12 @@ fn samples_in_range(n: usize, trajectories: bool) -> Result<(), CliError> {
     }
     if n > MAX_SAMPLES {
         return Err(CliError::Usage(format!(
-            "error: --samples {n} is more runs than the limit of {MAX_SAMPLES}\n   = help: every run is kept in memory; split the runs over several seeds (--seed) (docs/limits.md)"
+            "error: --samples {n} is more runs than the limit of {MAX_SAMPLES}\n   = help: the runs would take days; split them over several seeds (--seed), which gives independent samples (docs/limits.md)"
         )));
     }
     if trajectories && n > MAX_TRAJECTORY_RUNS {
         return Err(CliError::Usage(format!(
-            "error: --samples {n} with --trajectories is more than the limit of {MAX_TRAJECTORY_RUNS} recorded runs\n   = help: record fewer runs, or drop --trajectories (docs/limits.md)"
+            "error: --samples {n} with --trajectories is more than the limit of {MAX_TRAJECTORY_RUNS} recorded runs\n   = help: every step of every run goes to the CSV; record fewer runs, or drop --trajectories (docs/limits.md)"
         )));
     }
     Ok(())
@@ -218,6 +359,8 @@ fn settings(args: &SimulateArgs) -> Result<Settings, CliError> {
     Ok(settings)
 }
 
+/// `n` seeded runs handed to `each` in index order, with a progress bar
+/// on a terminal.
 fn many(
     sys: &System,
     settings: &Settings,
@@ -225,7 +368,8 @@ fn many(
     seed: u64,
     jobs: usize,
     quiet: bool,
-) -> Result<Vec<Run>, CliError> {
+    each: impl FnMut(usize, Run) -> ControlFlow<()>,
+) -> Result<(), CliError> {
     // A bar only on a terminal: never mixed into piped or captured output.
     let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
         let bar = indicatif::ProgressBar::new(n as u64);
@@ -238,12 +382,12 @@ fn many(
     });
     let tick = bar.clone().map(|b| move || b.inc(1));
     let progress: Option<&(dyn Fn() + Sync)> = tick.as_ref().map(|f| f as &(dyn Fn() + Sync));
-    let runs = monte_carlo(sys, settings, n, seed, jobs, progress)
+    for_each_run(sys, settings, n, seed, jobs, progress, each)
         .map_err(|e| CliError::Usage(format!("error: {e}")))?;
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    Ok(runs)
+    Ok(())
 }
 
 /// `name=value,...` → a state vector in model order.

@@ -3,13 +3,14 @@
 //! must fail loudly — transitions the prepares graph rules out, and exit
 //! times longer than an assumed τ. Evidence is never a proof.
 
-use super::montecarlo::{monte_carlo, summarise};
+use super::montecarlo::{for_each_run, Summariser};
 use super::record::Run;
 use super::{Settings, SimError, System};
 use crate::design::Design;
 use indexmap::IndexMap;
 use serde::Serialize;
 use std::collections::HashSet;
+use std::ops::ControlFlow;
 
 /// At most this many witnesses of each kind are listed (the counts are
 /// always complete).
@@ -94,7 +95,8 @@ pub struct Evidence {
 }
 
 /// Runs `samples` simulations (seeded, on `jobs` threads) and condenses
-/// them. `allowed_transitions` are the (from, to) leaf pairs of the derived
+/// them as they come: memory does not grow with `samples`.
+/// `allowed_transitions` are the (from, to) leaf pairs of the derived
 /// prepares graph; `assumed_tau[k]` the τ assumed for leaf k, if any.
 pub fn evidence(
     design: &mut Design,
@@ -110,15 +112,12 @@ pub fn evidence(
         horizon,
         ..Settings::default()
     };
-    let runs = monte_carlo(&sys, &settings, samples, seed, jobs, None)?;
-    Ok(condense(
-        &sys,
-        &runs,
-        seed,
-        horizon,
-        allowed_transitions,
-        assumed_tau,
-    ))
+    let mut condenser = Condenser::new(&sys, allowed_transitions, assumed_tau);
+    for_each_run(&sys, &settings, samples, seed, jobs, None, |i, run| {
+        condenser.add(i, &run);
+        ControlFlow::Continue(())
+    })?;
+    Ok(condenser.finish(seed, horizon))
 }
 
 /// [`evidence`] from runs already made.
@@ -130,92 +129,111 @@ pub fn condense(
     allowed: Option<&HashSet<(usize, usize)>>,
     assumed_tau: &[Option<f64>],
 ) -> Evidence {
-    let summary = summarise(runs, allowed);
-    let names = sys.leaf_names();
-    let initial = |i: usize| -> IndexMap<String, f64> {
-        sys.state_names()
-            .iter()
-            .cloned()
-            .zip(runs[i].initial.iter().copied())
-            .collect()
-    };
-    let unexpected = summary
-        .unexpected_transitions
-        .iter()
-        .take(MAX_LISTED)
-        .map(|u| UnexpectedTransition {
-            run: u.run,
-            t: u.t,
-            from: names[u.from].clone(),
-            to: names[u.to].clone(),
-            initial: initial(u.run),
-        })
-        .collect();
-    let (contradicted_count, contradicted, contradicted_leaves) =
-        contradictions(sys, runs, assumed_tau, &initial);
-    Evidence {
-        runs: runs.len(),
-        seed,
-        horizon,
-        reached_success: summary.reached_success,
-        fraction_reached: if runs.is_empty() {
-            0.0
-        } else {
-            summary.reached_success as f64 / runs.len() as f64
-        },
-        max_transitions: summary.max_transitions,
-        max_time_to_success: summary.max_time_to_success,
-        left_domain: summary.left_domain,
-        repulsive: summary.repulsive,
-        stopped: summary.stopped,
-        exit_times: (0..names.len())
-            .map(|k| exit_times(runs, k, &names[k]))
-            .collect(),
-        transitions_checked: summary.checked,
-        unexpected_transition_count: summary.unexpected_transitions.len(),
-        unexpected_transitions: unexpected,
-        contradicted_assumption_count: contradicted_count,
-        contradicted_assumptions: contradicted,
-        contradicted_leaves,
-    }
-}
-
-fn exit_times(runs: &[Run], leaf: usize, name: &str) -> LeafExitTimes {
-    let visits = runs
-        .iter()
-        .flat_map(|r| r.visits.iter())
-        .filter(|v| v.leaf == leaf);
-    let (done, cut): (Vec<_>, Vec<_>) = visits.partition(|v| v.exited);
-    let max = |vs: &[&super::Visit]| {
-        vs.iter()
-            .map(|v| v.duration())
-            .fold(None, |m: Option<f64>, d| Some(m.map_or(d, |m| m.max(d))))
-    };
-    let mean = (!done.is_empty())
-        .then(|| done.iter().map(|v| v.duration()).sum::<f64>() / done.len() as f64);
-    LeafExitTimes {
-        leaf: name.to_string(),
-        exits: done.len(),
-        max_exit_time: max(&done),
-        mean_exit_time: mean,
-        censored: cut.len(),
-        max_censored: max(&cut),
-    }
-}
-
-/// One witness per (run, leaf): that run's longest stay above τ; and per
-/// leaf the number of such runs and the longest stay of all.
-fn contradictions(
-    sys: &System,
-    runs: &[Run],
-    assumed_tau: &[Option<f64>],
-    initial: &dyn Fn(usize) -> IndexMap<String, f64>,
-) -> (usize, Vec<ContradictedAssumption>, Vec<ContradictedLeaf>) {
-    let mut count = 0;
-    let mut out = Vec::new();
-    let mut per_leaf: Vec<Option<ContradictedLeaf>> = vec![None; sys.leaf_names().len()];
+    let mut condenser = Condenser::new(sys, allowed, assumed_tau);
     for (i, run) in runs.iter().enumerate() {
-        for (k, tau) in assumed_tau.iter().enumerate().take(sys.leaf_names().len()) {
+        condenser.add(i, run);
+    }
+    condenser.finish(seed, horizon)
+}
+
+/// Exit-time statistics of one leaf, accumulated run by run.
+#[derive(Clone, Debug, Default)]
+struct ExitTally {
+    exits: usize,
+    max_exit: Option<f64>,
+    /// Sum of the exited stays, in run then visit order.
+    total_exit: f64,
+    censored: usize,
+    max_censored: Option<f64>,
+}
+
+fn max_of(m: Option<f64>, d: f64) -> Option<f64> {
+    Some(m.map_or(d, |m| m.max(d)))
+}
+
+impl ExitTally {
+    fn add(&mut self, v: &super::Visit) {
+        let d = v.duration();
+        if v.exited {
+            self.exits += 1;
+            self.max_exit = max_of(self.max_exit, d);
+            self.total_exit += d;
+        } else {
+            self.censored += 1;
+            self.max_censored = max_of(self.max_censored, d);
+        }
+    }
+
+    fn report(&self, name: &str) -> LeafExitTimes {
+        LeafExitTimes {
+            leaf: name.to_string(),
+            exits: self.exits,
+            max_exit_time: self.max_exit,
+            mean_exit_time: (self.exits > 0).then(|| self.total_exit / self.exits as f64),
+            censored: self.censored,
+            max_censored: self.max_censored,
+        }
+    }
+}
+
+/// [`Evidence`] built one run at a time, in index order, keeping only the
+/// counts, the per-leaf tallies and the first [`MAX_LISTED`] witnesses.
+pub struct Condenser<'a> {
+    sys: &'a System,
+    assumed_tau: &'a [Option<f64>],
+    summary: Summariser<'a>,
+    /// Initial states of the listed unexpected transitions.
+    unexpected_initial: Vec<IndexMap<String, f64>>,
+    exit_times: Vec<ExitTally>,
+    contradicted_count: usize,
+    contradicted: Vec<ContradictedAssumption>,
+    per_leaf: Vec<Option<ContradictedLeaf>>,
+}
+
+impl<'a> Condenser<'a> {
+    pub fn new(
+        sys: &'a System,
+        allowed: Option<&'a HashSet<(usize, usize)>>,
+        assumed_tau: &'a [Option<f64>],
+    ) -> Condenser<'a> {
+        let leaves = sys.leaf_names().len();
+        Condenser {
+            sys,
+            assumed_tau,
+            summary: Summariser::new(allowed),
+            unexpected_initial: Vec::new(),
+            exit_times: vec![ExitTally::default(); leaves],
+            contradicted_count: 0,
+            contradicted: Vec::new(),
+            per_leaf: vec![None; leaves],
+        }
+    }
+
+    /// Adds run `index` (runs must come in index order).
+    pub fn add(&mut self, index: usize, run: &Run) {
+        self.summary.add(index, run);
+        let listed = self
+            .summary
+            .summary()
+            .unexpected_transitions
+            .len()
+            .min(MAX_LISTED);
+        while self.unexpected_initial.len() < listed {
+            self.unexpected_initial.push(initial_of(self.sys, run));
+        }
+        for v in &run.visits {
+            if let Some(tally) = self.exit_times.get_mut(v.leaf) {
+                tally.add(v);
+            }
+        }
+        self.contradictions(index, run);
+    }
+
+    /// One witness per (run, leaf): that run's longest stay above τ; and
+    /// per leaf the number of such runs and the longest stay of all.
+    fn contradictions(&mut self, i: usize, run: &Run) {
+        let leaves = self.sys.leaf_names().len();
+        for (k, tau) in self.assumed_tau.iter().enumerate().take(leaves) {
             let Some(tau) = *tau else { continue };
             let worst = run
                 .visits
@@ -223,9 +241,10 @@ fn contradictions(
                 .filter(|v| v.leaf == k && v.duration() > tau)
                 .max_by(|a, b| a.duration().total_cmp(&b.duration()));
             let Some(v) = worst else { continue };
-            count += 1;
-            let entry = per_leaf[k].get_or_insert_with(|| ContradictedLeaf {
-                leaf: sys.leaf_names()[k].clone(),
+            self.contradicted_count += 1;
+            let name = &self.sys.leaf_names()[k];
+            let entry = self.per_leaf[k].get_or_insert_with(|| ContradictedLeaf {
+                leaf: name.clone(),
                 assumed_tau: tau,
                 runs: 0,
                 observed: f64::NEG_INFINITY,
@@ -238,19 +257,72 @@ fn contradictions(
                 entry.observed = v.duration();
                 entry.exited = v.exited;
                 entry.run = i;
-                entry.initial = initial(i);
+                entry.initial = initial_of(self.sys, run);
             }
-            if out.len() < MAX_LISTED {
-                out.push(ContradictedAssumption {
-                    leaf: sys.leaf_names()[k].clone(),
+            if self.contradicted.len() < MAX_LISTED {
+                self.contradicted.push(ContradictedAssumption {
+                    leaf: name.clone(),
                     assumed_tau: tau,
                     observed: v.duration(),
                     exited: v.exited,
                     run: i,
-                    initial: initial(i),
+                    initial: initial_of(self.sys, run),
                 });
             }
         }
     }
-    (count, out, per_leaf.into_iter().flatten().collect())
+
+    pub fn finish(self, seed: u64, horizon: f64) -> Evidence {
+        let names = self.sys.leaf_names();
+        let summary = self.summary.finish();
+        let unexpected = summary
+            .unexpected_transitions
+            .iter()
+            .zip(self.unexpected_initial)
+            .map(|(u, initial)| UnexpectedTransition {
+                run: u.run,
+                t: u.t,
+                from: names[u.from].clone(),
+                to: names[u.to].clone(),
+                initial,
+            })
+            .collect();
+        let runs = summary.runs;
+        Evidence {
+            runs,
+            seed,
+            horizon,
+            reached_success: summary.reached_success,
+            fraction_reached: if runs == 0 {
+                0.0
+            } else {
+                summary.reached_success as f64 / runs as f64
+            },
+            max_transitions: summary.max_transitions,
+            max_time_to_success: summary.max_time_to_success,
+            left_domain: summary.left_domain,
+            repulsive: summary.repulsive,
+            stopped: summary.stopped,
+            exit_times: self
+                .exit_times
+                .iter()
+                .zip(names)
+                .map(|(t, name)| t.report(name))
+                .collect(),
+            transitions_checked: summary.checked,
+            unexpected_transition_count: summary.unexpected_transitions.len(),
+            unexpected_transitions: unexpected,
+            contradicted_assumption_count: self.contradicted_count,
+            contradicted_assumptions: self.contradicted,
+            contradicted_leaves: self.per_leaf.into_iter().flatten().collect(),
+        }
+    }
+}
+
+fn initial_of(sys: &System, run: &Run) -> IndexMap<String, f64> {
+    sys.state_names()
+        .iter()
+        .cloned()
+        .zip(run.initial.iter().copied())
+        .collect()
 }

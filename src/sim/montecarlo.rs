@@ -13,6 +13,7 @@ use super::record::Run;
 use super::{simulate_with, Settings, SimError};
 use rayon::prelude::*;
 use std::collections::HashSet;
+use std::ops::ControlFlow;
 
 /// Rejection sampling gives up after this many draws for one run.
 pub const MAX_TRIES: usize = 100_000;
@@ -81,8 +82,75 @@ pub fn sample_state(
     Err(SimError::EmptyDomain(MAX_TRIES))
 }
 
-/// `samples` runs on `jobs` threads; `progress` is called after each run.
-/// Runs are returned in index order.
+/// Most runs one Monte Carlo call makes (`simulate --samples`, `check
+/// --simulate`). Memory does not grow with the number of runs (they are
+/// streamed); the limit bounds the time (docs/limits.md).
+pub const MAX_SAMPLES: usize = 1_000_000_000;
+
+/// Runs made together before they are handed on, per thread: enough to
+/// keep every thread busy between hand-overs, few enough that the runs in
+/// flight stay a bounded amount of memory whatever `--samples` is. With
+/// recorded trajectories (every step of a run) fewer are kept.
+const CHUNK_PER_THREAD: usize = 64;
+const CHUNK_PER_THREAD_RECORDING: usize = 2;
+
+/// `samples` runs on `jobs` threads, handed to `each` one at a time in
+/// index order (so what `each` sees never depends on `jobs`); `each` may
+/// stop the runs with `Break`. `progress` is called after each run. Only a
+/// chunk of runs is held at a time.
+pub fn for_each_run(
+    sys: &System,
+    settings: &Settings,
+    samples: usize,
+    seed: u64,
+    jobs: usize,
+    progress: Option<&(dyn Fn() + Sync)>,
+    mut each: impl FnMut(usize, Run) -> ControlFlow<()>,
+) -> Result<(), SimError> {
+    settings.validate()?;
+    let boxes = boxes(sys)?;
+    let jobs = jobs.max(1);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs)
+        .build()
+        .map_err(|e| SimError::Threads(jobs, e.to_string()))?;
+    let per_thread = if settings.record_trajectory {
+        CHUNK_PER_THREAD_RECORDING
+    } else {
+        CHUNK_PER_THREAD
+    };
+    let chunk = per_thread * jobs;
+    let mut start = 0;
+    while start < samples {
+        let end = samples.min(start + chunk);
+        let runs: Vec<Run> = pool.install(|| {
+            (start..end)
+                .into_par_iter()
+                .map_init(
+                    || sys.registers(),
+                    |r, i| {
+                        let x0 = sample_state(sys, r, &boxes, seed, i as u64)?;
+                        let run = simulate_with(sys, r, &x0, settings);
+                        if let Some(p) = progress {
+                            p();
+                        }
+                        Ok(run)
+                    },
+                )
+                .collect::<Result<_, SimError>>()
+        })?;
+        for (i, run) in (start..end).zip(runs) {
+            if each(i, run).is_break() {
+                return Ok(());
+            }
+        }
+        start = end;
+    }
+    Ok(())
+}
+
+/// `samples` runs on `jobs` threads, all kept, in index order (for tests
+/// and small samples; [`for_each_run`] streams).
 pub fn monte_carlo(
     sys: &System,
     settings: &Settings,
@@ -91,28 +159,12 @@ pub fn monte_carlo(
     jobs: usize,
     progress: Option<&(dyn Fn() + Sync)>,
 ) -> Result<Vec<Run>, SimError> {
-    settings.validate()?;
-    let boxes = boxes(sys)?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs.max(1))
-        .build()
-        .map_err(|e| SimError::Threads(jobs, e.to_string()))?;
-    pool.install(|| {
-        (0..samples)
-            .into_par_iter()
-            .map_init(
-                || sys.registers(),
-                |r, i| {
-                    let x0 = sample_state(sys, r, &boxes, seed, i as u64)?;
-                    let run = simulate_with(sys, r, &x0, settings);
-                    if let Some(p) = progress {
-                        p();
-                    }
-                    Ok(run)
-                },
-            )
-            .collect()
-    })
+    let mut runs = Vec::with_capacity(samples.min(CHUNK_PER_THREAD * jobs.max(1)));
+    for_each_run(sys, settings, samples, seed, jobs, progress, |_, run| {
+        runs.push(run);
+        ControlFlow::Continue(())
+    })?;
+    Ok(runs)
 }
 
 /// An observed change of active leaf that the prepares graph rules out.
@@ -144,13 +196,45 @@ pub struct Summary {
 /// Summarises `runs`; with `allowed` (leaf pairs (from, to) of the derived
 /// prepares graph), lists every observed transition outside it.
 pub fn summarise(runs: &[Run], allowed: Option<&HashSet<(usize, usize)>>) -> Summary {
-    let mut unexpected = Vec::new();
-    if let Some(allowed) = allowed {
-        for (i, run) in runs.iter().enumerate() {
+    let mut s = Summariser::new(allowed);
+    for (i, run) in runs.iter().enumerate() {
+        s.add(i, run);
+    }
+    s.finish()
+}
+
+/// A [`Summary`] built one run at a time, in index order.
+pub struct Summariser<'a> {
+    allowed: Option<&'a HashSet<(usize, usize)>>,
+    summary: Summary,
+}
+
+impl<'a> Summariser<'a> {
+    pub fn new(allowed: Option<&'a HashSet<(usize, usize)>>) -> Summariser<'a> {
+        Summariser {
+            allowed,
+            summary: Summary {
+                runs: 0,
+                reached_success: 0,
+                max_transitions: 0,
+                max_time_to_success: None,
+                left_domain: 0,
+                stopped: 0,
+                repulsive: 0,
+                unexpected_transitions: Vec::new(),
+                checked: allowed.is_some(),
+            },
+        }
+    }
+
+    /// Adds run `index` (runs must come in index order).
+    pub fn add(&mut self, index: usize, run: &Run) {
+        let s = &mut self.summary;
+        if let Some(allowed) = self.allowed {
             for tr in &run.transitions {
                 if !allowed.contains(&(tr.from, tr.to)) {
-                    unexpected.push(Unexpected {
-                        run: i,
+                    s.unexpected_transitions.push(Unexpected {
+                        run: index,
                         t: tr.t,
                         from: tr.from,
                         to: tr.to,
@@ -158,20 +242,23 @@ pub fn summarise(runs: &[Run], allowed: Option<&HashSet<(usize, usize)>>) -> Sum
                 }
             }
         }
+        if let Some(t) = run.time_to_success {
+            s.max_time_to_success = Some(s.max_time_to_success.map_or(t, |m| m.max(t)));
+        }
+        s.runs += 1;
+        s.reached_success += usize::from(run.reached_success);
+        s.max_transitions = s.max_transitions.max(run.transitions.len());
+        s.left_domain += usize::from(run.left_domain);
+        s.stopped += usize::from(run.stopped.is_some());
+        s.repulsive += usize::from(!run.repulsive.is_empty());
     }
-    let max_time = runs
-        .iter()
-        .filter_map(|r| r.time_to_success)
-        .fold(None, |m: Option<f64>, t| Some(m.map_or(t, |m| m.max(t))));
-    Summary {
-        runs: runs.len(),
-        reached_success: runs.iter().filter(|r| r.reached_success).count(),
-        max_transitions: runs.iter().map(|r| r.transitions.len()).max().unwrap_or(0),
-        max_time_to_success: max_time,
-        left_domain: runs.iter().filter(|r| r.left_domain).count(),
-        stopped: runs.iter().filter(|r| r.stopped.is_some()).count(),
-        repulsive: runs.iter().filter(|r| !r.repulsive.is_empty()).count(),
-        unexpected_transitions: unexpected,
-        checked: allowed.is_some(),
+
+    /// The summary so far.
+    pub fn summary(&self) -> &Summary {
+        &self.summary
+    }
+
+    pub fn finish(self) -> Summary {
+        self.summary
     }
 }

@@ -6,6 +6,7 @@ use super::record::Run;
 use super::System;
 use indexmap::IndexMap;
 use serde::Serialize;
+use std::io::Write;
 
 /// `{"runs": [...], "summary": {...}}`.
 #[derive(Serialize, Debug, Clone)]
@@ -97,50 +98,141 @@ fn leaf_names(sys: &System, leaves: &[usize]) -> Vec<String> {
         .collect()
 }
 
+impl SummaryReport {
+    pub fn new(sys: &System, summary: &Summary) -> SummaryReport {
+        SummaryReport {
+            runs: summary.runs,
+            reached_success: summary.reached_success,
+            max_transitions: summary.max_transitions,
+            max_time_to_success: summary.max_time_to_success,
+            unexpected_transitions: summary
+                .unexpected_transitions
+                .iter()
+                .map(|u| UnexpectedReport {
+                    run: u.run,
+                    t: u.t,
+                    from: sys.leaf_names()[u.from].clone(),
+                    to: sys.leaf_names()[u.to].clone(),
+                })
+                .collect(),
+            unexpected_transitions_checked: summary.checked,
+            left_domain: summary.left_domain,
+            repulsive: summary.repulsive,
+            stopped: summary.stopped,
+        }
+    }
+}
+
 impl SimReport {
     pub fn new(sys: &System, runs: &[Run], summary: &Summary) -> SimReport {
         SimReport {
             runs: runs.iter().map(|r| RunReport::new(sys, r)).collect(),
-            summary: SummaryReport {
-                runs: summary.runs,
-                reached_success: summary.reached_success,
-                max_transitions: summary.max_transitions,
-                max_time_to_success: summary.max_time_to_success,
-                unexpected_transitions: summary
-                    .unexpected_transitions
-                    .iter()
-                    .map(|u| UnexpectedReport {
-                        run: u.run,
-                        t: u.t,
-                        from: sys.leaf_names()[u.from].clone(),
-                        to: sys.leaf_names()[u.to].clone(),
-                    })
-                    .collect(),
-                unexpected_transitions_checked: summary.checked,
-                left_domain: summary.left_domain,
-                repulsive: summary.repulsive,
-                stopped: summary.stopped,
-            },
+            summary: SummaryReport::new(sys, summary),
         }
     }
 
+    /// The whole report at once ([`JsonStream`] writes the same bytes run
+    /// by run).
     pub fn to_json(&self) -> String {
         serde_json::to_string_pretty(self).unwrap_or_default() + "\n"
     }
 
     /// A few lines per run, then the summary.
     pub fn to_text(&self, max_runs: usize) -> String {
-        let mut out = String::new();
-        for (i, r) in self.runs.iter().enumerate().take(max_runs) {
-            out += &r.to_text(i);
+        let mut text = TextReport::new(max_runs);
+        for r in &self.runs {
+            text.add(r);
         }
-        if self.runs.len() > max_runs {
+        text.finish(&self.summary)
+    }
+}
+
+/// The `simulate` JSON written one run at a time, so no run needs to stay
+/// in memory: byte for byte what [`SimReport::to_json`] gives for the same
+/// runs (serde_json's pretty format nests by two spaces per level, and no
+/// JSON string holds a raw newline, so indenting each line places a run's
+/// own pretty text inside the array).
+#[derive(Debug, Default)]
+pub struct JsonStream {
+    runs: usize,
+}
+
+fn indented(json: &str, spaces: usize, skip_first: bool) -> String {
+    let pad = " ".repeat(spaces);
+    let mut out = String::with_capacity(json.len() + json.len() / 8);
+    for (i, line) in json.lines().enumerate() {
+        if i > 0 {
+            out.push('\n');
+        }
+        if i > 0 || !skip_first {
+            out += &pad;
+        }
+        out += line;
+    }
+    out
+}
+
+fn pretty(value: &impl Serialize) -> std::io::Result<String> {
+    serde_json::to_string_pretty(value).map_err(std::io::Error::other)
+}
+
+impl JsonStream {
+    pub fn begin(w: &mut dyn Write) -> std::io::Result<JsonStream> {
+        w.write_all(b"{\n  \"runs\": [")?;
+        Ok(JsonStream { runs: 0 })
+    }
+
+    pub fn run(&mut self, w: &mut dyn Write, run: &RunReport) -> std::io::Result<()> {
+        w.write_all(if self.runs == 0 { b"\n" } else { b",\n" })?;
+        w.write_all(indented(&pretty(run)?, 4, false).as_bytes())?;
+        self.runs += 1;
+        Ok(())
+    }
+
+    pub fn end(self, w: &mut dyn Write, summary: &SummaryReport) -> std::io::Result<()> {
+        if self.runs > 0 {
+            w.write_all(b"\n  ")?;
+        }
+        w.write_all(b"],\n  \"summary\": ")?;
+        w.write_all(indented(&pretty(summary)?, 2, true).as_bytes())?;
+        w.write_all(b"\n}\n")
+    }
+}
+
+/// The text report built one run at a time: the first `max_runs` runs in
+/// full, then a count, then the summary (bounded whatever the number of
+/// runs).
+#[derive(Debug)]
+pub struct TextReport {
+    max_runs: usize,
+    shown: String,
+    runs: usize,
+}
+
+impl TextReport {
+    pub fn new(max_runs: usize) -> TextReport {
+        TextReport {
+            max_runs,
+            shown: String::new(),
+            runs: 0,
+        }
+    }
+
+    pub fn add(&mut self, run: &RunReport) {
+        if self.runs < self.max_runs {
+            self.shown += &run.to_text(self.runs);
+        }
+        self.runs += 1;
+    }
+
+    pub fn finish(self, s: &SummaryReport) -> String {
+        let mut out = self.shown;
+        if self.runs > self.max_runs {
             out += &format!(
                 "... {} more runs (use --format json for all)\n",
-                self.runs.len() - max_runs
+                self.runs - self.max_runs
             );
         }
-        let s = &self.summary;
         out += &format!(
             "summary: {}, {} reached success, at most {}",
             plural(s.runs, "run"),
@@ -296,22 +388,35 @@ fn fmt(x: f64) -> String {
 
 /// CSV of recorded trajectories: `run,t,<states>,leaf`.
 pub fn trajectories_csv(sys: &System, runs: &[Run]) -> String {
+    let mut out = trajectories_csv_header(sys);
+    for (i, r) in runs.iter().enumerate() {
+        out += &trajectory_rows(sys, i, r);
+    }
+    out
+}
+
+/// The CSV header line.
+pub fn trajectories_csv_header(sys: &System) -> String {
     let mut out = String::from("run,t");
     for n in sys.state_names() {
         out += ",";
         out += &csv_field(n);
     }
     out += ",leaf\n";
-    for (i, r) in runs.iter().enumerate() {
-        for s in &r.trajectory {
-            out += &format!("{i},{}", s.t);
-            for x in &s.state {
-                out += &format!(",{x}");
-            }
-            out += ",";
-            out += &csv_field(&sys.leaf_names()[s.leaf]);
-            out += "\n";
+    out
+}
+
+/// The CSV rows of run `i`.
+pub fn trajectory_rows(sys: &System, i: usize, r: &Run) -> String {
+    let mut out = String::new();
+    for s in &r.trajectory {
+        out += &format!("{i},{}", s.t);
+        for x in &s.state {
+            out += &format!(",{x}");
         }
+        out += ",";
+        out += &csv_field(&sys.leaf_names()[s.leaf]);
+        out += "\n";
     }
     out
 }
