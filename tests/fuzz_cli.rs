@@ -835,9 +835,9 @@ fn flag_invalid(cmd: &str, flag: &str, value: &str) -> bool {
     match flag {
         "--timeout" => !f.is_some_and(|t| t > 0.0 && t <= 86_400.0),
         "--jobs" => !u.is_some_and(|n| (1..=1024).contains(&n)),
-        "--samples" if cmd == "simulate" => !u.is_some_and(|n| (1..=1_000_000).contains(&n)),
+        "--samples" if cmd == "simulate" => !u.is_some_and(|n| (1..=1_000_000_000).contains(&n)),
         "--samples" if cmd == "plot" => !u.is_some_and(|n| n <= 1000),
-        "--simulate" => !u.is_some_and(|n| n <= 1_000_000),
+        "--simulate" => !u.is_some_and(|n| n <= 1_000_000_000),
         "--horizon" if cmd == "plot" => !f.is_some_and(|t| t > 0.0 && t <= 1e6),
         "--horizon" => !f.is_some_and(|t| t > 0.0 && t <= 1e9),
         "--seed" => u.is_none(),
@@ -863,8 +863,8 @@ fn bad_value(r: &mut Rng, flag: &str) -> String {
             .pick(&[
                 "-1",
                 "0",
-                "1000001",
-                "10000000",
+                "1000000001",
+                "10000000000",
                 "18446744073709551616",
                 "NaN",
                 "1.5",

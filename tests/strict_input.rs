@@ -297,13 +297,13 @@ fn sample_counts_are_capped_with_the_limit_named() {
     refused_with(
         &["check", s, "--simulate", "18446744073709551615"],
         &[
-            "--simulate 18446744073709551615 is more runs than the limit of 1000000",
+            "--simulate 18446744073709551615 is more runs than the limit of 1000000000",
             "docs/limits.md",
         ],
     );
     refused_with(
-        &["simulate", s, "--samples", "10000000"],
-        &["--samples 10000000 is more runs than the limit of 1000000"],
+        &["simulate", s, "--samples", "1000000001"],
+        &["--samples 1000000001 is more runs than the limit of 1000000000"],
     );
     refused_with(
         &["simulate", s, "--samples", "0"],
@@ -316,11 +316,11 @@ fn sample_counts_are_capped_with_the_limit_named() {
             "simulate",
             s,
             "--samples",
-            "20000",
+            "1000001",
             "--trajectories",
             csv.to_str().unwrap(),
         ],
-        &["with --trajectories is more than the limit of 10000 recorded runs"],
+        &["with --trajectories is more than the limit of 1000000 recorded runs"],
     );
     assert!(!csv.exists());
 }
