@@ -6,6 +6,17 @@
 //! execution is flattened once (`Execution`, tested against
 //! [`Tree::statuses`] and [`Tree::active_leaf`]); [`PointEvaluator::evaluate`]
 //! does not allocate.
+//!
+//! At scale, [`stream`] reads states one at a time ([`StateReader`]: JSON
+//! lines or CSV, or a JSON array) and writes a row per state as it goes
+//! ([`RowWriter`]: JSON lines or CSV, chosen [`Column`]s), so memory does
+//! not grow with the number of states.
+
+mod rows;
+mod states;
+
+pub use rows::{csv_field, stream, Column, RowFormat, RowWriter, StreamError};
+pub use states::{StateReader, StatesFormat};
 
 use crate::design::Design;
 use crate::expr::{ExprId, Program, VarKind};
@@ -323,6 +334,8 @@ pub struct FieldEvaluator {
     inputs: usize,
     vars: Vec<f64>,
     state_vars: Vec<usize>,
+    /// Registers for [`FieldEvaluator::evaluate_into`].
+    regs: Vec<f64>,
 }
 
 impl FieldEvaluator {
@@ -339,18 +352,48 @@ impl FieldEvaluator {
             inputs: design.model.inputs.len(),
             vars: parameter_values(design),
             state_vars: design.model.states.iter().map(|v| v.index()).collect(),
+            regs: Vec::new(),
         }
     }
 
     /// (u_k(x), f(x, u_k(x))) at `state`.
     pub fn evaluate(&self, leaf: usize, state: &[f64]) -> (Vec<f64>, Vec<f64>) {
-        let mut vars = self.vars.clone();
+        let (mut control, mut flow) = (vec![0.0; self.inputs], vec![0.0; state.len()]);
+        let mut regs = vec![0.0; self.programs[leaf].slots()];
+        self.run(leaf, state, &mut self.vars.clone(), &mut regs);
+        self.outputs(leaf, &regs, &mut control, &mut flow);
+        (control, flow)
+    }
+
+    /// As [`FieldEvaluator::evaluate`] into `control` and `flow`, without
+    /// allocating (after the first call per leaf).
+    pub fn evaluate_into(
+        &mut self,
+        leaf: usize,
+        state: &[f64],
+        control: &mut [f64],
+        flow: &mut [f64],
+    ) {
+        let mut regs = std::mem::take(&mut self.regs);
+        regs.resize(regs.len().max(self.programs[leaf].slots()), 0.0);
+        let mut vars = std::mem::take(&mut self.vars);
+        self.run(leaf, state, &mut vars, &mut regs);
+        self.outputs(leaf, &regs, control, flow);
+        (self.regs, self.vars) = (regs, vars);
+    }
+
+    fn run(&self, leaf: usize, state: &[f64], vars: &mut [f64], regs: &mut [f64]) {
         for (&slot, &x) in self.state_vars.iter().zip(state) {
             vars[slot] = x;
         }
-        let mut out = self.programs[leaf].eval(&vars);
-        let flow = out.split_off(self.inputs);
-        (out, flow)
+        self.programs[leaf].run(vars, regs);
+    }
+
+    fn outputs(&self, leaf: usize, regs: &[f64], control: &mut [f64], flow: &mut [f64]) {
+        let p = &self.programs[leaf];
+        for (k, out) in control.iter_mut().chain(flow.iter_mut()).enumerate() {
+            *out = p.output(regs, k);
+        }
     }
 }
 
@@ -383,28 +426,48 @@ pub fn parse_states(text: &str, file: &str, names: &[&str]) -> Result<Vec<Vec<f6
     let serde_json::Value::Array(items) = value else {
         return Err(format!("error: {file}: expected a JSON array of states"));
     };
-    let known: Vec<String> = names.iter().map(|s| s.to_string()).collect();
     items
         .iter()
         .enumerate()
-        .map(|(i, item)| {
-            let serde_json::Value::Object(obj) = item else {
-                return Err(format!("error: {file}: [{i}] is not an object of state values"));
-            };
-            for k in obj.keys() {
-                if !known.contains(k) {
-                    let help = crate::expr::suggest(k, &known).map(|s| format!("did you mean `{s}`?")).unwrap_or_else(|| format!("the states are {}", known.join(", ")));
-                    return Err(format!("error: {file}: [{i}].{k} is not a state variable\n   = help: {help}"));
-                }
+        .map(|(i, item)| state_of(item, file, &format!("[{i}]"), names))
+        .collect()
+}
+
+/// The state (model order) an object `{state name: number}` gives; errors
+/// start `error: {place}: {path}`.
+fn state_of(
+    item: &serde_json::Value,
+    place: &str,
+    path: &str,
+    names: &[&str],
+) -> Result<Vec<f64>, String> {
+    let serde_json::Value::Object(obj) = item else {
+        return Err(format!(
+            "error: {place}: {path} is not an object of state values"
+        ));
+    };
+    let known: Vec<String> = names.iter().map(|s| s.to_string()).collect();
+    for k in obj.keys() {
+        if !known.contains(k) {
+            let help = crate::expr::suggest(k, &known)
+                .map(|s| format!("did you mean `{s}`?"))
+                .unwrap_or_else(|| format!("the states are {}", known.join(", ")));
+            return Err(format!(
+                "error: {place}: {path}.{k} is not a state variable\n   = help: {help}"
+            ));
+        }
+    }
+    names
+        .iter()
+        .map(|n| match obj.get(*n).and_then(|v| v.as_f64()) {
+            Some(x) if x.is_finite() => Ok(x),
+            Some(_) | None if obj.contains_key(*n) => {
+                Err(format!("error: {place}: {path}.{n} is not a finite number"))
             }
-            names
-                .iter()
-                .map(|n| match obj.get(*n).and_then(|v| v.as_f64()) {
-                    Some(x) if x.is_finite() => Ok(x),
-                    Some(_) | None if obj.contains_key(*n) => Err(format!("error: {file}: [{i}].{n} is not a finite number")),
-                    _ => Err(format!("error: {file}: [{i}] has no value for `{n}`\n   = help: give every state: {}", known.join(", "))),
-                })
-                .collect()
+            _ => Err(format!(
+                "error: {place}: {path} has no value for `{n}`\n   = help: give every state: {}",
+                known.join(", ")
+            )),
         })
         .collect()
 }

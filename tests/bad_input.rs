@@ -255,6 +255,31 @@ fn eval_states_are_validated() {
     };
     run(r#"[{"y": 1}]"#).stderr(predicate::str::contains("[0].y is not a state variable"));
     run(r#"[{}]"#).stderr(predicate::str::contains("[0] has no value for `x`"));
-    run(r#"{"x": 1}"#).stderr(predicate::str::contains("expected a JSON array"));
     run("[{\"x\": \"hot\"}]").stderr(predicate::str::contains("not a finite number"));
+    // JSON lines: the line, and the key as a JSON path.
+    run("{\"x\": 1}\n{\"y\": 1}").stderr(predicate::str::contains(
+        "<stdin>:2:1: $.y is not a state variable",
+    ));
+    run("{\"x\": 1, \"x\": 2}").stderr(predicate::str::contains("duplicate key \"x\""));
+    run("{\n\"x\": 1}").stderr(
+        predicate::str::contains("<stdin>:1:1: not JSON")
+            .and(predicate::str::contains("one object per line")),
+    );
+    // CSV: line and column of the field.
+    run("x\n1\nhot").stderr(predicate::str::contains(
+        "<stdin>:3:1: `hot` (column `x`) is not a finite number",
+    ));
+    run("x\n1,2").stderr(predicate::str::contains(
+        "<stdin>:2:3: more fields than the header's 1",
+    ));
+    run("x,x\n1,1").stderr(predicate::str::contains(
+        "<stdin>:1:3: column `x` is given twice",
+    ));
+    run("xx\n1").stderr(
+        predicate::str::contains("column `xx` of the CSV header is not a state variable")
+            .and(predicate::str::contains("did you mean `x`?")),
+    );
+    run("x\ninf").stderr(predicate::str::contains(
+        "`inf` (column `x`) is not a finite number",
+    ));
 }

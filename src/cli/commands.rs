@@ -4,9 +4,7 @@ use super::output::{emit_to, print_stdout};
 use super::{CliError, ColorChoice, Command, Common, Format, GraphKind};
 use ctbt::checks::{self, Settings};
 use ctbt::design::Design;
-use ctbt::eval::{FieldEvaluator, Point, PointEvaluator};
-use ctbt::report::{render_text_coloured, Gate, PointReport, RegionsReport, Report, SarifLog};
-use std::io::Read;
+use ctbt::report::{render_text_coloured, Gate, RegionsReport, Report, SarifLog};
 use std::path::Path;
 use std::time::Duration;
 
@@ -63,11 +61,7 @@ pub fn dispatch(command: Command) -> Result<i32, CliError> {
             })?;
             Ok(0)
         }
-        Command::Eval {
-            spec,
-            states,
-            common,
-        } => eval(&spec, &states, &common),
+        Command::Eval(args) => super::eval::run(&args),
         Command::Simulate(args) => super::simulate::run(&args),
         Command::Plot(args) => super::plot::run(&args),
         Command::Import(c) => super::import::import(&c),
@@ -445,44 +439,6 @@ fn regions(spec: &Path, common: &Common) -> Result<i32, CliError> {
             serde_json::to_string_pretty(&report).unwrap_or_default() + "\n"
         }
     };
-    emit(common, &out)?;
-    Ok(0)
-}
-
-fn eval(spec: &Path, states: &Path, common: &Common) -> Result<i32, CliError> {
-    settings("eval", common)?;
-    let mut design = load(spec)?;
-    let text = if states.as_os_str() == "-" {
-        let mut s = String::new();
-        std::io::stdin()
-            .read_to_string(&mut s)
-            .map_err(|e| CliError::Usage(format!("error: cannot read standard input: {e}")))?;
-        s
-    } else {
-        std::fs::read_to_string(states)
-            .map_err(|e| CliError::Usage(format!("error: cannot read {}: {e}", states.display())))?
-    };
-    let file = if states.as_os_str() == "-" {
-        "<stdin>".to_string()
-    } else {
-        states.display().to_string()
-    };
-    let points = ctbt::eval::parse_states(&text, &file, &design.model.state_names())
-        .map_err(CliError::Usage)?;
-    let mut evaluator = PointEvaluator::new(&mut design);
-    let fields = FieldEvaluator::new(&mut design);
-    let mut point = Point::new(&design);
-    let mut out = String::new();
-    for state in &points {
-        evaluator.evaluate(state, &mut point);
-        let r = PointReport::new(&design, &fields, state, &point);
-        match common.format {
-            Format::Text => out += &(r.to_text() + "\n"),
-            Format::Json | Format::Sarif => {
-                out += &(serde_json::to_string(&r).unwrap_or_default() + "\n")
-            }
-        }
-    }
     emit(common, &out)?;
     Ok(0)
 }

@@ -3,6 +3,7 @@
 //! check is refuted or unknown, 2 bad input or usage.
 
 mod commands;
+mod eval;
 mod import;
 mod output;
 mod plot;
@@ -145,16 +146,9 @@ pub enum Command {
         #[arg(value_enum)]
         which: SchemaKind,
     },
-    /// Evaluate statuses, the active leaf and Ω membership at given states.
-    Eval {
-        #[arg(value_name = "SPEC")]
-        spec: PathBuf,
-        /// JSON array of objects {state: value}; `-` reads standard input.
-        #[arg(long, value_name = "FILE")]
-        states: PathBuf,
-        #[command(flatten)]
-        common: Common,
-    },
+    /// Evaluate statuses, the active leaf and Ω membership at given states
+    /// (JSON, JSON lines or CSV in; text, JSON lines or CSV out, streamed).
+    Eval(eval::EvalArgs),
     /// Simulate the closed loop (Filippov solutions) from a state or from
     /// Monte Carlo samples: evidence, not proof.
     Simulate(simulate::SimulateArgs),

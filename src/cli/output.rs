@@ -18,33 +18,86 @@ static STDOUT_CLOSED: AtomicBool = AtomicBool::new(false);
 /// disk, then renamed over `path`. An existing file keeps its permissions.
 /// On any failure the temporary file is removed and `path` is untouched.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
-    let fail =
-        |e: std::io::Error| CliError::Usage(format!("error: cannot write {}: {e}", path.display()));
-    if path.is_dir() {
-        return Err(CliError::Usage(format!(
-            "error: cannot write {}: it is a directory\n   = help: give a file name",
-            path.display()
-        )));
-    }
-    let tmp = temporary_name(path);
-    let result = (|| {
-        let mut f = std::fs::OpenOptions::new()
+    let mut file = AtomicFile::create(path)?;
+    file.write_all(bytes).map_err(|e| file.error(e))?;
+    file.commit()
+}
+
+/// A file written atomically as a stream (see [`write_atomic`]): bytes go
+/// to the temporary file as they come; [`AtomicFile::commit`] puts it in
+/// place, and dropping it uncommitted (an error on the way) removes it.
+pub struct AtomicFile {
+    path: PathBuf,
+    tmp: PathBuf,
+    file: Option<std::io::BufWriter<std::fs::File>>,
+}
+
+impl AtomicFile {
+    pub fn create(path: &Path) -> Result<AtomicFile, CliError> {
+        if path.is_dir() {
+            return Err(CliError::Usage(format!(
+                "error: cannot write {}: it is a directory\n   = help: give a file name",
+                path.display()
+            )));
+        }
+        let tmp = temporary_name(path);
+        let file = std::fs::OpenOptions::new()
             .write(true)
             .create_new(true)
-            .open(&tmp)?;
-        f.write_all(bytes)?;
-        if let Ok(meta) = std::fs::metadata(path) {
-            f.set_permissions(meta.permissions())?;
-        }
-        f.sync_all()?;
-        drop(f);
-        std::fs::rename(&tmp, path)
-    })();
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(fail(e));
+            .open(&tmp)
+            .map_err(|e| cannot_write(path, e))?;
+        Ok(AtomicFile {
+            path: path.to_path_buf(),
+            tmp,
+            file: Some(std::io::BufWriter::with_capacity(1 << 16, file)),
+        })
     }
-    Ok(())
+
+    /// The message for a failed write.
+    pub fn error(&self, e: std::io::Error) -> CliError {
+        cannot_write(&self.path, e)
+    }
+
+    /// Flushes to disk and renames over the target.
+    pub fn commit(mut self) -> Result<(), CliError> {
+        let file = self.file.take().expect("committed once");
+        let result = (|| {
+            let f = file.into_inner().map_err(|e| e.into_error())?;
+            if let Ok(meta) = std::fs::metadata(&self.path) {
+                f.set_permissions(meta.permissions())?;
+            }
+            f.sync_all()?;
+            drop(f);
+            std::fs::rename(&self.tmp, &self.path)
+        })();
+        result.map_err(|e| cannot_write(&self.path, e))
+    }
+}
+
+impl Write for AtomicFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.file.as_mut().expect("not committed").write(buf)
+    }
+
+    fn write_all(&mut self, buf: &[u8]) -> std::io::Result<()> {
+        self.file.as_mut().expect("not committed").write_all(buf)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.file.as_mut().expect("not committed").flush()
+    }
+}
+
+impl Drop for AtomicFile {
+    fn drop(&mut self) {
+        // Committed: renamed away already. Otherwise the temporary file
+        // (whatever a failed commit left) must not stay behind.
+        let _ = std::fs::remove_file(&self.tmp);
+    }
+}
+
+fn cannot_write(path: &Path, e: std::io::Error) -> CliError {
+    CliError::Usage(format!("error: cannot write {}: {e}", path.display()))
 }
 
 /// `dir/.name.ctbt-PID-N.tmp`: hidden, unique within this process, and in
@@ -73,14 +126,23 @@ pub fn print_stdout(text: &str) -> Result<(), CliError> {
     let mut out = std::io::stdout().lock();
     match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
         Ok(()) => Ok(()),
-        Err(e) if e.kind() == ErrorKind::BrokenPipe => {
-            STDOUT_CLOSED.store(true, Ordering::Relaxed);
-            Ok(())
-        }
-        Err(e) => Err(CliError::Usage(format!(
-            "error: cannot write to standard output: {e}"
-        ))),
+        Err(e) if stdout_closed(&e) => Ok(()),
+        Err(e) => Err(cannot_write_stdout(e)),
     }
+}
+
+pub fn cannot_write_stdout(e: std::io::Error) -> CliError {
+    CliError::Usage(format!("error: cannot write to standard output: {e}"))
+}
+
+/// Whether a failed write to standard output is a closed pipe (the
+/// reader's choice): then later output is dropped quietly too.
+pub fn stdout_closed(e: &std::io::Error) -> bool {
+    let closed = e.kind() == ErrorKind::BrokenPipe;
+    if closed {
+        STDOUT_CLOSED.store(true, Ordering::Relaxed);
+    }
+    closed
 }
 
 /// `text` to `path` (atomically) or, without one, to standard output

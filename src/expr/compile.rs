@@ -29,7 +29,14 @@
 //! operations is a register below the run's first register, and the operand
 //! stream holds exactly what the runs consume.
 
-use super::{ExprId, ExprPool, Node, Op1, Op2, Op3};
+use super::scalar::{self, apply_binary, apply_ternary, apply_unary, holds, junction};
+use super::{ExprId, ExprPool, Node, Op1, Op2, Op3, VarId};
+
+/// The parser folds literal calls with these (so a constant it refuses as
+/// not finite is one `run` would compute).
+pub(crate) use super::scalar::{
+    apply_binary as eval2, apply_ternary as eval3, apply_unary as eval1,
+};
 use std::collections::HashMap;
 
 /// What a run computes.
@@ -85,6 +92,29 @@ pub struct Program {
     code: Vec<u32>,
     outputs: Vec<u32>,
     slots: usize,
+}
+
+/// One operation of a compiled program, its operands registers (see
+/// [`Program::operations`]): what a lowering of the program translates.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Operation<'a> {
+    Unary(Op1, u32),
+    Binary(Op2, u32, u32),
+    Ternary(Op3, u32, u32, u32),
+    /// A conjunction (true) or disjunction of the operands (possibly
+    /// repeated: narrow junctions are padded).
+    Junction(bool, &'a [u32]),
+}
+
+impl Operation<'_> {
+    pub(crate) fn operands(&self) -> Vec<u32> {
+        match *self {
+            Operation::Unary(_, a) => vec![a],
+            Operation::Binary(_, a, b) => vec![a, b],
+            Operation::Ternary(_, a, b, c) => vec![a, b, c],
+            Operation::Junction(_, ops) => ops.to_vec(),
+        }
+    }
 }
 
 /// An operation before scheduling: its kind and operand terms (indices
@@ -176,24 +206,61 @@ impl Trie {
     }
 }
 
+/// Where [`Program::run`] takes a variable's value from.
+#[derive(Clone, Copy, PartialEq, Debug)]
+pub enum Binding {
+    /// `vars[k]` of the run.
+    Input(u32),
+    /// A constant: the variable is folded into the program, and with it
+    /// every operation whose operands are all constant.
+    Const(f64),
+}
+
 impl Program {
     /// Compiles `roots`; output k of [`Program::run`] is the value of `roots[k]`.
+    /// Every variable is read from `vars` at its `VarId`.
     pub fn compile(pool: &ExprPool, roots: &[ExprId]) -> Program {
+        Program::compile_bound(pool, roots, &|v| Binding::Input(v.0))
+    }
+
+    /// Compiles `roots` with each variable bound by `bind`: constants are
+    /// folded (through [`super::scalar`], so a folded operation has the
+    /// value `run` would compute), the rest read from `vars` at the index
+    /// `bind` gives.
+    pub(crate) fn compile_bound(
+        pool: &ExprPool,
+        roots: &[ExprId],
+        bind: &dyn Fn(VarId) -> Binding,
+    ) -> Program {
         let order = pool.topological(roots);
         let index: HashMap<ExprId, usize> =
             order.iter().enumerate().map(|(i, &t)| (t, i)).collect();
+        let values = constant_values(pool, &order, &index, bind);
         let mut reg: Vec<Option<u32>> = vec![None; order.len()];
 
-        // Constants (deduplicated by bit pattern) and variables.
+        // Constants (deduplicated by bit pattern) that an operation or an
+        // output reads, then the variables read from `vars`.
+        let mut needed = vec![false; order.len()];
+        for r in roots {
+            needed[index[r]] = true;
+        }
+        for (i, &t) in order.iter().enumerate() {
+            if values[i].is_none() {
+                for c in pool.children(t) {
+                    needed[index[&c]] = true;
+                }
+            }
+        }
         let mut consts: Vec<f64> = Vec::new();
         let mut const_reg: HashMap<u64, u32> = HashMap::new();
         let mut var_terms: Vec<(usize, u32)> = Vec::new();
         for (i, &t) in order.iter().enumerate() {
-            let value = match pool.node(t) {
-                Node::Num(n) => n.0,
-                Node::Bool(b) => f64::from(u8::from(*b)),
-                Node::Var(v) => {
-                    var_terms.push((i, v.0));
+            let value = match (values[i], pool.node(t)) {
+                (Some(v), _) if needed[i] => v,
+                (None, Node::Var(v)) => {
+                    if let Binding::Input(k) = bind(*v) {
+                        var_terms.push((i, k));
+                    }
                     continue;
                 }
                 _ => continue,
@@ -217,6 +284,7 @@ impl Program {
         for (i, &t) in order.iter().enumerate() {
             let at = |c: &ExprId| index[c];
             let op = match pool.node(t) {
+                _ if values[i].is_some() => None,
                 Node::Num(_) | Node::Bool(_) | Node::Var(_) => None,
                 Node::Unary(op, a) => Some(Op::plain(Kind::Un(*op), vec![at(a)])),
                 Node::Binary(Op2::Lt, a, b) => {
@@ -318,32 +386,62 @@ impl Program {
     /// Checks the invariant `run` relies on (its unchecked register reads
     /// are sound because of it): every operand of a run's operations is a
     /// register below the run's first one, the operand stream is consumed
-    /// exactly, and outputs are in range. Panics otherwise (a compiler bug).
+    /// exactly (checked by `operations`), and outputs are in range. Panics
+    /// otherwise (a compiler bug).
     fn validate(&self) {
-        let mut pc = 0;
+        let ops = self.operations();
+        for (run_start, op) in &ops {
+            assert!(
+                op.operands().iter().all(|&a| (a as usize) < *run_start),
+                "operand not computed before its run"
+            );
+        }
+        assert_eq!(self.consts.len() + self.vars.len() + ops.len(), self.slots);
+        assert!(self.outputs.iter().all(|&o| (o as usize) < self.slots));
+    }
+
+    /// Every operation in execution order, the k-th computing register
+    /// `constants().len() + inputs().len() + k`, each with the first
+    /// register of its run.
+    pub(crate) fn operations(&self) -> Vec<(usize, Operation<'_>)> {
+        let mut ops = Vec::with_capacity(self.slots);
+        let mut code = &self.code[..];
         let mut start = self.consts.len() + self.vars.len();
         for run in &self.runs {
             for _ in 0..run.len {
-                let operands = match run.kind.words() {
+                let words = match run.kind.words() {
                     Some(n) => n,
                     None => {
-                        pc += 1;
-                        self.code[pc - 1] as usize
+                        let (&n, rest) = code.split_first().expect("operand count");
+                        code = rest;
+                        n as usize
                     }
                 };
-                assert!(
-                    self.code[pc..pc + operands]
-                        .iter()
-                        .all(|&a| (a as usize) < start),
-                    "operand not computed before its run"
-                );
-                pc += operands;
+                let (operands, rest) = code.split_at(words);
+                code = rest;
+                let op = match run.kind {
+                    Kind::Un(op) => Operation::Unary(op, operands[0]),
+                    Kind::Bin(op) => Operation::Binary(op, operands[0], operands[1]),
+                    Kind::Tern(op) => Operation::Ternary(op, operands[0], operands[1], operands[2]),
+                    Kind::And(_) | Kind::AndN => Operation::Junction(true, operands),
+                    Kind::Or(_) | Kind::OrN => Operation::Junction(false, operands),
+                };
+                ops.push((start, op));
             }
             start += run.len as usize;
         }
-        assert_eq!(pc, self.code.len());
-        assert_eq!(start, self.slots);
-        assert!(self.outputs.iter().all(|&o| (o as usize) < self.slots));
+        assert!(code.is_empty(), "operand stream not consumed exactly");
+        ops
+    }
+
+    /// Values of registers `0..constants().len()`.
+    pub(crate) fn constants(&self) -> &[f64] {
+        &self.consts
+    }
+
+    /// The `vars` index of each register after the constants.
+    pub(crate) fn inputs(&self) -> &[u32] {
+        &self.vars
     }
 
     /// Registers needed by [`Program::run`].
@@ -374,8 +472,8 @@ impl Program {
                 Kind::Un(op) => run1(op, done, out, code),
                 Kind::Bin(op) => run2(op, done, out, code),
                 Kind::Tern(op) => run3(op, done, out, code),
-                Kind::And(2) => each2(done, out, code, |a, b| truth(a != 0.0 && b != 0.0)),
-                Kind::Or(2) => each2(done, out, code, |a, b| truth(a != 0.0 || b != 0.0)),
+                Kind::And(2) => junctions::<2, true>(done, out, code),
+                Kind::Or(2) => junctions::<2, false>(done, out, code),
                 Kind::And(4) => junctions::<4, true>(done, out, code),
                 Kind::Or(4) => junctions::<4, false>(done, out, code),
                 Kind::And(8) => junctions::<8, true>(done, out, code),
@@ -406,6 +504,44 @@ impl Program {
         self.run(vars, &mut regs);
         (0..self.outputs()).map(|k| self.output(&regs, k)).collect()
     }
+}
+
+/// The value of every term that is constant under `bind`, by the same
+/// operations [`Program::run`] executes (so folding never changes a bit).
+fn constant_values(
+    pool: &ExprPool,
+    order: &[ExprId],
+    index: &HashMap<ExprId, usize>,
+    bind: &dyn Fn(VarId) -> Binding,
+) -> Vec<Option<f64>> {
+    let mut values: Vec<Option<f64>> = Vec::with_capacity(order.len());
+    for &t in order {
+        let v = |c: &ExprId| values[index[c]];
+        let value = match pool.node(t) {
+            Node::Num(n) => Some(n.0),
+            Node::Bool(b) => Some(scalar::truth(*b)),
+            Node::Var(x) => match bind(*x) {
+                Binding::Const(c) => Some(c),
+                Binding::Input(_) => None,
+            },
+            Node::Unary(op, a) => v(a).map(|a| scalar::apply_unary(*op, a)),
+            Node::Binary(op, a, b) => v(a).zip(v(b)).map(|(a, b)| scalar::apply_binary(*op, a, b)),
+            Node::Ternary(op, a, b, c) => match (v(a), v(b), v(c)) {
+                (Some(a), Some(b), Some(c)) => Some(scalar::apply_ternary(*op, a, b, c)),
+                _ => None,
+            },
+            Node::And(ts) | Node::Or(ts) => {
+                let and = matches!(pool.node(t), Node::And(_));
+                let operands: Option<Vec<f64>> = ts.iter().map(v).collect();
+                operands.map(|xs| {
+                    let trues = xs.iter().filter(|&&x| scalar::holds(x)).count();
+                    scalar::junction(and, trues, xs.len())
+                })
+            }
+        };
+        values.push(value);
+    }
+    values
 }
 
 /// List scheduling into runs: repeatedly emit every ready operation of one
@@ -530,12 +666,6 @@ fn each3<'c>(
     rest
 }
 
-/// The value of a junction with `trues` of its `n` operands true.
-#[inline(always)]
-fn junction<const AND: bool>(trues: usize, n: usize) -> f64 {
-    truth(if AND { trues == n } else { trues != 0 })
-}
-
 /// Junctions of `K` operands each.
 fn junctions<'c, const K: usize, const AND: bool>(
     done: &[f64],
@@ -544,8 +674,8 @@ fn junctions<'c, const K: usize, const AND: bool>(
 ) -> &'c [u32] {
     let (ops, rest) = code.split_at(K * out.len());
     for (o, op) in out.iter_mut().zip(ops.chunks_exact(K)) {
-        let trues: usize = op.iter().map(|&a| usize::from(get(done, a) != 0.0)).sum();
-        *o = junction::<AND>(trues, K);
+        let trues: usize = op.iter().map(|&a| usize::from(holds(get(done, a)))).sum();
+        *o = junction(AND, trues, K);
     }
     rest
 }
@@ -559,137 +689,46 @@ fn wide_junctions<'c, const AND: bool>(
     for o in out.iter_mut() {
         let (&len, rest) = code.split_first().expect("operand count");
         let (ops, rest) = rest.split_at(len as usize);
-        let trues: usize = ops.iter().map(|&a| usize::from(get(done, a) != 0.0)).sum();
-        *o = junction::<AND>(trues, ops.len());
+        let trues: usize = ops.iter().map(|&a| usize::from(holds(get(done, a)))).sum();
+        *o = junction(AND, trues, ops.len());
         code = rest;
     }
     code
 }
 
+// The operator is matched once per run and passed as a constant to a loop
+// of its own, so each arm is a monomorphic loop of the bare operation (the
+// operations themselves are `scalar`'s).
+
 fn run1<'c>(op: Op1, done: &[f64], out: &mut [f64], code: &'c [u32]) -> &'c [u32] {
-    match op {
-        Op1::Neg => each1(done, out, code, |a| -a),
-        Op1::Not => each1(done, out, code, |a| truth(a == 0.0)),
-        Op1::Sin => each1(done, out, code, f64::sin),
-        Op1::Cos => each1(done, out, code, f64::cos),
-        Op1::Tan => each1(done, out, code, f64::tan),
-        Op1::Exp => each1(done, out, code, f64::exp),
-        Op1::Log => each1(done, out, code, f64::ln),
-        Op1::Sqrt => each1(done, out, code, f64::sqrt),
-        Op1::Abs => each1(done, out, code, f64::abs),
-        Op1::Sgn => each1(done, out, code, sgn),
+    macro_rules! each {
+        ($($op:ident),*) => {
+            match op {
+                $(Op1::$op => each1(done, out, code, |a| apply_unary(Op1::$op, a)),)*
+            }
+        };
     }
+    each!(Neg, Not, Sin, Cos, Tan, Exp, Log, Sqrt, Abs, Sgn)
 }
 
 fn run2<'c>(op: Op2, done: &[f64], out: &mut [f64], code: &'c [u32]) -> &'c [u32] {
-    match op {
-        Op2::Add => each2(done, out, code, |a, b| a + b),
-        Op2::Sub => each2(done, out, code, |a, b| a - b),
-        Op2::Mul => each2(done, out, code, |a, b| a * b),
-        Op2::Div => each2(done, out, code, |a, b| a / b),
-        Op2::Pow => each2(done, out, code, pow),
-        Op2::Min => each2(done, out, code, f64::min),
-        Op2::Max => each2(done, out, code, f64::max),
-        Op2::Atan2 => each2(done, out, code, f64::atan2),
-        Op2::Sat => each2(done, out, code, |a, b| clamp(a, -b, b)),
-        Op2::Lt => each2(done, out, code, |a, b| truth(a < b)),
-        Op2::Le => each2(done, out, code, |a, b| truth(a <= b)),
-        Op2::Gt => each2(done, out, code, |a, b| truth(a > b)),
-        Op2::Ge => each2(done, out, code, |a, b| truth(a >= b)),
-        Op2::Eq => each2(done, out, code, |a, b| truth(a == b)),
-        Op2::Ne => each2(done, out, code, |a, b| truth(a != b)),
+    macro_rules! each {
+        ($($op:ident),*) => {
+            match op {
+                $(Op2::$op => each2(done, out, code, |a, b| apply_binary(Op2::$op, a, b)),)*
+            }
+        };
     }
+    each!(Add, Sub, Mul, Div, Pow, Min, Max, Atan2, Sat, Lt, Le, Gt, Ge, Eq, Ne)
 }
 
 fn run3<'c>(op: Op3, done: &[f64], out: &mut [f64], code: &'c [u32]) -> &'c [u32] {
     match op {
-        Op3::Clamp => each3(done, out, code, clamp),
-        Op3::If => each3(done, out, code, |c, a, b| if c != 0.0 { a } else { b }),
+        Op3::Clamp => each3(done, out, code, |a, b, c| {
+            apply_ternary(Op3::Clamp, a, b, c)
+        }),
+        Op3::If => each3(done, out, code, |a, b, c| apply_ternary(Op3::If, a, b, c)),
     }
-}
-
-/// One operation on constants, with the semantics of [`Program::run`]
-/// (the parser folds constant subexpressions with it to refuse the ones
-/// that are not finite).
-pub(crate) fn eval1(op: Op1, a: f64) -> f64 {
-    match op {
-        Op1::Neg => -a,
-        Op1::Not => truth(a == 0.0),
-        Op1::Sin => a.sin(),
-        Op1::Cos => a.cos(),
-        Op1::Tan => a.tan(),
-        Op1::Exp => a.exp(),
-        Op1::Log => a.ln(),
-        Op1::Sqrt => a.sqrt(),
-        Op1::Abs => a.abs(),
-        Op1::Sgn => sgn(a),
-    }
-}
-
-/// See [`eval1`].
-pub(crate) fn eval2(op: Op2, a: f64, b: f64) -> f64 {
-    match op {
-        Op2::Add => a + b,
-        Op2::Sub => a - b,
-        Op2::Mul => a * b,
-        Op2::Div => a / b,
-        Op2::Pow => pow(a, b),
-        Op2::Min => a.min(b),
-        Op2::Max => a.max(b),
-        Op2::Atan2 => a.atan2(b),
-        Op2::Sat => clamp(a, -b, b),
-        Op2::Lt => truth(a < b),
-        Op2::Le => truth(a <= b),
-        Op2::Gt => truth(a > b),
-        Op2::Ge => truth(a >= b),
-        Op2::Eq => truth(a == b),
-        Op2::Ne => truth(a != b),
-    }
-}
-
-/// See [`eval1`].
-pub(crate) fn eval3(op: Op3, a: f64, b: f64, c: f64) -> f64 {
-    match op {
-        Op3::Clamp => clamp(a, b, c),
-        Op3::If => {
-            if a != 0.0 {
-                b
-            } else {
-                c
-            }
-        }
-    }
-}
-
-fn truth(b: bool) -> f64 {
-    f64::from(u8::from(b))
-}
-
-/// sgn with sgn(0) = 0 (and NaN for NaN).
-pub fn sgn(x: f64) -> f64 {
-    if x > 0.0 {
-        1.0
-    } else if x < 0.0 {
-        -1.0
-    } else {
-        x * 0.0
-    }
-}
-
-/// Integer exponents use repeated squaring semantics of `powi` where exact
-/// enough; `powf` otherwise (x^1e9 is a finite, correctly rounded or infinite value).
-fn pow(a: f64, b: f64) -> f64 {
-    if b.fract() == 0.0 && b.abs() <= 64.0 {
-        a.powi(b as i32)
-    } else {
-        a.powf(b)
-    }
-}
-
-/// clamp(x, lo, hi) = min(max(x, lo), hi); never panics (unlike `f64::clamp`
-/// when lo > hi).
-fn clamp(x: f64, lo: f64, hi: f64) -> f64 {
-    x.max(lo).min(hi)
 }
 
 #[cfg(test)]
@@ -699,8 +738,9 @@ mod tests {
     //! against a plain recursive evaluator; tests/expr.rs checks the
     //! operators on parsed terms.
 
+    use super::super::scalar::{apply_binary, apply_ternary, sgn, truth};
     use super::super::{ExprId, ExprPool, Node, Op1, Op2, Op3, VarKind};
-    use super::{clamp, pow, sgn, truth, Program};
+    use super::Program;
 
     fn reference(pool: &ExprPool, e: ExprId, vars: &[f64]) -> f64 {
         let r = |c: &ExprId| reference(pool, *c, vars);
@@ -717,7 +757,7 @@ mod tests {
                 match op {
                     Op2::Add => a + b,
                     Op2::Mul => a * b,
-                    Op2::Pow => pow(a, b),
+                    Op2::Pow => apply_binary(Op2::Pow, a, b),
                     Op2::Lt => truth(a < b),
                     Op2::Le => truth(a <= b),
                     Op2::Gt => truth(a > b),
@@ -734,7 +774,7 @@ mod tests {
                     r(b)
                 }
             }
-            Node::Ternary(Op3::Clamp, x, lo, hi) => clamp(r(x), r(lo), r(hi)),
+            Node::Ternary(Op3::Clamp, x, lo, hi) => apply_ternary(Op3::Clamp, r(x), r(lo), r(hi)),
             Node::And(ts) => truth(ts.iter().all(|t| r(t) != 0.0)),
             Node::Or(ts) => truth(ts.iter().any(|t| r(t) != 0.0)),
         }

@@ -20,10 +20,12 @@ mod compile;
 mod diff;
 mod parse;
 mod print;
+pub mod scalar;
 
 use std::collections::HashMap;
 
 pub use compile::Program;
+pub(crate) use compile::{Binding, Operation};
 pub use parse::{
     parse, parse_strict, parse_typed, parse_value, suggest, ParseError, Resolve, Resolved,
     MAX_NESTING,

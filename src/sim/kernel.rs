@@ -1,31 +1,47 @@
-//! Formulas compiled for the integrator's inner loop.
+//! Formulas compiled for the integrator's inner loop: a lowering of a
+//! [`Program`].
 //!
-//! [`crate::expr::Program`] is the general evaluator (any variable vector,
-//! two-level dispatch on node kind then operator). The simulator evaluates
-//! the same few formulas millions of times with the parameters fixed, so it
-//! compiles them once more into a [`Kernel`]: parameters folded into
-//! constants, states read straight from the state slice, and one flat
-//! opcode per operation (constant operands inlined, x^2 as x·x). Every
-//! opcode computes exactly what `expr::compile` computes — the same f64
-//! operations in the same order — so results are bit-identical (a test
-//! checks this against `Program` on every shipped spec).
+//! The simulator evaluates the same few formulas millions of times with the
+//! parameters fixed. So a kernel is a `Program` compiled with the states
+//! bound to the state slice and every other variable a constant
+//! (parameters their value; inputs and flags 0, as in
+//! `eval::parameter_values`), which folds every constant subterm, lowered
+//! to one flat instruction per operation, executed in order. Small formulas
+//! then pay one dispatch per operation rather than a run's loop setup;
+//! constant operands are inlined (x + c, x − c, c − x, x·c, x / c), x^2 is
+//! x·x and x·1 is x.
+//!
+//! An instruction says where its operands come from, never what an
+//! operation means: every one computes through [`crate::expr::scalar`], so
+//! a kernel's outputs are its program's bit for bit (NaN for NaN;
+//! tests/scalar_ops.rs checks every operator, tests/sim.rs every shipped
+//! spec's formulas).
 
-use crate::expr::{ExprId, ExprPool, Node, Op1, Op2, Op3, VarId, VarKind};
-use std::collections::HashMap;
+use crate::expr::scalar::{apply_binary, apply_ternary, apply_unary, holds, junction, square};
+use crate::expr::{Binding, ExprId, ExprPool, Op1, Op2, Op3, Operation, Program, VarId, VarKind};
 
 #[derive(Clone, Copy, Debug)]
-enum Op {
-    State(u32),
+enum Instr {
+    /// `y[k]`.
+    Input(u32),
     Const(f64),
+    // The hot operations with their operator fixed, so each is a match arm
+    // of its own rather than a second dispatch.
     Add(u32, u32),
     Sub(u32, u32),
     Mul(u32, u32),
     Div(u32, u32),
+    /// x + c (also c + x: IEEE addition commutes).
     AddC(u32, f64),
-    /// c − a.
-    SubFromC(u32, f64),
+    /// x − c.
+    SubC(u32, f64),
+    /// c − x.
+    CSub(u32, f64),
+    /// x·c (also c·x).
     MulC(u32, f64),
+    /// x / c.
     DivC(u32, f64),
+    /// x^2.
     Sqr(u32),
     Neg(u32),
     Sin(u32),
@@ -33,14 +49,14 @@ enum Op {
     Un(Op1, u32),
     Bin(Op2, u32, u32),
     Tern(Op3, u32, u32, u32),
-    And(u32, u32),
-    Or(u32, u32),
+    /// A conjunction (true) or disjunction of `args[start..start + n]`.
+    Junction(bool, u32, u32),
 }
 
 /// Several formulas over the states, compiled together.
 #[derive(Clone, Debug)]
 pub struct Kernel {
-    code: Vec<Op>,
+    code: Vec<Instr>,
     args: Vec<u32>,
     outputs: Vec<u32>,
 }
@@ -50,35 +66,39 @@ impl Kernel {
     /// constants; any other variable (inputs, flags) reads as 0, as in
     /// `eval::parameter_values`.
     pub fn compile(pool: &ExprPool, roots: &[ExprId], states: &[VarId]) -> Kernel {
-        let mut b = Builder {
-            pool,
-            states,
-            code: Vec::new(),
-            args: Vec::new(),
-            slot: HashMap::new(),
+        let bind = |v: VarId| match states.iter().position(|&s| s == v) {
+            Some(i) => Binding::Input(i as u32),
+            None => Binding::Const(match pool.var(v).kind {
+                VarKind::Param(p) => p,
+                _ => 0.0,
+            }),
         };
-        for t in pool.topological(roots) {
-            match b.op(t) {
-                // x·1 is x and x·(−1) is −x exactly: no instruction.
-                Op::MulC(a, 1.0) => {
-                    b.slot.insert(t, a);
-                }
-                op => {
-                    let op = match op {
-                        Op::MulC(a, -1.0) => Op::Neg(a),
-                        op => op,
-                    };
-                    b.slot.insert(t, b.code.len() as u32);
-                    b.code.push(op);
-                }
-            }
+        Kernel::lower(&Program::compile_bound(pool, roots, &bind))
+    }
+
+    /// One instruction per operation of `program`, in its order; constants
+    /// and inputs become instructions only where an operand reads them from
+    /// a register.
+    fn lower(program: &Program) -> Kernel {
+        let mut l = Lowering {
+            program,
+            kernel: Kernel {
+                code: Vec::new(),
+                args: Vec::new(),
+                outputs: Vec::new(),
+            },
+            at: vec![None; program.slots()],
+        };
+        let first = program.constants().len() + program.inputs().len();
+        for (k, (_, op)) in program.operations().into_iter().enumerate() {
+            let r = l.operation(op);
+            l.at[first + k] = Some(r);
         }
-        let outputs: Vec<u32> = roots.iter().map(|r| b.slot[r]).collect();
-        prune(Kernel {
-            code: b.code,
-            args: b.args,
-            outputs,
-        })
+        let outputs = (0..program.outputs())
+            .map(|k| l.register(program.output_register(k) as u32))
+            .collect();
+        l.kernel.outputs = outputs;
+        l.kernel
     }
 
     /// Registers needed by [`Kernel::run`].
@@ -97,33 +117,29 @@ impl Kernel {
         for (i, op) in self.code.iter().enumerate() {
             let r = |k: u32| regs[k as usize];
             regs[i] = match *op {
-                Op::State(k) => y[k as usize],
-                Op::Const(c) => c,
-                Op::Add(a, b) => r(a) + r(b),
-                Op::Sub(a, b) => r(a) - r(b),
-                Op::Mul(a, b) => r(a) * r(b),
-                Op::Div(a, b) => r(a) / r(b),
-                Op::AddC(a, c) => r(a) + c,
-                Op::SubFromC(a, c) => c - r(a),
-                Op::MulC(a, c) => r(a) * c,
-                Op::DivC(a, c) => r(a) / c,
-                Op::Sqr(a) => r(a) * r(a),
-                Op::Neg(a) => -r(a),
-                Op::Sin(a) => r(a).sin(),
-                Op::Cos(a) => r(a).cos(),
-                Op::Un(op, a) => apply1(op, r(a)),
-                Op::Bin(op, a, b) => apply2(op, r(a), r(b)),
-                Op::Tern(op, a, b, c) => apply3(op, r(a), r(b), r(c)),
-                Op::And(s, n) => truth(
-                    self.args[s as usize..(s + n) as usize]
-                        .iter()
-                        .all(|&k| r(k) != 0.0),
-                ),
-                Op::Or(s, n) => truth(
-                    self.args[s as usize..(s + n) as usize]
-                        .iter()
-                        .any(|&k| r(k) != 0.0),
-                ),
+                Instr::Input(k) => y[k as usize],
+                Instr::Const(c) => c,
+                Instr::Add(a, b) => apply_binary(Op2::Add, r(a), r(b)),
+                Instr::Sub(a, b) => apply_binary(Op2::Sub, r(a), r(b)),
+                Instr::Mul(a, b) => apply_binary(Op2::Mul, r(a), r(b)),
+                Instr::Div(a, b) => apply_binary(Op2::Div, r(a), r(b)),
+                Instr::AddC(a, c) => apply_binary(Op2::Add, r(a), c),
+                Instr::SubC(a, c) => apply_binary(Op2::Sub, r(a), c),
+                Instr::CSub(a, c) => apply_binary(Op2::Sub, c, r(a)),
+                Instr::MulC(a, c) => apply_binary(Op2::Mul, r(a), c),
+                Instr::DivC(a, c) => apply_binary(Op2::Div, r(a), c),
+                Instr::Sqr(a) => square(r(a)),
+                Instr::Neg(a) => apply_unary(Op1::Neg, r(a)),
+                Instr::Sin(a) => apply_unary(Op1::Sin, r(a)),
+                Instr::Cos(a) => apply_unary(Op1::Cos, r(a)),
+                Instr::Un(op, a) => apply_unary(op, r(a)),
+                Instr::Bin(op, a, b) => apply_binary(op, r(a), r(b)),
+                Instr::Tern(op, a, b, c) => apply_ternary(op, r(a), r(b), r(c)),
+                Instr::Junction(and, s, n) => {
+                    let operands = &self.args[s as usize..(s + n) as usize];
+                    let trues: usize = operands.iter().map(|&k| usize::from(holds(r(k)))).sum();
+                    junction(and, trues, operands.len())
+                }
             };
         }
     }
@@ -135,224 +151,98 @@ impl Kernel {
     }
 }
 
-/// The operands an instruction reads.
-fn operands(op: &Op, args: &[u32]) -> Vec<u32> {
-    match *op {
-        Op::State(_) | Op::Const(_) => vec![],
-        Op::Add(a, b) | Op::Sub(a, b) | Op::Mul(a, b) | Op::Div(a, b) | Op::Bin(_, a, b) => {
-            vec![a, b]
-        }
-        Op::AddC(a, _) | Op::SubFromC(a, _) | Op::MulC(a, _) | Op::DivC(a, _) => vec![a],
-        Op::Sqr(a) | Op::Neg(a) | Op::Sin(a) | Op::Cos(a) | Op::Un(_, a) => vec![a],
-        Op::Tern(_, a, b, c) => vec![a, b, c],
-        Op::And(s, n) | Op::Or(s, n) => args[s as usize..(s + n) as usize].to_vec(),
-    }
+/// A kernel being built from a program.
+struct Lowering<'p> {
+    program: &'p Program,
+    kernel: Kernel,
+    /// The kernel register holding each program register, once it has one.
+    at: Vec<Option<u32>>,
 }
 
-/// Drops instructions no output needs (constants folded into their users)
-/// and renumbers the rest.
-fn prune(k: Kernel) -> Kernel {
-    let mut live = vec![false; k.code.len()];
-    for &o in &k.outputs {
-        live[o as usize] = true;
+impl Lowering<'_> {
+    fn emit(&mut self, instr: Instr) -> u32 {
+        self.kernel.code.push(instr);
+        self.kernel.code.len() as u32 - 1
     }
-    for i in (0..k.code.len()).rev() {
-        if live[i] {
-            for a in operands(&k.code[i], &k.args) {
-                live[a as usize] = true;
-            }
-        }
+
+    /// The value of program register `r` when it is a constant.
+    fn constant(&self, r: u32) -> Option<f64> {
+        self.program.constants().get(r as usize).copied()
     }
-    let mut new_index = vec![u32::MAX; k.code.len()];
-    let (mut code, mut args) = (Vec::new(), Vec::new());
-    for (i, op) in k.code.iter().enumerate() {
-        if !live[i] {
-            continue;
+
+    /// The kernel register of program register `r`: an operation's result,
+    /// or a constant or input loaded on first use.
+    fn register(&mut self, r: u32) -> u32 {
+        if let Some(k) = self.at[r as usize] {
+            return k;
         }
-        let m = |a: u32| new_index[a as usize];
-        let op = match *op {
-            Op::Add(a, b) => Op::Add(m(a), m(b)),
-            Op::Sub(a, b) => Op::Sub(m(a), m(b)),
-            Op::Mul(a, b) => Op::Mul(m(a), m(b)),
-            Op::Div(a, b) => Op::Div(m(a), m(b)),
-            Op::Bin(o, a, b) => Op::Bin(o, m(a), m(b)),
-            Op::AddC(a, c) => Op::AddC(m(a), c),
-            Op::SubFromC(a, c) => Op::SubFromC(m(a), c),
-            Op::MulC(a, c) => Op::MulC(m(a), c),
-            Op::DivC(a, c) => Op::DivC(m(a), c),
-            Op::Sqr(a) => Op::Sqr(m(a)),
-            Op::Neg(a) => Op::Neg(m(a)),
-            Op::Sin(a) => Op::Sin(m(a)),
-            Op::Cos(a) => Op::Cos(m(a)),
-            Op::Un(o, a) => Op::Un(o, m(a)),
-            Op::Tern(o, a, b, c) => Op::Tern(o, m(a), m(b), m(c)),
-            Op::And(s, n) | Op::Or(s, n) => {
-                let start = args.len() as u32;
-                args.extend(k.args[s as usize..(s + n) as usize].iter().map(|&a| m(a)));
-                if matches!(op, Op::And(..)) {
-                    Op::And(start, n)
-                } else {
-                    Op::Or(start, n)
-                }
-            }
-            op @ (Op::State(_) | Op::Const(_)) => op,
+        let consts = self.program.constants().len();
+        let instr = match self.constant(r) {
+            Some(c) => Instr::Const(c),
+            None => Instr::Input(self.program.inputs()[r as usize - consts]),
         };
-        new_index[i] = code.len() as u32;
-        code.push(op);
-    }
-    let outputs = k.outputs.iter().map(|&o| new_index[o as usize]).collect();
-    Kernel {
-        code,
-        args,
-        outputs,
-    }
-}
-
-struct Builder<'a> {
-    pool: &'a ExprPool,
-    states: &'a [VarId],
-    code: Vec<Op>,
-    args: Vec<u32>,
-    slot: HashMap<ExprId, u32>,
-}
-
-impl Builder<'_> {
-    fn constant(&self, e: ExprId) -> Option<f64> {
-        match self.code[self.slot[&e] as usize] {
-            Op::Const(c) => Some(c),
-            _ => None,
-        }
+        let k = self.emit(instr);
+        self.at[r as usize] = Some(k);
+        k
     }
 
-    fn op(&mut self, t: ExprId) -> Op {
-        let s = |b: &Self, e: &ExprId| b.slot[e];
-        match self.pool.node(t) {
-            Node::Num(n) => Op::Const(n.0),
-            Node::Bool(v) => Op::Const(truth(*v)),
-            Node::Var(v) => match self.states.iter().position(|x| x == v) {
-                Some(i) => Op::State(i as u32),
-                None => Op::Const(match self.pool.var(*v).kind {
-                    VarKind::Param(p) => p,
-                    _ => 0.0,
-                }),
+    /// The kernel register computing `op` (a new instruction, or an operand
+    /// for x·1).
+    fn operation(&mut self, op: Operation) -> u32 {
+        let instr = match op {
+            Operation::Binary(op, a, b) => match self.binary(op, a, b) {
+                Ok(instr) => instr,
+                Err(same) => return same,
             },
-            Node::Unary(op, a) => match (self.constant(*a), op) {
-                (Some(x), _) => Op::Const(apply1(*op, x)),
-                (None, Op1::Neg) => Op::Neg(s(self, a)),
-                (None, Op1::Sin) => Op::Sin(s(self, a)),
-                (None, Op1::Cos) => Op::Cos(s(self, a)),
-                (None, _) => Op::Un(*op, s(self, a)),
-            },
-            Node::Binary(op, a, b) => self.binary(*op, *a, *b),
-            Node::Ternary(op, a, b, c) => {
-                match (self.constant(*a), self.constant(*b), self.constant(*c)) {
-                    (Some(x), Some(y), Some(z)) => Op::Const(apply3(*op, x, y, z)),
-                    _ => Op::Tern(*op, s(self, a), s(self, b), s(self, c)),
+            Operation::Unary(op, a) => {
+                let a = self.register(a);
+                match op {
+                    Op1::Neg => Instr::Neg(a),
+                    Op1::Sin => Instr::Sin(a),
+                    Op1::Cos => Instr::Cos(a),
+                    _ => Instr::Un(op, a),
                 }
             }
-            Node::And(ts) | Node::Or(ts) => {
-                let start = self.args.len() as u32;
-                let ts: Vec<u32> = ts.iter().map(|e| s(self, e)).collect();
-                self.args.extend(&ts);
-                if matches!(self.pool.node(t), Node::And(_)) {
-                    Op::And(start, ts.len() as u32)
-                } else {
-                    Op::Or(start, ts.len() as u32)
+            Operation::Ternary(op, a, b, c) => {
+                Instr::Tern(op, self.register(a), self.register(b), self.register(c))
+            }
+            Operation::Junction(and, operands) => {
+                let regs: Vec<u32> = operands.iter().map(|&a| self.register(a)).collect();
+                let start = self.kernel.args.len() as u32;
+                self.kernel.args.extend(&regs);
+                Instr::Junction(and, start, regs.len() as u32)
+            }
+        };
+        self.emit(instr)
+    }
+
+    /// The instruction for `a op b` with a constant operand inlined where
+    /// one is; `Err(r)` when the operation is register `r` unchanged
+    /// (x·1 = 1·x = x exactly in IEEE arithmetic).
+    fn binary(&mut self, op: Op2, a: u32, b: u32) -> Result<Instr, u32> {
+        let (ca, cb) = (self.constant(a), self.constant(b));
+        Ok(match (ca, cb, op) {
+            (None, Some(c), Op2::Mul) | (Some(c), None, Op2::Mul) if c == 1.0 => {
+                return Err(self.register(if ca.is_none() { a } else { b }));
+            }
+            (None, Some(c), Op2::Add) => Instr::AddC(self.register(a), c),
+            (Some(c), None, Op2::Add) => Instr::AddC(self.register(b), c),
+            (None, Some(c), Op2::Sub) => Instr::SubC(self.register(a), c),
+            (Some(c), None, Op2::Sub) => Instr::CSub(self.register(b), c),
+            (None, Some(c), Op2::Mul) => Instr::MulC(self.register(a), c),
+            (Some(c), None, Op2::Mul) => Instr::MulC(self.register(b), c),
+            (None, Some(c), Op2::Div) => Instr::DivC(self.register(a), c),
+            (None, Some(2.0), Op2::Pow) => Instr::Sqr(self.register(a)),
+            _ => {
+                let (a, b) = (self.register(a), self.register(b));
+                match op {
+                    Op2::Add => Instr::Add(a, b),
+                    Op2::Sub => Instr::Sub(a, b),
+                    Op2::Mul => Instr::Mul(a, b),
+                    Op2::Div => Instr::Div(a, b),
+                    _ => Instr::Bin(op, a, b),
                 }
             }
-        }
-    }
-
-    /// Inlines constant operands where the operation stays exactly the
-    /// same in IEEE arithmetic: c·x = x·c, c + x = x + c, x − c = x + (−c).
-    fn binary(&self, op: Op2, a: ExprId, b: ExprId) -> Op {
-        let (sa, sb) = (self.slot[&a], self.slot[&b]);
-        match (self.constant(a), self.constant(b), op) {
-            (Some(x), Some(y), _) => Op::Const(apply2(op, x, y)),
-            (None, Some(c), Op2::Add) => Op::AddC(sa, c),
-            (Some(c), None, Op2::Add) => Op::AddC(sb, c),
-            (None, Some(c), Op2::Sub) => Op::AddC(sa, -c),
-            (Some(c), None, Op2::Sub) => Op::SubFromC(sb, c),
-            (None, Some(c), Op2::Mul) => Op::MulC(sa, c),
-            (Some(c), None, Op2::Mul) => Op::MulC(sb, c),
-            (None, Some(c), Op2::Div) => Op::DivC(sa, c),
-            (None, Some(2.0), Op2::Pow) => Op::Sqr(sa),
-            (_, _, Op2::Add) => Op::Add(sa, sb),
-            (_, _, Op2::Sub) => Op::Sub(sa, sb),
-            (_, _, Op2::Mul) => Op::Mul(sa, sb),
-            (_, _, Op2::Div) => Op::Div(sa, sb),
-            _ => Op::Bin(op, sa, sb),
-        }
-    }
-}
-
-// The semantics below mirror `expr::compile` operation for operation.
-
-fn truth(b: bool) -> f64 {
-    f64::from(u8::from(b))
-}
-
-fn apply1(op: Op1, a: f64) -> f64 {
-    match op {
-        Op1::Neg => -a,
-        Op1::Not => truth(a == 0.0),
-        Op1::Sin => a.sin(),
-        Op1::Cos => a.cos(),
-        Op1::Tan => a.tan(),
-        Op1::Exp => a.exp(),
-        Op1::Log => a.ln(),
-        Op1::Sqrt => a.sqrt(),
-        Op1::Abs => a.abs(),
-        Op1::Sgn => sgn(a),
-    }
-}
-
-/// sgn with sgn(0) = 0 and NaN for NaN, as `expr::compile::sgn`.
-fn sgn(x: f64) -> f64 {
-    if x > 0.0 {
-        1.0
-    } else if x < 0.0 {
-        -1.0
-    } else {
-        x * 0.0
-    }
-}
-
-fn apply2(op: Op2, a: f64, b: f64) -> f64 {
-    match op {
-        Op2::Add => a + b,
-        Op2::Sub => a - b,
-        Op2::Mul => a * b,
-        Op2::Div => a / b,
-        Op2::Pow => {
-            if b.fract() == 0.0 && b.abs() <= 64.0 {
-                a.powi(b as i32)
-            } else {
-                a.powf(b)
-            }
-        }
-        Op2::Min => a.min(b),
-        Op2::Max => a.max(b),
-        Op2::Atan2 => a.atan2(b),
-        Op2::Sat => a.max(-b).min(b),
-        Op2::Lt => truth(a < b),
-        Op2::Le => truth(a <= b),
-        Op2::Gt => truth(a > b),
-        Op2::Ge => truth(a >= b),
-        Op2::Eq => truth(a == b),
-        Op2::Ne => truth(a != b),
-    }
-}
-
-fn apply3(op: Op3, a: f64, b: f64, c: f64) -> f64 {
-    match op {
-        Op3::Clamp => a.max(b).min(c),
-        Op3::If => {
-            if a != 0.0 {
-                b
-            } else {
-                c
-            }
-        }
+        })
     }
 }

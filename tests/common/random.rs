@@ -121,19 +121,31 @@ fn tree_of(g: &mut Gen, n: usize, leaves: &mut Vec<String>) -> String {
 
 /// A random design with exactly `leaves` leaves (for benchmarks).
 pub fn design_with_leaves(seed: u64, leaves: usize) -> Design {
+    parse(&spec_with_leaves(seed, leaves))
+}
+
+/// The spec text of [`design_with_leaves`] (for the CLI).
+pub fn spec_with_leaves(seed: u64, leaves: usize) -> String {
     let mut g = Gen(seed);
     let mut out = Vec::new();
     let t = tree_of(&mut g, leaves, &mut out);
-    design_from(&t, &out)
+    spec_text(&t, &out)
 }
 
 fn design_from(t: &str, leaves: &[String]) -> Design {
-    let text = format!(
+    parse(&spec_text(t, leaves))
+}
+
+fn spec_text(t: &str, leaves: &[String]) -> String {
+    format!(
         r#"{{"ctbt": 1, "name": "random", "state": ["x", "y"], "input": ["u"], "dynamics": {{"x": "u", "y": "0"}},
             "domain": {{"x": [-1, 1], "y": [-1, 1]}}, "tree": {t}, "leaves": {{{}}}}}"#,
         leaves.join(", ")
-    );
+    )
+}
+
+fn parse(text: &str) -> Design {
     Design::new(
-        ctbt::spec::parse_str(&text, "random.json").unwrap_or_else(|e| panic!("{e}\n{text}")),
+        ctbt::spec::parse_str(text, "random.json").unwrap_or_else(|e| panic!("{e}\n{text}")),
     )
 }
