@@ -9,6 +9,10 @@
 //!   without the Ω formulas.
 //! - `baseline_leaf_predicates_only`: one [`Program::run`] of the leaves'
 //!   success/failure predicates.
+//! - `stream_csv_active` (group `eval_stream_100_leaves`): what `ctbt eval
+//!   --format csv --only active` runs per state, [`ctbt::eval::stream`]:
+//!   parse a CSV line, evaluate the statuses, write the active leaf
+//!   (target: ≥ 1 million states per second).
 //!
 //! After criterion's report, `cargo bench --bench eval` prints each
 //! benchmark's best-of-N throughput and its ratio to the baseline measured
@@ -22,7 +26,7 @@
 
 use criterion::{criterion_group, Criterion, Throughput};
 use ctbt::design::Design;
-use ctbt::eval::{Point, PointEvaluator};
+use ctbt::eval::{stream, Column, Point, PointEvaluator, RowFormat, RowWriter, StateReader};
 use ctbt::expr::Program;
 use std::time::Instant;
 
@@ -157,7 +161,47 @@ fn ratios() {
     }
 }
 
-criterion_group!(benches, eval_throughput);
+/// `STREAMED` states as CSV text, the input `ctbt eval --states` reads.
+fn csv_input() -> String {
+    let mut g = random::Gen(43);
+    let mut text = String::from("x,y\n");
+    for _ in 0..STREAMED {
+        let [x, y] = random::sample(&mut g);
+        text += &format!("{x},{y}\n");
+    }
+    text
+}
+
+const STREAMED: usize = 100_000;
+
+/// CSV in, statuses evaluated, the active leaf out as CSV.
+fn stream_active(design: &mut Design, input: &[u8], out: &mut impl std::io::Write) -> u64 {
+    let names = design.model.state_names();
+    let mut states = StateReader::new(input, "bench.csv", &names).expect("valid CSV");
+    let rows = RowWriter::new(design, RowFormat::Csv, &[Column::Active]);
+    stream(design, &mut states, &rows, out).expect("streams")
+}
+
+fn stream_throughput(c: &mut Criterion) {
+    let mut design = design();
+    let input = csv_input();
+    let mut group = c.benchmark_group("eval_stream_100_leaves");
+    group.throughput(Throughput::Elements(STREAMED as u64));
+    group.sample_size(10);
+    group.bench_function("stream_csv_active", |b| {
+        b.iter(|| stream_active(&mut design, input.as_bytes(), &mut std::io::sink()))
+    });
+    group.finish();
+    // The rows are the active leaves of the same evaluation, one a line.
+    let mut out = Vec::new();
+    assert_eq!(
+        stream_active(&mut design, input.as_bytes(), &mut out),
+        STREAMED as u64
+    );
+    assert_eq!(out.iter().filter(|&&b| b == b'\n').count(), STREAMED + 1);
+}
+
+criterion_group!(benches, eval_throughput, stream_throughput);
 
 fn main() {
     benches();
