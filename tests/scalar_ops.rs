@@ -1,5 +1,6 @@
 //! Every f64 evaluator of the expression language agrees with a naive
-//! recursive reference, bit for bit (NaN for NaN), on random terms built
+//! recursive reference (tests/common/reference.rs: the semantics stated
+//! directly), bit for bit (NaN for NaN), on random terms built
 //! from every operator: the compiled `Program` (variables read at run
 //! time), the simulator's `Kernel` (parameters folded into constants, then
 //! lowered), and the constant folder (terms whose operands are all
@@ -8,8 +9,11 @@
 //! Operands are drawn from values where the operations' edge cases live:
 //! ±0, ±1, 2, integers around powi's limit of 64, ±inf, NaN, subnormals.
 
+mod common;
+
+use common::reference::{reference, same};
 use ctbt::expr::scalar::{binary_ordinal, ternary_ordinal, unary_ordinal, BINARY, TERNARY, UNARY};
-use ctbt::expr::{ExprId, ExprPool, Node, Op1, Op2, Op3, Program, VarId, VarKind};
+use ctbt::expr::{ExprId, ExprPool, Node, Program, VarId, VarKind};
 use ctbt::sim::kernel::Kernel;
 
 const VALUES: [f64; 20] = [
@@ -48,67 +52,6 @@ impl Gen {
 
     fn value(&mut self) -> f64 {
         VALUES[self.below(VALUES.len())]
-    }
-}
-
-/// The spec of every operation, written out independently of
-/// `ctbt::expr::scalar`.
-fn reference(pool: &ExprPool, e: ExprId, state: &dyn Fn(VarId) -> f64) -> f64 {
-    let r = |c: &ExprId| reference(pool, *c, state);
-    let truth = |b: bool| if b { 1.0 } else { 0.0 };
-    match pool.node(e) {
-        Node::Num(n) => n.0,
-        Node::Bool(b) => truth(*b),
-        Node::Var(v) => state(*v),
-        Node::Unary(op, a) => {
-            let a = r(a);
-            match op {
-                Op1::Neg => -a,
-                Op1::Not => truth(a == 0.0),
-                Op1::Sin => a.sin(),
-                Op1::Cos => a.cos(),
-                Op1::Tan => a.tan(),
-                Op1::Exp => a.exp(),
-                Op1::Log => a.ln(),
-                Op1::Sqrt => a.sqrt(),
-                Op1::Abs => a.abs(),
-                // ±0 and NaN are their own sign.
-                Op1::Sgn if a > 0.0 => 1.0,
-                Op1::Sgn if a < 0.0 => -1.0,
-                Op1::Sgn => a,
-            }
-        }
-        Node::Binary(op, a, b) => {
-            let (a, b) = (r(a), r(b));
-            match op {
-                Op2::Add => a + b,
-                Op2::Sub => a - b,
-                Op2::Mul => a * b,
-                Op2::Div => a / b,
-                Op2::Pow if b == b.trunc() && b.abs() <= 64.0 => a.powi(b as i32),
-                Op2::Pow => a.powf(b),
-                Op2::Min => a.min(b),
-                Op2::Max => a.max(b),
-                Op2::Atan2 => a.atan2(b),
-                Op2::Sat => a.max(-b).min(b),
-                Op2::Lt => truth(a < b),
-                Op2::Le => truth(a <= b),
-                Op2::Gt => truth(a > b),
-                Op2::Ge => truth(a >= b),
-                Op2::Eq => truth(a == b),
-                Op2::Ne => truth(a != b),
-            }
-        }
-        Node::Ternary(Op3::Clamp, x, lo, hi) => r(x).max(r(lo)).min(r(hi)),
-        Node::Ternary(Op3::If, c, a, b) => {
-            if r(c) != 0.0 {
-                r(a)
-            } else {
-                r(b)
-            }
-        }
-        Node::And(ts) => truth(ts.iter().all(|t| r(t) != 0.0)),
-        Node::Or(ts) => truth(ts.iter().any(|t| r(t) != 0.0)),
     }
 }
 
@@ -186,8 +129,16 @@ impl Terms<'_> {
     }
 }
 
-fn same(a: f64, b: f64) -> bool {
-    a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
+/// Every variable's value by `VarId`: parameters theirs, the rest 0 (the
+/// kernel reads inputs as 0; states are written in per point).
+fn parameter_values(pool: &ExprPool) -> Vec<f64> {
+    pool.vars()
+        .iter()
+        .map(|v| match v.kind {
+            VarKind::Param(p) => p,
+            _ => 0.0,
+        })
+        .collect()
 }
 
 #[test]
@@ -226,25 +177,17 @@ fn program_kernel_and_reference_agree_on_every_operator() {
             .iter()
             .map(|r| Kernel::compile(&pool, &[*r], &states))
             .collect();
-        let mut vars: Vec<f64> = pool
-            .vars()
-            .iter()
-            .map(|v| match v.kind {
-                VarKind::Param(p) => p,
-                _ => 0.0,
-            })
-            .collect();
+        let mut vars = parameter_values(&pool);
         let mut regs = vec![0.0; kernel.slots().max(program.slots())];
         for _ in 0..40 {
             let y: Vec<f64> = (0..3).map(|_| g.value()).collect();
             for (v, x) in states.iter().zip(&y) {
                 vars[v.index()] = *x;
             }
-            let at = |v: VarId| vars[v.index()];
             let from_program = program.eval(&vars);
             kernel.run(&y, &mut regs);
             for (k, &root) in roots.iter().enumerate() {
-                let want = reference(&pool, root, &at);
+                let want = reference(&pool, root, &vars);
                 let from_kernel = kernel.output(&regs, k);
                 let single = &singles[k];
                 let mut single_regs = vec![0.0; single.slots()];
@@ -296,14 +239,7 @@ fn folded_constants_equal_run_time_values() {
         };
         let roots: Vec<ExprId> = (0..20).map(|_| terms.term(3)).collect();
         let pool = terms.pool;
-        let vars: Vec<f64> = pool
-            .vars()
-            .iter()
-            .map(|v| match v.kind {
-                VarKind::Param(p) => p,
-                _ => 0.0,
-            })
-            .collect();
+        let vars = parameter_values(&pool);
         let program = Program::compile(&pool, &roots);
         let from_program = program.eval(&vars);
         let kernel = Kernel::compile(&pool, &roots, &[x]);
@@ -312,7 +248,7 @@ fn folded_constants_equal_run_time_values() {
         let mut regs = vec![0.0; kernel.slots()];
         kernel.run(&[f64::NAN], &mut regs);
         for (k, &root) in roots.iter().enumerate() {
-            let want = reference(&pool, root, &|v| vars[v.index()]);
+            let want = reference(&pool, root, &vars);
             assert!(
                 same(kernel.output(&regs, k), want) && same(from_program[k], want),
                 "seed {seed}: {}: reference {want}, folded {}, program {}",

@@ -738,43 +738,22 @@ mod tests {
     //! against a plain recursive evaluator; tests/expr.rs checks the
     //! operators on parsed terms.
 
-    use super::super::scalar::{apply_binary, apply_ternary, sgn, truth};
+    use super::super::scalar::{apply_binary, apply_ternary, apply_unary, truth};
     use super::super::{ExprId, ExprPool, Node, Op1, Op2, Op3, VarKind};
     use super::Program;
 
+    /// A plain recursive evaluation (the operations are `scalar`'s:
+    /// tests/scalar_ops.rs checks those against their semantics stated
+    /// directly; this checks the compiler's rewrites).
     fn reference(pool: &ExprPool, e: ExprId, vars: &[f64]) -> f64 {
         let r = |c: &ExprId| reference(pool, *c, vars);
         match pool.node(e) {
             Node::Num(n) => n.0,
             Node::Bool(b) => truth(*b),
             Node::Var(v) => vars[v.index()],
-            Node::Unary(Op1::Not, a) => truth(r(a) == 0.0),
-            Node::Unary(Op1::Neg, a) => -r(a),
-            Node::Unary(Op1::Sgn, a) => sgn(r(a)),
-            Node::Unary(_, _) => unreachable!("not generated"),
-            Node::Binary(op, a, b) => {
-                let (a, b) = (r(a), r(b));
-                match op {
-                    Op2::Add => a + b,
-                    Op2::Mul => a * b,
-                    Op2::Pow => apply_binary(Op2::Pow, a, b),
-                    Op2::Lt => truth(a < b),
-                    Op2::Le => truth(a <= b),
-                    Op2::Gt => truth(a > b),
-                    Op2::Ge => truth(a >= b),
-                    Op2::Eq => truth(a == b),
-                    Op2::Ne => truth(a != b),
-                    _ => unreachable!("not generated"),
-                }
-            }
-            Node::Ternary(Op3::If, c, a, b) => {
-                if r(c) != 0.0 {
-                    r(a)
-                } else {
-                    r(b)
-                }
-            }
-            Node::Ternary(Op3::Clamp, x, lo, hi) => apply_ternary(Op3::Clamp, r(x), r(lo), r(hi)),
+            Node::Unary(op, a) => apply_unary(*op, r(a)),
+            Node::Binary(op, a, b) => apply_binary(*op, r(a), r(b)),
+            Node::Ternary(op, a, b, c) => apply_ternary(*op, r(a), r(b), r(c)),
             Node::And(ts) => truth(ts.iter().all(|t| r(t) != 0.0)),
             Node::Or(ts) => truth(ts.iter().any(|t| r(t) != 0.0)),
         }
