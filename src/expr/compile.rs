@@ -236,45 +236,11 @@ impl Program {
         let index: HashMap<ExprId, usize> =
             order.iter().enumerate().map(|(i, &t)| (t, i)).collect();
         let values = constant_values(pool, &order, &index, bind);
-        let mut reg: Vec<Option<u32>> = vec![None; order.len()];
-
-        // Constants (deduplicated by bit pattern) that an operation or an
-        // output reads, then the variables read from `vars`.
-        let mut needed = vec![false; order.len()];
-        for r in roots {
-            needed[index[r]] = true;
-        }
-        for (i, &t) in order.iter().enumerate() {
-            if values[i].is_none() {
-                for c in pool.children(t) {
-                    needed[index[&c]] = true;
-                }
-            }
-        }
-        let mut consts: Vec<f64> = Vec::new();
-        let mut const_reg: HashMap<u64, u32> = HashMap::new();
-        let mut var_terms: Vec<(usize, u32)> = Vec::new();
-        for (i, &t) in order.iter().enumerate() {
-            let value = match (values[i], pool.node(t)) {
-                (Some(v), _) if needed[i] => v,
-                (None, Node::Var(v)) => {
-                    if let Binding::Input(k) = bind(*v) {
-                        var_terms.push((i, k));
-                    }
-                    continue;
-                }
-                _ => continue,
-            };
-            let r = *const_reg.entry(value.to_bits()).or_insert_with(|| {
-                consts.push(value);
-                consts.len() as u32 - 1
-            });
-            reg[i] = Some(r);
-        }
-        let vars: Vec<u32> = var_terms.iter().map(|&(_, v)| v).collect();
-        for (j, &(i, _)) in var_terms.iter().enumerate() {
-            reg[i] = Some((consts.len() + j) as u32);
-        }
+        let LeafRegisters {
+            consts,
+            vars,
+            mut reg,
+        } = leaf_registers(pool, &order, &index, roots, &values, bind);
         let base = consts.len() + vars.len();
 
         // Operations; junctions are filled in from their tries below.
@@ -504,6 +470,64 @@ impl Program {
         self.run(vars, &mut regs);
         (0..self.outputs()).map(|k| self.output(&regs, k)).collect()
     }
+}
+
+/// The registers of the terms that are not operations.
+struct LeafRegisters {
+    consts: Vec<f64>,
+    /// The `vars` index of each register after the constants.
+    vars: Vec<u32>,
+    /// Per term (of the topological order): its register, if it has one yet.
+    reg: Vec<Option<u32>>,
+}
+
+/// Constants (deduplicated by bit pattern) that an operation or an output
+/// reads, from register 0; then the variables read from `vars`.
+fn leaf_registers(
+    pool: &ExprPool,
+    order: &[ExprId],
+    index: &HashMap<ExprId, usize>,
+    roots: &[ExprId],
+    values: &[Option<f64>],
+    bind: &dyn Fn(VarId) -> Binding,
+) -> LeafRegisters {
+    let mut reg: Vec<Option<u32>> = vec![None; order.len()];
+    let mut needed = vec![false; order.len()];
+    for r in roots {
+        needed[index[r]] = true;
+    }
+    for (i, &t) in order.iter().enumerate() {
+        if values[i].is_none() {
+            for c in pool.children(t) {
+                needed[index[&c]] = true;
+            }
+        }
+    }
+    let mut consts: Vec<f64> = Vec::new();
+    let mut const_reg: HashMap<u64, u32> = HashMap::new();
+    let mut var_terms: Vec<(usize, u32)> = Vec::new();
+    for (i, &t) in order.iter().enumerate() {
+        let value = match (values[i], pool.node(t)) {
+            (Some(v), _) if needed[i] => v,
+            (None, Node::Var(v)) => {
+                if let Binding::Input(k) = bind(*v) {
+                    var_terms.push((i, k));
+                }
+                continue;
+            }
+            _ => continue,
+        };
+        let r = *const_reg.entry(value.to_bits()).or_insert_with(|| {
+            consts.push(value);
+            consts.len() as u32 - 1
+        });
+        reg[i] = Some(r);
+    }
+    let vars: Vec<u32> = var_terms.iter().map(|&(_, v)| v).collect();
+    for (j, &(i, _)) in var_terms.iter().enumerate() {
+        reg[i] = Some((consts.len() + j) as u32);
+    }
+    LeafRegisters { consts, vars, reg }
 }
 
 /// The value of every term that is constant under `bind`, by the same
