@@ -93,6 +93,19 @@ pub fn junction(and: bool, trues: usize, n: usize) -> f64 {
     truth(if and { trues == n } else { trues != 0 })
 }
 
+/// A conjunction of two operands: `junction(true, ·, 2)`, in the form
+/// that compiles to the tighter loop (the evaluators' most common junction).
+#[inline(always)]
+pub fn and2(a: f64, b: f64) -> f64 {
+    truth(holds(a) && holds(b))
+}
+
+/// A disjunction of two operands: `junction(false, ·, 2)` (see [`and2`]).
+#[inline(always)]
+pub fn or2(a: f64, b: f64) -> f64 {
+    truth(holds(a) || holds(b))
+}
+
 /// `a · a`, which is `apply_binary(Op2::Pow, a, 2.0)` bit for bit: `powi`
 /// computes by repeated squaring, and for the exponent 2 that is one
 /// product (1·(a·a)). The kernel lowers `x^2` to it.
@@ -255,6 +268,17 @@ mod tests {
             );
         }
         assert!(square(f64::NAN).is_nan() && apply_binary(Op2::Pow, f64::NAN, 2.0).is_nan());
+    }
+
+    #[test]
+    fn two_operand_junctions_are_junctions() {
+        for a in [0.0, -0.0, 1.0, -2.0, f64::NAN, f64::INFINITY] {
+            for b in [0.0, -0.0, 1.0, f64::NAN] {
+                let trues = usize::from(holds(a)) + usize::from(holds(b));
+                assert_eq!(and2(a, b), junction(true, trues, 2), "{a} and {b}");
+                assert_eq!(or2(a, b), junction(false, trues, 2), "{a} or {b}");
+            }
+        }
     }
 
     #[test]
