@@ -60,7 +60,10 @@ pub enum RowFormat {
 pub struct RowWriter {
     format: RowFormat,
     columns: Vec<Column>,
-    /// Names encoded for the format: JSON strings with quotes, or CSV fields.
+    /// Each column's JSON key with its colon, `"state":`.
+    keys: Vec<String>,
+    /// Names encoded for the format: CSV fields, or in JSON keys with their
+    /// colon (`"x":`) and leaves as string values (`"heat"`).
     states: Vec<String>,
     nodes: Vec<String>,
     leaves: Vec<String>,
@@ -78,10 +81,11 @@ impl RowWriter {
         let mut columns = columns.to_vec();
         columns.sort();
         columns.dedup();
-        let encode = |names: Vec<&str>| -> Vec<String> {
+        let encode = |names: Vec<&str>, key: bool| -> Vec<String> {
             names
                 .into_iter()
                 .map(|n| match format {
+                    RowFormat::JsonLines if key => json_string(n) + ":",
                     RowFormat::JsonLines => json_string(n),
                     RowFormat::Csv => csv_field(n),
                 })
@@ -101,11 +105,15 @@ impl RowWriter {
         RowWriter {
             format,
             header: csv_header(&columns, &states, &nodes, &inputs),
+            keys: columns
+                .iter()
+                .map(|c| json_string(c.name()) + ":")
+                .collect(),
             columns,
-            states: encode(states),
-            nodes: encode(nodes),
-            leaves: encode(leaves.clone()),
-            inputs: encode(inputs),
+            states: encode(states, true),
+            nodes: encode(nodes, true),
+            leaves: encode(leaves.clone(), false),
+            inputs: encode(inputs, true),
             leaf_names: leaves.iter().map(|l| l.to_string()).collect(),
         }
     }
@@ -152,7 +160,7 @@ impl RowWriter {
                 w.write_all(b",")?;
             }
             if json {
-                write!(w, "\"{}\":", c.name())?;
+                w.write_all(self.keys[i].as_bytes())?;
             }
             match c {
                 Column::State => self.numbers(w, &self.states, state)?,
@@ -180,7 +188,7 @@ impl RowWriter {
                 w.write_all(b",")?;
             }
             if json {
-                write!(w, "{name}:")?;
+                w.write_all(name.as_bytes())?;
                 // serde_json's own number format (`null` for non-finite),
                 // so a row is byte for byte the report's object.
                 serde_json::to_writer(&mut *w, &x)?;
@@ -210,7 +218,10 @@ impl RowWriter {
                 w.write_all(b",")?;
             }
             if json {
-                write!(w, "{name}:\"{v}\"")?;
+                w.write_all(name.as_bytes())?;
+                w.write_all(b"\"")?;
+                w.write_all(v.as_bytes())?;
+                w.write_all(b"\"")?;
             } else {
                 w.write_all(v.as_bytes())?;
             }
