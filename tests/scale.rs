@@ -20,7 +20,6 @@ fn design(text: &str) -> Design {
     Design::new(ctbt::spec::parse_str(text, "scale.json").unwrap_or_else(|e| panic!("{e}")))
 }
 
-
 #[test]
 fn staircase_binary_tree_is_proved() {
     // 64 leaves, 127 nodes (the bench runs 512 leaves, 1 023 nodes).

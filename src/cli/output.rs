@@ -136,7 +136,21 @@ fn temporary_name(path: &Path) -> PathBuf {
 pub fn print_stdout(text: &str) -> Result<(), CliError> {
     Stdout
         .write_all(text.as_bytes())
-        .map_err(|e| CliError::Usage(format!("error: cannot write to standard output: {e}")))
+        .map_err(cannot_write_stdout)
+}
+
+pub fn cannot_write_stdout(e: std::io::Error) -> CliError {
+    CliError::Usage(format!("error: cannot write to standard output: {e}"))
+}
+
+/// Whether a failed write to standard output is a closed pipe (the
+/// reader's choice): then later output is dropped quietly too.
+pub fn stdout_closed(e: &std::io::Error) -> bool {
+    let closed = e.kind() == ErrorKind::BrokenPipe;
+    if closed {
+        STDOUT_CLOSED.store(true, Ordering::Relaxed);
+    }
+    closed
 }
 
 /// Standard output as a writer, with [`print_stdout`]'s treatment of a
@@ -151,10 +165,7 @@ impl Write for Stdout {
         let mut out = std::io::stdout().lock();
         match out.write_all(buf).and_then(|()| out.flush()) {
             Ok(()) => Ok(buf.len()),
-            Err(e) if e.kind() == ErrorKind::BrokenPipe => {
-                STDOUT_CLOSED.store(true, Ordering::Relaxed);
-                Ok(buf.len())
-            }
+            Err(e) if stdout_closed(&e) => Ok(buf.len()),
             Err(e) => Err(e),
         }
     }
@@ -208,6 +219,26 @@ mod tests {
             !meta.file_type().is_file(),
             "the FIFO was replaced by a file"
         );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_stream_appears_only_when_committed() {
+        let dir = std::env::temp_dir().join(format!("ctbt-stream-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("rows.csv");
+        std::fs::write(&p, "old").unwrap();
+        let mut f = AtomicFile::create(&p).unwrap();
+        f.write_all(b"half a ").unwrap();
+        drop(f); // an error on the way: nothing replaced, nothing left
+        assert_eq!(std::fs::read_to_string(&p).unwrap(), "old");
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
+        let mut f = AtomicFile::create(&p).unwrap();
+        f.write_all(b"whole\n").unwrap();
+        assert_eq!(std::fs::read_to_string(&p).unwrap(), "old");
+        f.commit().unwrap();
+        assert_eq!(std::fs::read_to_string(&p).unwrap(), "whole\n");
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
