@@ -57,6 +57,8 @@ use super::surface::{Sign, SurfaceTable};
 use crate::design::Design;
 use crate::expr::{ExprId, ExprPool, Op1, Op2, VarId};
 use crate::tree::Status;
+use rustc_hash::FxHashMap;
+use std::cell::RefCell;
 use std::collections::HashMap;
 
 /// Most switching surfaces per field that are split into modes.
@@ -167,6 +169,28 @@ pub struct Abstraction {
     pub built_for: Vec<bool>,
     pub queries: usize,
     pub millis: u64,
+    memo: Memo,
+}
+
+/// Pure rewrites of part formulas, each done once: the corner conditions
+/// ask for the same (formula, surface, sign) substitutions and closures
+/// for every candidate move.
+#[derive(Default)]
+struct Memo {
+    at_sign: RefCell<FxHashMap<(ExprId, usize, Sign), ExprId>>,
+    closure: RefCell<FxHashMap<ExprId, ExprId>>,
+}
+
+impl Clone for Memo {
+    fn clone(&self) -> Memo {
+        Memo::default()
+    }
+}
+
+impl std::fmt::Debug for Memo {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Memo")
+    }
 }
 
 /// How the sign of g_s changes at a move.
@@ -246,6 +270,7 @@ impl Abstraction {
                 .collect(),
             queries: 0,
             millis: 0,
+            memo: Memo::default(),
         };
         abs.make_parts(design, leaves);
         abs.localise_parts(design, settings);
@@ -261,6 +286,27 @@ impl Abstraction {
     fn note(&mut self, solved: &[Solved]) {
         self.queries += solved.iter().map(|s| s.calls).sum::<usize>();
         self.millis += solved.iter().map(|s| s.millis).sum::<u64>();
+    }
+
+    /// `SurfaceTable::at_sign`, memoised.
+    fn at_sign(&self, pool: &mut ExprPool, e: ExprId, s: usize, sign: Sign) -> ExprId {
+        let key = (e, s, sign);
+        if let Some(&r) = self.memo.at_sign.borrow().get(&key) {
+            return r;
+        }
+        let r = self.surfaces.at_sign(pool, e, s, sign);
+        self.memo.at_sign.borrow_mut().insert(key, r);
+        r
+    }
+
+    /// `closure::closure`, memoised.
+    fn closed(&self, pool: &mut ExprPool, e: ExprId) -> ExprId {
+        if let Some(&r) = self.memo.closure.borrow().get(&e) {
+            return r;
+        }
+        let r = super::closure::closure(pool, e);
+        self.memo.closure.borrow_mut().insert(e, r);
+        r
     }
 
     fn mark_incomplete(&mut self, why: String) {
@@ -508,16 +554,16 @@ impl Abstraction {
         let part = &self.parts[p];
         let g = self.surfaces.surfaces[s].g;
         let pool = &mut design.model.pool;
-        let src = self.surfaces.at_sign(pool, part.formula, s, t.before());
-        let src = super::closure::closure(pool, src);
+        let src = self.at_sign(pool, part.formula, s, t.before());
+        let src = self.closed(pool, src);
         let source = surface_query(pool, g, &[src]).exact;
         let outside: Vec<ExprId> = t
             .after()
             .into_iter()
             .map(|a| {
-                let f = self.surfaces.at_sign(pool, part.formula, s, a);
+                let f = self.at_sign(pool, part.formula, s, a);
                 let not = pool.not(f);
-                super::closure::closure(pool, not)
+                self.closed(pool, not)
             })
             .collect();
         let outside = pool.or(outside);
@@ -605,8 +651,8 @@ impl Abstraction {
         let g = self.surfaces.surfaces[s].g;
         let formula = self.parts[p].formula;
         let pool = &mut design.model.pool;
-        let on_pos = self.surfaces.at_sign(pool, formula, s, Sign::Pos);
-        let on_neg = self.surfaces.at_sign(pool, formula, s, Sign::Neg);
+        let on_pos = self.at_sign(pool, formula, s, Sign::Pos);
+        let on_neg = self.at_sign(pool, formula, s, Sign::Neg);
         let side = match (
             pool.as_bool(on_pos) == Some(false),
             pool.as_bool(on_neg) == Some(false),
@@ -618,7 +664,7 @@ impl Abstraction {
         let Some((p_up, region)) = side else {
             return pool.bool(true);
         };
-        let touches = super::closure::closure(pool, region);
+        let touches = self.closed(pool, region);
         let away = pool.not(touches);
         // p's side is up (g > 0): p's field must have L_1 g ≤ 0 there.
         let stays = self.not_pushing(design, self.parts[p].leaf, g, !p_up);
@@ -684,7 +730,7 @@ impl Abstraction {
         let src = self
             .surfaces
             .at_sign(pool, part.formula, e.surface, e.transition.before());
-        let src = super::closure::closure(pool, src);
+        let src = self.closed(pool, src);
         let (zero, eps, k) = (pool.num(0.0), pool.num(BARRIER_BAND), pool.num(rate));
         let options: Vec<ExprId> = self.fields[part.leaf]
             .modes
@@ -745,7 +791,7 @@ impl Abstraction {
                         let f = self
                             .surfaces
                             .at_sign(pool, self.parts[q].formula, e.surface, a);
-                        super::closure::closure(pool, f)
+                        self.closed(pool, f)
                     })
                     .collect();
                 let target = pool.or(target);
@@ -902,14 +948,9 @@ impl Abstraction {
             for before in Sign::ALL {
                 for after in Sign::ALL {
                     let pool = &mut design.model.pool;
-                    let src = self.surfaces.at_sign(
-                        pool,
-                        self.parts[p].formula,
-                        s,
-                        e.transition.before(),
-                    );
-                    let src = self.surfaces.at_sign(pool, src, r, before);
-                    let src = super::closure::closure(pool, src);
+                    let src = self.at_sign(pool, self.parts[p].formula, s, e.transition.before());
+                    let src = self.at_sign(pool, src, r, before);
+                    let src = self.closed(pool, src);
                     if pool.as_bool(src) == Some(false) {
                         continue;
                     }
@@ -918,9 +959,9 @@ impl Abstraction {
                         .after()
                         .into_iter()
                         .map(|a| {
-                            let f = self.surfaces.at_sign(pool, self.parts[q].formula, s, a);
-                            let f = self.surfaces.at_sign(pool, f, r, after);
-                            super::closure::closure(pool, f)
+                            let f = self.at_sign(pool, self.parts[q].formula, s, a);
+                            let f = self.at_sign(pool, f, r, after);
+                            self.closed(pool, f)
                         })
                         .collect();
                     let tgt = pool.or(tgt);
@@ -972,9 +1013,9 @@ impl Abstraction {
                 self.surfaces
                     .at_sign(pool, self.parts[p].formula, s, e.transition.before());
             for (&r, &sign) in vanishing.iter().zip(v) {
-                src = self.surfaces.at_sign(pool, src, r, sign);
+                src = self.at_sign(pool, src, r, sign);
             }
-            let src = super::closure::closure(pool, src);
+            let src = self.closed(pool, src);
             if pool.as_bool(src) != Some(false) {
                 befores.push((v.clone(), src));
             }
@@ -983,11 +1024,11 @@ impl Abstraction {
                 .after()
                 .into_iter()
                 .map(|a| {
-                    let mut f = self.surfaces.at_sign(pool, self.parts[q].formula, s, a);
+                    let mut f = self.at_sign(pool, self.parts[q].formula, s, a);
                     for (&r, &sign) in vanishing.iter().zip(v) {
-                        f = self.surfaces.at_sign(pool, f, r, sign);
+                        f = self.at_sign(pool, f, r, sign);
                     }
-                    super::closure::closure(pool, f)
+                    self.closed(pool, f)
                 })
                 .collect();
             let tgt = pool.or(tgt);
@@ -1078,7 +1119,7 @@ impl Abstraction {
         let owns = self
             .surfaces
             .at_sign(pool, self.parts[q].formula, s, Sign::Zero);
-        let beyond = self.surfaces.at_sign(pool, self.parts[q].formula, s, far);
+        let beyond = self.at_sign(pool, self.parts[q].formula, s, far);
         let solver = Solver::new(&design.model, settings_for_certificates());
         let deltas = [1e-9, 1e-7, 1e-5, 1e-3];
         let closed_loop = deltas.into_iter().any(|delta| {
@@ -1132,7 +1173,7 @@ impl Abstraction {
                 let src =
                     self.surfaces
                         .at_sign(pool, self.parts[from].formula, surface, t.before());
-                let src = super::closure::closure(pool, src);
+                let src = self.closed(pool, src);
                 let context = pool.and([src, target_formula]);
                 self.adjacencies.push(Adjacency {
                     from_leaf: i,
@@ -1207,22 +1248,22 @@ impl Abstraction {
                     for up in [true, false] {
                         let before = if up { Sign::Neg } else { Sign::Pos };
                         let pool = &mut design.model.pool;
-                        let inside = self.surfaces.at_sign(pool, c, s, before);
-                        let inside = super::closure::closure(pool, inside);
+                        let inside = self.at_sign(pool, c, s, before);
+                        let inside = self.closed(pool, inside);
                         let outs: Vec<ExprId> =
                             [Sign::Zero, if up { Sign::Pos } else { Sign::Neg }]
                                 .into_iter()
                                 .map(|a| {
-                                    let f = self.surfaces.at_sign(pool, c, s, a);
+                                    let f = self.at_sign(pool, c, s, a);
                                     let not = pool.not(f);
-                                    super::closure::closure(pool, not)
+                                    self.closed(pool, not)
                                 })
                                 .collect();
                         let out = pool.or(outs);
                         let src = self
                             .surfaces
                             .at_sign(pool, self.parts[p].formula, s, before);
-                        let src = super::closure::closure(pool, src);
+                        let src = self.closed(pool, src);
                         // A closed constraint keeps its surface: leaving
                         // means crossing to the far side, not touching it.
                         let surface_inside =
@@ -1317,7 +1358,7 @@ impl Abstraction {
             Target::Face(..) => vec![g],
             _ => return Query::from(pool.bool(true)),
         };
-        let region = super::closure::closure(pool, part.formula);
+        let region = self.closed(pool, part.formula);
         let (zero, eps, k) = (pool.num(0.0), pool.num(BARRIER_BAND), pool.num(rate));
         let mut options = Vec::new();
         for h in hs {
@@ -1412,9 +1453,9 @@ impl Abstraction {
                         .into_iter()
                         .map(|(up, before, far)| {
                             let pool = &mut design.model.pool;
-                            let src = self.surfaces.at_sign(pool, part, s, before);
-                            let inside = self.surfaces.at_sign(pool, c, s, before);
-                            let beyond = self.surfaces.at_sign(pool, c, s, far);
+                            let src = self.at_sign(pool, part, s, before);
+                            let inside = self.at_sign(pool, c, s, before);
+                            let beyond = self.at_sign(pool, c, s, far);
                             let beyond = pool.not(beyond);
                             let zero = pool.num(0.0);
                             let cross = pool.binary(if up { Op2::Gt } else { Op2::Lt }, l1, zero);
@@ -1461,7 +1502,7 @@ impl Abstraction {
                     let at_e = pool.num(at);
                     let to_e = pool.num(to);
                     let g = pool.binary(Op2::Sub, x, at_e);
-                    let src = super::closure::closure(pool, self.parts[p].formula);
+                    let src = self.closed(pool, self.parts[p].formula);
                     let weak = self.weak(design, leaf, g, up);
                     for q in 0..self.parts.len() {
                         if q == p {
@@ -1471,7 +1512,7 @@ impl Abstraction {
                         let moved = pool.substitute_all(&[self.parts[q].formula], &|w| {
                             (w == v).then_some(to_e)
                         })[0];
-                        let tgt = super::closure::closure(pool, moved);
+                        let tgt = self.closed(pool, moved);
                         let query = surface_query(pool, g, &[src, tgt, weak]).exact;
                         let term = pool.binary(Op2::Eq, x, at_e);
                         candidates.push((p, q, Crossed { g, term }, query));

@@ -24,10 +24,16 @@ pub(crate) fn contract(
     start: Vec<Iv>,
     formula: ExprId,
 ) -> Option<Vec<Iv>> {
+    let mut c = Contractor {
+        pool,
+        states,
+        memo: HashMap::default(),
+        orders: HashMap::default(),
+    };
     let mut bx = start;
     for _ in 0..ROUNDS {
         let before = bx.clone();
-        bx = contract_bool(pool, states, bx, formula, true)?;
+        bx = c.boolean(bx, formula, true)?;
         if !shrank(&before, &bx) {
             break;
         }
@@ -43,40 +49,89 @@ fn shrank(a: &[Iv], b: &[Iv]) -> bool {
     })
 }
 
-/// Contracts by `e` (when `positive`) or by `not e`.
-fn contract_bool(
-    pool: &ExprPool,
-    states: &[VarId],
-    bx: Vec<Iv>,
-    e: ExprId,
-    positive: bool,
-) -> Option<Vec<Iv>> {
-    match pool.node(e) {
-        Node::Bool(b) => (*b == positive).then_some(bx),
-        Node::Unary(Op1::Not, a) => contract_bool(pool, states, bx, *a, !positive),
-        Node::And(ts) if positive => ts
-            .iter()
-            .try_fold(bx, |b, &t| contract_bool(pool, states, b, t, true)),
-        Node::Or(ts) if !positive => ts
-            .iter()
-            .try_fold(bx, |b, &t| contract_bool(pool, states, b, t, false)),
-        Node::And(ts) | Node::Or(ts) => {
-            let mut hull: Option<Vec<Iv>> = None;
-            for &t in ts.iter() {
-                if let Some(b) = contract_bool(pool, states, bx.clone(), t, positive) {
-                    hull = Some(match hull {
-                        None => b,
-                        Some(h) => h.iter().zip(&b).map(|(x, y)| x.hull(*y)).collect(),
-                    });
-                }
+/// Most memoised contractions kept per `contract` call.
+const MEMO_LIMIT: usize = 1 << 16;
+
+/// One contraction's state. Region formulas are DAGs whose subterms are
+/// shared many times over (a status formula of a subtree appears in every
+/// later sibling's region); the memo makes each (subterm, polarity, box)
+/// cost once instead of once per path to it.
+struct Contractor<'a> {
+    pool: &'a ExprPool,
+    states: &'a [VarId],
+    memo: HashMap<(ExprId, bool, Box<[u64]>), Option<Vec<Iv>>>,
+    /// Per comparison: its numeric subterms, children first.
+    orders: HashMap<ExprId, std::rc::Rc<[ExprId]>>,
+}
+
+fn box_key(bx: &[Iv]) -> Box<[u64]> {
+    bx.iter()
+        .flat_map(|iv| [iv.lo.to_bits(), iv.hi.to_bits()])
+        .collect()
+}
+
+impl Contractor<'_> {
+    /// Contracts by `e` (when `positive`) or by `not e`.
+    fn boolean(&mut self, bx: Vec<Iv>, e: ExprId, positive: bool) -> Option<Vec<Iv>> {
+        let pool = self.pool;
+        match pool.node(e) {
+            Node::Bool(b) => (*b == positive).then_some(bx),
+            Node::Unary(Op1::Not, a) => self.boolean(bx, *a, !positive),
+            Node::Binary(op, a, b) if op.is_comparison() => {
+                let op = if positive { *op } else { op.negated() };
+                self.revise(bx, e, op, *a, *b)
             }
-            hull
+            Node::And(_) | Node::Or(_) => {
+                let key = (e, positive, box_key(&bx));
+                if let Some(r) = self.memo.get(&key) {
+                    return r.clone();
+                }
+                let r = self.junction(bx, e, positive);
+                if self.memo.len() < MEMO_LIMIT {
+                    self.memo.insert(key, r.clone());
+                }
+                r
+            }
+            _ => Some(bx),
         }
-        Node::Binary(op, a, b) if op.is_comparison() => {
-            let op = if positive { *op } else { op.negated() };
-            revise(pool, states, bx, op, *a, *b)
+    }
+
+    fn junction(&mut self, bx: Vec<Iv>, e: ExprId, positive: bool) -> Option<Vec<Iv>> {
+        let (ts, conjunctive) = match self.pool.node(e) {
+            Node::And(ts) => (ts, positive),
+            Node::Or(ts) => (ts, !positive),
+            _ => return Some(bx),
+        };
+        if conjunctive {
+            return ts.iter().try_fold(bx, |b, &t| self.boolean(b, t, positive));
         }
-        _ => Some(bx),
+        let mut hull: Option<Vec<Iv>> = None;
+        for &t in ts.iter() {
+            if let Some(b) = self.boolean(bx.clone(), t, positive) {
+                hull = Some(match hull {
+                    None => b,
+                    Some(h) => h.iter().zip(&b).map(|(x, y)| x.hull(*y)).collect(),
+                });
+            }
+        }
+        hull
+    }
+
+    fn revise(
+        &mut self,
+        bx: Vec<Iv>,
+        cmp: ExprId,
+        op: Op2,
+        a: ExprId,
+        b: ExprId,
+    ) -> Option<Vec<Iv>> {
+        let pool = self.pool;
+        let order = self
+            .orders
+            .entry(cmp)
+            .or_insert_with(|| pool.topological(&[a, b]).into())
+            .clone();
+        revise(pool, self.states, bx, op, a, b, &order)
     }
 }
 
@@ -94,11 +149,11 @@ fn revise(
     op: Op2,
     a: ExprId,
     b: ExprId,
+    order: &[ExprId],
 ) -> Option<Vec<Iv>> {
     if op == Op2::Ne {
         return Some(bx);
     }
-    let order = pool.topological(&[a, b]);
     if order.iter().any(|&e| pool.ty(e) != Type::Number) {
         return Some(bx);
     }
@@ -110,7 +165,7 @@ fn revise(
             .map_or(Iv::FULL, |i| bx[i]),
     };
     let mut iv: HashMap<ExprId, Iv> = HashMap::default();
-    for &e in &order {
+    for &e in order {
         let of = |c: ExprId| iv.get(&c).copied().unwrap_or(Iv::FULL);
         let v = enclose(pool, e, &of, &|v| var_iv(&bx, v));
         iv.insert(e, v);
