@@ -7,6 +7,11 @@ use ctbt::checks::{analyse, Settings};
 use ctbt::design::Design;
 use std::time::Duration;
 
+#[path = "../tests/common/random.rs"]
+mod random;
+#[path = "../tests/common/trees.rs"]
+mod trees;
+
 fn sequence_of(k: usize) -> Design {
     let names: Vec<String> = (0..k).map(|i| format!("\"l{i}\"")).collect();
     let leaves: Vec<String> = (0..k)
@@ -126,5 +131,39 @@ fn check_jobs(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, check_scaling, check_chain, check_jobs);
+/// The other issue-8 targets: a balanced binary tree of 1 023 nodes (the
+/// staircase, 512 leaves, all running, proved), random trees of 100 leaves
+/// (the property-test generator: few leaves run) and of 30 leaves whose
+/// leaves mostly run (`busy_random`). Each prints its active-leaf count.
+fn check_trees(c: &mut Criterion) {
+    let settings = Settings {
+        timeout: Duration::from_secs(10),
+        jobs: 2,
+    };
+    let mut group = c.benchmark_group("check_trees");
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(30));
+    let parse = |t: &str| Design::new(ctbt::spec::parse_str(t, "bench.json").expect("valid spec"));
+    let cases = [
+        ("staircase_512", parse(&trees::staircase(9))),
+        ("random_100", random::design_with_leaves(7, 100)),
+        ("busy_random_30", parse(&trees::busy_random(1, 30))),
+    ];
+    for (name, design) in cases {
+        let a = analyse(&mut design.clone(), &settings);
+        eprintln!(
+            "{name}: {} active leaves, {} queries, incomplete: {:?}",
+            a.active_leaves.len(),
+            a.queries,
+            a.abstraction_incomplete
+        );
+        group.bench_with_input(BenchmarkId::from_parameter(name), &design, |b, d| {
+            b.iter(|| analyse(&mut d.clone(), &settings).checks.len())
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, check_scaling, check_chain, check_jobs, check_trees);
 criterion_main!(benches);
