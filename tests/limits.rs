@@ -184,15 +184,16 @@ fn traced_check(text: &str, timeout: &str, time_limit: &str) -> (Option<i32>, f6
         .filter_map(|(ms, _)| ms.parse::<f64>().ok())
         .map(|ms| ms / 1000.0)
         .collect();
+    assert!(!err.contains("panicked"), "{err}");
     let worst = times.iter().copied().fold(0.0, f64::max);
     (out.status.code(), worst, times.len(), wall)
 }
 
 /// Polynomials of degree 120 (just under the limit of 128), in the
-/// leaves' conditions, controls and the dynamics: z3 is interrupted
-/// within a bounded overshoot of `--timeout` (measured: slowest query
-/// 2.7 s under `--timeout 1`, 3.7 s under 2; the run 6.7 s and 9.7 s under
-/// `--time-limit 10`, release, 2 cores; docs/limits.md).
+/// leaves' conditions, controls and the dynamics: every query returns
+/// within 2 × `--timeout` + 0.25 s (measured on a loaded 2-core machine:
+/// slowest query 2.1 s under `--timeout 1`, 4.2 s under 2, where it was
+/// 3.9 s and 6.7 s; docs/limits.md).
 const DEGREE_120: &str = r#"{"ctbt": 1, "name": "deg120", "state": ["x", "y"], "input": ["u"],
   "dynamics": {"x": "u", "y": "-y + x^63*y^50"}, "domain": {"x": [-2, 2], "y": [-2, 2]},
   "tree": {"fallback": ["a", "b"]},
@@ -210,22 +211,24 @@ fn timeout_overshoot_is_bounded_on_degree_120_polynomials() {
         worst >= 0.9,
         "slowest query {worst} s: no query reached the timeout"
     );
-    // Generous for a loaded 2-core machine: the CPU budget is 1 s, the
-    // wall-clock cap 4 s, and z3 takes a little longer to stop.
-    assert!(worst < 15.0, "a query took {worst} s under --timeout 1");
+    // The CPU budget is 1 s, the wall-clock cap 2 s and the grace after
+    // it 0.25 s, whatever z3 does or the load is.
+    assert!(worst <= 3.0, "a query took {worst} s under --timeout 1");
+    // Queries running at the run's deadline are cut too.
     assert!(
-        wall < 5.0 + 30.0,
+        wall < 5.0 + 3.0 + 2.0,
         "the run took {wall} s under --time-limit 5"
     );
 }
 
 /// 40 products of sines and cosines in one condition: z3 (qfnra-nlsat)
-/// keeps running for ~25 s after the watchdog interrupts it (slowest query
-/// 28.0 s under `--timeout 1`, run 33.9 s under `--time-limit 10`). The
-/// time is inside `Z3_solver_check` called from `smt::watchdog::check`,
-/// after `handle.interrupt()`; not fixed yet (issue 12).
+/// keeps running for 25–40 s after the watchdog interrupts it. The query
+/// returns anyway (the solver thread is abandoned 0.25 s after the
+/// interrupt, or after the wall cap of 2 × the budget), and the run's
+/// deadline cuts the queries running at it (before: slowest query 28–41 s
+/// under `--timeout 1`, run 34–45 s under `--time-limit 10`; after: 2.3 s
+/// and 10.2 s; docs/limits.md).
 #[test]
-#[ignore = "z3 does not stop promptly on many transcendental terms (issue 12)"]
 fn timeout_overshoot_is_bounded_on_many_transcendental_terms() {
     let a: Vec<String> = (1..=40)
         .map(|k| format!("sin({k}*x)*cos({k}*y)/{k}"))
@@ -242,11 +245,21 @@ fn timeout_overshoot_is_bounded_on_many_transcendental_terms() {
         a.join(" + "),
         b.join(" + ")
     );
-    let (code, worst, _, wall) = traced_check(&text, "1", "10");
+    let (code, worst, queries, wall) = traced_check(&text, "1", "10");
+    // Unknown verdicts (timeouts) fail the gate: exit 1, also with solver
+    // threads still running at exit (no abort, no signal).
     assert_eq!(code, Some(1));
-    assert!(worst < 15.0, "a query took {worst} s under --timeout 1");
+    assert!(queries >= 10, "{queries} queries traced");
     assert!(
-        wall < 10.0 + 30.0,
+        worst >= 0.9,
+        "slowest query {worst} s: no query reached the timeout"
+    );
+    // The wall cap is 2 s and the grace 0.25 s, whatever z3 does.
+    assert!(worst <= 3.0, "a query took {worst} s under --timeout 1");
+    // Queries running at the run's deadline are cut too: the run ends
+    // within one query's bound (3 s) of it, plus start-up and exit.
+    assert!(
+        wall < 10.0 + 3.0 + 2.0,
         "the run took {wall} s under --time-limit 10"
     );
 }

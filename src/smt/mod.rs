@@ -88,7 +88,7 @@ use std::time::{Duration, Instant};
 use z3::{Config, Params, Tactic};
 
 use crate::expr::{ExprId, ExprPool, Type, VarKind};
-use watchdog::Checked;
+use watchdog::{Bounds, Checked, Ran};
 
 /// The analysed state space and query limits.
 pub struct Problem<'a> {
@@ -236,30 +236,21 @@ pub fn check_sat_with_stats(
                 )))
             }
             None => {
-                let deadline =
-                    start
-                        .checked_add(limits.timeout)
-                        .map(|d| match RUN_DEADLINE.get() {
-                            Some(run) => d.min(*run),
-                            None => d,
-                        });
-                // Linear queries go to z3's SMT core (simplex and a CDCL
-                // search, fast on the boolean structure of region
-                // formulas), where nlsat takes seconds on the same
-                // disjunctions; the SMT core's unknown (lifted side
-                // conditions can be nonlinear) falls back to nlsat.
-                let linear = degree(problem, formula) <= 1;
-                let first = if linear { Engine::Smt } else { Engine::Nlsat };
-                let outcome = z3::with_z3_config(&Config::new(), || {
-                    solve(problem, formula, first, deadline, limits.timeout, &mut checks)
-                });
-                match outcome {
-                    SatOutcome::Unknown(Unknown::Solver(_)) if linear => {
-                        z3::with_z3_config(&Config::new(), || {
-                            solve(problem, formula, Engine::Nlsat, deadline, limits.timeout, &mut checks)
-                        })
+                let run = RUN_DEADLINE.get().copied();
+                let bounds = Bounds::new(start, limits.timeout, run);
+                match watchdog::run_bounded(problem, formula, bounds, solve_query) {
+                    Ran::Answer(outcome, n) => {
+                        checks = n;
+                        outcome
                     }
-                    other => other,
+                    Ran::Abandoned => {
+                        checks = 1;
+                        SatOutcome::Unknown(timed_out(limits.timeout))
+                    }
+                    Ran::Busy { running, cap } => SatOutcome::Unknown(Unknown::Solver(format!(
+                        "not started within its time limit: {running} solver threads that outlived their limit are still running (at most {cap}, one per core); shorten transcendental conditions or lower --jobs"
+                    ))),
+                    Ran::NoThread(why) => SatOutcome::Unknown(Unknown::Solver(why)),
                 }
             }
         },
@@ -388,12 +379,46 @@ enum Engine {
     Nlsat,
 }
 
+/// The z3 part of a query, on its solver thread (`watchdog::run_bounded`).
+/// Linear queries go to z3's SMT core (simplex and a CDCL search, fast on
+/// the boolean structure of region formulas), where nlsat takes seconds on
+/// the same disjunctions; the SMT core's unknown (lifted side conditions
+/// can be nonlinear) falls back to nlsat. Each engine gets a fresh context
+/// (an interrupt cancels a context for good).
+fn solve_query(
+    problem: &Problem,
+    formula: ExprId,
+    bounds: &Bounds,
+    checks: &mut u32,
+) -> SatOutcome {
+    let linear = degree(problem, formula) <= 1;
+    let first = if linear { Engine::Smt } else { Engine::Nlsat };
+    let outcome = z3::with_z3_config(&Config::new(), || {
+        solve(problem, formula, first, bounds, checks)
+    });
+    match outcome {
+        SatOutcome::Unknown(Unknown::Solver(_)) if linear => {
+            z3::with_z3_config(&Config::new(), || {
+                solve(problem, formula, Engine::Nlsat, bounds, checks)
+            })
+        }
+        other => other,
+    }
+}
+
+/// The reason for a query stopped by a limit: the run's, if it has passed.
+fn timed_out(limit: Duration) -> Unknown {
+    match RUN_DEADLINE.get() {
+        Some(run) if Instant::now() >= *run => Unknown::RunLimit,
+        _ => Unknown::Timeout(limit),
+    }
+}
+
 fn solve(
     problem: &Problem,
     formula: ExprId,
     engine: Engine,
-    deadline: Option<Instant>,
-    limit: Duration,
+    bounds: &Bounds,
     checks: &mut u32,
 ) -> SatOutcome {
     let lifted = match translate::lift(problem, formula) {
@@ -415,9 +440,9 @@ fn solve(
     let mut levels = lifted.refinements.iter();
     loop {
         *checks += 1;
-        let model = match watchdog::check(&solver, deadline, limit) {
+        let model = match watchdog::check(&solver, bounds) {
             Checked::Unsat => return SatOutcome::Unsat,
-            Checked::Timeout => return SatOutcome::Unknown(Unknown::Timeout(limit)),
+            Checked::Timeout => return SatOutcome::Unknown(timed_out(bounds.limit)),
             Checked::Unknown(why) => return SatOutcome::Unknown(Unknown::Solver(why)),
             Checked::Sat(m) => m,
         };
