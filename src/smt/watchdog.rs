@@ -590,11 +590,13 @@ mod tests {
         }
     }
 
-    /// A solver that ignores every interrupt for 3 s (as z3 did on many
-    /// trigonometric terms), then claims unsat.
+    /// A solver that ignores every interrupt for 1.5 s (as z3 did on many
+    /// trigonometric terms), then claims unsat. Short, because while it
+    /// runs abandoned it holds one of the (core-many) abandoned slots that
+    /// other tests' queries would wait for (at most their 10 s limit).
     fn stubborn(_: &Problem, _: ExprId, _: &Bounds, checks: &mut u32) -> SatOutcome {
         *checks += 1;
-        std::thread::sleep(Duration::from_secs(3));
+        std::thread::sleep(Duration::from_millis(1500));
         SatOutcome::Unsat
     }
 
@@ -624,7 +626,7 @@ mod tests {
         let bounds = Bounds::new(start, Duration::from_secs(60), run);
         let ran = run_bounded(&problem(&pool), f, bounds, stubborn);
         assert!(matches!(ran, Ran::Abandoned | Ran::Busy { .. }));
-        assert!(start.elapsed() < Duration::from_millis(1500));
+        assert!(start.elapsed() < Duration::from_millis(1400));
     }
 
     /// The real solver through the solver thread: the copy of the terms
@@ -658,6 +660,30 @@ mod tests {
             copy.pool.display(copy.formula).to_string(),
             pool.display(both).to_string()
         );
+    }
+
+    /// With as many abandoned threads running as cores, a new query waits
+    /// for one to finish, and gives up at its own limit.
+    #[test]
+    fn the_cap_on_abandoned_threads_makes_queries_wait() {
+        let cap = max_abandoned();
+        let full = Abandoned {
+            running: Mutex::new(cap),
+            freed: Condvar::new(),
+        };
+        let start = Instant::now();
+        let until = start + Duration::from_millis(200);
+        assert_eq!(full.wait_for_room(Some(until)), Err(cap));
+        assert!(start.elapsed() >= Duration::from_millis(200));
+        std::thread::scope(|scope| {
+            scope.spawn(|| {
+                std::thread::sleep(Duration::from_millis(100));
+                full.release();
+            });
+            let later = Instant::now() + Duration::from_secs(20);
+            assert_eq!(full.wait_for_room(Some(later)), Ok(()));
+        });
+        assert_eq!(full.count(), cap - 1);
     }
 
     #[test]
