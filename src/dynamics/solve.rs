@@ -202,9 +202,9 @@ impl<'a> Solver<'a> {
     }
 }
 
-/// Maps `f` over `items` on a pool of `jobs` threads. Pools are kept for the
-/// life of the process: a fresh thread pays z3's per-thread start-up (tens of
-/// milliseconds), which dominated small checks when every call built a pool.
+/// Maps `f` over `items` on a pool of `jobs` threads (kept for the life of
+/// the process). z3 itself runs on the solver threads of `smt`; these
+/// threads do the interval work and wait for z3's answers.
 pub fn parallel_map<T: Sync, R: Send>(
     jobs: usize,
     items: &[T],

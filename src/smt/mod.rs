@@ -68,9 +68,12 @@
 //! (`LIBM_REL` and `TRIG_ABS` in `num.rs`).
 //!
 //! # Time limits and threads
-//! Each query runs in its own z3 context, so queries on different threads
-//! are independent. Time limits are enforced by a watchdog thread that
-//! interrupts z3 (see `watchdog.rs`); z3's own timeout is never used.
+//! Each query runs in its own z3 context on a pooled solver thread, with
+//! its own copy of the query's terms, so queries are independent. A
+//! watchdog interrupts z3 at the query's CPU budget, at twice that in wall
+//! time, or at the run deadline; a query whose z3 ignores the interrupt is
+//! abandoned 0.25 s later and its answer dropped (see `watchdog.rs`).
+//! z3's own timeout is never used.
 
 mod certify;
 mod funcs;
@@ -108,7 +111,8 @@ pub struct Problem<'a> {
 /// Per-query limits.
 #[derive(Clone, Copy, Debug)]
 pub struct Limits {
-    /// Wall-clock limit for the whole query (all z3 checks together).
+    /// CPU-time budget for the whole query (all z3 checks together); the
+    /// wall-clock cap is twice this.
     pub timeout: Duration,
 }
 
