@@ -71,3 +71,58 @@ fn reports_validate() {
         assert!(errors.is_empty(), "{name}: {errors:?}");
     }
 }
+
+/// Verdicts and check ids are enums in the schema, with every id the
+/// contract names (docs/verdicts.md), so a consumer can switch on them and
+/// a misspelt verdict does not validate.
+#[test]
+fn verdicts_and_check_ids_are_enums_of_every_name() {
+    let printed = schema("report");
+    let defs = &printed["$defs"];
+    let ids: Vec<&str> = defs["CheckKind"]["enum"]
+        .as_array()
+        .expect("check ids are an enum")
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    let contract = [
+        "leaf.partition",
+        "operating.nonempty",
+        "operating.disjoint",
+        "operating.cover",
+        "domain.nonempty",
+        "domain.defined",
+        "domain.invariance",
+        "theorem3.manifold",
+        "theorem3.surface",
+        "theorem4.acyclic",
+        "theorem4.sinks",
+        "theorem4.invariance",
+        "theorem4.exit_time",
+    ];
+    assert_eq!(ids, contract);
+    assert_eq!(
+        defs["OverallVerdict"]["enum"],
+        serde_json::json!(["proved", "proved-with-assumptions", "refuted", "unknown"])
+    );
+    assert_eq!(
+        defs["CheckVerdict"]["enum"],
+        serde_json::json!(["proved", "refuted", "unknown", "assumed"])
+    );
+    let validator = jsonschema::validator_for(&printed).unwrap();
+    let out = ctbt()
+        .args(["check", "--format", "json"])
+        .arg(spec("thermostat.json"))
+        .output()
+        .unwrap();
+    let mut report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(validator.is_valid(&report));
+    report["verdict"] = "prooved".into();
+    assert!(!validator.is_valid(&report), "a misspelt verdict validates");
+    report["verdict"] = "proved".into();
+    report["checks"][0]["check"] = "leaf.partitions".into();
+    assert!(
+        !validator.is_valid(&report),
+        "an unknown check id validates"
+    );
+}

@@ -11,7 +11,7 @@
 //! `if(c, a, b)` the branch a needs them only where c holds; in `a and b`
 //! (`a or b`), b is evaluated only where a holds (fails).
 
-use super::{format_state, Check, Severity, Verdict};
+use super::{format_state, Check, CheckKind, Engine, Verdict};
 use crate::design::Design;
 use crate::dynamics::solve::{Answer, Query, Solver, SolverSettings};
 use crate::expr::{ExprId, ExprPool, Node, Op1, Op2, Op3, Type};
@@ -83,19 +83,18 @@ fn check_group(
                 .map(|(c, op)| (c, format!("{op} in {what}"))),
         );
     }
-    let check = |verdict, witness, detail: String| Check {
-        name: "domain.defined",
-        subject: subject.clone(),
-        verdict,
-        witness,
-        detail,
-        severity: Severity::Error,
-        engine: "z3",
-        millis: 0,
-        path: path.clone(),
+    let check = |verdict, witness, detail: String| {
+        Check::new(
+            CheckKind::DomainDefined,
+            subject.clone(),
+            verdict,
+            detail,
+            path.clone(),
+        )
+        .witness(witness)
     };
     if conditions.is_empty() {
-        return check(Verdict::Proved, None, "no partial operation (sqrt, log, division, tan, powers) occurs: every term is defined everywhere".into());
+        return check(Verdict::Proved, None, "no partial operation (sqrt, log, division, tan, powers) occurs: every term is defined everywhere".into()).engine(Engine::Syntax);
     }
     let queries: Vec<Query> = conditions.iter().map(|(c, _)| Query::from(*c)).collect();
     let solved = Solver::new(&design.model, settings).ask_all(&queries);

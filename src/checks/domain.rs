@@ -2,7 +2,7 @@
 //! invariant under the closed loop, per leaf whose cells touch its
 //! boundary. Periodic variables wrap and have no faces.
 
-use super::{format_state, Check, Severity, Verdict};
+use super::{format_state, Check, CheckKind, Verdict};
 use crate::design::Design;
 use crate::dynamics::abstraction::{Abstraction, Move, Target};
 use crate::dynamics::solve::Answer;
@@ -21,16 +21,15 @@ fn per_leaf(design: &Design, abs: &Abstraction, leaf: usize) -> Check {
         .iter()
         .filter(|m| abs.parts[m.from].leaf == leaf && !matches!(m.target, Target::Part(_)))
         .collect();
-    let check = |verdict, witness, detail| Check {
-        name: "domain.invariance",
-        subject: vec![name.clone()],
-        verdict,
-        witness,
-        detail,
-        severity: Severity::Error,
-        engine: "z3",
-        millis: 0,
-        path: "domain".into(),
+    let check = |verdict, witness, detail| {
+        Check::new(
+            CheckKind::DomainInvariance,
+            vec![name.clone()],
+            verdict,
+            detail,
+            "domain".into(),
+        )
+        .witness(witness)
     };
     if let Some(m) = exits
         .iter()

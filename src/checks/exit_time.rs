@@ -4,7 +4,7 @@
 //! V ≥ V_lo > 0 ⇒ τ = ln(V_hi/V_lo)/λ); or assumed from the spec, unless
 //! an equilibrium of the leaf's field inside Ω_i \ S_0 refutes it.
 
-use super::{format_state, Check, Severity, Verdict};
+use super::{format_state, Check, CheckKind, Engine, Verdict};
 use crate::design::Design;
 use crate::dynamics::abstraction::Abstraction;
 use crate::dynamics::lie::lie;
@@ -53,17 +53,22 @@ pub(super) fn exit_time(
             None => (Verdict::Unknown, None, None, format!("no exit-time certificate or assumption for `{name}`; add \"exit_time\" to the leaf")),
         },
     };
-    let check = Check {
-        name: "theorem4.exit_time",
-        subject: vec![name],
-        verdict,
-        witness,
-        detail,
-        severity: Severity::Error,
-        engine: "z3",
-        millis: ctx.millis,
-        path,
+    // An assumed τ is the spec's word (z3 only failed to refute it).
+    let engine = if verdict == Verdict::Assumed {
+        Engine::Spec
+    } else {
+        Engine::Z3
     };
+    let check = Check::new(
+        CheckKind::Theorem4ExitTime,
+        vec![name],
+        verdict,
+        detail,
+        path,
+    )
+    .witness(witness)
+    .engine(engine)
+    .millis(ctx.millis);
     let queries = ctx.queries;
     (check, tau, queries)
 }

@@ -74,22 +74,275 @@ pub enum Severity {
     Warning,
 }
 
+impl Severity {
+    pub const ALL: [Severity; 2] = [Severity::Error, Severity::Warning];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Severity::Error => "error",
+            Severity::Warning => "warning",
+        }
+    }
+}
+
+/// Every proof obligation ctbt decides: its contract name (the id reports
+/// print), severity and rule text. The one list of check ids.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum CheckKind {
+    LeafPartition,
+    OperatingNonempty,
+    OperatingDisjoint,
+    OperatingCover,
+    DomainNonempty,
+    DomainDefined,
+    DomainInvariance,
+    Theorem3Manifold,
+    Theorem3Surface,
+    Theorem4Acyclic,
+    Theorem4Sinks,
+    Theorem4Invariance,
+    Theorem4ExitTime,
+}
+
+impl CheckKind {
+    /// Every kind, in the order docs/verdicts.md lists them.
+    pub const ALL: [CheckKind; 13] = [
+        CheckKind::LeafPartition,
+        CheckKind::OperatingNonempty,
+        CheckKind::OperatingDisjoint,
+        CheckKind::OperatingCover,
+        CheckKind::DomainNonempty,
+        CheckKind::DomainDefined,
+        CheckKind::DomainInvariance,
+        CheckKind::Theorem3Manifold,
+        CheckKind::Theorem3Surface,
+        CheckKind::Theorem4Acyclic,
+        CheckKind::Theorem4Sinks,
+        CheckKind::Theorem4Invariance,
+        CheckKind::Theorem4ExitTime,
+    ];
+
+    /// The contract name, e.g. `theorem4.exit_time` (a compatibility
+    /// promise: reports and SARIF rule ids print it).
+    pub fn name(self) -> &'static str {
+        match self {
+            CheckKind::LeafPartition => "leaf.partition",
+            CheckKind::OperatingNonempty => "operating.nonempty",
+            CheckKind::OperatingDisjoint => "operating.disjoint",
+            CheckKind::OperatingCover => "operating.cover",
+            CheckKind::DomainNonempty => "domain.nonempty",
+            CheckKind::DomainDefined => "domain.defined",
+            CheckKind::DomainInvariance => "domain.invariance",
+            CheckKind::Theorem3Manifold => "theorem3.manifold",
+            CheckKind::Theorem3Surface => "theorem3.surface",
+            CheckKind::Theorem4Acyclic => "theorem4.acyclic",
+            CheckKind::Theorem4Sinks => "theorem4.sinks",
+            CheckKind::Theorem4Invariance => "theorem4.invariance",
+            CheckKind::Theorem4ExitTime => "theorem4.exit_time",
+        }
+    }
+
+    /// `Warning` for the sufficient conditions that do not void a proof
+    /// (a dead leaf, Theorem 3's uniqueness conditions); `Error` otherwise.
+    pub fn severity(self) -> Severity {
+        match self {
+            CheckKind::OperatingNonempty
+            | CheckKind::Theorem3Manifold
+            | CheckKind::Theorem3Surface => Severity::Warning,
+            _ => Severity::Error,
+        }
+    }
+
+    /// The rule: one sentence, then a longer explanation (SARIF's short and
+    /// full descriptions).
+    pub fn rule(self) -> (&'static str, &'static str) {
+        match self {
+            CheckKind::LeafPartition => (
+                "A leaf's running, success and failure regions must partition the state space.",
+                "The running, success and failure regions given for the leaf overlap or leave a gap; a status is then not a function of the state.",
+            ),
+            CheckKind::OperatingNonempty => (
+                "A leaf's operating region should be non-empty.",
+                "The operating region Ω of the leaf is empty: its controller never acts (a dead leaf).",
+            ),
+            CheckKind::OperatingDisjoint => (
+                "Operating regions must be disjoint.",
+                "Two leaves are active at the same state, so the closed loop is not defined by the tree (Theorem 2).",
+            ),
+            CheckKind::OperatingCover => (
+                "Operating regions must cover the state space.",
+                "Some state has no active leaf, so no controller acts there (Theorem 2).",
+            ),
+            CheckKind::DomainNonempty => (
+                "The analysed state space must be non-empty.",
+                "No leaf's operating region has a state: the domain box ∩ constraint is empty, so every proof over it would be vacuous.",
+            ),
+            CheckKind::DomainDefined => (
+                "Every term must be defined on the analysed state space.",
+                "A partial operation (sqrt, log, division, tan, a power) is applied outside its domain somewhere in the analysed space.",
+            ),
+            CheckKind::Theorem3Surface => (
+                "Switching surfaces should not be repulsive.",
+                "At a point of a switching surface both vector fields point away from it; solutions that start there are not unique (Theorem 3, a sufficient condition).",
+            ),
+            CheckKind::Theorem3Manifold => (
+                "Switching surfaces should be smooth manifolds.",
+                "The switching surface is not a smooth manifold where the flows meet (Theorem 3, a sufficient condition).",
+            ),
+            CheckKind::Theorem4Invariance => (
+                "A leaf's region of attraction must be invariant.",
+                "A trajectory under the leaf's controller can leave the region it is claimed to stay in before succeeding (Theorem 4).",
+            ),
+            CheckKind::Theorem4ExitTime => (
+                "A leaf must leave its operating region in finite time.",
+                "No finite exit time τ is shown (or an assumed one is contradicted) for the leaf (Theorem 4).",
+            ),
+            CheckKind::Theorem4Acyclic => (
+                "The prepares graph must be acyclic.",
+                "Leaves can hand over control in a cycle, so the tree need not reach success (Theorem 4).",
+            ),
+            CheckKind::Theorem4Sinks => (
+                "The sinks of the prepares graph must lie in the success region.",
+                "A leaf without successor does not end in the tree's success region (Theorem 4).",
+            ),
+            CheckKind::DomainInvariance => (
+                "The analysed state space must be invariant under the closed loop.",
+                "A trajectory can leave the domain box ∩ constraint, which voids the other results.",
+            ),
+        }
+    }
+
+    /// The kind of a contract name.
+    pub fn from_name(name: &str) -> Option<CheckKind> {
+        CheckKind::ALL.into_iter().find(|k| k.name() == name)
+    }
+
+    /// True if the contract name starts with `prefix` (e.g. `theorem4.`).
+    pub fn starts_with(self, prefix: &str) -> bool {
+        self.name().starts_with(prefix)
+    }
+}
+
+impl std::fmt::Display for CheckKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.name())
+    }
+}
+
+/// Library users compare kinds with contract names (`c.name == "theorem4.acyclic"`).
+impl PartialEq<&str> for CheckKind {
+    fn eq(&self, other: &&str) -> bool {
+        self.name() == *other
+    }
+}
+
+impl PartialEq<str> for CheckKind {
+    fn eq(&self, other: &str) -> bool {
+        self.name() == other
+    }
+}
+
+/// What decided a verdict.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Engine {
+    /// A z3 query (after interval propagation), or a fact built from z3
+    /// answers (the moves of the abstraction).
+    Z3,
+    /// Interval propagation and certification alone, before z3 was asked.
+    Intervals,
+    /// A search of the prepares graph (cycles), whose edges are the
+    /// abstraction's moves.
+    Graph,
+    /// Inspection of the terms: nothing needed a query.
+    Syntax,
+    /// The spec's own statement (an assumed exit time).
+    Spec,
+    /// Monte Carlo evidence that refuted an assumption.
+    Simulation,
+}
+
+impl Engine {
+    /// Every engine a report can name.
+    pub const ALL: [Engine; 6] = [
+        Engine::Z3,
+        Engine::Intervals,
+        Engine::Graph,
+        Engine::Syntax,
+        Engine::Spec,
+        Engine::Simulation,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Engine::Z3 => crate::smt::engine_name(),
+            Engine::Intervals => "intervals",
+            Engine::Graph => "graph",
+            Engine::Syntax => "syntax",
+            Engine::Spec => "spec",
+            Engine::Simulation => "simulation",
+        }
+    }
+}
+
 /// One decided obligation.
 #[derive(Clone, Debug)]
 pub struct Check {
-    /// Contract name, e.g. `operating.disjoint`.
-    pub name: &'static str,
+    /// The obligation, e.g. `operating.disjoint`.
+    pub name: CheckKind,
     /// Node or leaf names the check is about.
     pub subject: Vec<String>,
     pub verdict: Verdict,
     /// A state (model order) showing the refutation.
     pub witness: Option<Vec<f64>>,
     pub detail: String,
+    /// Always `name.severity()` (kept as a field for library users).
     pub severity: Severity,
-    pub engine: &'static str,
+    pub engine: Engine,
     pub millis: u64,
     /// JSON path of the spec element responsible.
     pub path: String,
+}
+
+impl Check {
+    /// A check decided by z3 in no measured time, without a witness; the
+    /// builders below set the rest.
+    pub fn new(
+        kind: CheckKind,
+        subject: Vec<String>,
+        verdict: Verdict,
+        detail: String,
+        path: String,
+    ) -> Check {
+        Check {
+            name: kind,
+            subject,
+            verdict,
+            witness: None,
+            detail,
+            severity: kind.severity(),
+            engine: Engine::Z3,
+            millis: 0,
+            path,
+        }
+    }
+
+    /// The state that shows the verdict.
+    pub fn witness(mut self, witness: Option<Vec<f64>>) -> Check {
+        self.witness = witness;
+        self
+    }
+
+    /// What decided the verdict.
+    pub fn engine(mut self, engine: Engine) -> Check {
+        self.engine = engine;
+        self
+    }
+
+    /// Wall-clock time spent on the check.
+    pub fn millis(mut self, millis: u64) -> Check {
+        self.millis = millis;
+        self
+    }
 }
 
 /// The result of [`analyse`].
@@ -110,7 +363,7 @@ pub struct Analysis {
     pub bounds: Option<Bounds>,
     /// Contract checks not run, with the reason (e.g. Theorem 4 when
     /// Theorem 2 is refuted: its premises failed).
-    pub not_run: Vec<(&'static str, String)>,
+    pub not_run: Vec<(CheckKind, String)>,
     /// Why the abstraction may be missing cells or moves (then the derived
     /// prepares edges are only those found so far); `None` when complete
     /// or not built.
@@ -118,19 +371,23 @@ pub struct Analysis {
 }
 
 /// The checks that need Theorem 2's partition (and the abstraction).
-const DOWNSTREAM: [&str; 8] = [
-    "domain.defined",
-    "theorem4.acyclic",
-    "theorem4.sinks",
-    "theorem4.invariance",
-    "theorem4.exit_time",
-    "domain.invariance",
-    "theorem3.manifold",
-    "theorem3.surface",
+const DOWNSTREAM: [CheckKind; 8] = [
+    CheckKind::DomainDefined,
+    CheckKind::Theorem4Acyclic,
+    CheckKind::Theorem4Sinks,
+    CheckKind::Theorem4Invariance,
+    CheckKind::Theorem4ExitTime,
+    CheckKind::DomainInvariance,
+    CheckKind::Theorem3Manifold,
+    CheckKind::Theorem3Surface,
 ];
 
 /// The Theorem 2 obligations whose refutation voids everything after them.
-const PARTITION: [&str; 3] = ["leaf.partition", "operating.disjoint", "operating.cover"];
+const PARTITION: [CheckKind; 3] = [
+    CheckKind::LeafPartition,
+    CheckKind::OperatingDisjoint,
+    CheckKind::OperatingCover,
+];
 
 /// Runs every obligation: Theorem 2, then the abstraction and Theorems 3
 /// and 4 and the domain's invariance.
@@ -188,7 +445,7 @@ pub fn analyse(design: &mut Design, settings: &Settings) -> Analysis {
     analysis.solver_millis += analysis
         .checks
         .iter()
-        .filter(|c| c.name.starts_with("theorem3.") || c.name == "theorem4.exit_time")
+        .filter(|c| c.name.starts_with("theorem3.") || c.name == CheckKind::Theorem4ExitTime)
         .map(|c| c.millis)
         .sum::<u64>();
     analysis.tau = tau;
@@ -203,21 +460,25 @@ pub fn analyse(design: &mut Design, settings: &Settings) -> Analysis {
 fn premise_failure(design: &Design, analysis: &Analysis) -> Option<(String, Option<Check>)> {
     if analysis.active_leaves.is_empty() {
         let reason = "P is empty: no leaf's operating region is non-empty, so the analysed space (domain box ∩ constraint) has no state".to_string();
-        let check = Check {
-            name: "domain.nonempty",
-            subject: vec![design.model.name.clone()],
-            verdict: Verdict::Refuted,
-            witness: None,
-            detail: format!("{reason}; every proof over it would be vacuous"),
-            severity: Severity::Error,
-            engine: crate::smt::engine_name(),
-            millis: 0,
-            path: if design.model.constraint.is_some() {
-                "constraint".into()
-            } else {
-                "domain".into()
-            },
+        let path = if design.model.constraint.is_some() {
+            "constraint"
+        } else {
+            "domain"
         };
+        // Decided by the `operating.nonempty` queries: their engine.
+        let engine = analysis
+            .checks
+            .iter()
+            .find(|c| c.name == CheckKind::OperatingNonempty)
+            .map_or(Engine::Z3, |c| c.engine);
+        let check = Check::new(
+            CheckKind::DomainNonempty,
+            vec![design.model.name.clone()],
+            Verdict::Refuted,
+            format!("{reason}; every proof over it would be vacuous"),
+            path.into(),
+        )
+        .engine(engine);
         return Some((reason, Some(check)));
     }
     let failed = analysis
@@ -258,7 +519,7 @@ fn finite_tau(check: &mut Check, value: Option<f64>) -> Option<f64> {
 fn premises_hold(checks: &[Check]) -> bool {
     checks
         .iter()
-        .filter(|c| c.severity == Severity::Error && c.name != "theorem4.exit_time")
+        .filter(|c| c.severity == Severity::Error && c.name != CheckKind::Theorem4ExitTime)
         .all(|c| c.verdict == Verdict::Proved)
 }
 
@@ -315,6 +576,18 @@ enum Polarity {
 struct Answer {
     outcome: smt::SatOutcome,
     millis: u64,
+    /// z3 checks made: 0 when interval propagation decided alone.
+    z3_checks: u32,
+}
+
+/// What decided an obligation from its queries: interval propagation when
+/// none of them reached z3 (and the verdict is decided), z3 otherwise.
+fn engine_of(verdict: Verdict, answers: &[&Answer]) -> Engine {
+    if verdict != Verdict::Unknown && answers.iter().all(|a| a.z3_checks == 0) {
+        Engine::Intervals
+    } else {
+        Engine::Z3
+    }
 }
 
 /// Decides `formulas` in parallel on `settings.jobs` threads.
@@ -332,10 +605,11 @@ fn solve_all(design: &Design, formulas: &[ExprId], settings: &Settings) -> Vec<A
     };
     let run = |f: &ExprId| {
         let start = Instant::now();
-        let outcome = smt::check_sat(&problem, *f, &limits);
+        let (outcome, stats) = smt::check_sat_with_stats(&problem, *f, &limits);
         Answer {
             outcome,
             millis: start.elapsed().as_millis() as u64,
+            z3_checks: stats.checks,
         }
     };
     dynamics::solve::parallel_map(settings.jobs, formulas, run)

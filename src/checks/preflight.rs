@@ -12,7 +12,9 @@
 //! - Simulation that contradicts an assumed exit time refutes it
 //!   ([`apply_evidence`]): evidence wins over assumptions.
 
-use super::{recompute_bounds, solve_all, theorem4, Analysis, Settings, Verdict};
+use super::{
+    recompute_bounds, solve_all, theorem4, Analysis, CheckKind, Engine, Settings, Verdict,
+};
 use crate::design::Design;
 use crate::sim::evidence::Evidence;
 use crate::spec::source::index_path;
@@ -113,7 +115,7 @@ pub fn apply_evidence(design: &Design, analysis: &mut Analysis, evidence: &Evide
             continue;
         };
         let Some(check) = analysis.checks.iter_mut().find(|k| {
-            k.name == "theorem4.exit_time"
+            k.name == CheckKind::Theorem4ExitTime
                 && k.verdict == Verdict::Assumed
                 && k.subject.first() == Some(&c.leaf)
         }) else {
@@ -129,7 +131,7 @@ pub fn apply_evidence(design: &Design, analysis: &mut Analysis, evidence: &Evide
             " and was still there when the run ended"
         };
         check.verdict = Verdict::Refuted;
-        check.engine = "simulation";
+        check.engine = Engine::Simulation;
         check.detail = format!(
             "τ = {} assumed by the spec, but the simulated run {} from {} stayed {} in Ω_{} \\ S_0{still} (simulation evidence: {} of {} runs exceeded τ, seed {}); the assumption does not hold",
             c.assumed_tau,

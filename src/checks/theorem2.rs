@@ -10,7 +10,8 @@
 //! 2·|nodes| queries in all, plus one per leaf for non-emptiness.
 
 use super::{
-    combine, format_state, holds, solve_all, Analysis, Check, Polarity, Settings, Severity, Verdict,
+    combine, engine_of, format_state, holds, solve_all, Analysis, Check, CheckKind, Polarity,
+    Settings, Verdict,
 };
 use crate::design::Design;
 use crate::expr::ExprId;
@@ -48,6 +49,7 @@ pub(super) fn analyse(design: &mut Design, settings: &Settings) -> Analysis {
         let mine: Vec<_> = ob.queries.iter().map(|&q| &answers[q]).collect();
         let (verdict, witness, why) = combine(ob.polarity, &mine);
         let millis = mine.iter().map(|a| a.millis).sum();
+        let engine = engine_of(verdict, &mine);
         if let Kind::Nonempty { leaf } = ob.kind {
             if verdict != Verdict::Refuted {
                 active.push(leaf);
@@ -58,7 +60,7 @@ pub(super) fn analyse(design: &mut Design, settings: &Settings) -> Analysis {
                 continue;
             }
         }
-        checks.push(report(design, ob, verdict, witness, why, millis));
+        checks.push(report(design, ob, verdict, witness, why, millis).engine(engine));
     }
     Analysis {
         checks,
@@ -199,29 +201,25 @@ fn report(
 ) -> Check {
     let tree = &design.tree;
     let leaf_name = |k: usize| design.model.leaves[k].name.clone();
-    let (name, subject, severity, path) = match ob.kind {
+    let (kind, subject, path) = match ob.kind {
         Kind::Partition { leaf, .. } => (
-            "leaf.partition",
+            CheckKind::LeafPartition,
             vec![leaf_name(leaf)],
-            Severity::Error,
             design.model.leaves[leaf].path.clone(),
         ),
         Kind::Nonempty { leaf } => (
-            "operating.nonempty",
+            CheckKind::OperatingNonempty,
             vec![leaf_name(leaf)],
-            Severity::Warning,
             design.model.leaves[leaf].path.clone(),
         ),
         Kind::Disjoint { node } => (
-            "operating.disjoint",
+            CheckKind::OperatingDisjoint,
             children_names(design, node),
-            Severity::Error,
             tree.node(node).path.clone(),
         ),
         Kind::Cover { node } => (
-            "operating.cover",
+            CheckKind::OperatingCover,
             vec![tree.node(node).name.clone()],
-            Severity::Error,
             tree.node(node).path.clone(),
         ),
     };
@@ -234,17 +232,9 @@ fn report(
     } else {
         None
     };
-    Check {
-        name,
-        subject,
-        verdict,
-        witness,
-        detail,
-        severity,
-        engine: crate::smt::engine_name(),
-        millis,
-        path,
-    }
+    Check::new(kind, subject, verdict, detail, path)
+        .witness(witness)
+        .millis(millis)
 }
 
 fn children_names(design: &Design, node: usize) -> Vec<String> {

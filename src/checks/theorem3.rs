@@ -5,7 +5,7 @@
 //! no repulsive sliding). Warnings: Theorem 3 is sufficient, and a
 //! repulsive point only makes solutions that start exactly there non-unique.
 
-use super::{format_state, Check, Severity, Verdict};
+use super::{format_state, Check, CheckKind, Verdict};
 use crate::design::Design;
 use crate::dynamics::abstraction::Abstraction;
 use crate::dynamics::lie::{gradient, lie};
@@ -160,7 +160,14 @@ fn manifold(design: &mut Design, s: &Surface, settings: SolverSettings) -> (Chec
             ),
         ),
     };
-    check("theorem3.manifold", s, verdict, witness, detail, &solved)
+    check(
+        CheckKind::Theorem3Manifold,
+        s,
+        verdict,
+        witness,
+        detail,
+        &solved,
+    )
 }
 
 /// Repulsive points: X_1 does not point into D2 and X_2 does not point into D1.
@@ -192,7 +199,14 @@ fn repulsion(design: &mut Design, s: &Surface, settings: SolverSettings) -> (Che
         Some(Answer::Yes(w)) => (Verdict::Refuted, Some(w.clone()), format!("at {}: neither field points across the surface (repulsive or tangent), so solutions starting there need not be unique", format_state(design, &w))),
         Some(other) => (Verdict::Unknown, None, format!("could not rule out repulsive points: {}", reason(&other))),
     };
-    check("theorem3.surface", s, verdict, witness, detail, &solved)
+    check(
+        CheckKind::Theorem3Surface,
+        s,
+        verdict,
+        witness,
+        detail,
+        &solved,
+    )
 }
 
 /// A witness if any query has one, else the first undecided answer; `None`
@@ -213,7 +227,7 @@ fn reason(a: &Answer) -> String {
 }
 
 fn check(
-    name: &'static str,
+    kind: CheckKind,
     s: &Surface,
     verdict: Verdict,
     witness: Option<Vec<f64>>,
@@ -223,17 +237,9 @@ fn check(
     let millis = solved.iter().map(|x| x.millis).sum();
     let calls = solved.iter().map(|x| x.calls).sum();
     (
-        Check {
-            name,
-            subject: s.subject.clone(),
-            verdict,
-            witness,
-            detail,
-            severity: Severity::Warning,
-            engine: "z3",
-            millis,
-            path: s.path.clone(),
-        },
+        Check::new(kind, s.subject.clone(), verdict, detail, s.path.clone())
+            .witness(witness)
+            .millis(millis),
         calls,
     )
 }

@@ -2,7 +2,7 @@
 //! sink cells (`theorem4.sinks`), H1 per leaf (`theorem4.invariance`), the
 //! order ≤_f and the bounds N and t′.
 
-use super::{format_state, Check, Severity, Verdict};
+use super::{format_state, Check, CheckKind, Engine, Verdict};
 use crate::design::Design;
 use crate::dynamics::abstraction::{Abstraction, Move, Target};
 use crate::dynamics::graph::Prepares;
@@ -75,32 +75,18 @@ fn names(design: &Design, leaves: &[usize]) -> Vec<String> {
 }
 
 fn new_check(
-    name: &'static str,
+    kind: CheckKind,
     subject: Vec<String>,
     verdict: Verdict,
     witness: Option<Vec<f64>>,
     detail: String,
     path: String,
 ) -> Check {
-    Check {
-        name,
-        subject,
-        verdict,
-        witness,
-        detail,
-        severity: Severity::Error,
-        engine: "z3",
-        millis: 0,
-        path,
-    }
+    Check::new(kind, subject, verdict, detail, path).witness(witness)
 }
 
 /// The check as unknown when the abstraction may be missing cells or moves.
-fn unknown_if_incomplete(
-    name: &'static str,
-    subject: &[String],
-    abs: &Abstraction,
-) -> Option<Check> {
+fn unknown_if_incomplete(name: CheckKind, subject: &[String], abs: &Abstraction) -> Option<Check> {
     incomplete_note(abs).map(|note| {
         new_check(
             name,
@@ -119,6 +105,8 @@ fn incomplete_note(abs: &Abstraction) -> Option<String> {
         .map(|why| format!("the abstraction is incomplete ({why})"))
 }
 
+/// Decided by a cycle search over the derived edges (engine `graph`);
+/// unknown from the abstraction's own gaps otherwise.
 fn acyclic(
     design: &Design,
     abs: &Abstraction,
@@ -128,7 +116,7 @@ fn acyclic(
     let n = design.model.leaves.len();
     let subject = names(design, active);
     let Some((cycle, witnessed)) = graph.cycle(n) else {
-        if let Some(unknown) = unknown_if_incomplete("theorem4.acyclic", &subject, abs) {
+        if let Some(unknown) = unknown_if_incomplete(CheckKind::Theorem4Acyclic, &subject, abs) {
             return (unknown, None);
         }
         let detail = format!(
@@ -137,13 +125,14 @@ fn acyclic(
         );
         return (
             new_check(
-                "theorem4.acyclic",
+                CheckKind::Theorem4Acyclic,
                 subject,
                 Verdict::Proved,
                 None,
                 detail,
                 "tree".into(),
-            ),
+            )
+            .engine(Engine::Graph),
             Some(true),
         );
     };
@@ -171,13 +160,14 @@ fn acyclic(
     let cycle_subject = path[..path.len() - 1].to_vec();
     (
         new_check(
-            "theorem4.acyclic",
+            CheckKind::Theorem4Acyclic,
             cycle_subject,
             verdict,
             witness.filter(|_| witnessed),
             detail,
             "tree".into(),
-        ),
+        )
+        .engine(Engine::Graph),
         if witnessed { Some(false) } else { None },
     )
 }
@@ -281,7 +271,7 @@ fn sinks(
                 };
                 return (
                     new_check(
-                        "theorem4.sinks",
+                        CheckKind::Theorem4Sinks,
                         vec![leaf],
                         verdict,
                         witness,
@@ -299,7 +289,7 @@ fn sinks(
     if let Some(detail) = open {
         return (
             new_check(
-                "theorem4.sinks",
+                CheckKind::Theorem4Sinks,
                 subject,
                 Verdict::Unknown,
                 None,
@@ -309,13 +299,13 @@ fn sinks(
             None,
         );
     }
-    if let Some(unknown) = unknown_if_incomplete("theorem4.sinks", &subject, abs) {
+    if let Some(unknown) = unknown_if_incomplete(CheckKind::Theorem4Sinks, &subject, abs) {
         return (unknown, None);
     }
     let detail = "every part of an operating region without a way out lies in S_0".to_string();
     (
         new_check(
-            "theorem4.sinks",
+            CheckKind::Theorem4Sinks,
             subject,
             Verdict::Proved,
             None,
@@ -383,7 +373,7 @@ fn invariance(
                 let rate = crossing_rate(design, leaf, m, w);
                 let detail = format!("at {}: on the surface of `{surface}`, {rate}: the controller of `{name}` drives the state out of Λ_{name} into {into}", format_state(design, w));
                 new_check(
-                    "theorem4.invariance",
+                    CheckKind::Theorem4Invariance,
                     vec![name],
                     Verdict::Refuted,
                     Some(w.clone()),
@@ -399,7 +389,7 @@ fn invariance(
                 };
                 let detail = format!("could not rule out that the controller of `{name}` crosses `{surface}` into {into}: {why}");
                 new_check(
-                    "theorem4.invariance",
+                    CheckKind::Theorem4Invariance,
                     vec![name],
                     Verdict::Unknown,
                     None,
@@ -411,7 +401,7 @@ fn invariance(
     }
     if let Some(note) = incomplete_note(abs) {
         return new_check(
-            "theorem4.invariance",
+            CheckKind::Theorem4Invariance,
             vec![name],
             Verdict::Unknown,
             None,
@@ -421,7 +411,7 @@ fn invariance(
     }
     let detail = format!("Λ_{name} is invariant under the controller of `{name}` (w.r.t. {order})");
     new_check(
-        "theorem4.invariance",
+        CheckKind::Theorem4Invariance,
         vec![name],
         Verdict::Proved,
         None,

@@ -10,7 +10,7 @@ mod regions;
 mod sarif;
 mod text;
 
-use crate::checks::{Analysis, Check, Severity, Verdict};
+use crate::checks::{Analysis, Check, CheckKind, Engine, Severity, Verdict};
 use crate::design::Design;
 use indexmap::IndexMap;
 use schemars::JsonSchema;
@@ -38,7 +38,7 @@ pub struct Report {
     /// The overall verdict over the checks that count (error severity, or
     /// all with `--strict`): `proved`, `proved-with-assumptions`, `refuted`
     /// or `unknown` (docs/verdicts.md).
-    pub verdict: String,
+    pub verdict: OverallVerdict,
     /// Every tree node, in pre-order (root first, id 0).
     pub nodes: Vec<NodeReport>,
     /// P: the leaves whose operating region is non-empty, i.e. that can ever
@@ -95,13 +95,13 @@ pub struct NodeReport {
 pub struct CheckReport {
     /// The obligation, e.g. `leaf.partition` or `theorem4.invariance`
     /// (docs/verdicts.md lists them all).
-    pub check: String,
+    pub check: CheckKind,
     /// What it is about: leaf or node names (one, or two for a surface
     /// between two leaves' regions).
     pub subject: Vec<String>,
     /// `proved`, `refuted`, `unknown`, or `assumed` (`theorem4.exit_time`
     /// only).
-    pub verdict: String,
+    pub verdict: CheckVerdict,
     /// A state (value per state variable) where the obligation fails,
     /// certified over the reals; only on refuted checks.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -110,10 +110,13 @@ pub struct CheckReport {
     pub detail: String,
     /// `error` (fails the gate when refuted or unknown) or `warning`
     /// (fails it only with `--strict`).
-    pub severity: String,
-    /// What decided it: `z3` (the solver) or `simulation` (evidence that
-    /// refuted an assumption).
-    pub engine: String,
+    pub severity: Severity,
+    /// What decided it: `z3` (a solver query, or the abstraction's moves
+    /// that z3 decided), `intervals` (interval propagation before z3),
+    /// `graph` (a cycle search of the prepares graph), `syntax` (the terms
+    /// alone), `spec` (an exit time the spec assumes) or `simulation`
+    /// (evidence that refuted an assumption).
+    pub engine: Engine,
     /// Wall-clock time spent on this check, in milliseconds.
     pub millis: u64,
 }
@@ -154,7 +157,7 @@ pub struct BoundsReport {
     pub t_prime: Option<f64>,
     /// `proved` (every premise and τ proved), `assumed` (some τ assumed) or
     /// `unknown`.
-    pub t_prime_verdict: String,
+    pub t_prime_verdict: BoundSource,
     /// The exit time τ of every active leaf.
     pub tau: IndexMap<String, TauReport>,
     /// N and t′ for runs that start in each leaf (chains that start there).
@@ -167,7 +170,7 @@ pub struct TauReport {
     /// An upper bound in seconds, rounded upward; null when unknown.
     pub value: Option<f64>,
     /// `proved`, `assumed` or `unknown`.
-    pub source: String,
+    pub source: BoundSource,
 }
 
 /// N and t′ for runs that start in one leaf.
@@ -184,10 +187,149 @@ pub struct LeafBounds {
 #[derive(Serialize, Debug, Clone, JsonSchema)]
 pub struct NotRun {
     /// The check's name.
-    pub check: String,
+    pub check: CheckKind,
     /// Why it was not run.
     pub reason: String,
 }
+
+/// The overall verdict of a report (docs/verdicts.md): `proved`,
+/// `proved-with-assumptions`, `refuted` or `unknown`.
+#[derive(Serialize, Debug, Clone, Copy, PartialEq, Eq, JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+pub enum OverallVerdict {
+    Proved,
+    ProvedWithAssumptions,
+    Refuted,
+    Unknown,
+}
+
+/// The verdict of one check: `proved`, `refuted`, `unknown`, or `assumed`
+/// (`theorem4.exit_time` only).
+#[derive(Serialize, Debug, Clone, Copy, PartialEq, Eq, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum CheckVerdict {
+    Proved,
+    Refuted,
+    Unknown,
+    Assumed,
+}
+
+/// How a bound is known: `proved`, `assumed` or `unknown`.
+#[derive(Serialize, Debug, Clone, Copy, PartialEq, Eq, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum BoundSource {
+    Proved,
+    Assumed,
+    Unknown,
+}
+
+impl OverallVerdict {
+    pub fn name(self) -> &'static str {
+        match self {
+            OverallVerdict::Proved => "proved",
+            OverallVerdict::ProvedWithAssumptions => "proved-with-assumptions",
+            OverallVerdict::Refuted => "refuted",
+            OverallVerdict::Unknown => "unknown",
+        }
+    }
+}
+
+impl From<Verdict> for CheckVerdict {
+    fn from(v: Verdict) -> CheckVerdict {
+        match v {
+            Verdict::Proved => CheckVerdict::Proved,
+            Verdict::Refuted => CheckVerdict::Refuted,
+            Verdict::Unknown => CheckVerdict::Unknown,
+            Verdict::Assumed => CheckVerdict::Assumed,
+        }
+    }
+}
+
+impl CheckVerdict {
+    pub fn name(self) -> &'static str {
+        Verdict::from(self).name()
+    }
+}
+
+impl From<CheckVerdict> for Verdict {
+    fn from(v: CheckVerdict) -> Verdict {
+        match v {
+            CheckVerdict::Proved => Verdict::Proved,
+            CheckVerdict::Refuted => Verdict::Refuted,
+            CheckVerdict::Unknown => Verdict::Unknown,
+            CheckVerdict::Assumed => Verdict::Assumed,
+        }
+    }
+}
+
+impl From<Verdict> for BoundSource {
+    /// A bound is only proved or assumed; anything else leaves it unknown.
+    fn from(v: Verdict) -> BoundSource {
+        match v {
+            Verdict::Proved => BoundSource::Proved,
+            Verdict::Assumed => BoundSource::Assumed,
+            _ => BoundSource::Unknown,
+        }
+    }
+}
+
+impl BoundSource {
+    pub fn name(self) -> &'static str {
+        match self {
+            BoundSource::Proved => "proved",
+            BoundSource::Assumed => "assumed",
+            BoundSource::Unknown => "unknown",
+        }
+    }
+}
+
+/// Display and comparison with the printed names, for text and for
+/// library users who compare with strings (`report.verdict == "proved"`).
+macro_rules! named {
+    ($($t:ty),*) => {$(
+        impl std::fmt::Display for $t {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.pad(self.name())
+            }
+        }
+        impl PartialEq<&str> for $t {
+            fn eq(&self, other: &&str) -> bool {
+                self.name() == *other
+            }
+        }
+        impl PartialEq<str> for $t {
+            fn eq(&self, other: &str) -> bool {
+                self.name() == other
+            }
+        }
+    )*};
+}
+named!(OverallVerdict, CheckVerdict, BoundSource);
+
+/// The internal names the report prints as strings: each serialises as its
+/// `name()`, and its schema is the `enum` of every name (one list, in
+/// `checks`).
+macro_rules! string_enum {
+    ($t:ty, $schema:literal) => {
+        impl Serialize for $t {
+            fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+                s.serialize_str(self.name())
+            }
+        }
+        impl JsonSchema for $t {
+            fn schema_name() -> std::borrow::Cow<'static, str> {
+                $schema.into()
+            }
+            fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+                let names: Vec<&str> = <$t>::ALL.iter().map(|k| k.name()).collect();
+                schemars::json_schema!({ "type": "string", "enum": names })
+            }
+        }
+    };
+}
+string_enum!(CheckKind, "CheckKind");
+string_enum!(Engine, "Engine");
+string_enum!(Severity, "Severity");
 
 /// How the gate treats unknowns and warnings.
 #[derive(Clone, Copy, Debug, Default)]
@@ -199,20 +341,20 @@ pub struct Gate {
 }
 
 /// The overall verdict over the checks that count.
-pub fn overall(checks: &[Check], strict: bool) -> &'static str {
+pub fn overall(checks: &[Check], strict: bool) -> OverallVerdict {
     let counted = || {
         checks
             .iter()
             .filter(|c| strict || c.severity == Severity::Error)
     };
     if counted().any(|c| c.verdict == Verdict::Refuted) {
-        "refuted"
+        OverallVerdict::Refuted
     } else if counted().any(|c| c.verdict == Verdict::Unknown) {
-        "unknown"
+        OverallVerdict::Unknown
     } else if counted().any(|c| c.verdict == Verdict::Assumed) {
-        "proved-with-assumptions"
+        OverallVerdict::ProvedWithAssumptions
     } else {
-        "proved"
+        OverallVerdict::Proved
     }
 }
 
@@ -238,9 +380,9 @@ impl Report {
             .checks
             .iter()
             .map(|c| CheckReport {
-                check: c.name.to_string(),
+                check: c.name,
                 subject: c.subject.clone(),
-                verdict: c.verdict.name().to_string(),
+                verdict: c.verdict.into(),
                 witness: c.witness.as_ref().map(|w| {
                     names
                         .iter()
@@ -249,12 +391,8 @@ impl Report {
                         .collect()
                 }),
                 detail: c.detail.clone(),
-                severity: match c.severity {
-                    Severity::Error => "error",
-                    Severity::Warning => "warning",
-                }
-                .to_string(),
-                engine: c.engine.to_string(),
+                severity: c.severity,
+                engine: c.engine,
                 millis: c.millis,
             })
             .collect();
@@ -262,7 +400,7 @@ impl Report {
             ctbt_report: REPORT_VERSION,
             spec: design.model.name.clone(),
             file: design.model.file.clone(),
-            verdict: overall(&analysis.checks, gate.strict).to_string(),
+            verdict: overall(&analysis.checks, gate.strict),
             nodes,
             active_leaves: analysis
                 .active_leaves
@@ -283,7 +421,7 @@ impl Report {
                 .not_run
                 .iter()
                 .map(|(check, reason)| NotRun {
-                    check: check.to_string(),
+                    check: *check,
                     reason: reason.clone(),
                 })
                 .collect(),
@@ -307,10 +445,10 @@ impl Report {
                 return false;
             }
         }
-        match self.verdict.as_str() {
-            "proved" | "proved-with-assumptions" => true,
-            "unknown" => gate.allow_unknown,
-            _ => false,
+        match self.verdict {
+            OverallVerdict::Proved | OverallVerdict::ProvedWithAssumptions => true,
+            OverallVerdict::Unknown => gate.allow_unknown,
+            OverallVerdict::Refuted => false,
         }
     }
 
@@ -347,16 +485,11 @@ fn prepares_report(
 
 fn bounds_report(design: &Design, analysis: &Analysis, b: &crate::checks::Bounds) -> BoundsReport {
     let name = |k: usize| design.model.leaves[k].name.clone();
-    let source = |v: Verdict| match v {
-        Verdict::Proved => "proved",
-        Verdict::Assumed => "assumed",
-        _ => "unknown",
-    };
     let upper = |t: Option<f64>| t.map(crate::checks::upward::printable_upper);
     BoundsReport {
         n: b.n,
         t_prime: upper(b.t_prime),
-        t_prime_verdict: source(b.t_prime_verdict).into(),
+        t_prime_verdict: b.t_prime_verdict.into(),
         tau: analysis
             .active_leaves
             .iter()
@@ -365,7 +498,7 @@ fn bounds_report(design: &Design, analysis: &Analysis, b: &crate::checks::Bounds
                     name(k),
                     TauReport {
                         value: upper(analysis.tau[k].0),
-                        source: source(analysis.tau[k].1).into(),
+                        source: analysis.tau[k].1.into(),
                     },
                 )
             })

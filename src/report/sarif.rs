@@ -20,7 +20,7 @@
 //!   `executionSuccessful` false.
 //! - No `informationUri`/`helpUri`: the crate has no published home yet.
 
-use crate::checks::{Analysis, Check, Severity, Verdict};
+use crate::checks::{Analysis, Check, CheckKind, Verdict};
 use crate::design::Design;
 use crate::spec::SpecError;
 use indexmap::{IndexMap, IndexSet};
@@ -28,61 +28,10 @@ use serde_json::{json, Value};
 
 const SCHEMA: &str = "https://json.schemastore.org/sarif-2.1.0.json";
 
-/// One sentence and a longer text per contract check name.
-fn rule_text(name: &str) -> (&'static str, &'static str) {
-    match name {
-        "leaf.partition" => (
-            "A leaf's running, success and failure regions must partition the state space.",
-            "The running, success and failure regions given for the leaf overlap or leave a gap; a status is then not a function of the state.",
-        ),
-        "operating.nonempty" => (
-            "A leaf's operating region should be non-empty.",
-            "The operating region Ω of the leaf is empty: its controller never acts (a dead leaf).",
-        ),
-        "operating.disjoint" => (
-            "Operating regions must be disjoint.",
-            "Two leaves are active at the same state, so the closed loop is not defined by the tree (Theorem 2).",
-        ),
-        "operating.cover" => (
-            "Operating regions must cover the state space.",
-            "Some state has no active leaf, so no controller acts there (Theorem 2).",
-        ),
-        "theorem3.surface" => (
-            "Switching surfaces should not be repulsive.",
-            "At a point of a switching surface both vector fields point away from it; solutions that start there are not unique (Theorem 3, a sufficient condition).",
-        ),
-        "theorem3.manifold" => (
-            "Switching surfaces should be smooth manifolds.",
-            "The switching surface is not a smooth manifold where the flows meet (Theorem 3, a sufficient condition).",
-        ),
-        "theorem4.invariance" => (
-            "A leaf's region of attraction must be invariant.",
-            "A trajectory under the leaf's controller can leave the region it is claimed to stay in before succeeding (Theorem 4).",
-        ),
-        "theorem4.exit_time" => (
-            "A leaf must leave its operating region in finite time.",
-            "No finite exit time τ is shown (or an assumed one is contradicted) for the leaf (Theorem 4).",
-        ),
-        "theorem4.acyclic" => (
-            "The prepares graph must be acyclic.",
-            "Leaves can hand over control in a cycle, so the tree need not reach success (Theorem 4).",
-        ),
-        "theorem4.sinks" => (
-            "The sinks of the prepares graph must lie in the success region.",
-            "A leaf without successor does not end in the tree's success region (Theorem 4).",
-        ),
-        "domain.invariance" => (
-            "The analysed state space must be invariant under the closed loop.",
-            "A trajectory can leave the domain box ∩ constraint, which voids the other results.",
-        ),
-        _ => ("A ctbt proof obligation.", "A proof obligation of ctbt."),
-    }
-}
-
 /// The SARIF log of one `ctbt check` invocation.
 #[derive(Debug, Default)]
 pub struct SarifLog {
-    rules: IndexSet<&'static str>,
+    rules: IndexSet<CheckKind>,
     artifacts: IndexSet<String>,
     results: Vec<Value>,
     notifications: Vec<Value>,
@@ -146,7 +95,7 @@ impl SarifLog {
                 "severity": severity(c),
                 "subject": c.subject,
                 "path": c.path,
-                "engine": c.engine,
+                "engine": c.engine.name(),
             });
             if let Some(w) = &c.witness {
                 let witness: IndexMap<String, f64> = names
@@ -157,7 +106,7 @@ impl SarifLog {
                 properties["witness"] = json!(witness);
             }
             self.results.push(json!({
-                "ruleId": c.name,
+                "ruleId": c.name.name(),
                 "ruleIndex": rule_index,
                 "level": severity(c),
                 "message": {"text": message(c, &names)},
@@ -214,13 +163,10 @@ impl SarifLog {
         let rules: Vec<Value> = self
             .rules
             .iter()
-            .map(|&name| {
-                let (short, full) = rule_text(name);
-                let level = if matches!(name, "theorem3.surface" | "theorem3.manifold") {
-                    "warning"
-                } else {
-                    "error"
-                };
+            .map(|&kind| {
+                let (short, full) = kind.rule();
+                let level = kind.severity().name();
+                let name = kind.name();
                 json!({
                     "id": name,
                     "name": name,
@@ -263,10 +209,7 @@ impl SarifLog {
 }
 
 fn severity(c: &Check) -> &'static str {
-    match c.severity {
-        Severity::Error => "error",
-        Severity::Warning => "warning",
-    }
+    c.severity.name()
 }
 
 /// subject + verdict + detail (+ witness).

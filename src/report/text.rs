@@ -1,6 +1,7 @@
 //! The human-readable report.
 
-use super::Report;
+use super::{CheckVerdict, Report};
+use crate::checks::Severity;
 use std::fmt::Write;
 
 const GREEN: &str = "\x1b[32m";
@@ -18,7 +19,8 @@ fn paint(colour: bool, code: &str, text: &str) -> String {
     }
 }
 
-/// The colour of a verdict: green proved, red refuted, yellow otherwise.
+/// The colour of a verdict (by its printed name): green proved, red
+/// refuted, yellow otherwise.
 fn verdict_colour(verdict: &str) -> &'static str {
     match verdict {
         "proved" => GREEN,
@@ -49,18 +51,18 @@ pub fn render_text_coloured(report: &Report, colour: bool) -> String {
     let width = report
         .checks
         .iter()
-        .map(|c| c.check.len())
+        .map(|c| c.check.name().len())
         .max()
         .unwrap_or(0);
     for c in &report.checks {
-        let mark = match c.verdict.as_str() {
-            "proved" => "ok     ",
-            "refuted" => "REFUTED",
-            "assumed" => "assumed",
-            _ => "UNKNOWN",
+        let mark = match c.verdict {
+            CheckVerdict::Proved => "ok     ",
+            CheckVerdict::Refuted => "REFUTED",
+            CheckVerdict::Assumed => "assumed",
+            CheckVerdict::Unknown => "UNKNOWN",
         };
-        let mark = paint(colour, verdict_colour(&c.verdict), mark);
-        let sev = if c.severity == "warning" && c.verdict != "proved" {
+        let mark = paint(colour, verdict_colour(c.verdict.name()), mark);
+        let sev = if c.severity == Severity::Warning && c.verdict != CheckVerdict::Proved {
             " (warning)"
         } else {
             ""
@@ -147,7 +149,11 @@ pub fn render_text_coloured(report: &Report, colour: bool) -> String {
         out,
         "{}: {} ({} checks, {} solver queries, {millis} ms solver time)",
         paint(colour, BOLD, "verdict"),
-        paint(colour, verdict_colour(&report.verdict), &report.verdict),
+        paint(
+            colour,
+            verdict_colour(report.verdict.name()),
+            report.verdict.name()
+        ),
         report.checks.len(),
         report.queries
     );
