@@ -78,7 +78,13 @@ fn check_json_report_follows_the_contract() {
     }
     for c in r["checks"].as_array().unwrap() {
         assert_eq!(c["verdict"], "proved", "{c}");
-        assert_eq!(c["engine"], "z3");
+        // Proved by the solver, intervals, the graph or the terms alone
+        // (engines_say_where_each_verdict_came_from says which).
+        let engine = c["engine"].as_str().unwrap();
+        assert!(
+            ["z3", "intervals", "graph", "syntax"].contains(&engine),
+            "{c}"
+        );
         assert!(c["severity"] == "error" || c["severity"] == "warning");
     }
     assert_eq!(r["not_run"], serde_json::json!([]));
@@ -405,4 +411,70 @@ fn completions_and_man_page_come_from_the_flags() {
         "{page}"
     );
     ctbt().args(["completions", "nosuch"]).assert().code(2);
+}
+
+/// (check id, verdict, engine) of every check in the JSON report of a
+/// shipped spec.
+fn engines(name: &str) -> Vec<(String, String, String)> {
+    let out = ctbt()
+        .args(["check", "--format", "json"])
+        .arg(spec(name))
+        .output()
+        .unwrap();
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    r["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| {
+            let s = |k: &str| c[k].as_str().unwrap().to_string();
+            (s("check"), s("verdict"), s("engine"))
+        })
+        .collect()
+}
+
+#[test]
+fn engines_say_where_each_verdict_came_from() {
+    let kitchen = engines("kitchen.json");
+    let engine_of = |checks: &[(String, String, String)], id: &str| -> Vec<String> {
+        checks
+            .iter()
+            .filter(|(c, _, _)| c == id)
+            .map(|(_, _, e)| e.clone())
+            .collect()
+    };
+    // A cycle search of the prepares graph, not a query of its own.
+    assert_eq!(engine_of(&kitchen, "theorem4.acyclic"), ["graph"]);
+    // Kitchen's terms have no partial operation: nothing was asked.
+    let defined = engine_of(&kitchen, "domain.defined");
+    assert!(
+        !defined.is_empty() && defined.iter().all(|e| e == "syntax"),
+        "{defined:?}"
+    );
+    // Theorem 2 queries: z3, or interval propagation alone.
+    for id in [
+        "operating.cover",
+        "operating.disjoint",
+        "operating.nonempty",
+    ] {
+        let e = engine_of(&kitchen, id);
+        assert!(!e.is_empty(), "{id}");
+        assert!(
+            e.iter().all(|e| e == "z3" || e == "intervals"),
+            "{id}: {e:?}"
+        );
+    }
+    assert!(engine_of(&kitchen, "operating.nonempty").contains(&"intervals".to_string()));
+    assert!(engine_of(&kitchen, "operating.cover").contains(&"z3".to_string()));
+    // An exit time taken from the spec is the spec's word.
+    let repaired = engines("pendulum-repaired.json");
+    let assumed: Vec<_> = repaired
+        .iter()
+        .filter(|(c, v, _)| c == "theorem4.exit_time" && v == "assumed")
+        .collect();
+    assert!(!assumed.is_empty());
+    assert!(assumed.iter().all(|(_, _, e)| e == "spec"), "{assumed:?}");
+    assert!(repaired
+        .iter()
+        .any(|(c, v, e)| c == "theorem4.exit_time" && v == "proved" && e == "z3"));
 }

@@ -239,3 +239,38 @@ fn artifact_uris_are_relative_with_forward_slashes() {
     assert_eq!(artifact_uri("/abs/x.json"), "file:///abs/x.json");
     assert_eq!(artifact_uri("C:\\x\\y.json"), "file:///C:/x/y.json");
 }
+
+/// Every rule's default level is its check's severity, which every result
+/// of the rule repeats, and its text is the check's own (a dead leaf is a
+/// warning-severity `operating.nonempty`, not a generic obligation).
+#[test]
+fn rule_levels_are_the_check_severities() {
+    let text = minimal(
+        r#"{"fallback": ["a", "b"]}"#,
+        r#"{"a": {"control": {"u": "0"}, "success": "true"}, "b": {"control": {"u": "-1"}, "success": "x > 0"}}"#,
+    );
+    let (_d, path) = temp_spec(&text);
+    let (code, log) = sarif(&["check", path.to_str().unwrap()]);
+    assert_eq!(code, 0, "a warning alone passes the gate");
+    validate(&log);
+    let run = &log["runs"][0];
+    let rules = run["tool"]["driver"]["rules"].as_array().unwrap();
+    let dead = rules
+        .iter()
+        .find(|r| r["id"] == "operating.nonempty")
+        .expect("the dead leaf's rule");
+    assert_eq!(dead["defaultConfiguration"]["level"], "warning");
+    assert_eq!(
+        dead["shortDescription"]["text"],
+        "A leaf's operating region should be non-empty."
+    );
+    for r in run["results"].as_array().unwrap() {
+        let rule = &rules[r["ruleIndex"].as_u64().unwrap() as usize];
+        assert_eq!(r["level"], rule["defaultConfiguration"]["level"], "{r}");
+        let engine = r["properties"]["engine"].as_str().unwrap();
+        assert!(
+            ["z3", "intervals", "graph", "syntax", "spec", "simulation"].contains(&engine),
+            "{engine}"
+        );
+    }
+}

@@ -4,7 +4,7 @@ use super::output::{emit_to, print_stdout};
 use super::{CliError, ColorChoice, Command, Common, Format, GraphKind};
 use ctbt::checks::{self, Settings};
 use ctbt::design::Design;
-use ctbt::report::{render_text_coloured, Gate, RegionsReport, Report, SarifLog};
+use ctbt::report::{render_text_coloured, Gate, JsonError, RegionsReport, Report, SarifLog};
 use std::path::Path;
 use std::time::Duration;
 
@@ -55,10 +55,11 @@ pub fn dispatch(command: Command) -> Result<i32, CliError> {
             Ok(0)
         }
         Command::Schema { which } => {
-            print_stdout(&match which {
+            let schema = match which {
                 super::SchemaKind::Spec => ctbt::report::spec_schema(),
                 super::SchemaKind::Report => ctbt::report::report_schema(),
-            })?;
+            };
+            print_stdout(&schema.map_err(json_error)?)?;
             Ok(0)
         }
         Command::Eval(args) => super::eval::run(&args),
@@ -172,6 +173,12 @@ pub(super) fn emit(common: &Common, text: &str) -> Result<(), CliError> {
     emit_to(common.output.as_deref(), common.quiet, text)
 }
 
+/// A document the report could not serialise: exit code 2 with its
+/// message, never an empty document.
+pub(super) fn json_error(e: JsonError) -> CliError {
+    CliError::Usage(e.to_string())
+}
+
 /// `--format sarif` is for `check` only (exit code 2 elsewhere).
 pub(super) fn no_sarif(command: &str, common: &Common) -> Result<(), CliError> {
     if common.format == Format::Sarif {
@@ -257,9 +264,7 @@ fn check(
                 if common.format == Format::Sarif {
                     sarif.add(&design, &analysis);
                 }
-                let mut report = Report::new(&design, &analysis, gate);
-                report.evidence = sim;
-                reports.push(report);
+                reports.push(Report::new(&design, &analysis, gate).with_evidence(sim.as_ref()));
             }
             Err(e) => {
                 eprint!("{e}");
@@ -282,9 +287,9 @@ fn check(
             }
             text
         }
-        Format::Json if reports.len() == 1 => reports[0].to_json() + "\n",
-        Format::Json => serde_json::to_string_pretty(&reports).unwrap_or_default() + "\n",
-        Format::Sarif => sarif.to_json(),
+        Format::Json if reports.len() == 1 => reports[0].to_json().map_err(json_error)?,
+        Format::Json => ctbt::report::reports_json(&reports).map_err(json_error)?,
+        Format::Sarif => sarif.to_json().map_err(json_error)?,
     };
     // A report missing a spec that could not be read must not replace a
     // complete one: `-o` is left untouched on bad input (SARIF excepted:
@@ -419,9 +424,7 @@ fn graph(spec: &Path, what: GraphKind, common: &Common) -> Result<i32, CliError>
     let out = match common.format {
         Format::Text if svg => graph.to_svg(&design.model.name),
         Format::Text => graph.to_dot(&design.model.name),
-        Format::Json | Format::Sarif => {
-            serde_json::to_string_pretty(&graph).unwrap_or_default() + "\n"
-        }
+        Format::Json | Format::Sarif => graph.to_json().map_err(json_error)?,
     };
     emit(common, &out)?;
     Ok(0)
@@ -436,9 +439,7 @@ fn regions(spec: &Path, common: &Common) -> Result<i32, CliError> {
     let report = RegionsReport::new(&design, &active);
     let out = match common.format {
         Format::Text => report.to_text(),
-        Format::Json | Format::Sarif => {
-            serde_json::to_string_pretty(&report).unwrap_or_default() + "\n"
-        }
+        Format::Json | Format::Sarif => report.to_json().map_err(json_error)?,
     };
     emit(common, &out)?;
     Ok(0)

@@ -7,10 +7,9 @@ use ctbt::design::Design;
 use ctbt::dynamics::abstraction::Abstraction;
 use ctbt::dynamics::graph::Prepares;
 use ctbt::dynamics::solve::SolverSettings;
+use ctbt::report::simulation::{JsonStream, RunReport, SummaryReport, TextReport};
 use ctbt::sim::montecarlo::{for_each_run, Summariser, Summary, MAX_SAMPLES};
-use ctbt::sim::output::{
-    trajectories_csv_header, trajectory_rows, JsonStream, RunReport, SummaryReport, TextReport,
-};
+use ctbt::sim::output::{trajectories_csv_header, trajectory_rows};
 use ctbt::sim::{simulate, Run, Settings, System, Tolerances};
 use std::collections::HashSet;
 use std::io::{IsTerminal, Write};

@@ -3,11 +3,13 @@
 //!
 //! Invariant: only `report` knows the report JSON and the text layout.
 
+pub mod evidence;
 mod graph;
 mod graph_svg;
 mod points;
 mod regions;
 mod sarif;
+pub mod simulation;
 mod text;
 
 use crate::checks::{Analysis, Check, CheckKind, Engine, Severity, Verdict};
@@ -56,7 +58,7 @@ pub struct Report {
     pub bounds: Option<BoundsReport>,
     /// Monte Carlo evidence (`ctbt check --simulate N`): never a proof.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub evidence: Option<crate::sim::evidence::Evidence>,
+    pub evidence: Option<evidence::Evidence>,
     /// Contract checks this run did not decide (extension to v1; empty
     /// when every analysis ran).
     pub not_run: Vec<NotRun>,
@@ -436,6 +438,12 @@ impl Report {
         }
     }
 
+    /// The report with Monte Carlo evidence (`ctbt check --simulate N`).
+    pub fn with_evidence(mut self, evidence: Option<&crate::sim::evidence::Evidence>) -> Report {
+        self.evidence = evidence.map(evidence::Evidence::from);
+        self
+    }
+
     /// True if the gate passes (exit code 0). Evidence that contradicts the
     /// analysis (a transition the prepares graph excludes, an exit time
     /// above an assumed τ) fails it whatever the verdict.
@@ -452,8 +460,9 @@ impl Report {
         }
     }
 
-    pub fn to_json(&self) -> String {
-        serde_json::to_string_pretty(self).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+    /// The report as pretty JSON, with a final newline.
+    pub fn to_json(&self) -> Result<String, JsonError> {
+        pretty(self)
     }
 }
 
@@ -519,16 +528,135 @@ fn bounds_report(design: &Design, analysis: &Analysis, b: &crate::checks::Bounds
     }
 }
 
+impl GraphReport {
+    /// The graph as pretty JSON, with a final newline (here, not in
+    /// `graph.rs`: every JSON document goes through [`pretty`]).
+    pub fn to_json(&self) -> Result<String, JsonError> {
+        pretty(self)
+    }
+}
+
+impl RegionsReport {
+    /// The regions as pretty JSON, with a final newline.
+    pub fn to_json(&self) -> Result<String, JsonError> {
+        pretty(self)
+    }
+}
+
+/// Several reports (`ctbt check A B --format json`): an array, with a
+/// final newline.
+pub fn reports_json(reports: &[Report]) -> Result<String, JsonError> {
+    pretty(reports)
+}
+
 /// The JSON Schema of the spec format (`ctbt schema spec`).
-pub fn spec_schema() -> String {
-    pretty(schemars::schema_for!(crate::spec::raw::RawSpec))
+pub fn spec_schema() -> Result<String, JsonError> {
+    pretty(&schemars::schema_for!(crate::spec::raw::RawSpec))
 }
 
 /// The JSON Schema of `ctbt check --format json` (`ctbt schema report`).
-pub fn report_schema() -> String {
-    pretty(schemars::schema_for!(Report))
+pub fn report_schema() -> Result<String, JsonError> {
+    pretty(&schemars::schema_for!(Report))
 }
 
-fn pretty(schema: schemars::Schema) -> String {
-    serde_json::to_string_pretty(&schema).unwrap_or_default() + "\n"
+/// A document that could not be serialised: the CLI says so and exits 2
+/// instead of writing an empty or partial document.
+#[derive(Debug, thiserror::Error)]
+#[error("error: cannot write the {what} as JSON: {source}")]
+pub struct JsonError {
+    what: &'static str,
+    source: serde_json::Error,
+}
+
+/// What a serialised value is called in an error message.
+trait Document: Serialize {
+    const WHAT: &'static str;
+}
+
+impl Document for Report {
+    const WHAT: &'static str = "report";
+}
+impl Document for [Report] {
+    const WHAT: &'static str = "reports";
+}
+impl Document for schemars::Schema {
+    const WHAT: &'static str = "schema";
+}
+impl Document for GraphReport {
+    const WHAT: &'static str = "graph";
+}
+impl Document for RegionsReport {
+    const WHAT: &'static str = "regions report";
+}
+impl Document for serde_json::Value {
+    const WHAT: &'static str = "SARIF log";
+}
+impl Document for simulation::RunReport {
+    const WHAT: &'static str = "simulated run";
+}
+impl Document for simulation::SummaryReport {
+    const WHAT: &'static str = "simulation summary";
+}
+impl Document for simulation::SimReport {
+    const WHAT: &'static str = "simulation report";
+}
+
+/// Pretty JSON with a final newline: the one serialiser of every report.
+fn pretty<T: Document + ?Sized>(value: &T) -> Result<String, JsonError> {
+    serde_json::to_string_pretty(value)
+        .map(|text| text + "\n")
+        .map_err(|source| JsonError {
+            what: T::WHAT,
+            source,
+        })
+}
+
+/// Pretty JSON without the final newline (pieces of a streamed document).
+fn pretty_piece<T: Document + ?Sized>(value: &T) -> Result<String, JsonError> {
+    pretty(value).map(|mut text| {
+        text.pop();
+        text
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A value serde cannot write (a map with non-string keys would do the
+    /// same): the error names the document instead of yielding "".
+    struct Unwritable;
+
+    impl Serialize for Unwritable {
+        fn serialize<S: serde::Serializer>(&self, _: S) -> Result<S::Ok, S::Error> {
+            Err(serde::ser::Error::custom("no JSON form"))
+        }
+    }
+
+    impl Document for Unwritable {
+        const WHAT: &'static str = "test document";
+    }
+
+    #[test]
+    fn a_serialisation_failure_is_an_error_that_names_the_document() {
+        let e = pretty(&Unwritable).expect_err("must fail");
+        assert_eq!(
+            e.to_string(),
+            "error: cannot write the test document as JSON: no JSON form"
+        );
+        assert!(pretty_piece(&Unwritable).is_err());
+    }
+
+    #[test]
+    fn documents_end_in_one_newline_and_pieces_in_none() {
+        let v = serde_json::json!({"a": [1, 2]});
+        assert_eq!(
+            pretty(&v).unwrap(),
+            "{\n  \"a\": [\n    1,\n    2\n  ]\n}\n"
+        );
+        assert_eq!(
+            pretty_piece(&v).unwrap(),
+            "{\n  \"a\": [\n    1,\n    2\n  ]\n}"
+        );
+    }
 }

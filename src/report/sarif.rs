@@ -203,8 +203,9 @@ impl SarifLog {
         })
     }
 
-    pub fn to_json(&self) -> String {
-        serde_json::to_string_pretty(&self.to_value()).unwrap_or_default() + "\n"
+    /// The log as pretty JSON, with a final newline.
+    pub fn to_json(&self) -> Result<String, super::JsonError> {
+        super::pretty(&self.to_value())
     }
 }
 

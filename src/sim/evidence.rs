@@ -2,13 +2,14 @@
 //! S_0, the exit times observed per leaf, and the two cross-checks that
 //! must fail loudly — transitions the prepares graph rules out, and exit
 //! times longer than an assumed τ. Evidence is never a proof.
+//!
+//! Plain data: `report::evidence` decides how a report writes it.
 
 use super::montecarlo::{for_each_run, Summariser};
 use super::record::Run;
 use super::{Settings, SimError, System};
 use crate::design::Design;
 use indexmap::IndexMap;
-use serde::Serialize;
 use std::collections::HashSet;
 use std::ops::ControlFlow;
 
@@ -17,7 +18,7 @@ use std::ops::ControlFlow;
 pub const MAX_LISTED: usize = 100;
 
 /// Exit times seen for one leaf: durations of maximal stays in Ω_i \ S_0.
-#[derive(Clone, Debug, PartialEq, Serialize, schemars::JsonSchema)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct LeafExitTimes {
     pub leaf: String,
     /// Stays that ended by leaving Ω_i \ S_0.
@@ -30,7 +31,7 @@ pub struct LeafExitTimes {
 }
 
 /// A transition the derived prepares graph says cannot happen.
-#[derive(Clone, Debug, PartialEq, Serialize, schemars::JsonSchema)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct UnexpectedTransition {
     pub run: usize,
     pub t: f64,
@@ -40,7 +41,7 @@ pub struct UnexpectedTransition {
 }
 
 /// A stay in Ω_i \ S_0 longer than the τ_i the spec assumes.
-#[derive(Clone, Debug, PartialEq, Serialize, schemars::JsonSchema)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct ContradictedAssumption {
     pub leaf: String,
     pub assumed_tau: f64,
@@ -53,7 +54,7 @@ pub struct ContradictedAssumption {
 
 /// Per leaf whose assumed τ some run exceeded: how many runs did, and the
 /// longest such stay (the witness a refutation cites).
-#[derive(Clone, Debug, PartialEq, Serialize, schemars::JsonSchema)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct ContradictedLeaf {
     pub leaf: String,
     pub assumed_tau: f64,
@@ -68,7 +69,7 @@ pub struct ContradictedLeaf {
 }
 
 /// What a Monte Carlo sample of the design shows.
-#[derive(Clone, Debug, PartialEq, Serialize, schemars::JsonSchema)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Evidence {
     pub runs: usize,
     pub seed: u64,
