@@ -295,8 +295,6 @@ pub struct Check {
     /// A state (model order) showing the refutation.
     pub witness: Option<Vec<f64>>,
     pub detail: String,
-    /// Always `name.severity()` (kept as a field for library users).
-    pub severity: Severity,
     pub engine: Engine,
     pub millis: u64,
     /// JSON path of the spec element responsible.
@@ -319,11 +317,15 @@ impl Check {
             verdict,
             witness: None,
             detail,
-            severity: kind.severity(),
             engine: Engine::Z3,
             millis: 0,
             path,
         }
+    }
+
+    /// Error or warning: the kind's (one source, so the two cannot differ).
+    pub fn severity(&self) -> Severity {
+        self.name.severity()
     }
 
     /// The state that shows the verdict.
@@ -445,7 +447,15 @@ pub fn analyse(design: &mut Design, settings: &Settings) -> Analysis {
     analysis.solver_millis += analysis
         .checks
         .iter()
-        .filter(|c| c.name.starts_with("theorem3.") || c.name == CheckKind::Theorem4ExitTime)
+        .filter(|c| {
+            // Their queries are their own, not the abstraction's or Theorem 2's.
+            matches!(
+                c.name,
+                CheckKind::Theorem3Manifold
+                    | CheckKind::Theorem3Surface
+                    | CheckKind::Theorem4ExitTime
+            )
+        })
         .map(|c| c.millis)
         .sum::<u64>();
     analysis.tau = tau;
@@ -519,7 +529,7 @@ fn finite_tau(check: &mut Check, value: Option<f64>) -> Option<f64> {
 fn premises_hold(checks: &[Check]) -> bool {
     checks
         .iter()
-        .filter(|c| c.severity == Severity::Error && c.name != CheckKind::Theorem4ExitTime)
+        .filter(|c| c.severity() == Severity::Error && c.name != CheckKind::Theorem4ExitTime)
         .all(|c| c.verdict == Verdict::Proved)
 }
 

@@ -347,7 +347,7 @@ pub fn overall(checks: &[Check], strict: bool) -> OverallVerdict {
     let counted = || {
         checks
             .iter()
-            .filter(|c| strict || c.severity == Severity::Error)
+            .filter(|c| strict || c.severity() == Severity::Error)
     };
     if counted().any(|c| c.verdict == Verdict::Refuted) {
         OverallVerdict::Refuted
@@ -393,7 +393,7 @@ impl Report {
                         .collect()
                 }),
                 detail: c.detail.clone(),
-                severity: c.severity,
+                severity: c.severity(),
                 engine: c.engine,
                 millis: c.millis,
             })

@@ -210,7 +210,7 @@ impl SarifLog {
 }
 
 fn severity(c: &Check) -> &'static str {
-    c.severity.name()
+    c.severity().name()
 }
 
 /// subject + verdict + detail (+ witness).
