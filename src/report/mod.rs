@@ -3,14 +3,16 @@
 //!
 //! Invariant: only `report` knows the report JSON and the text layout.
 
+pub mod evidence;
 mod graph;
 mod graph_svg;
 mod points;
 mod regions;
 mod sarif;
+pub mod simulation;
 mod text;
 
-use crate::checks::{Analysis, Check, Severity, Verdict};
+use crate::checks::{Analysis, Check, CheckKind, Engine, Severity, Verdict};
 use crate::design::Design;
 use indexmap::IndexMap;
 use schemars::JsonSchema;
@@ -38,7 +40,7 @@ pub struct Report {
     /// The overall verdict over the checks that count (error severity, or
     /// all with `--strict`): `proved`, `proved-with-assumptions`, `refuted`
     /// or `unknown` (docs/verdicts.md).
-    pub verdict: String,
+    pub verdict: OverallVerdict,
     /// Every tree node, in pre-order (root first, id 0).
     pub nodes: Vec<NodeReport>,
     /// P: the leaves whose operating region is non-empty, i.e. that can ever
@@ -56,7 +58,7 @@ pub struct Report {
     pub bounds: Option<BoundsReport>,
     /// Monte Carlo evidence (`ctbt check --simulate N`): never a proof.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub evidence: Option<crate::sim::evidence::Evidence>,
+    pub evidence: Option<evidence::Evidence>,
     /// Contract checks this run did not decide (extension to v1; empty
     /// when every analysis ran).
     pub not_run: Vec<NotRun>,
@@ -95,13 +97,13 @@ pub struct NodeReport {
 pub struct CheckReport {
     /// The obligation, e.g. `leaf.partition` or `theorem4.invariance`
     /// (docs/verdicts.md lists them all).
-    pub check: String,
+    pub check: CheckKind,
     /// What it is about: leaf or node names (one, or two for a surface
     /// between two leaves' regions).
     pub subject: Vec<String>,
     /// `proved`, `refuted`, `unknown`, or `assumed` (`theorem4.exit_time`
     /// only).
-    pub verdict: String,
+    pub verdict: CheckVerdict,
     /// A state (value per state variable) where the obligation fails,
     /// certified over the reals; only on refuted checks.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -110,10 +112,13 @@ pub struct CheckReport {
     pub detail: String,
     /// `error` (fails the gate when refuted or unknown) or `warning`
     /// (fails it only with `--strict`).
-    pub severity: String,
-    /// What decided it: `z3` (the solver) or `simulation` (evidence that
-    /// refuted an assumption).
-    pub engine: String,
+    pub severity: Severity,
+    /// What decided it: `z3` (a solver query, or the abstraction's moves
+    /// that z3 decided), `intervals` (interval propagation before z3),
+    /// `graph` (a cycle search of the prepares graph), `syntax` (the terms
+    /// alone), `spec` (an exit time the spec assumes) or `simulation`
+    /// (evidence that refuted an assumption).
+    pub engine: Engine,
     /// Wall-clock time spent on this check, in milliseconds.
     pub millis: u64,
 }
@@ -154,7 +159,7 @@ pub struct BoundsReport {
     pub t_prime: Option<f64>,
     /// `proved` (every premise and τ proved), `assumed` (some τ assumed) or
     /// `unknown`.
-    pub t_prime_verdict: String,
+    pub t_prime_verdict: BoundSource,
     /// The exit time τ of every active leaf.
     pub tau: IndexMap<String, TauReport>,
     /// N and t′ for runs that start in each leaf (chains that start there).
@@ -167,7 +172,7 @@ pub struct TauReport {
     /// An upper bound in seconds, rounded upward; null when unknown.
     pub value: Option<f64>,
     /// `proved`, `assumed` or `unknown`.
-    pub source: String,
+    pub source: BoundSource,
 }
 
 /// N and t′ for runs that start in one leaf.
@@ -184,10 +189,149 @@ pub struct LeafBounds {
 #[derive(Serialize, Debug, Clone, JsonSchema)]
 pub struct NotRun {
     /// The check's name.
-    pub check: String,
+    pub check: CheckKind,
     /// Why it was not run.
     pub reason: String,
 }
+
+/// The overall verdict of a report (docs/verdicts.md): `proved`,
+/// `proved-with-assumptions`, `refuted` or `unknown`.
+#[derive(Serialize, Debug, Clone, Copy, PartialEq, Eq, JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+pub enum OverallVerdict {
+    Proved,
+    ProvedWithAssumptions,
+    Refuted,
+    Unknown,
+}
+
+/// The verdict of one check: `proved`, `refuted`, `unknown`, or `assumed`
+/// (`theorem4.exit_time` only).
+#[derive(Serialize, Debug, Clone, Copy, PartialEq, Eq, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum CheckVerdict {
+    Proved,
+    Refuted,
+    Unknown,
+    Assumed,
+}
+
+/// How a bound is known: `proved`, `assumed` or `unknown`.
+#[derive(Serialize, Debug, Clone, Copy, PartialEq, Eq, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum BoundSource {
+    Proved,
+    Assumed,
+    Unknown,
+}
+
+impl OverallVerdict {
+    pub fn name(self) -> &'static str {
+        match self {
+            OverallVerdict::Proved => "proved",
+            OverallVerdict::ProvedWithAssumptions => "proved-with-assumptions",
+            OverallVerdict::Refuted => "refuted",
+            OverallVerdict::Unknown => "unknown",
+        }
+    }
+}
+
+impl From<Verdict> for CheckVerdict {
+    fn from(v: Verdict) -> CheckVerdict {
+        match v {
+            Verdict::Proved => CheckVerdict::Proved,
+            Verdict::Refuted => CheckVerdict::Refuted,
+            Verdict::Unknown => CheckVerdict::Unknown,
+            Verdict::Assumed => CheckVerdict::Assumed,
+        }
+    }
+}
+
+impl CheckVerdict {
+    pub fn name(self) -> &'static str {
+        Verdict::from(self).name()
+    }
+}
+
+impl From<CheckVerdict> for Verdict {
+    fn from(v: CheckVerdict) -> Verdict {
+        match v {
+            CheckVerdict::Proved => Verdict::Proved,
+            CheckVerdict::Refuted => Verdict::Refuted,
+            CheckVerdict::Unknown => Verdict::Unknown,
+            CheckVerdict::Assumed => Verdict::Assumed,
+        }
+    }
+}
+
+impl From<Verdict> for BoundSource {
+    /// A bound is only proved or assumed; anything else leaves it unknown.
+    fn from(v: Verdict) -> BoundSource {
+        match v {
+            Verdict::Proved => BoundSource::Proved,
+            Verdict::Assumed => BoundSource::Assumed,
+            _ => BoundSource::Unknown,
+        }
+    }
+}
+
+impl BoundSource {
+    pub fn name(self) -> &'static str {
+        match self {
+            BoundSource::Proved => "proved",
+            BoundSource::Assumed => "assumed",
+            BoundSource::Unknown => "unknown",
+        }
+    }
+}
+
+/// Display and comparison with the printed names, for text and for
+/// library users who compare with strings (`report.verdict == "proved"`).
+macro_rules! named {
+    ($($t:ty),*) => {$(
+        impl std::fmt::Display for $t {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.pad(self.name())
+            }
+        }
+        impl PartialEq<&str> for $t {
+            fn eq(&self, other: &&str) -> bool {
+                self.name() == *other
+            }
+        }
+        impl PartialEq<str> for $t {
+            fn eq(&self, other: &str) -> bool {
+                self.name() == other
+            }
+        }
+    )*};
+}
+named!(OverallVerdict, CheckVerdict, BoundSource);
+
+/// The internal names the report prints as strings: each serialises as its
+/// `name()`, and its schema is the `enum` of every name (one list, in
+/// `checks`).
+macro_rules! string_enum {
+    ($t:ty, $schema:literal) => {
+        impl Serialize for $t {
+            fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+                s.serialize_str(self.name())
+            }
+        }
+        impl JsonSchema for $t {
+            fn schema_name() -> std::borrow::Cow<'static, str> {
+                $schema.into()
+            }
+            fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+                let names: Vec<&str> = <$t>::ALL.iter().map(|k| k.name()).collect();
+                schemars::json_schema!({ "type": "string", "enum": names })
+            }
+        }
+    };
+}
+string_enum!(CheckKind, "CheckKind");
+string_enum!(Engine, "Engine");
+string_enum!(Severity, "Severity");
 
 /// How the gate treats unknowns and warnings.
 #[derive(Clone, Copy, Debug, Default)]
@@ -199,20 +343,20 @@ pub struct Gate {
 }
 
 /// The overall verdict over the checks that count.
-pub fn overall(checks: &[Check], strict: bool) -> &'static str {
+pub fn overall(checks: &[Check], strict: bool) -> OverallVerdict {
     let counted = || {
         checks
             .iter()
-            .filter(|c| strict || c.severity == Severity::Error)
+            .filter(|c| strict || c.severity() == Severity::Error)
     };
     if counted().any(|c| c.verdict == Verdict::Refuted) {
-        "refuted"
+        OverallVerdict::Refuted
     } else if counted().any(|c| c.verdict == Verdict::Unknown) {
-        "unknown"
+        OverallVerdict::Unknown
     } else if counted().any(|c| c.verdict == Verdict::Assumed) {
-        "proved-with-assumptions"
+        OverallVerdict::ProvedWithAssumptions
     } else {
-        "proved"
+        OverallVerdict::Proved
     }
 }
 
@@ -238,9 +382,9 @@ impl Report {
             .checks
             .iter()
             .map(|c| CheckReport {
-                check: c.name.to_string(),
+                check: c.name,
                 subject: c.subject.clone(),
-                verdict: c.verdict.name().to_string(),
+                verdict: c.verdict.into(),
                 witness: c.witness.as_ref().map(|w| {
                     names
                         .iter()
@@ -249,12 +393,8 @@ impl Report {
                         .collect()
                 }),
                 detail: c.detail.clone(),
-                severity: match c.severity {
-                    Severity::Error => "error",
-                    Severity::Warning => "warning",
-                }
-                .to_string(),
-                engine: c.engine.to_string(),
+                severity: c.severity(),
+                engine: c.engine,
                 millis: c.millis,
             })
             .collect();
@@ -262,7 +402,7 @@ impl Report {
             ctbt_report: REPORT_VERSION,
             spec: design.model.name.clone(),
             file: design.model.file.clone(),
-            verdict: overall(&analysis.checks, gate.strict).to_string(),
+            verdict: overall(&analysis.checks, gate.strict),
             nodes,
             active_leaves: analysis
                 .active_leaves
@@ -283,7 +423,7 @@ impl Report {
                 .not_run
                 .iter()
                 .map(|(check, reason)| NotRun {
-                    check: check.to_string(),
+                    check: *check,
                     reason: reason.clone(),
                 })
                 .collect(),
@@ -298,6 +438,12 @@ impl Report {
         }
     }
 
+    /// The report with Monte Carlo evidence (`ctbt check --simulate N`).
+    pub fn with_evidence(mut self, evidence: Option<&crate::sim::evidence::Evidence>) -> Report {
+        self.evidence = evidence.map(evidence::Evidence::from);
+        self
+    }
+
     /// True if the gate passes (exit code 0). Evidence that contradicts the
     /// analysis (a transition the prepares graph excludes, an exit time
     /// above an assumed τ) fails it whatever the verdict.
@@ -307,15 +453,16 @@ impl Report {
                 return false;
             }
         }
-        match self.verdict.as_str() {
-            "proved" | "proved-with-assumptions" => true,
-            "unknown" => gate.allow_unknown,
-            _ => false,
+        match self.verdict {
+            OverallVerdict::Proved | OverallVerdict::ProvedWithAssumptions => true,
+            OverallVerdict::Unknown => gate.allow_unknown,
+            OverallVerdict::Refuted => false,
         }
     }
 
-    pub fn to_json(&self) -> String {
-        serde_json::to_string_pretty(self).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+    /// The report as pretty JSON, with a final newline.
+    pub fn to_json(&self) -> Result<String, JsonError> {
+        pretty(self)
     }
 }
 
@@ -347,16 +494,11 @@ fn prepares_report(
 
 fn bounds_report(design: &Design, analysis: &Analysis, b: &crate::checks::Bounds) -> BoundsReport {
     let name = |k: usize| design.model.leaves[k].name.clone();
-    let source = |v: Verdict| match v {
-        Verdict::Proved => "proved",
-        Verdict::Assumed => "assumed",
-        _ => "unknown",
-    };
     let upper = |t: Option<f64>| t.map(crate::checks::upward::printable_upper);
     BoundsReport {
         n: b.n,
         t_prime: upper(b.t_prime),
-        t_prime_verdict: source(b.t_prime_verdict).into(),
+        t_prime_verdict: b.t_prime_verdict.into(),
         tau: analysis
             .active_leaves
             .iter()
@@ -365,7 +507,7 @@ fn bounds_report(design: &Design, analysis: &Analysis, b: &crate::checks::Bounds
                     name(k),
                     TauReport {
                         value: upper(analysis.tau[k].0),
-                        source: source(analysis.tau[k].1).into(),
+                        source: analysis.tau[k].1.into(),
                     },
                 )
             })
@@ -386,16 +528,135 @@ fn bounds_report(design: &Design, analysis: &Analysis, b: &crate::checks::Bounds
     }
 }
 
+impl GraphReport {
+    /// The graph as pretty JSON, with a final newline (here, not in
+    /// `graph.rs`: every JSON document goes through [`pretty`]).
+    pub fn to_json(&self) -> Result<String, JsonError> {
+        pretty(self)
+    }
+}
+
+impl RegionsReport {
+    /// The regions as pretty JSON, with a final newline.
+    pub fn to_json(&self) -> Result<String, JsonError> {
+        pretty(self)
+    }
+}
+
+/// Several reports (`ctbt check A B --format json`): an array, with a
+/// final newline.
+pub fn reports_json(reports: &[Report]) -> Result<String, JsonError> {
+    pretty(reports)
+}
+
 /// The JSON Schema of the spec format (`ctbt schema spec`).
-pub fn spec_schema() -> String {
-    pretty(schemars::schema_for!(crate::spec::raw::RawSpec))
+pub fn spec_schema() -> Result<String, JsonError> {
+    pretty(&schemars::schema_for!(crate::spec::raw::RawSpec))
 }
 
 /// The JSON Schema of `ctbt check --format json` (`ctbt schema report`).
-pub fn report_schema() -> String {
-    pretty(schemars::schema_for!(Report))
+pub fn report_schema() -> Result<String, JsonError> {
+    pretty(&schemars::schema_for!(Report))
 }
 
-fn pretty(schema: schemars::Schema) -> String {
-    serde_json::to_string_pretty(&schema).unwrap_or_default() + "\n"
+/// A document that could not be serialised: the CLI says so and exits 2
+/// instead of writing an empty or partial document.
+#[derive(Debug, thiserror::Error)]
+#[error("error: cannot write the {what} as JSON: {source}")]
+pub struct JsonError {
+    what: &'static str,
+    source: serde_json::Error,
+}
+
+/// What a serialised value is called in an error message.
+trait Document: Serialize {
+    const WHAT: &'static str;
+}
+
+impl Document for Report {
+    const WHAT: &'static str = "report";
+}
+impl Document for [Report] {
+    const WHAT: &'static str = "reports";
+}
+impl Document for schemars::Schema {
+    const WHAT: &'static str = "schema";
+}
+impl Document for GraphReport {
+    const WHAT: &'static str = "graph";
+}
+impl Document for RegionsReport {
+    const WHAT: &'static str = "regions report";
+}
+impl Document for serde_json::Value {
+    const WHAT: &'static str = "SARIF log";
+}
+impl Document for simulation::RunReport {
+    const WHAT: &'static str = "simulated run";
+}
+impl Document for simulation::SummaryReport {
+    const WHAT: &'static str = "simulation summary";
+}
+impl Document for simulation::SimReport {
+    const WHAT: &'static str = "simulation report";
+}
+
+/// Pretty JSON with a final newline: the one serialiser of every report.
+fn pretty<T: Document + ?Sized>(value: &T) -> Result<String, JsonError> {
+    serde_json::to_string_pretty(value)
+        .map(|text| text + "\n")
+        .map_err(|source| JsonError {
+            what: T::WHAT,
+            source,
+        })
+}
+
+/// Pretty JSON without the final newline (pieces of a streamed document).
+fn pretty_piece<T: Document + ?Sized>(value: &T) -> Result<String, JsonError> {
+    pretty(value).map(|mut text| {
+        text.pop();
+        text
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A value serde cannot write (a map with non-string keys would do the
+    /// same): the error names the document instead of yielding "".
+    struct Unwritable;
+
+    impl Serialize for Unwritable {
+        fn serialize<S: serde::Serializer>(&self, _: S) -> Result<S::Ok, S::Error> {
+            Err(serde::ser::Error::custom("no JSON form"))
+        }
+    }
+
+    impl Document for Unwritable {
+        const WHAT: &'static str = "test document";
+    }
+
+    #[test]
+    fn a_serialisation_failure_is_an_error_that_names_the_document() {
+        let e = pretty(&Unwritable).expect_err("must fail");
+        assert_eq!(
+            e.to_string(),
+            "error: cannot write the test document as JSON: no JSON form"
+        );
+        assert!(pretty_piece(&Unwritable).is_err());
+    }
+
+    #[test]
+    fn documents_end_in_one_newline_and_pieces_in_none() {
+        let v = serde_json::json!({"a": [1, 2]});
+        assert_eq!(
+            pretty(&v).unwrap(),
+            "{\n  \"a\": [\n    1,\n    2\n  ]\n}\n"
+        );
+        assert_eq!(
+            pretty_piece(&v).unwrap(),
+            "{\n  \"a\": [\n    1,\n    2\n  ]\n}"
+        );
+    }
 }
