@@ -411,13 +411,14 @@ fn graph(spec: &Path, what: GraphKind, common: &Common) -> Result<i32, CliError>
             ctbt::report::prepares_graph(&design, &analysis)
         }
     };
-    // `-o FILE.svg` draws the graph; otherwise DOT (text) or JSON.
-    let svg = common
-        .output
-        .as_ref()
-        .is_some_and(|p| p.extension().is_some_and(|e| e == "svg"));
+    // `-o FILE.svg` / `-o FILE.png` draws the graph; otherwise DOT (text) or JSON.
+    if let (Format::Text, Some(path)) = (common.format, common.output.as_deref()) {
+        if let Some(ext @ ("svg" | "png")) = super::plot::picture_extension(path).as_deref() {
+            super::plot::write_picture(path, &graph.to_svg(&design.model.name), ext == "png")?;
+            return Ok(0);
+        }
+    }
     let out = match common.format {
-        Format::Text if svg => graph.to_svg(&design.model.name),
         Format::Text => graph.to_dot(&design.model.name),
         Format::Json | Format::Sarif => {
             serde_json::to_string_pretty(&graph).unwrap_or_default() + "\n"

@@ -1,22 +1,23 @@
-//! `ctbt plot`: flags → [`ctbt::plot::phase_portrait`] → an SVG file.
+//! `ctbt plot`: flags → [`ctbt::plot::phase_portrait`] → an SVG (or PNG) file.
 
 use super::CliError;
 use ctbt::design::Design;
-use ctbt::plot::{phase_portrait_with_notes, PlotSettings};
-use std::path::PathBuf;
+use ctbt::plot::{phase_portrait_with_notes, PlotError, PlotSettings, Role};
+use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Debug)]
 #[command(
-    after_help = "Examples:\n  ctbt plot specs/pendulum-repaired.json --x theta --y omega --from theta=3,omega=0 -o portrait.svg\n  ctbt plot specs/pendulum-repaired.json --x theta --y omega --samples 8 --seed 1 -o portrait.svg\n\nExit codes: 0 written, 2 bad input or usage."
+    after_help = "A design with one state is drawn over time, its regions as bands.\n\nExamples:\n  ctbt plot specs/pendulum-repaired.json --x theta --y omega --from theta=3,omega=0 -o portrait.svg\n  ctbt plot specs/pendulum-repaired.json --x theta --y omega --samples 8 --seed 1 -o portrait.png\n  ctbt plot specs/thermostat.json -o thermostat.svg\n\nExit codes: 0 written, 2 bad input or usage."
 )]
 pub struct PlotArgs {
     #[arg(value_name = "SPEC")]
     pub spec: PathBuf,
-    /// The state variable on the horizontal axis.
-    #[arg(long, value_name = "VAR")]
+    /// The state variable on the horizontal axis (a one-state design: that
+    /// state, drawn over time; may be left out).
+    #[arg(long, value_name = "VAR", default_value = "")]
     pub x: String,
-    /// The state variable on the vertical axis.
-    #[arg(long, value_name = "VAR")]
+    /// The state variable on the vertical axis (not for a one-state design).
+    #[arg(long, value_name = "VAR", default_value = "")]
     pub y: String,
     /// Values of the other state variables: `name=value,...` (default: the
     /// middle of their domain box).
@@ -46,8 +47,8 @@ pub struct PlotArgs {
     /// Arrows per axis of the vector field (0: none).
     #[arg(long, value_name = "N", default_value = "20")]
     pub arrows: usize,
-    /// The SVG file to write.
-    #[arg(short = 'o', long = "output", value_name = "FILE.svg", required = true)]
+    /// The file to write: SVG, or PNG when the name ends in .png.
+    #[arg(short = 'o', long = "output", value_name = "FILE.svg|FILE.png", required = true)]
     pub output: PathBuf,
 }
 
@@ -55,17 +56,7 @@ pub struct PlotArgs {
 const MAX_SAMPLES: usize = 1000;
 
 pub fn run(args: &PlotArgs) -> Result<i32, CliError> {
-    let svg_ext = args
-        .output
-        .extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("svg"));
-    if !svg_ext {
-        return Err(CliError::Usage(format!(
-            "error: -o {}: ctbt plot writes SVG only; give a file name ending in .svg",
-            args.output.display()
-        )));
-    }
+    let png = picture_is_png(&args.output).map_err(CliError::Usage)?;
     if args.samples > MAX_SAMPLES {
         return Err(CliError::Usage(format!(
             "error: --samples {} must be at most {MAX_SAMPLES}",
@@ -99,12 +90,75 @@ pub fn run(args: &PlotArgs) -> Result<i32, CliError> {
     }
     let mut design = Design::new(model);
     let (svg, notes) = phase_portrait_with_notes(&mut design, &settings)
-        .map_err(|e| CliError::Usage(format!("error: {e}")))?;
+        .map_err(|e| CliError::Usage(format!("error: {}", message(&e))))?;
     for note in notes {
         eprintln!("warning: {note}");
     }
-    super::output::write_atomic(&args.output, svg.as_bytes())?;
+    write_picture(&args.output, &svg, png)?;
     Ok(0)
+}
+
+/// Whether a picture file is PNG (`.png`) or SVG (`.svg`); other names are
+/// refused, so a picture never lands in a file named for something else.
+pub(super) fn picture_is_png(path: &Path) -> Result<bool, String> {
+    match picture_extension(path).as_deref() {
+        Some("svg") => Ok(false),
+        Some("png") => Ok(true),
+        _ => Err(format!(
+            "error: -o {}: pictures are written as SVG or PNG; give a file name ending in .svg or .png",
+            path.display()
+        )),
+    }
+}
+
+/// The lower-cased extension of `path`, if any.
+pub(super) fn picture_extension(path: &Path) -> Option<String> {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase())
+}
+
+/// Writes `svg` (atomically), rendered to PNG first when `png`.
+pub(super) fn write_picture(path: &Path, svg: &str, png: bool) -> Result<(), CliError> {
+    if png {
+        let bytes = ctbt::plot::png::svg_to_png(svg)
+            .map_err(|e| CliError::Usage(format!("error: -o {}: {e}", path.display())))?;
+        super::output::write_atomic(path, &bytes)
+    } else {
+        super::output::write_atomic(path, svg.as_bytes())
+    }
+}
+
+fn flag(role: Role) -> &'static str {
+    match role {
+        Role::Horizontal => "--x",
+        Role::Vertical => "--y",
+        Role::Fixed => "--at",
+        Role::Start => "--from",
+    }
+}
+
+/// The library's error in the words of the flags.
+fn message(e: &PlotError) -> String {
+    match e {
+        PlotError::UnknownState { role, name, help } => {
+            format!("{}: `{name}` is not a state variable\n   = help: {help}", flag(*role))
+        }
+        PlotError::NotFinite { role, name } => {
+            format!("{}: the value of `{name}` is not a finite number", flag(*role))
+        }
+        PlotError::FixedAxis(name) => {
+            format!("--at: `{name}` is an axis of the plot; fix only the other states")
+        }
+        PlotError::NeedsTwoAxes { spec, names } => format!(
+            "a phase portrait of `{spec}` needs two different state variables: give --x and --y (the states are {names})"
+        ),
+        PlotError::Invalid(text) => text
+            .replace("resolution ", "--resolution ")
+            .replace("arrows ", "--arrows ")
+            .replace("horizon ", "--horizon "),
+        other => other.to_string(),
+    }
 }
 
 /// `name=value,...` → pairs (names are checked by the library).

@@ -1,15 +1,23 @@
 //! Phase portraits (`ctbt plot`): an SVG picture of a design over two state
-//! variables, the others held fixed, like Fig. 1 and Fig. 5 of the paper.
+//! variables, the others held fixed, like Fig. 1 and Fig. 5 of the paper —
+//! or, for a one-state design, the state over time with the operating
+//! regions as bands (Fig. 1's thermostat).
 //!
 //! Layers, bottom to top: the operating regions filled by active leaf (one
 //! `<g class="region" data-leaf=NAME>` per leaf that is active somewhere in
 //! the picture, cells merged per row run), states outside the constraint
-//! greyed, the switching surfaces (the zero sets of the region atoms, by
-//! marching squares: `class="surface"` polylines), the outline of S_0 (root
-//! success, `class="success"`), the closed-loop field of the active leaf as
-//! arrows (`class="field"`), trajectories from [`crate::sim`]
-//! (`class="trajectory"`, sliding spans `class="sliding"`), axes with ticks,
-//! and a legend naming each leaf.
+//! greyed (`class="outside"`), the switching surfaces of the regions (the
+//! zero sets of the region atoms, by marching squares: `class="surface"`),
+//! the controller discontinuities `check` analyses (where a leaf's
+//! closed-loop field switches branch — `min`, `sat`, `if`, … — drawn only
+//! where that leaf is active: `class="discontinuity" data-leaf=NAME`), the
+//! outline of S_0 (root success, `class="success"`), the closed-loop field
+//! of the active leaf as arrows (`class="field"`), trajectories from
+//! [`crate::sim`] coloured by the active leaf along them
+//! (`class="trajectory"`, one polyline per leaf stretch with `data-leaf`;
+//! sliding spans `class="sliding"`), axes with ticks, a title naming the
+//! values the other states are held at, and a legend with one entry per
+//! layer actually drawn (`class="legend-key" data-key=LAYER CLASS`).
 //!
 //! The SVG is written directly rather than through `plotters`: the picture
 //! needs rectangles, polylines and text only, and writing them ourselves
@@ -19,22 +27,22 @@
 //! without system fonts.
 
 pub mod contour;
+mod layers;
+pub mod png;
+mod portrait;
 pub mod svg;
+mod timeline;
 
 use crate::design::Design;
-use crate::dynamics::design_atoms;
-use crate::eval::{parameter_values, FieldEvaluator};
-use crate::expr::Program;
 use crate::sim::montecarlo::SplitMix64;
-use crate::sim::{simulate, Settings, System};
-use crate::tree::Status;
-use std::fmt::Write;
-use svg::{esc, num};
+use crate::sim::System;
 
 /// What to draw.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlotSettings {
-    /// The horizontal and vertical state variables.
+    /// The horizontal and vertical state variables. A one-state design is
+    /// drawn over time: `x` is then that state or empty, `y` empty or the
+    /// same state.
     pub x: String,
     pub y: String,
     /// Values of the other state variables (default: the middle of their box).
@@ -42,7 +50,9 @@ pub struct PlotSettings {
     /// Trajectory start points; variables not named take the plane's values
     /// (`at`, or the middle of their box).
     pub from: Vec<Vec<(String, f64)>>,
-    /// Further trajectories from uniform samples of the plotted box ∩ constraint.
+    /// Further trajectories from uniform samples of the plotted box ∩
+    /// constraint. (A one-state picture with neither `from` nor `samples`
+    /// starts from five evenly spaced states, so it shows some motion.)
     pub samples: usize,
     pub seed: u64,
     /// Simulated time per trajectory.
@@ -69,43 +79,97 @@ impl Default for PlotSettings {
     }
 }
 
+/// Which part of the settings named a state (the CLI maps it to its flag).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Role {
+    /// `PlotSettings::x`.
+    Horizontal,
+    /// `PlotSettings::y`.
+    Vertical,
+    /// `PlotSettings::at`.
+    Fixed,
+    /// `PlotSettings::from`.
+    Start,
+}
+
+impl std::fmt::Display for Role {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Role::Horizontal => "the horizontal axis",
+            Role::Vertical => "the vertical axis",
+            Role::Fixed => "a fixed state value",
+            Role::Start => "a start state",
+        })
+    }
+}
+
 /// Why no portrait could be drawn (the CLI exits 2).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PlotError {
-    #[error("a phase portrait needs two state variables; `{spec}` has {count} ({names})")]
-    TooFewStates {
-        spec: String,
-        count: usize,
-        names: String,
-    },
-    #[error("{flag}: `{name}` is not a state variable\n   = help: {help}")]
+    #[error("a phase portrait of `{spec}` needs two different state variables as axes; the states are {names}")]
+    NeedsTwoAxes { spec: String, names: String },
+    #[error("{role}: `{name}` is not a state variable\n   = help: {help}")]
     UnknownState {
-        flag: String,
+        role: Role,
         name: String,
         help: String,
     },
-    #[error("state `{0}` has no domain box; a portrait needs one for each axis and for every variable not fixed by --at (add it under \"domain\")")]
+    #[error("`{0}` is an axis of the plot; fix only the other states")]
+    FixedAxis(String),
+    #[error("{role}: the value of `{name}` is not a finite number")]
+    NotFinite { role: Role, name: String },
+    #[error("state `{0}` has no domain box; a portrait needs one for each axis and for every state not held at a given value (add it under \"domain\")")]
     NoDomain(String),
     #[error("{0}")]
     Invalid(String),
 }
 
-/// Plot area and margins, in pixels.
-const LEFT: f64 = 70.0;
-const TOP: f64 = 20.0;
-const SIZE: f64 = 600.0;
-const BOTTOM: f64 = 60.0;
-const LEGEND: f64 = 200.0;
+/// The slice of the state space a picture shows: the axes and the values
+/// every other state is held at.
+pub(crate) struct Slice {
+    pub names: Vec<String>,
+    pub x: usize,
+    /// None: a one-state design, drawn over time.
+    pub y: Option<usize>,
+    pub x_box: (f64, f64),
+    pub y_box: (f64, f64),
+    /// A full state: the held values, NaN on the axes.
+    pub base: Vec<f64>,
+    pub starts: Vec<Vec<f64>>,
+    pub periodic: Vec<bool>,
+}
 
-/// Fill colours of the leaves, in leaf order (cycled).
-const PALETTE: [&str; 10] = [
-    "#9ecae1", "#fdae6b", "#a1d99b", "#bcbddc", "#fc9272", "#fdd0a2", "#c7e9c0", "#dadaeb",
-    "#f7b6d2", "#c49c94",
-];
-const SURFACE_COLOUR: &str = "#636363";
-const SUCCESS_COLOUR: &str = "#006d2c";
-const TRAJECTORY_COLOUR: &str = "#08306b";
-const SLIDING_COLOUR: &str = "#d7301f";
+impl Slice {
+    /// The state at axis values (x, y); `y` is ignored for a one-state slice.
+    pub fn state_at(&self, x: f64, y: f64) -> Vec<f64> {
+        let mut s = self.base.clone();
+        s[self.x] = x;
+        if let Some(iy) = self.y {
+            s[iy] = y;
+        }
+        s
+    }
+
+    /// "at v = 1, w = 2": the held states, for the title (empty if none).
+    pub fn held_values(&self) -> String {
+        let held: Vec<String> = (0..self.names.len())
+            .filter(|&k| k != self.x && Some(k) != self.y)
+            .map(|k| format!("{} = {}", self.names[k], svg::short(self.base[k])))
+            .collect();
+        if held.is_empty() {
+            String::new()
+        } else {
+            format!("at {}", held.join(", "))
+        }
+    }
+}
+
+/// Plot area and margins, in pixels.
+pub(crate) const LEFT: f64 = 70.0;
+pub(crate) const TOP: f64 = 40.0;
+pub(crate) const SIZE: f64 = 600.0;
+pub(crate) const BOTTOM: f64 = 60.0;
+pub(crate) const LEGEND: f64 = 260.0;
 
 /// The SVG text of the phase portrait of `design`.
 pub fn phase_portrait(design: &mut Design, settings: &PlotSettings) -> Result<String, PlotError> {
@@ -118,20 +182,24 @@ pub fn phase_portrait_with_notes(
     design: &mut Design,
     settings: &PlotSettings,
 ) -> Result<(String, Vec<String>), PlotError> {
-    let mut notes = Vec::new();
-    let names: Vec<String> = design
-        .model
-        .state_names()
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    if names.len() < 2 {
-        return Err(PlotError::TooFewStates {
-            spec: design.model.name.clone(),
-            count: names.len(),
-            names: names.join(", "),
-        });
+    check_settings(settings)?;
+    let mut slice = slice(design, settings)?;
+    let sys = System::new(design);
+    let one_state = slice.y.is_none();
+    if one_state && settings.from.is_empty() && settings.samples == 0 {
+        slice.starts = evenly_spaced_starts(&slice, 5);
     }
+    slice.starts.extend(sampled_starts(&sys, &slice, settings));
+    let mut notes = Vec::new();
+    let svg = if one_state {
+        timeline::draw(design, &sys, &slice, settings, &mut notes)
+    } else {
+        portrait::draw(design, &sys, &slice, settings, &mut notes)
+    };
+    Ok((svg, notes))
+}
+
+fn check_settings(settings: &PlotSettings) -> Result<(), PlotError> {
     if settings.resolution < 2 || settings.resolution > 2000 {
         return Err(PlotError::Invalid(format!(
             "resolution {} must be between 2 and 2000",
@@ -150,466 +218,169 @@ pub fn phase_portrait_with_notes(
             settings.horizon
         )));
     }
-    let find = |flag: &str, name: &str| -> Result<usize, PlotError> {
-        names
-            .iter()
-            .position(|n| n == name)
-            .ok_or_else(|| PlotError::UnknownState {
-                flag: flag.into(),
-                name: name.into(),
-                help: crate::expr::suggest(name, &names)
-                    .map(|s| format!("did you mean `{s}`?"))
-                    .unwrap_or_else(|| format!("the states are {}", names.join(", "))),
-            })
+    Ok(())
+}
+
+/// The index of state `name`, or an error with a suggestion.
+fn find_state(names: &[String], role: Role, name: &str) -> Result<usize, PlotError> {
+    names
+        .iter()
+        .position(|n| n == name)
+        .ok_or_else(|| PlotError::UnknownState {
+            role,
+            name: name.into(),
+            help: crate::expr::suggest(name, names)
+                .map(|s| format!("did you mean `{s}`?"))
+                .unwrap_or_else(|| format!("the states are {}", names.join(", "))),
+        })
+}
+
+/// The axes: both named for a design of two or more states; the only state
+/// (named or not) for a one-state design.
+fn axes(
+    design: &Design,
+    names: &[String],
+    settings: &PlotSettings,
+) -> Result<(usize, Option<usize>), PlotError> {
+    let named = |role, name: &str| -> Result<Option<usize>, PlotError> {
+        match name {
+            "" => Ok(None),
+            _ => find_state(names, role, name).map(Some),
+        }
     };
-    let ix = find("--x", &settings.x)?;
-    let iy = find("--y", &settings.y)?;
-    if ix == iy {
-        return Err(PlotError::Invalid(format!(
-            "--x and --y are both `{}`; choose two different state variables",
-            names[ix]
-        )));
+    let x = named(Role::Horizontal, &settings.x)?;
+    let y = named(Role::Vertical, &settings.y)?;
+    if names.len() == 1 {
+        return Ok((0, None));
     }
-    let domain = design.model.domain.clone();
-    let periodic = design.model.periodic.clone();
-    let bounds = |i: usize| domain[i].ok_or_else(|| PlotError::NoDomain(names[i].clone()));
-    let (bx, by) = (bounds(ix)?, bounds(iy)?);
-    for (lo, hi) in [bx, by] {
+    match (x, y) {
+        (Some(x), Some(y)) if x != y => Ok((x, Some(y))),
+        _ => Err(PlotError::NeedsTwoAxes {
+            spec: design.model.name.clone(),
+            names: names.join(", "),
+        }),
+    }
+}
+
+/// Validates the settings against the design into the slice to draw.
+fn slice(design: &Design, settings: &PlotSettings) -> Result<Slice, PlotError> {
+    let names: Vec<String> = design
+        .model
+        .state_names()
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let (ix, iy) = axes(design, &names, settings)?;
+    let domain = &design.model.domain;
+    let bounds = |i: usize| -> Result<(f64, f64), PlotError> {
+        let (lo, hi) = domain[i].ok_or_else(|| PlotError::NoDomain(names[i].clone()))?;
         if !(lo.is_finite() && hi.is_finite() && lo < hi) {
             return Err(PlotError::Invalid(format!(
-                "the domain box [{lo}, {hi}] of an axis is empty"
+                "the domain box [{lo}, {hi}] of `{}` is empty",
+                names[i]
             )));
         }
-    }
-    // The plane: every other variable at its --at value or the box middle.
+        Ok((lo, hi))
+    };
+    let x_box = bounds(ix)?;
+    let y_box = match iy {
+        Some(iy) => bounds(iy)?,
+        None => (0.0, 1.0),
+    };
     let mut base = vec![f64::NAN; names.len()];
     for (name, v) in &settings.at {
-        let k = find("--at", name)?;
-        if k == ix || k == iy {
-            return Err(PlotError::Invalid(format!(
-                "--at: `{name}` is an axis of the plot; fix only the other states"
-            )));
+        let k = find_state(&names, Role::Fixed, name)?;
+        if k == ix || Some(k) == iy {
+            return Err(PlotError::FixedAxis(name.clone()));
         }
-        check_finite("--at", name, *v)?;
+        check_finite(Role::Fixed, name, *v)?;
         base[k] = *v;
     }
-    for (k, b) in base.iter_mut().enumerate() {
-        if b.is_nan() && k != ix && k != iy {
+    for k in 0..names.len() {
+        if base[k].is_nan() && k != ix && Some(k) != iy {
             let (lo, hi) = bounds(k)?;
-            *b = 0.5 * (lo + hi);
+            base[k] = 0.5 * (lo + hi);
         }
     }
+    let mut slice = Slice {
+        names,
+        x: ix,
+        y: iy,
+        x_box,
+        y_box,
+        base,
+        starts: Vec::new(),
+        periodic: design.model.periodic.clone(),
+    };
+    slice.starts = given_starts(&slice, &settings.from)?;
+    Ok(slice)
+}
+
+/// The `from` states: unnamed states take the slice's values (the middle of
+/// the box on the axes).
+fn given_starts(slice: &Slice, from: &[Vec<(String, f64)>]) -> Result<Vec<Vec<f64>>, PlotError> {
     let mut starts = Vec::new();
-    for from in &settings.from {
-        let mut x0 = base.clone();
-        x0[ix] = 0.5 * (bx.0 + bx.1);
-        x0[iy] = 0.5 * (by.0 + by.1);
-        for (name, v) in from {
-            let k = find("--from", name)?;
-            check_finite("--from", name, *v)?;
+    for start in from {
+        let mut x0 = slice.state_at(
+            0.5 * (slice.x_box.0 + slice.x_box.1),
+            0.5 * (slice.y_box.0 + slice.y_box.1),
+        );
+        for (name, v) in start {
+            let k = find_state(&slice.names, Role::Start, name)?;
+            check_finite(Role::Start, name, *v)?;
             x0[k] = *v;
         }
         starts.push(x0);
     }
-
-    let sys = System::new(design);
-    let mut regs = sys.registers();
-    let n = settings.resolution;
-    let (sx, sy) = ((bx.1 - bx.0) / n as f64, (by.1 - by.0) / n as f64);
-    let state_at = |x: f64, y: f64| {
-        let mut s = base.clone();
-        s[ix] = x;
-        s[iy] = y;
-        s
-    };
-    // Cell centres: active leaf (None outside the constraint), root success.
-    let mut active = vec![None; n * n];
-    let mut success = vec![0.0f64; n * n];
-    for j in 0..n {
-        for i in 0..n {
-            let s = state_at(bx.0 + (i as f64 + 0.5) * sx, by.0 + (j as f64 + 0.5) * sy);
-            let ts = sys.tree_state(&mut regs, &s);
-            if ts.in_constraint {
-                active[j * n + i] = Some(ts.active);
-            }
-            success[j * n + i] = if ts.root == Status::Success {
-                1.0
-            } else {
-                -1.0
-            };
-        }
-    }
-    for x0 in (0..settings.samples).filter_map(|r| {
-        // Uniform in the plotted box ∩ constraint, reproducible per seed and run.
-        let mut rng = SplitMix64::for_run(settings.seed, r as u64);
-        (0..10_000).find_map(|_| {
-            let s = state_at(
-                bx.0 + rng.next_f64() * (bx.1 - bx.0),
-                by.0 + rng.next_f64() * (by.1 - by.0),
-            );
-            sys.tree_state(&mut regs, &s).in_constraint.then_some(s)
-        })
-    }) {
-        starts.push(x0);
-    }
-
-    // Region atoms on the grid nodes.
-    let atoms = design_atoms(design);
-    let gs: Vec<_> = atoms.iter().map(|a| a.g).collect();
-    let program = Program::compile(&design.model.pool, &gs);
-    let mut vars = parameter_values(design);
-    let state_vars: Vec<usize> = design.model.states.iter().map(|v| v.index()).collect();
-    let mut atom_values = vec![vec![0.0; (n + 1) * (n + 1)]; gs.len()];
-    let mut pregs = vec![0.0; program.slots()];
-    for j in 0..=n {
-        for i in 0..=n {
-            let s = state_at(bx.0 + i as f64 * sx, by.0 + j as f64 * sy);
-            for (&slot, &v) in state_vars.iter().zip(&s) {
-                vars[slot] = v;
-            }
-            program.run(&vars, &mut pregs);
-            for (a, values) in atom_values.iter_mut().enumerate() {
-                values[j * (n + 1) + i] = program.output(&pregs, a);
-            }
-        }
-    }
-
-    let px = |x: f64| LEFT + (x - bx.0) / (bx.1 - bx.0) * SIZE;
-    let py = |y: f64| TOP + SIZE - (y - by.0) / (by.1 - by.0) * SIZE;
-    let leaf_names = sys.leaf_names().to_vec();
-    let width = LEFT + SIZE + LEGEND;
-    let height = TOP + SIZE + BOTTOM;
-    let mut out = String::new();
-    let _ = writeln!(
-        out,
-        r##"<?xml version="1.0" encoding="UTF-8"?>
-<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif" font-size="13">
-<title>{title}: phase portrait over ({xn}, {yn})</title>
-<rect x="0" y="0" width="{w}" height="{h}" fill="white"/>
-<defs><clipPath id="plot-area"><rect x="{LEFT}" y="{TOP}" width="{SIZE}" height="{SIZE}"/></clipPath>
-<marker id="arrow-head" viewBox="0 0 10 10" refX="9" refY="5" markerWidth="5" markerHeight="5" orient="auto-start-reverse"><path d="M0,0 L10,5 L0,10 z" fill="#252525"/></marker></defs>"##,
-        w = num(width),
-        h = num(height),
-        title = esc(&design.model.name),
-        xn = esc(&names[ix]),
-        yn = esc(&names[iy]),
-    );
-
-    // (1) Regions: per leaf, one rectangle per row run of its cells.
-    let (cw, ch) = (SIZE / n as f64, SIZE / n as f64);
-    let mut shown = Vec::new();
-    let mut groups: Vec<Option<usize>> = (0..leaf_names.len()).map(Some).collect();
-    groups.push(None);
-    for who in groups {
-        let mut rects = String::new();
-        for j in 0..n {
-            let mut i = 0;
-            while i < n {
-                if active[j * n + i] != who {
-                    i += 1;
-                    continue;
-                }
-                let start = i;
-                while i < n && active[j * n + i] == who {
-                    i += 1;
-                }
-                let _ = writeln!(
-                    rects,
-                    r#"<rect x="{}" y="{}" width="{}" height="{}"/>"#,
-                    num(LEFT + start as f64 * cw),
-                    num(TOP + SIZE - (j + 1) as f64 * ch),
-                    num((i - start) as f64 * cw),
-                    num(ch)
-                );
-            }
-        }
-        if rects.is_empty() {
-            continue;
-        }
-        match who {
-            Some(k) => {
-                shown.push(k);
-                let _ = write!(
-                    out,
-                    "<g class=\"region\" data-leaf=\"{}\" fill=\"{}\" shape-rendering=\"crispEdges\">\n{rects}</g>\n",
-                    esc(&leaf_names[k]),
-                    PALETTE[k % PALETTE.len()]
-                );
-            }
-            None => {
-                let _ = write!(
-                    out,
-                    "<g class=\"outside\" fill=\"#d9d9d9\" shape-rendering=\"crispEdges\">\n{rects}</g>\n"
-                );
-            }
-        }
-    }
-
-    // (2) Switching surfaces and (4) S_0, clipped to the plot area.
-    let _ = writeln!(out, r#"<g clip-path="url(#plot-area)" fill="none">"#);
-    let node_px = |(i, j): (f64, f64)| (px(bx.0 + i * sx), py(by.0 + j * sy));
-    let term_text = |k: usize| design.model.pool.display(atoms[k].term);
-    for (a, values) in atom_values.iter().enumerate() {
-        let lines = contour::zero_contours(values, n + 1, n + 1);
-        if lines.is_empty() {
-            continue;
-        }
-        let _ = writeln!(
-            out,
-            "<g class=\"surface\" data-atom=\"{}\" stroke=\"{SURFACE_COLOUR}\" stroke-width=\"1.2\" stroke-dasharray=\"5 3\">",
-            esc(&term_text(a))
-        );
-        for line in lines {
-            let pts: Vec<_> = line.into_iter().map(node_px).collect();
-            let _ = writeln!(out, r#"<polyline points="{}"/>"#, svg::points(&pts));
-        }
-        let _ = writeln!(out, "</g>");
-    }
-    let s0 = contour::zero_contours(&success, n, n);
-    if !s0.is_empty() {
-        let _ = writeln!(
-            out,
-            "<g class=\"success\" stroke=\"{SUCCESS_COLOUR}\" stroke-width=\"2.2\">"
-        );
-        for line in s0 {
-            let pts: Vec<_> = line
-                .into_iter()
-                .map(|(i, j)| node_px((i + 0.5, j + 0.5)))
-                .collect();
-            let _ = writeln!(out, r#"<polyline points="{}"/>"#, svg::points(&pts));
-        }
-        let _ = writeln!(out, "</g>");
-    }
-    let _ = writeln!(out, "</g>");
-
-    // (3) The closed-loop field of the active leaf, as unit arrows.
-    if settings.arrows > 0 {
-        let fields = FieldEvaluator::new(design);
-        let m = settings.arrows;
-        let len = 0.7 * SIZE / m as f64;
-        let _ = writeln!(
-            out,
-            r##"<g class="field" stroke="#252525" stroke-width="1" marker-end="url(#arrow-head)">"##
-        );
-        for j in 0..m {
-            for i in 0..m {
-                let x = bx.0 + (i as f64 + 0.5) * (bx.1 - bx.0) / m as f64;
-                let y = by.0 + (j as f64 + 0.5) * (by.1 - by.0) / m as f64;
-                let s = state_at(x, y);
-                let ts = sys.tree_state(&mut regs, &s);
-                if !ts.in_constraint {
-                    continue;
-                }
-                let (_, flow) = fields.evaluate(ts.active, &s);
-                // Direction in pixels (the axes scale differently).
-                let dx = flow[ix] / (bx.1 - bx.0) * SIZE;
-                let dy = -flow[iy] / (by.1 - by.0) * SIZE;
-                let norm = (dx * dx + dy * dy).sqrt();
-                if !(norm.is_finite() && norm > 1e-12) {
-                    continue;
-                }
-                let (cx, cy) = (px(x), py(y));
-                let (hx, hy) = (0.5 * len * dx / norm, 0.5 * len * dy / norm);
-                let _ = writeln!(
-                    out,
-                    r#"<line x1="{}" y1="{}" x2="{}" y2="{}"/>"#,
-                    num(cx - hx),
-                    num(cy - hy),
-                    num(cx + hx),
-                    num(cy + hy)
-                );
-            }
-        }
-        let _ = writeln!(out, "</g>");
-    }
-
-    // (5) Trajectories, split where a periodic axis wraps.
-    if !starts.is_empty() {
-        let sim = Settings {
-            horizon: settings.horizon,
-            max_step: Some(settings.horizon / 1000.0),
-            record_trajectory: true,
-            ..Settings::default()
-        };
-        let _ = writeln!(out, r#"<g clip-path="url(#plot-area)" fill="none">"#);
-        for (r, x0) in starts.iter().enumerate() {
-            let run = simulate(&sys, x0, &sim);
-            if run.left_domain && run.trajectory.len() <= 1 {
-                let at: Vec<String> = names
-                    .iter()
-                    .zip(x0)
-                    .map(|(n, v)| format!("{n}={v}"))
-                    .collect();
-                notes.push(format!(
-                    "the trajectory from {} starts outside the domain box ∩ constraint and ends at once",
-                    at.join(",")
-                ));
-            }
-            let mut pts: Vec<(f64, f64, f64)> = vec![(0.0, x0[ix], x0[iy])];
-            pts.extend(
-                run.trajectory
-                    .iter()
-                    .filter(|s| s.t > 0.0)
-                    .map(|s| (s.t, s.state[ix], s.state[iy])),
-            );
-            let jumps = |a: &(f64, f64, f64), b: &(f64, f64, f64)| {
-                (periodic[ix] && (a.1 - b.1).abs() > 0.5 * (bx.1 - bx.0))
-                    || (periodic[iy] && (a.2 - b.2).abs() > 0.5 * (by.1 - by.0))
-            };
-            let pieces = split(&pts, jumps);
-            let _ = writeln!(
-                out,
-                "<g class=\"trajectory\" data-run=\"{r}\" stroke=\"{TRAJECTORY_COLOUR}\" stroke-width=\"1.6\">"
-            );
-            for piece in &pieces {
-                if piece.len() >= 2 {
-                    let p: Vec<_> = piece.iter().map(|q| (px(q.1), py(q.2))).collect();
-                    let _ = writeln!(out, r#"<polyline points="{}"/>"#, svg::points(&p));
-                }
-            }
-            let _ = writeln!(
-                out,
-                r#"<circle cx="{}" cy="{}" r="3.5" fill="{TRAJECTORY_COLOUR}" stroke="none"/>"#,
-                num(px(x0[ix])),
-                num(py(x0[iy]))
-            );
-            let _ = writeln!(out, "</g>");
-            for span in &run.sliding {
-                let on = |q: &&(f64, f64, f64)| q.0 >= span.t_start && q.0 <= span.t_end;
-                let slide: Vec<(f64, f64, f64)> = pts.iter().filter(on).copied().collect();
-                let _ = writeln!(
-                    out,
-                    "<g class=\"sliding\" data-run=\"{r}\" stroke=\"{SLIDING_COLOUR}\" stroke-width=\"3\">"
-                );
-                for piece in split(&slide, jumps) {
-                    if piece.len() >= 2 {
-                        let p: Vec<_> = piece.iter().map(|q| (px(q.1), py(q.2))).collect();
-                        let _ = writeln!(out, r#"<polyline points="{}"/>"#, svg::points(&p));
-                    }
-                }
-                let _ = writeln!(out, "</g>");
-            }
-        }
-        let _ = writeln!(out, "</g>");
-    }
-
-    // Axes, ticks and names.
-    let _ = writeln!(
-        out,
-        r#"<g class="axes" stroke="black" fill="none"><rect x="{LEFT}" y="{TOP}" width="{SIZE}" height="{SIZE}"/></g>"#
-    );
-    let _ = writeln!(out, r#"<g class="ticks" fill="black">"#);
-    let xt = svg::ticks(bx.0, bx.1, 6);
-    let xstep = xt.windows(2).next().map_or(1.0, |w| w[1] - w[0]);
-    for &t in &xt {
-        let x = px(t);
-        let _ = writeln!(
-            out,
-            r#"<line x1="{0}" y1="{1}" x2="{0}" y2="{2}" stroke="black"/><text x="{0}" y="{3}" text-anchor="middle">{4}</text>"#,
-            num(x),
-            num(TOP + SIZE),
-            num(TOP + SIZE + 5.0),
-            num(TOP + SIZE + 20.0),
-            esc(&svg::tick_label(t, xstep))
-        );
-    }
-    let yt = svg::ticks(by.0, by.1, 6);
-    let ystep = yt.windows(2).next().map_or(1.0, |w| w[1] - w[0]);
-    for &t in &yt {
-        let y = py(t);
-        let _ = writeln!(
-            out,
-            r#"<line x1="{0}" y1="{1}" x2="{2}" y2="{1}" stroke="black"/><text x="{3}" y="{4}" text-anchor="end">{5}</text>"#,
-            num(LEFT - 5.0),
-            num(y),
-            num(LEFT),
-            num(LEFT - 8.0),
-            num(y + 4.0),
-            esc(&svg::tick_label(t, ystep))
-        );
-    }
-    let _ = writeln!(out, "</g>");
-    let _ = writeln!(
-        out,
-        r#"<text class="axis-label" x="{}" y="{}" text-anchor="middle" font-size="15">{}</text>"#,
-        num(LEFT + SIZE / 2.0),
-        num(TOP + SIZE + 45.0),
-        esc(&names[ix])
-    );
-    let _ = writeln!(
-        out,
-        r#"<text class="axis-label" x="{0}" y="{1}" text-anchor="middle" font-size="15" transform="rotate(-90 {0} {1})">{2}</text>"#,
-        num(22.0),
-        num(TOP + SIZE / 2.0),
-        esc(&names[iy])
-    );
-
-    // Legend.
-    let lx = LEFT + SIZE + 20.0;
-    let mut ly = TOP + 10.0;
-    let _ = writeln!(out, r#"<g class="legend">"#);
-    let _ = writeln!(
-        out,
-        r#"<text x="{}" y="{}" font-weight="bold">active leaf</text>"#,
-        num(lx),
-        num(ly + 4.0)
-    );
-    ly += 22.0;
-    for &k in &shown {
-        let _ = writeln!(
-            out,
-            r#"<rect x="{x}" y="{y}" width="14" height="14" fill="{fill}" stroke="black" stroke-width="0.5"/><text class="legend-leaf" data-leaf="{name}" x="{tx}" y="{ty}">{name}</text>"#,
-            x = num(lx),
-            y = num(ly - 11.0),
-            fill = PALETTE[k % PALETTE.len()],
-            name = esc(&leaf_names[k]),
-            tx = num(lx + 22.0),
-            ty = num(ly + 1.0),
-        );
-        ly += 22.0;
-    }
-    ly += 8.0;
-    let keys = [
-        ("switching surface", SURFACE_COLOUR, "1.2", "5 3"),
-        ("S\u{2080} (root success)", SUCCESS_COLOUR, "2.2", "none"),
-        ("trajectory", TRAJECTORY_COLOUR, "1.6", "none"),
-        ("sliding", SLIDING_COLOUR, "3", "none"),
-    ];
-    for (label, colour, width, dash) in keys {
-        let _ = writeln!(
-            out,
-            r#"<line x1="{x1}" y1="{y}" x2="{x2}" y2="{y}" stroke="{colour}" stroke-width="{width}" stroke-dasharray="{dash}"/><text x="{tx}" y="{ty}">{label}</text>"#,
-            x1 = num(lx),
-            x2 = num(lx + 14.0),
-            y = num(ly - 4.0),
-            tx = num(lx + 22.0),
-            ty = num(ly + 1.0),
-            label = esc(label),
-        );
-        ly += 22.0;
-    }
-    let _ = writeln!(out, "</g>\n</svg>");
-    Ok((out, notes))
+    Ok(starts)
 }
 
-fn check_finite(flag: &str, name: &str, v: f64) -> Result<(), PlotError> {
+/// `count` states evenly spaced inside the horizontal box (cell centres).
+fn evenly_spaced_starts(slice: &Slice, count: usize) -> Vec<Vec<f64>> {
+    let (lo, hi) = slice.x_box;
+    (0..count)
+        .map(|k| slice.state_at(lo + (k as f64 + 0.5) / count as f64 * (hi - lo), 0.0))
+        .collect()
+}
+
+/// Uniform samples of the plotted box ∩ constraint, reproducible per seed
+/// and run (a run that finds no state in 10 000 tries is left out).
+fn sampled_starts(sys: &System, slice: &Slice, settings: &PlotSettings) -> Vec<Vec<f64>> {
+    let mut regs = sys.registers();
+    let (bx, by) = (slice.x_box, slice.y_box);
+    (0..settings.samples)
+        .filter_map(|r| {
+            let mut rng = SplitMix64::for_run(settings.seed, r as u64);
+            (0..10_000).find_map(|_| {
+                let s = slice.state_at(
+                    bx.0 + rng.next_f64() * (bx.1 - bx.0),
+                    by.0 + rng.next_f64() * (by.1 - by.0),
+                );
+                sys.tree_state(&mut regs, &s).in_constraint.then_some(s)
+            })
+        })
+        .collect()
+}
+
+fn check_finite(role: Role, name: &str, v: f64) -> Result<(), PlotError> {
     if v.is_finite() {
         Ok(())
     } else {
-        Err(PlotError::Invalid(format!(
-            "{flag}: the value of `{name}` is not a finite number"
-        )))
+        Err(PlotError::NotFinite {
+            role,
+            name: name.into(),
+        })
     }
 }
 
 /// Splits a sequence where `jump(previous, next)` holds.
-fn split<T: Copy>(pts: &[T], jump: impl Fn(&T, &T) -> bool) -> Vec<Vec<T>> {
-    let mut pieces: Vec<Vec<T>> = Vec::new();
+pub(crate) fn split<T>(pts: &[T], jump: impl Fn(&T, &T) -> bool) -> Vec<Vec<&T>> {
+    let mut pieces: Vec<Vec<&T>> = Vec::new();
     for (k, p) in pts.iter().enumerate() {
         if k == 0 || jump(&pts[k - 1], p) {
             pieces.push(Vec::new());
         }
-        pieces.last_mut().expect("a piece was started").push(*p);
+        pieces.last_mut().expect("a piece was started").push(p);
     }
     pieces
 }

@@ -29,6 +29,11 @@ pub fn num(v: f64) -> String {
     }
 }
 
+/// A state value for people: the shortest decimal that reads back to it.
+pub fn short(v: f64) -> String {
+    format!("{v}")
+}
+
 /// `points="x,y x,y ..."` of a polyline.
 pub fn points(pts: &[(f64, f64)]) -> String {
     let mut out = String::new();

@@ -5,7 +5,8 @@
 //! rounded boxes, conditions ellipses) and keep the paper's pre-order ids in
 //! the labels. Prepares-graph pictures label each leaf of P with its τ and
 //! highlight the longest chain of ≤_f (most leaves, ties broken by the
-//! larger Σ τ); on a cyclic graph there is no chain and a note says so.
+//! larger Σ τ); on a cyclic graph there is no chain, a note says so and the
+//! cycle found is picked out instead.
 
 use crate::checks::Analysis;
 use crate::design::Design;
@@ -21,6 +22,10 @@ pub struct GraphReport {
     /// last (empty when the graph is cyclic or has no leaves).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub longest_chain: Option<Vec<String>>,
+    /// Prepares graph only: a cycle of leaves, by node id, the first repeated
+    /// at the end (present when the graph is or may be cyclic).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cycle: Option<Vec<String>>,
     /// A remark shown with the picture (e.g. that the graph is cyclic).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub note: Option<String>,
@@ -51,15 +56,21 @@ pub fn tree_graph(design: &Design) -> GraphReport {
     let nodes = (0..t.len())
         .map(|i| {
             let n = t.node(i);
-            let symbol = match n.kind {
-                NodeKind::Composite(crate::spec::CompositeKind::Sequence) => "→".to_string(),
-                NodeKind::Composite(crate::spec::CompositeKind::Fallback) => "?".to_string(),
-                NodeKind::Decorator(_) => n.kind.name().to_string(),
+            // A composite's own name when it has one, else its kind
+            // (`fallback#0` would repeat the id).
+            let kind = n.kind.name();
+            let given = n.name != format!("{kind}#{i}");
+            let name = if given { n.name.as_str() } else { kind };
+            let label = match n.kind {
+                NodeKind::Composite(crate::spec::CompositeKind::Sequence) => format!("→ {name}"),
+                NodeKind::Composite(crate::spec::CompositeKind::Fallback) => format!("? {name}"),
+                NodeKind::Decorator(_) if given => format!("{kind}: {name}"),
+                NodeKind::Decorator(_) => kind.to_string(),
                 NodeKind::Leaf(..) => n.name.clone(),
             };
             GraphNode {
                 id: i.to_string(),
-                label: format!("{i}: {symbol}"),
+                label: format!("{i}: {label}"),
                 kind: n.kind.name().into(),
                 detail: None,
             }
@@ -77,6 +88,7 @@ pub fn tree_graph(design: &Design) -> GraphReport {
         nodes,
         edges,
         longest_chain: None,
+        cycle: None,
         note: None,
     }
 }
@@ -194,16 +206,26 @@ pub fn prepares_graph(design: &Design, analysis: &Analysis) -> GraphReport {
             (chain.into_iter().map(name).collect(), None)
         }
     };
+    let cycle = analysis.prepares.as_ref().and_then(|p| {
+        if p.acyclic == Some(true) {
+            return None;
+        }
+        let n = p.graph.leaves.iter().max().map_or(0, |m| m + 1);
+        p.graph
+            .cycle(n)
+            .map(|(c, _)| c.into_iter().map(name).collect())
+    });
     GraphReport {
         nodes,
         edges,
         longest_chain: Some(chain),
+        cycle,
         note,
     }
 }
 
 /// Shape, style and fill colour by node kind.
-fn node_style(kind: &str) -> (&'static str, &'static str, &'static str) {
+pub(super) fn node_style(kind: &str) -> (&'static str, &'static str, &'static str) {
     match kind {
         "sequence" => ("box", "filled", "#cfe2ff"),
         "fallback" => ("box", "filled", "#ffe5b4"),
@@ -257,8 +279,17 @@ impl GraphReport {
                 quote(&n.id)
             );
         }
+        let cycle: &[String] = self.cycle.as_deref().unwrap_or(&[]);
+        let cycle_edge = |a: &str, b: &str| cycle.windows(2).any(|w| w[0] == a && w[1] == b);
         for [a, b] in &self.edges {
-            if chain_edge(a, b) {
+            if cycle_edge(a, b) {
+                let _ = writeln!(
+                    out,
+                    "  {} -> {} [color=\"#d95f02\", penwidth=2.5, style=bold];",
+                    quote(a),
+                    quote(b)
+                );
+            } else if chain_edge(a, b) {
                 let _ = writeln!(
                     out,
                     "  {} -> {} [color=\"red\", penwidth=2.5, style=bold];",
