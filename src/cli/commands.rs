@@ -174,9 +174,10 @@ pub(super) fn emit(common: &Common, text: &str) -> Result<(), CliError> {
 
 /// `--format sarif` is for `check` only (exit code 2 elsewhere).
 pub(super) fn no_sarif(command: &str, common: &Common) -> Result<(), CliError> {
-    if common.format == Format::Sarif {
+    if let Format::Sarif | Format::Html = common.format {
+        let format = if common.format == Format::Sarif { "sarif" } else { "html" };
         return Err(CliError::Usage(format!(
-            "error: --format sarif is for `ctbt check`; `ctbt {command}` writes text or json"
+            "error: --format {format} is for `ctbt check`; `ctbt {command}` writes text or json"
         )));
     }
     Ok(())
@@ -226,6 +227,7 @@ fn check(
         )));
     }
     let mut reports = Vec::new();
+    let mut pictures = Vec::new();
     let mut sarif = SarifLog::new();
     let mut bad_input = false;
     for path in specs {
@@ -257,6 +259,9 @@ fn check(
                 if common.format == Format::Sarif {
                     sarif.add(&design, &analysis);
                 }
+                if common.format == Format::Html {
+                    pictures.push(ctbt::report::html_pictures(&mut design, &analysis));
+                }
                 let mut report = Report::new(&design, &analysis, gate);
                 report.evidence = sim;
                 reports.push(report);
@@ -285,6 +290,7 @@ fn check(
         Format::Json if reports.len() == 1 => reports[0].to_json() + "\n",
         Format::Json => serde_json::to_string_pretty(&reports).unwrap_or_default() + "\n",
         Format::Sarif => sarif.to_json(),
+        Format::Html => ctbt::report::render_html(&reports, &pictures),
     };
     // A report missing a spec that could not be read must not replace a
     // complete one: `-o` is left untouched on bad input (SARIF excepted:
@@ -420,7 +426,7 @@ fn graph(spec: &Path, what: GraphKind, common: &Common) -> Result<i32, CliError>
     }
     let out = match common.format {
         Format::Text => graph.to_dot(&design.model.name),
-        Format::Json | Format::Sarif => {
+        Format::Json | Format::Sarif | Format::Html => {
             serde_json::to_string_pretty(&graph).unwrap_or_default() + "\n"
         }
     };
@@ -437,7 +443,7 @@ fn regions(spec: &Path, common: &Common) -> Result<i32, CliError> {
     let report = RegionsReport::new(&design, &active);
     let out = match common.format {
         Format::Text => report.to_text(),
-        Format::Json | Format::Sarif => {
+        Format::Json | Format::Sarif | Format::Html => {
             serde_json::to_string_pretty(&report).unwrap_or_default() + "\n"
         }
     };

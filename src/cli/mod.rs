@@ -32,6 +32,9 @@ pub enum Format {
     Json,
     /// SARIF 2.1.0 (`check` only), for code scanning.
     Sarif,
+    /// One self-contained HTML page (`check` only): verdict, checks,
+    /// witnesses, the prepares graph and a phase portrait.
+    Html,
 }
 
 /// When `check` colours its text output.

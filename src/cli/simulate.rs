@@ -237,7 +237,7 @@ impl<'a> Outputs<'a> {
                 Report::Json(stream, to)
             }
             Format::Text => Report::Text(TextReport::new(TEXT_RUNS)),
-            Format::Sarif => unreachable!("refused by settings"),
+            Format::Sarif | Format::Html => unreachable!("refused by settings"),
         };
         Ok(Outputs {
             common: &args.common,

@@ -239,6 +239,7 @@ pub struct Point {
 pub fn trajectories(
     out: &mut String,
     runs: &[Run],
+    leaf_names: &[String],
     project: &dyn Fn(&Sample) -> (f64, f64),
     jumps: &dyn Fn(&Sample, &Sample) -> bool,
     drawn: &mut Drawn,
@@ -257,8 +258,8 @@ pub fn trajectories(
                 let pts: Vec<_> = stretch.iter().map(|p| p.xy).collect();
                 let _ = writeln!(
                     out,
-                    r#"<polyline data-leaf-index="{k}" stroke="{c}" points="{p}"/>"#,
-                    k = stretch[0].leaf,
+                    r#"<polyline data-leaf="{k}" stroke="{c}" points="{p}"/>"#,
+                    k = esc(&leaf_names[stretch[0].leaf]),
                     c = line(stretch[0].leaf),
                     p = svg::points(&pts)
                 );

@@ -86,7 +86,7 @@ pub(super) fn draw(
     let jumps = |a: &Sample, b: &Sample| {
         wraps(slice, slice.x, slice.x_box, a, b) || wraps(slice, iy, slice.y_box, a, b)
     };
-    layers::trajectories(&mut out, &runs, &project, &jumps, &mut drawn);
+    layers::trajectories(&mut out, &runs, sys.leaf_names(), &project, &jumps, &mut drawn);
     layers::axes(&mut out, &frame, (xn, yn));
     layers::legend(&mut out, &drawn, sys.leaf_names());
     out.push_str("</svg>\n");

@@ -76,7 +76,7 @@ pub(super) fn draw(
         slice.periodic[slice.x]
             && (a.state[slice.x] - b.state[slice.x]).abs() > 0.5 * (slice.x_box.1 - slice.x_box.0)
     };
-    layers::trajectories(&mut out, &runs, &project, &jumps, &mut drawn);
+    layers::trajectories(&mut out, &runs, sys.leaf_names(), &project, &jumps, &mut drawn);
     layers::axes(&mut out, &frame, ("time", name));
     layers::legend(&mut out, &drawn, sys.leaf_names());
     out.push_str("</svg>\n");

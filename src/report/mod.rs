@@ -5,6 +5,7 @@
 
 mod graph;
 mod graph_svg;
+mod html;
 mod points;
 mod regions;
 mod sarif;
@@ -16,6 +17,7 @@ use indexmap::IndexMap;
 use schemars::JsonSchema;
 use serde::Serialize;
 
+pub use html::{html_pictures, render_html, HtmlPictures};
 pub use graph::{longest_chain, prepares_graph, tree_graph, GraphNode, GraphReport};
 pub use points::PointReport;
 pub use regions::{NodeRegions, RegionsReport};
