@@ -25,8 +25,12 @@ fn kitchen_tree_dot_snapshot() {
 fn kitchen_tree_dot_styles_nodes_by_kind_with_preorder_ids() {
     let dot = stdout(&["graph"], "kitchen.json");
     // Composites show their kind, or the name the spec gave them.
-    assert!(dot.contains(r##""0" [label="0: → sequence", shape=box, style="filled", fillcolor="#cfe2ff"]"##));
-    assert!(dot.contains(r##""2" [label="2: ? turn_on_a_lamp", shape=box, style="filled", fillcolor="#ffe5b4"]"##));
+    assert!(dot.contains(
+        r##""0" [label="0: → sequence", shape=box, style="filled", fillcolor="#cfe2ff"]"##
+    ));
+    assert!(dot.contains(
+        r##""2" [label="2: ? turn_on_a_lamp", shape=box, style="filled", fillcolor="#ffe5b4"]"##
+    ));
     assert!(dot.contains(r##""3" [label="3: lamp_a", shape=box, style="rounded,filled""##));
 }
 
@@ -83,7 +87,12 @@ fn cyclic_prepares_graph_gets_a_note_and_no_chain() {
     assert_eq!(g["longest_chain"], serde_json::json!([]));
     assert!(g["note"].as_str().unwrap().contains("cyclic"));
     // A closed cycle through both leaves (whichever it starts at).
-    let cycle: Vec<&str> = g["cycle"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
+    let cycle: Vec<&str> = g["cycle"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
     assert_eq!(cycle.len(), 3, "{cycle:?}");
     assert_eq!(cycle[0], cycle[2]);
     let mut members = cycle[..2].to_vec();
@@ -173,7 +182,9 @@ fn a_cyclic_prepares_graph_groups_its_component_and_keeps_the_note() {
     // Both edges lie on the cycle and are highlighted.
     let edges = with_class(&doc, "edge");
     assert_eq!(edges.len(), 2);
-    assert!(edges.iter().all(|e| e.attribute("data-cycle") == Some("true")));
+    assert!(edges
+        .iter()
+        .all(|e| e.attribute("data-cycle") == Some("true")));
     // The two edges of the 2-cycle take different paths.
     assert_ne!(edges[0].attribute("d"), edges[1].attribute("d"));
     // Edges are drawn after (above) every box.
@@ -238,7 +249,19 @@ fn a_png_name_gets_a_png_picture() {
     // Twice the SVG's size.
     let svg = svg_of("tree", "kitchen.json");
     let doc = roxmltree::Document::parse(&svg).unwrap();
-    let size = |a: &str| doc.root_element().attribute(a).unwrap().parse::<u32>().unwrap();
-    assert_eq!((png.width(), png.height()), (2 * size("width"), 2 * size("height")));
-    assert!(png.pixels().iter().any(|p| p.red() != 255 || p.green() != 255));
+    let size = |a: &str| {
+        doc.root_element()
+            .attribute(a)
+            .unwrap()
+            .parse::<u32>()
+            .unwrap()
+    };
+    assert_eq!(
+        (png.width(), png.height()),
+        (2 * size("width"), 2 * size("height"))
+    );
+    assert!(png
+        .pixels()
+        .iter()
+        .any(|p| p.red() != 255 || p.green() != 255));
 }

@@ -51,7 +51,10 @@ fn with_class<'a>(doc: &'a roxmltree::Document, class: &str) -> Vec<roxmltree::N
 }
 
 fn text_of(n: &roxmltree::Node) -> String {
-    n.descendants().filter(|d| d.is_text()).filter_map(|d| d.text()).collect()
+    n.descendants()
+        .filter(|d| d.is_text())
+        .filter_map(|d| d.text())
+        .collect()
 }
 
 /// Nothing is loaded from elsewhere: no src/href/url() to another host, no
@@ -120,7 +123,10 @@ fn a_refuted_design_gets_a_page_with_verdict_checks_witnesses_and_pictures() {
     }
 
     // A filter box per verdict present, and the script that uses them.
-    let mut present: Vec<&str> = checks.iter().map(|c| c["verdict"].as_str().unwrap()).collect();
+    let mut present: Vec<&str> = checks
+        .iter()
+        .map(|c| c["verdict"].as_str().unwrap())
+        .collect();
     present.sort_unstable();
     present.dedup();
     let mut boxes: Vec<&str> = doc
@@ -129,7 +135,10 @@ fn a_refuted_design_gets_a_page_with_verdict_checks_witnesses_and_pictures() {
         .collect();
     boxes.sort_unstable();
     assert_eq!(boxes, present);
-    let script = doc.descendants().find(|n| n.has_tag_name("script")).unwrap();
+    let script = doc
+        .descendants()
+        .find(|n| n.has_tag_name("script"))
+        .unwrap();
     assert!(text_of(&script).contains("data-filter"));
 
     // The prepares graph and the portrait, inline.
@@ -154,7 +163,10 @@ fn a_one_state_design_has_a_graph_but_no_portrait() {
     let doc = parse(&page.html);
     assert_self_contained(&page.html, &doc);
     let verdict = &with_class(&doc, "verdict")[0];
-    assert_eq!(verdict.attribute("data-verdict"), page.json["verdict"].as_str());
+    assert_eq!(
+        verdict.attribute("data-verdict"),
+        page.json["verdict"].as_str()
+    );
     assert_eq!(with_class(&doc, "prepares").len(), 1);
     assert!(with_class(&doc, "portrait").is_empty());
     assert!(with_class(&doc, "scc").len() == 1, "the cycle is grouped");
@@ -190,5 +202,7 @@ fn html_is_for_check_only() {
         .arg(spec("thermostat.json"))
         .assert()
         .code(2)
-        .stderr(predicates::str::contains("--format html is for `ctbt check`"));
+        .stderr(predicates::str::contains(
+            "--format html is for `ctbt check`",
+        ));
 }

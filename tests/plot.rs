@@ -175,7 +175,10 @@ fn the_thermostat_is_drawn_over_time_with_its_regions_as_bands() {
     assert!(!has_class(&doc, "sliding").is_empty());
     // The region boundary x = T is a horizontal line at T = 20 (y = 340).
     let surface = &has_class(&doc, "surface")[0];
-    let line = surface.children().find(|c| c.has_tag_name("polyline")).unwrap();
+    let line = surface
+        .children()
+        .find(|c| c.has_tag_name("polyline"))
+        .unwrap();
     assert_eq!(line.attribute("points"), Some("70,340 670,340"));
     assert_legend_matches_layers(&doc);
 }
@@ -237,7 +240,9 @@ fn controller_discontinuities_are_drawn_where_their_leaf_is_active() {
         .map(|k| k.attribute("data-key").unwrap())
         .collect();
     assert!(keys.contains(&"discontinuity"));
-    assert!(!keys.contains(&"trajectory") && !keys.contains(&"field") && !keys.contains(&"sliding"));
+    assert!(
+        !keys.contains(&"trajectory") && !keys.contains(&"field") && !keys.contains(&"sliding")
+    );
     assert_legend_matches_layers(&doc);
 }
 
@@ -249,19 +254,18 @@ fn trajectories_are_coloured_by_the_active_leaf() {
     let stretches: Vec<(&str, &str)> = traj
         .children()
         .filter(|c| c.has_tag_name("polyline"))
-        .map(|c| (c.attribute("data-leaf").unwrap(), c.attribute("stroke").unwrap()))
+        .map(|c| {
+            (
+                c.attribute("data-leaf").unwrap(),
+                c.attribute("stroke").unwrap(),
+            )
+        })
         .collect();
     // From inside swing_up's region near the top into balance's.
     let leaves: Vec<&str> = stretches.iter().map(|s| s.0).collect();
     assert_eq!(leaves.first(), Some(&"swing_up"), "{leaves:?}");
     assert!(leaves.contains(&"balance"), "{leaves:?}");
-    let colour = |leaf: &str| {
-        stretches
-            .iter()
-            .find(|s| s.0 == leaf)
-            .map(|s| s.1)
-            .unwrap()
-    };
+    let colour = |leaf: &str| stretches.iter().find(|s| s.0 == leaf).map(|s| s.1).unwrap();
     assert_ne!(colour("swing_up"), colour("balance"));
     // The legend's swatch for a leaf carries its trajectory colour.
     for leaf in ["swing_up", "balance"] {
@@ -282,7 +286,18 @@ fn the_title_names_the_values_of_the_other_states() {
     ctbt()
         .args(["plot"])
         .arg(spec("kitchen.json"))
-        .args(["--x", "pos", "--y", "a", "--at", "h=0.5", "--resolution", "40", "--arrows", "0"])
+        .args([
+            "--x",
+            "pos",
+            "--y",
+            "a",
+            "--at",
+            "h=0.5",
+            "--resolution",
+            "40",
+            "--arrows",
+            "0",
+        ])
         .arg("-o")
         .arg(&out)
         .assert()

@@ -175,7 +175,11 @@ pub(super) fn emit(common: &Common, text: &str) -> Result<(), CliError> {
 /// `--format sarif` is for `check` only (exit code 2 elsewhere).
 pub(super) fn no_sarif(command: &str, common: &Common) -> Result<(), CliError> {
     if let Format::Sarif | Format::Html = common.format {
-        let format = if common.format == Format::Sarif { "sarif" } else { "html" };
+        let format = if common.format == Format::Sarif {
+            "sarif"
+        } else {
+            "html"
+        };
         return Err(CliError::Usage(format!(
             "error: --format {format} is for `ctbt check`; `ctbt {command}` writes text or json"
         )));

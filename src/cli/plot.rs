@@ -48,7 +48,12 @@ pub struct PlotArgs {
     #[arg(long, value_name = "N", default_value = "20")]
     pub arrows: usize,
     /// The file to write: SVG, or PNG when the name ends in .png.
-    #[arg(short = 'o', long = "output", value_name = "FILE.svg|FILE.png", required = true)]
+    #[arg(
+        short = 'o',
+        long = "output",
+        value_name = "FILE.svg|FILE.png",
+        required = true
+    )]
     pub output: PathBuf,
 }
 

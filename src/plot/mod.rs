@@ -296,10 +296,10 @@ fn slice(design: &Design, settings: &PlotSettings) -> Result<Slice, PlotError> {
         check_finite(Role::Fixed, name, *v)?;
         base[k] = *v;
     }
-    for k in 0..names.len() {
-        if base[k].is_nan() && k != ix && Some(k) != iy {
+    for (k, b) in base.iter_mut().enumerate() {
+        if b.is_nan() && k != ix && Some(k) != iy {
             let (lo, hi) = bounds(k)?;
-            base[k] = 0.5 * (lo + hi);
+            *b = 0.5 * (lo + hi);
         }
     }
     let mut slice = Slice {

@@ -26,8 +26,13 @@ pub fn svg_to_png(svg: &str) -> Result<Vec<u8>, String> {
             fonts.set_sans_serif_family(family);
         }
     }
-    let tree = usvg::Tree::from_str(svg, &options).map_err(|e| format!("the SVG did not parse: {e}"))?;
-    let size = tree.size().to_int_size().scale_by(SCALE).ok_or("the picture is empty")?;
+    let tree =
+        usvg::Tree::from_str(svg, &options).map_err(|e| format!("the SVG did not parse: {e}"))?;
+    let size = tree
+        .size()
+        .to_int_size()
+        .scale_by(SCALE)
+        .ok_or("the picture is empty")?;
     let mut pixmap = tiny_skia::Pixmap::new(size.width(), size.height())
         .ok_or_else(|| format!("a {}×{} picture is too large", size.width(), size.height()))?;
     resvg::render(
@@ -35,5 +40,7 @@ pub fn svg_to_png(svg: &str) -> Result<Vec<u8>, String> {
         tiny_skia::Transform::from_scale(SCALE, SCALE),
         &mut pixmap.as_mut(),
     );
-    pixmap.encode_png().map_err(|e| format!("PNG encoding failed: {e}"))
+    pixmap
+        .encode_png()
+        .map_err(|e| format!("PNG encoding failed: {e}"))
 }

@@ -50,7 +50,8 @@ impl Cells {
     fn node_touches(&self, i: usize, j: usize, k: usize) -> bool {
         let n = self.n;
         let (i0, j0) = (i.saturating_sub(1), j.saturating_sub(1));
-        (j0..=j.min(n - 1)).any(|cj| (i0..=i.min(n - 1)).any(|ci| self.active[cj * n + ci] == Some(k)))
+        (j0..=j.min(n - 1))
+            .any(|cj| (i0..=i.min(n - 1)).any(|ci| self.active[cj * n + ci] == Some(k)))
     }
 }
 
@@ -71,7 +72,11 @@ pub(super) fn draw(
     let title = layers::title(design, slice, &format!("{xn} × {yn}"));
     let mut out = String::new();
     let mut drawn = Drawn::default();
-    layers::header(&mut out, (LEFT + SIZE + LEGEND, TOP + SIZE + BOTTOM), &title);
+    layers::header(
+        &mut out,
+        (LEFT + SIZE + LEGEND, TOP + SIZE + BOTTOM),
+        &title,
+    );
     regions(&mut out, &cells, sys.leaf_names(), &mut drawn);
     let _ = writeln!(out, r#"<g clip-path="url(#plot-area)" fill="none">"#);
     surfaces(&mut out, design, slice, &cells, &mut drawn);
@@ -86,7 +91,14 @@ pub(super) fn draw(
     let jumps = |a: &Sample, b: &Sample| {
         wraps(slice, slice.x, slice.x_box, a, b) || wraps(slice, iy, slice.y_box, a, b)
     };
-    layers::trajectories(&mut out, &runs, sys.leaf_names(), &project, &jumps, &mut drawn);
+    layers::trajectories(
+        &mut out,
+        &runs,
+        sys.leaf_names(),
+        &project,
+        &jumps,
+        &mut drawn,
+    );
     layers::axes(&mut out, &frame, (xn, yn));
     layers::legend(&mut out, &drawn, sys.leaf_names());
     out.push_str("</svg>\n");
@@ -199,7 +211,13 @@ fn contour_group(out: &mut String, values: &[f64], n: usize, attrs: &str) -> boo
 }
 
 /// The region atoms' zero sets: where leaf predicates change truth value.
-fn surfaces(out: &mut String, design: &mut Design, slice: &Slice, cells: &Cells, drawn: &mut Drawn) {
+fn surfaces(
+    out: &mut String,
+    design: &mut Design,
+    slice: &Slice,
+    cells: &Cells,
+    drawn: &mut Drawn,
+) {
     let atoms = design_atoms(design);
     let gs: Vec<ExprId> = atoms.iter().map(|a| a.g).collect();
     let values = node_values(design, slice, cells.n, &gs);
@@ -284,7 +302,14 @@ fn success_outline(out: &mut String, cells: &Cells, drawn: &mut Drawn) {
 }
 
 /// The closed-loop field of the active leaf, as unit arrows on an m × m grid.
-fn field(out: &mut String, design: &mut Design, sys: &System, slice: &Slice, m: usize, drawn: &mut Drawn) {
+fn field(
+    out: &mut String,
+    design: &mut Design,
+    sys: &System,
+    slice: &Slice,
+    m: usize,
+    drawn: &mut Drawn,
+) {
     let iy = slice.y.expect("a portrait has two axes");
     let fields = FieldEvaluator::new(design);
     let mut regs = sys.registers();

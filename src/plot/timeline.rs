@@ -36,7 +36,10 @@ impl Bands {
             success: vec![false; n],
         };
         for i in 0..n {
-            let ts = sys.tree_state(&mut regs, &slice.state_at(lo + (i as f64 + 0.5) * step, 0.0));
+            let ts = sys.tree_state(
+                &mut regs,
+                &slice.state_at(lo + (i as f64 + 0.5) * step, 0.0),
+            );
             bands.active[i] = ts.in_constraint.then_some(ts.active);
             bands.success[i] = ts.root == Status::Success;
         }
@@ -64,7 +67,11 @@ pub(super) fn draw(
     let title = layers::title(design, slice, &format!("{name} over time"));
     let mut out = String::new();
     let mut drawn = Drawn::default();
-    layers::header(&mut out, (LEFT + SIZE + LEGEND, TOP + SIZE + BOTTOM), &title);
+    layers::header(
+        &mut out,
+        (LEFT + SIZE + LEGEND, TOP + SIZE + BOTTOM),
+        &title,
+    );
     band_layer(&mut out, &frame, &bands, sys.leaf_names(), &mut drawn);
     let _ = writeln!(out, r#"<g clip-path="url(#plot-area)" fill="none">"#);
     boundaries(&mut out, design, slice, &frame, &bands, &mut drawn);
@@ -76,7 +83,14 @@ pub(super) fn draw(
         slice.periodic[slice.x]
             && (a.state[slice.x] - b.state[slice.x]).abs() > 0.5 * (slice.x_box.1 - slice.x_box.0)
     };
-    layers::trajectories(&mut out, &runs, sys.leaf_names(), &project, &jumps, &mut drawn);
+    layers::trajectories(
+        &mut out,
+        &runs,
+        sys.leaf_names(),
+        &project,
+        &jumps,
+        &mut drawn,
+    );
     layers::axes(&mut out, &frame, ("time", name));
     layers::legend(&mut out, &drawn, sys.leaf_names());
     out.push_str("</svg>\n");
@@ -84,7 +98,13 @@ pub(super) fn draw(
 }
 
 /// One full-width band per run of cells with one active leaf.
-fn band_layer(out: &mut String, frame: &Frame, bands: &Bands, leaf_names: &[String], drawn: &mut Drawn) {
+fn band_layer(
+    out: &mut String,
+    frame: &Frame,
+    bands: &Bands,
+    leaf_names: &[String],
+    drawn: &mut Drawn,
+) {
     let mut groups: Vec<Option<usize>> = (0..leaf_names.len()).map(Some).collect();
     groups.push(None);
     for who in groups {
@@ -113,7 +133,11 @@ fn band_layer(out: &mut String, frame: &Frame, bands: &Bands, leaf_names: &[Stri
         let (class, leaf, colour) = match who {
             Some(k) => {
                 drawn.leaf(k);
-                ("region", format!(" data-leaf=\"{}\"", esc(&leaf_names[k])), layers::fill(k))
+                (
+                    "region",
+                    format!(" data-leaf=\"{}\"", esc(&leaf_names[k])),
+                    layers::fill(k),
+                )
             }
             None => {
                 drawn.layer("outside");
@@ -133,7 +157,7 @@ fn zero_levels(values: &[f64], bands: &Bands, keep: &dyn Fn(usize) -> bool) -> V
     let mut levels = Vec::new();
     for i in 0..bands.n {
         let (a, b) = (values[i], values[i + 1]);
-        if !(a.is_finite() && b.is_finite()) || !keep(i) {
+        if !(a.is_finite() && b.is_finite() && keep(i)) {
             continue;
         }
         if a == 0.0 {
@@ -176,7 +200,14 @@ fn node_values(design: &Design, slice: &Slice, bands: &Bands, terms: &[ExprId]) 
 
 /// Region boundaries (atoms) and, within each leaf's band, its controller
 /// discontinuities.
-fn boundaries(out: &mut String, design: &mut Design, slice: &Slice, frame: &Frame, bands: &Bands, drawn: &mut Drawn) {
+fn boundaries(
+    out: &mut String,
+    design: &mut Design,
+    slice: &Slice,
+    frame: &Frame,
+    bands: &Bands,
+    drawn: &mut Drawn,
+) {
     let atoms = design_atoms(design);
     let gs: Vec<ExprId> = atoms.iter().map(|a| a.g).collect();
     for (atom, v) in atoms.iter().zip(node_values(design, slice, bands, &gs)) {
@@ -194,7 +225,11 @@ fn boundaries(out: &mut String, design: &mut Design, slice: &Slice, frame: &Fram
             continue;
         }
         let (_, switches) = field_switches(design, k);
-        let sw: Vec<ExprId> = switches.iter().map(|s| s.g).filter(|g| !gs.contains(g)).collect();
+        let sw: Vec<ExprId> = switches
+            .iter()
+            .map(|s| s.g)
+            .filter(|g| !gs.contains(g))
+            .collect();
         let in_band = |i: usize| bands.active[i] == Some(k);
         for (g, v) in sw.iter().zip(node_values(design, slice, bands, &sw)) {
             let attrs = format!(

@@ -144,8 +144,16 @@ fn border((cx, cy): (f64, f64), (tx, ty): (f64, f64)) -> (f64, f64) {
     if dx == 0.0 && dy == 0.0 {
         return (cx, cy);
     }
-    let sx = if dx != 0.0 { (NODE_W / 2.0) / dx.abs() } else { f64::INFINITY };
-    let sy = if dy != 0.0 { (NODE_H / 2.0) / dy.abs() } else { f64::INFINITY };
+    let sx = if dx != 0.0 {
+        (NODE_W / 2.0) / dx.abs()
+    } else {
+        f64::INFINITY
+    };
+    let sy = if dy != 0.0 {
+        (NODE_H / 2.0) / dy.abs()
+    } else {
+        f64::INFINITY
+    };
     let s = sx.min(sy);
     (cx + s * dx, cy + s * dy)
 }
@@ -242,7 +250,11 @@ impl GraphReport {
                 geo.layout.row[i],
                 x - NODE_W / 2.0,
                 y - NODE_H / 2.0,
-                if style.contains("rounded") || shape == "ellipse" { 10 } else { 2 },
+                if style.contains("rounded") || shape == "ellipse" {
+                    10
+                } else {
+                    2
+                },
                 if n.kind == "leaf" { "#dbe9f6" } else { fill },
             );
             let label_y = if n.detail.is_some() { y - 4.0 } else { y + 5.0 };

@@ -145,7 +145,12 @@ fn section(out: &mut String, k: usize, report: &Report, pictures: &HtmlPictures)
         esc(&report.active_leaves.join(", ")),
         v = esc(&report.verdict),
     );
-    list(out, "spec-warnings", "warnings about the spec", &report.spec_warnings);
+    list(
+        out,
+        "spec-warnings",
+        "warnings about the spec",
+        &report.spec_warnings,
+    );
     checks_table(out, report);
     let not_run: Vec<String> = report
         .not_run
@@ -155,8 +160,20 @@ fn section(out: &mut String, k: usize, report: &Report, pictures: &HtmlPictures)
     list(out, "not-run", "not decided", &not_run);
     bounds(out, report);
     list(out, "picture-notes", "pictures", &pictures.notes);
-    figure(out, k, "prepares", "prepares graph", pictures.prepares.as_deref());
-    figure(out, k, "portrait", "phase portrait", pictures.portrait.as_deref());
+    figure(
+        out,
+        k,
+        "prepares",
+        "prepares graph",
+        pictures.prepares.as_deref(),
+    );
+    figure(
+        out,
+        k,
+        "portrait",
+        "phase portrait",
+        pictures.portrait.as_deref(),
+    );
     let _ = writeln!(
         out,
         "<p class=\"queries\">{} solver queries, {} ms</p>\n</section>",

@@ -17,8 +17,8 @@ use indexmap::IndexMap;
 use schemars::JsonSchema;
 use serde::Serialize;
 
-pub use html::{html_pictures, render_html, HtmlPictures};
 pub use graph::{longest_chain, prepares_graph, tree_graph, GraphNode, GraphReport};
+pub use html::{html_pictures, render_html, HtmlPictures};
 pub use points::PointReport;
 pub use regions::{NodeRegions, RegionsReport};
 pub use sarif::{artifact_uri, SarifLog};
