@@ -20,6 +20,21 @@ fn portrait(extra: &[&str]) -> String {
     std::fs::read_to_string(&out).unwrap()
 }
 
+/// `ctbt plot SPEC ARGS -o NAME` (exit 0) and the file it wrote.
+fn plot_file(spec_name: &str, args: &[&str], name: &str) -> Vec<u8> {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join(name);
+    ctbt()
+        .args(["plot"])
+        .arg(spec(spec_name))
+        .args(args)
+        .arg("-o")
+        .arg(&out)
+        .assert()
+        .code(0);
+    std::fs::read(&out).unwrap()
+}
+
 fn has_class<'a>(doc: &'a roxmltree::Document, class: &str) -> Vec<roxmltree::Node<'a, 'a>> {
     doc.descendants()
         .filter(|n| n.attribute("class") == Some(class))
@@ -140,17 +155,12 @@ fn plot_fails(spec_name: &str, args: &[&str], out: &str) -> assert_cmd::assert::
 
 #[test]
 fn the_thermostat_is_drawn_over_time_with_its_regions_as_bands() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("t.svg");
-    ctbt()
-        .args(["plot"])
-        .arg(spec("thermostat.json"))
-        .args(["--resolution", "80"])
-        .arg("-o")
-        .arg(&out)
-        .assert()
-        .code(0);
-    let svg = std::fs::read_to_string(&out).unwrap();
+    let svg = String::from_utf8(plot_file(
+        "thermostat.json",
+        &["--resolution", "80"],
+        "t.svg",
+    ))
+    .unwrap();
     let doc = roxmltree::Document::parse(&svg).unwrap();
     let leaves: Vec<&str> = has_class(&doc, "region")
         .iter()
@@ -281,28 +291,19 @@ fn trajectories_are_coloured_by_the_active_leaf() {
 
 #[test]
 fn the_title_names_the_values_of_the_other_states() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("k.svg");
-    ctbt()
-        .args(["plot"])
-        .arg(spec("kitchen.json"))
-        .args([
-            "--x",
-            "pos",
-            "--y",
-            "a",
-            "--at",
-            "h=0.5",
-            "--resolution",
-            "40",
-            "--arrows",
-            "0",
-        ])
-        .arg("-o")
-        .arg(&out)
-        .assert()
-        .code(0);
-    let svg = std::fs::read_to_string(&out).unwrap();
+    let args = [
+        "--x",
+        "pos",
+        "--y",
+        "a",
+        "--at",
+        "h=0.5",
+        "--resolution",
+        "40",
+        "--arrows",
+        "0",
+    ];
+    let svg = String::from_utf8(plot_file("kitchen.json", &args, "k.svg")).unwrap();
     let doc = roxmltree::Document::parse(&svg).unwrap();
     let title = has_class(&doc, "title")[0].text().unwrap();
     assert_eq!(title, "kitchen-lamps: pos × a at b = 0.5, h = 0.5, t_a = 1");
@@ -310,17 +311,7 @@ fn the_title_names_the_values_of_the_other_states() {
 
 #[test]
 fn a_png_is_a_decodable_picture_of_the_svg() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("t.png");
-    ctbt()
-        .args(["plot"])
-        .arg(spec("thermostat.json"))
-        .args(["--resolution", "20"])
-        .arg("-o")
-        .arg(&out)
-        .assert()
-        .code(0);
-    let bytes = std::fs::read(&out).unwrap();
+    let bytes = plot_file("thermostat.json", &["--resolution", "20"], "t.png");
     assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
     let png = resvg::tiny_skia::Pixmap::decode_png(&bytes).expect("the PNG decodes");
     // Twice the SVG's 930 × 700.

@@ -405,3 +405,41 @@ pub fn legend(out: &mut String, drawn: &Drawn, leaf_names: &[String]) {
     }
     let _ = writeln!(out, "</g>");
 }
+
+/// The group attributes of one region boundary (`atom = 0`).
+pub fn surface_attrs(design: &Design, term: ExprId) -> String {
+    format!(
+        "class=\"surface\" data-atom=\"{}\" stroke=\"{SURFACE_COLOUR}\" stroke-width=\"1.2\" stroke-dasharray=\"5 3\"",
+        esc(&design.model.pool.display(term))
+    )
+}
+
+/// The group attributes of one controller discontinuity of `leaf`.
+pub fn discontinuity_attrs(design: &Design, leaf: usize, g: ExprId) -> String {
+    format!(
+        "class=\"discontinuity\" data-leaf=\"{}\" data-term=\"{} = 0\" stroke=\"{DISCONTINUITY_COLOUR}\" stroke-width=\"1.4\" stroke-dasharray=\"2 2\"",
+        esc(&design.model.leaves[leaf].name),
+        esc(&design.model.pool.display(g))
+    )
+}
+
+/// Per leaf that `shown` accepts, the switching surfaces g = 0 of its
+/// closed-loop field that are not already region boundaries (`atom_gs`).
+pub fn controller_switches(
+    design: &mut Design,
+    atom_gs: &[ExprId],
+    shown: &dyn Fn(usize) -> bool,
+) -> Vec<(usize, Vec<ExprId>)> {
+    (0..design.model.leaves.len())
+        .filter(|&k| shown(k))
+        .map(|k| {
+            let (_, switches) = crate::dynamics::field_switches(design, k);
+            let gs = switches
+                .iter()
+                .map(|s| s.g)
+                .filter(|g| !atom_gs.contains(g))
+                .collect();
+            (k, gs)
+        })
+        .collect()
+}

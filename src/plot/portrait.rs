@@ -6,7 +6,7 @@ use super::layers::{self, Drawn, Frame, TermValues};
 use super::svg::{self, esc, num};
 use super::{contour, PlotSettings, Slice, BOTTOM, LEFT, LEGEND, SIZE, TOP};
 use crate::design::Design;
-use crate::dynamics::{design_atoms, field_switches};
+use crate::dynamics::design_atoms;
 use crate::eval::FieldEvaluator;
 use crate::expr::ExprId;
 use crate::sim::{Sample, System};
@@ -222,12 +222,12 @@ fn surfaces(
     let gs: Vec<ExprId> = atoms.iter().map(|a| a.g).collect();
     let values = node_values(design, slice, cells.n, &gs);
     for (atom, values) in atoms.iter().zip(&values) {
-        let attrs = format!(
-            "class=\"surface\" data-atom=\"{}\" stroke=\"{}\" stroke-width=\"1.2\" stroke-dasharray=\"5 3\"",
-            esc(&design.model.pool.display(atom.term)),
-            layers::SURFACE_COLOUR
-        );
-        if contour_group(out, values, cells.n, &attrs) {
+        if contour_group(
+            out,
+            values,
+            cells.n,
+            &layers::surface_attrs(design, atom.term),
+        ) {
             drawn.layer("surface");
         }
     }
@@ -244,16 +244,8 @@ fn discontinuities(
 ) {
     let atom_gs: Vec<ExprId> = design_atoms(design).iter().map(|a| a.g).collect();
     let n = cells.n;
-    for k in 0..design.model.leaves.len() {
-        if !cells.active.contains(&Some(k)) {
-            continue;
-        }
-        let (_, switches) = field_switches(design, k);
-        let gs: Vec<ExprId> = switches
-            .iter()
-            .map(|s| s.g)
-            .filter(|g| !atom_gs.contains(g))
-            .collect();
+    let shown = |k: usize| cells.active.contains(&Some(k));
+    for (k, gs) in layers::controller_switches(design, &atom_gs, &shown) {
         let mut values = node_values(design, slice, n, &gs);
         for v in &mut values {
             for j in 0..=n {
@@ -265,13 +257,7 @@ fn discontinuities(
             }
         }
         for (g, v) in gs.iter().zip(&values) {
-            let attrs = format!(
-                "class=\"discontinuity\" data-leaf=\"{}\" data-term=\"{} = 0\" stroke=\"{}\" stroke-width=\"1.4\" stroke-dasharray=\"2 2\"",
-                esc(&design.model.leaves[k].name),
-                esc(&design.model.pool.display(*g)),
-                layers::DISCONTINUITY_COLOUR
-            );
-            if contour_group(out, v, n, &attrs) {
+            if contour_group(out, v, n, &layers::discontinuity_attrs(design, k, *g)) {
                 drawn.layer("discontinuity");
             }
         }

@@ -7,7 +7,7 @@ use super::layers::{self, Drawn, Frame, TermValues};
 use super::svg::{esc, num};
 use super::{PlotSettings, Slice, BOTTOM, LEFT, LEGEND, SIZE, TOP};
 use crate::design::Design;
-use crate::dynamics::{design_atoms, field_switches};
+use crate::dynamics::design_atoms;
 use crate::expr::ExprId;
 use crate::sim::{Sample, System};
 use crate::tree::Status;
@@ -211,34 +211,27 @@ fn boundaries(
     let atoms = design_atoms(design);
     let gs: Vec<ExprId> = atoms.iter().map(|a| a.g).collect();
     for (atom, v) in atoms.iter().zip(node_values(design, slice, bands, &gs)) {
-        let attrs = format!(
-            "class=\"surface\" data-atom=\"{}\" stroke=\"{}\" stroke-width=\"1.2\" stroke-dasharray=\"5 3\"",
-            esc(&design.model.pool.display(atom.term)),
-            layers::SURFACE_COLOUR
-        );
-        if level_group(out, frame, &zero_levels(&v, bands, &|_| true), &attrs) {
+        let levels = zero_levels(&v, bands, &|_| true);
+        if level_group(
+            out,
+            frame,
+            &levels,
+            &layers::surface_attrs(design, atom.term),
+        ) {
             drawn.layer("surface");
         }
     }
-    for k in 0..design.model.leaves.len() {
-        if !bands.active.contains(&Some(k)) {
-            continue;
-        }
-        let (_, switches) = field_switches(design, k);
-        let sw: Vec<ExprId> = switches
-            .iter()
-            .map(|s| s.g)
-            .filter(|g| !gs.contains(g))
-            .collect();
+    let shown = |k: usize| bands.active.contains(&Some(k));
+    for (k, sw) in layers::controller_switches(design, &gs, &shown) {
         let in_band = |i: usize| bands.active[i] == Some(k);
         for (g, v) in sw.iter().zip(node_values(design, slice, bands, &sw)) {
-            let attrs = format!(
-                "class=\"discontinuity\" data-leaf=\"{}\" data-term=\"{} = 0\" stroke=\"{}\" stroke-width=\"1.4\" stroke-dasharray=\"2 2\"",
-                esc(&design.model.leaves[k].name),
-                esc(&design.model.pool.display(*g)),
-                layers::DISCONTINUITY_COLOUR
-            );
-            if level_group(out, frame, &zero_levels(&v, bands, &in_band), &attrs) {
+            let levels = zero_levels(&v, bands, &in_band);
+            if level_group(
+                out,
+                frame,
+                &levels,
+                &layers::discontinuity_attrs(design, k, *g),
+            ) {
                 drawn.layer("discontinuity");
             }
         }
