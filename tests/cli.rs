@@ -294,7 +294,9 @@ fn graph_prints_the_tree_and_the_prepares_graph() {
         .arg(spec("kitchen.json"))
         .assert()
         .code(0)
-        .stdout(predicate::str::contains("\"2\" [label=\"2: ?\""))
+        .stdout(predicate::str::contains(
+            "\"2\" [label=\"2: ? turn_on_a_lamp\"",
+        ))
         .stdout(predicate::str::contains("\"2\" -> \"4\";"));
     ctbt()
         .args(["graph", "--what", "prepares"])
