@@ -181,9 +181,14 @@ pub(super) fn json_error(e: JsonError) -> CliError {
 
 /// `--format sarif` is for `check` only (exit code 2 elsewhere).
 pub(super) fn no_sarif(command: &str, common: &Common) -> Result<(), CliError> {
-    if common.format == Format::Sarif {
+    if let Format::Sarif | Format::Html = common.format {
+        let format = if common.format == Format::Sarif {
+            "sarif"
+        } else {
+            "html"
+        };
         return Err(CliError::Usage(format!(
-            "error: --format sarif is for `ctbt check`; `ctbt {command}` writes text or json"
+            "error: --format {format} is for `ctbt check`; `ctbt {command}` writes text or json"
         )));
     }
     Ok(())
@@ -233,6 +238,7 @@ fn check(
         )));
     }
     let mut reports = Vec::new();
+    let mut pictures = Vec::new();
     let mut sarif = SarifLog::new();
     let mut bad_input = false;
     for path in specs {
@@ -264,6 +270,9 @@ fn check(
                 if common.format == Format::Sarif {
                     sarif.add(&design, &analysis);
                 }
+                if common.format == Format::Html {
+                    pictures.push(ctbt::report::html_pictures(&mut design, &analysis));
+                }
                 reports.push(Report::new(&design, &analysis, gate).with_evidence(sim.as_ref()));
             }
             Err(e) => {
@@ -290,6 +299,7 @@ fn check(
         Format::Json if reports.len() == 1 => reports[0].to_json().map_err(json_error)?,
         Format::Json => ctbt::report::reports_json(&reports).map_err(json_error)?,
         Format::Sarif => sarif.to_json().map_err(json_error)?,
+        Format::Html => ctbt::report::render_html(&reports, &pictures),
     };
     // A report missing a spec that could not be read must not replace a
     // complete one: `-o` is left untouched on bad input (SARIF excepted:
@@ -416,15 +426,16 @@ fn graph(spec: &Path, what: GraphKind, common: &Common) -> Result<i32, CliError>
             ctbt::report::prepares_graph(&design, &analysis)
         }
     };
-    // `-o FILE.svg` draws the graph; otherwise DOT (text) or JSON.
-    let svg = common
-        .output
-        .as_ref()
-        .is_some_and(|p| p.extension().is_some_and(|e| e == "svg"));
+    // `-o FILE.svg` / `-o FILE.png` draws the graph; otherwise DOT (text) or JSON.
+    if let (Format::Text, Some(path)) = (common.format, common.output.as_deref()) {
+        if let Some(ext @ ("svg" | "png")) = super::plot::picture_extension(path).as_deref() {
+            super::plot::write_picture(path, &graph.to_svg(&design.model.name), ext == "png")?;
+            return Ok(0);
+        }
+    }
     let out = match common.format {
-        Format::Text if svg => graph.to_svg(&design.model.name),
         Format::Text => graph.to_dot(&design.model.name),
-        Format::Json | Format::Sarif => graph.to_json().map_err(json_error)?,
+        Format::Json | Format::Sarif | Format::Html => graph.to_json().map_err(json_error)?,
     };
     emit(common, &out)?;
     Ok(0)
@@ -439,7 +450,7 @@ fn regions(spec: &Path, common: &Common) -> Result<i32, CliError> {
     let report = RegionsReport::new(&design, &active);
     let out = match common.format {
         Format::Text => report.to_text(),
-        Format::Json | Format::Sarif => report.to_json().map_err(json_error)?,
+        Format::Json | Format::Sarif | Format::Html => report.to_json().map_err(json_error)?,
     };
     emit(common, &out)?;
     Ok(0)

@@ -6,6 +6,7 @@
 pub mod evidence;
 mod graph;
 mod graph_svg;
+mod html;
 mod points;
 mod regions;
 mod sarif;
@@ -19,6 +20,7 @@ use schemars::JsonSchema;
 use serde::Serialize;
 
 pub use graph::{longest_chain, prepares_graph, tree_graph, GraphNode, GraphReport};
+pub use html::{html_pictures, render_html, HtmlPictures};
 pub use points::PointReport;
 pub use regions::{NodeRegions, RegionsReport};
 pub use sarif::{artifact_uri, SarifLog};
