@@ -396,13 +396,14 @@ fn an_empty_analysed_space_is_refused_not_proved() {
 // ---- Evidence wins over assumptions (9.5) --------------------------------
 
 #[test]
-fn a_contradicted_assumption_is_refuted() {
-    // τ = 1 assumed; from x near 0 the leaf needs ln 9 ≈ 2.2.
+fn a_contradicted_assumption_fails_the_gate_as_unknown() {
+    // τ = 1 assumed; from x near 0 the leaf needs ln 9 ≈ 2.2. Simulation
+    // is evidence, not a certified witness: unknown, never refuted.
     let (code, r, stderr) = check_json(&fixture("assumed-wrong.json"), &["--simulate", "200"]);
     assert_eq!(code, 1, "{stderr}");
-    assert_eq!(r["verdict"], "refuted");
+    assert_eq!(r["verdict"], "unknown");
     let exit = check_named(&r, "theorem4.exit_time");
-    assert_eq!(exit[0]["verdict"], "refuted", "{}", exit[0]);
+    assert_eq!(exit[0]["verdict"], "unknown", "{}", exit[0]);
     assert_eq!(exit[0]["engine"], "simulation");
     let x0 = exit[0]["witness"]["x"].as_f64().unwrap();
     assert!((0.0..9.0 - std::f64::consts::E).contains(&x0), "{x0}");
@@ -424,9 +425,9 @@ fn a_contradicted_assumption_is_refuted() {
         .args(["--simulate", "200"])
         .assert()
         .code(1)
-        .stdout(predicate::str::contains("REFUTED theorem4.exit_time"))
+        .stdout(predicate::str::contains("UNKNOWN theorem4.exit_time"))
         .stdout(predicate::str::contains("t′ = unknown"))
-        .stdout(predicate::str::contains("verdict: refuted"));
+        .stdout(predicate::str::contains("verdict: unknown"));
 }
 
 #[test]
@@ -452,7 +453,7 @@ fn without_simulation_a_wrong_assumption_is_only_assumed() {
 }
 
 #[test]
-fn apply_evidence_refutes_through_the_library_too() {
+fn apply_evidence_works_through_the_library_too() {
     let model = ctbt::spec::load(&fixture("assumed-wrong.json")).unwrap();
     let mut design = ctbt::design::Design::new(model);
     let settings = ctbt::Settings {
@@ -477,12 +478,12 @@ fn apply_evidence_refutes_through_the_library_too() {
         .fold(0f64, f64::max);
     assert_eq!(leaf.observed, longest);
     ctbt::checks::apply_evidence(&design, &mut analysis, &ev);
-    assert_eq!(analysis.tau[go].1, ctbt::Verdict::Refuted);
+    assert_eq!(analysis.tau[go].1, ctbt::Verdict::Unknown);
     let b = analysis.bounds.as_ref().unwrap();
     assert_eq!(b.t_prime, None);
     assert_eq!(b.t_prime_verdict, ctbt::Verdict::Unknown);
     let report = ctbt::report::Report::new(&design, &analysis, Default::default());
-    assert_eq!(report.verdict, "refuted");
+    assert_eq!(report.verdict.name(), "unknown");
 }
 
 #[test]

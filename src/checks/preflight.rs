@@ -104,9 +104,12 @@ fn analysed_space(design: &mut Design, settings: &Settings) -> Result<(), SpecEr
 }
 
 /// Applies Monte Carlo evidence to an analysis: an assumed exit time that a
-/// simulated run exceeded becomes a refuted `theorem4.exit_time` (engine
-/// `simulation`, witness the run's initial state, the observed stay in the
-/// detail), its τ unknown, and N and t′ are recomputed (so t′ is unknown).
+/// simulated run exceeded becomes an *unknown* `theorem4.exit_time` (engine
+/// `simulation`, the run's initial state as witness, the observed stay in
+/// the detail), its τ unknown, and N and t′ are recomputed (so t′ is
+/// unknown). Not refuted: a simulated run is evidence, not a state
+/// certified over the reals (an event located just on a strict boundary
+/// can misjudge a status), and the gate fails on the unknown anyway.
 pub fn apply_evidence(design: &Design, analysis: &mut Analysis, evidence: &Evidence) {
     let names = design.model.state_names();
     let mut changed = false;
@@ -130,10 +133,10 @@ pub fn apply_evidence(design: &Design, analysis: &mut Analysis, evidence: &Evide
         } else {
             " and was still there when the run ended"
         };
-        check.verdict = Verdict::Refuted;
+        check.verdict = Verdict::Unknown;
         check.engine = Engine::Simulation;
         check.detail = format!(
-            "τ = {} assumed by the spec, but the simulated run {} from {} stayed {} in Ω_{} \\ S_0{still} (simulation evidence: {} of {} runs exceeded τ, seed {}); the assumption does not hold",
+            "τ = {} assumed by the spec, but the simulated run {} from {} stayed {} in Ω_{} \\ S_0{still} (simulation evidence: {} of {} runs exceeded τ, seed {}); the assumption is not trusted — give a certificate, or a larger τ",
             c.assumed_tau,
             c.run,
             super::format_state(design, &witness),
@@ -145,7 +148,7 @@ pub fn apply_evidence(design: &Design, analysis: &mut Analysis, evidence: &Evide
         );
         check.witness = Some(witness);
         if let Some(t) = analysis.tau.get_mut(leaf) {
-            *t = (None, Verdict::Refuted);
+            *t = (None, Verdict::Unknown);
         }
         changed = true;
     }
