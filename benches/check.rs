@@ -133,7 +133,7 @@ fn check_jobs(c: &mut Criterion) {
 
 /// The other issue-8 targets: a balanced binary tree of 1 023 nodes (the
 /// staircase, 512 leaves, all running, proved), random trees of 100 leaves
-/// (the property-test generator: few leaves run) and of 30 leaves whose
+/// (the property-test generator: few leaves run) and of 20 leaves whose
 /// leaves mostly run (`busy_random`). Each prints its active-leaf count.
 fn check_trees(c: &mut Criterion) {
     let settings = Settings {
@@ -148,7 +148,7 @@ fn check_trees(c: &mut Criterion) {
     let cases = [
         ("staircase_512", parse(&trees::staircase(9))),
         ("random_100", random::design_with_leaves(7, 100)),
-        ("busy_random_30", parse(&trees::busy_random(1, 30))),
+        ("busy_random_20", parse(&trees::busy_random(1, 20))),
     ];
     for (name, design) in cases {
         let a = analyse(&mut design.clone(), &settings);
