@@ -556,3 +556,21 @@ fn a_huge_degree_is_unknown_within_the_time_limit() {
         .iter()
         .all(|c| c["verdict"] != "proved" || !c["detail"].as_str().unwrap().contains("degree")));
 }
+
+/// Red-team regression: V ∈ [0.2, 0.3] with rate 1 is τ = 1/10 over the
+/// decimals the user wrote; 0.3 − 0.2 in f64 is 0.09999999999999998, below
+/// it. Bounds that are not their decimal are widened before τ.
+#[test]
+fn tau_is_not_below_the_decimal_bound() {
+    let text = r#"{"ctbt": 1, "name": "tenth", "state": ["x"], "input": ["u"], "dynamics": {"x": "u"},
+        "domain": {"x": [0, 1]}, "tree": "go",
+        "leaves": {"go": {"control": {"u": "-1"}, "success": "not (x >= 0.2 and x <= 0.3)",
+                          "exit_time": {"progress": {"V": "x", "rate": 1}}}}}"#;
+    let (_dir, path) = temp_spec(text);
+    let (_, r, stderr) = check_json(&path, &[]);
+    let tau = r["bounds"]["tau"]["go"]["value"]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{stderr}\n{r}"));
+    assert!(tau >= 0.1, "τ = {tau}");
+    assert!(tau < 0.1000001, "τ = {tau}");
+}

@@ -204,13 +204,23 @@ impl Ctx<'_> {
             Ok(b) => b,
             Err(why) => return (Verdict::Unknown, None, None, why),
         };
+        // lo, hi and the rate stand for the decimals they are read as,
+        // which may lie up to half an ulp beyond the f64: where they are
+        // not exact, widen by an ulp the way that enlarges τ.
+        use super::upward::{is_its_decimal, next_down, next_up};
+        let widen = |x: f64, up: bool| match (is_its_decimal(x), up) {
+            (true, _) => x,
+            (false, true) => next_up(x),
+            (false, false) => next_down(x),
+        };
+        let (lo, hi, rate) = (widen(lo, false), widen(hi, true), widen(c.rate, false));
         let tau = if decay {
             if lo <= 0.0 {
                 return (Verdict::Unknown, None, None, format!("V is not bounded away from 0 on cl(Ω \\ S_0) (inf ≤ {lo}); a decay certificate needs V ≥ V_lo > 0"));
             }
-            super::upward::decay_tau(lo, hi, c.rate)
+            super::upward::decay_tau(lo, hi, rate)
         } else {
-            super::upward::progress_tau(lo, hi, c.rate)
+            super::upward::progress_tau(lo, hi, rate)
         };
         let kind = if decay {
             format!("decay: d/dt V ≤ -{}·V", c.rate)

@@ -73,6 +73,28 @@ pub fn decay_tau(lo: f64, hi: f64, rate: f64) -> f64 {
     upper_div(upper_ln(upper_div(hi, lo)), rate)
 }
 
+/// Whether `x` equals, as a real number, the shortest decimal that reads
+/// back as it (the decimal ctbt takes a literal or bound to be): true for
+/// 9 or 0.5, false for 0.3, whose f64 lies just below 3/10.
+pub fn is_its_decimal(x: f64) -> bool {
+    if !x.is_finite() {
+        return false;
+    }
+    // `{:e}` is the shortest round-trip form; `{:.800e}` the exact binary
+    // value (an f64 has at most 767 significant decimal digits).
+    let mantissa = |t: String| -> (String, String) {
+        let (m, e) = t.split_once('e').unwrap_or((&t, "0"));
+        let m = m.replace('.', "");
+        (m.trim_end_matches('0').to_string(), e.to_string())
+    };
+    mantissa(format!("{x:e}")) == mantissa(format!("{x:.800e}"))
+}
+
+/// The least f64 below `x` (NaN and −∞ unchanged).
+pub fn next_down(x: f64) -> f64 {
+    -next_up(-x)
+}
+
 /// `Some(x)` for a finite x: a bound that is NaN or infinite is unknown.
 pub fn finite(x: f64) -> Option<f64> {
     x.is_finite().then_some(x)
@@ -202,6 +224,18 @@ fn cmp_magnitude(a: &str, b: &str) -> std::cmp::Ordering {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn decimals_that_are_their_f64() {
+        for x in [9.0, 0.5, 0.25, -3.0, 0.0, 1e22, 0.375] {
+            assert!(is_its_decimal(x), "{x}");
+        }
+        for x in [0.1, 0.3, 0.35, 0.9000000596046447, 1e23, 2.0f64.sqrt()] {
+            assert!(!is_its_decimal(x), "{x}");
+        }
+        assert!(!is_its_decimal(f64::NAN));
+        assert_eq!(next_down(1.0), 0.9999999999999999);
+    }
 
     #[test]
     fn next_up_steps_one_float() {
