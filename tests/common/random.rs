@@ -99,8 +99,20 @@ pub fn sample(g: &mut Gen) -> [f64; 2] {
 
 /// A random tree with exactly `n` leaves.
 fn tree_of(g: &mut Gen, n: usize, leaves: &mut Vec<String>) -> String {
+    shape(g, n, 6, leaves, &mut |g, leaves| tree(g, 1, 0, leaves))
+}
+
+/// A random shape of sequences and fallbacks (2–4 children) over exactly
+/// `n` leaves made by `leaf`, with a `not` on one composite in `not_one_in`.
+pub fn shape(
+    g: &mut Gen,
+    n: usize,
+    not_one_in: u64,
+    leaves: &mut Vec<String>,
+    leaf: &mut dyn FnMut(&mut Gen, &mut Vec<String>) -> String,
+) -> String {
     if n == 1 {
-        return tree(g, 1, 0, leaves);
+        return leaf(g, leaves);
     }
     let parts = (2 + g.below(3) as usize).min(n);
     let mut sizes = vec![n / parts; parts];
@@ -110,9 +122,12 @@ fn tree_of(g: &mut Gen, n: usize, leaves: &mut Vec<String>) -> String {
     } else {
         "fallback"
     };
-    let kids: Vec<String> = sizes.iter().map(|&k| tree_of(g, k, leaves)).collect();
+    let kids: Vec<String> = sizes
+        .iter()
+        .map(|&k| shape(g, k, not_one_in, leaves, leaf))
+        .collect();
     let node = format!(r#"{{"{kind}": [{}]}}"#, kids.join(", "));
-    if g.below(6) == 0 {
+    if g.below(not_one_in) == 0 {
         format!(r#"{{"not": {node}}}"#)
     } else {
         node

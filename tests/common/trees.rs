@@ -62,26 +62,11 @@ pub fn busy_random(seed: u64, n: usize) -> String {
 }
 
 fn busy_tree(g: &mut Gen, n: usize, leaves: &mut Vec<String>) -> String {
-    if n == 1 {
+    super::random::shape(g, n, 8, leaves, &mut |g, leaves| {
         let name = format!("r{}", leaves.len());
         leaves.push(busy_leaf(g, &name));
-        return format!("\"{name}\"");
-    }
-    let parts = (2 + g.below(3) as usize).min(n);
-    let mut sizes = vec![n / parts; parts];
-    sizes[0] += n % parts;
-    let kind = if g.below(2) == 0 {
-        "sequence"
-    } else {
-        "fallback"
-    };
-    let kids: Vec<String> = sizes.iter().map(|&k| busy_tree(g, k, leaves)).collect();
-    let node = format!(r#"{{"{kind}": [{}]}}"#, kids.join(", "));
-    if g.below(8) == 0 {
-        format!(r#"{{"not": {node}}}"#)
-    } else {
-        node
-    }
+        format!("\"{name}\"")
+    })
 }
 
 fn busy_leaf(g: &mut Gen, name: &str) -> String {
