@@ -128,6 +128,36 @@ impl<'a> Solver<'a> {
     }
 
     pub fn ask(&self, q: Query) -> Solved {
+        let key = self.cache_key(q.exact);
+        if let Some(hit) = cache::get(&key) {
+            return hit;
+        }
+        let solved = self.decide(q);
+        cache::put(key, &solved);
+        solved
+    }
+
+    /// What an answer depends on: the term (by pool lineage and id), the
+    /// space it is asked over, and nothing else (timeouts are not cached).
+    fn cache_key(&self, exact: ExprId) -> cache::Key {
+        let p = &self.problem;
+        let mut space: Vec<u64> = p.states.iter().map(|v| v.index() as u64).collect();
+        for d in &p.domain {
+            match d {
+                Some((lo, hi)) => space.extend([1, lo.to_bits(), hi.to_bits()]),
+                None => space.push(0),
+            }
+        }
+        space.extend(p.periodic.iter().map(|&b| b as u64));
+        cache::Key {
+            lineage: p.pool.lineage(),
+            exact,
+            constraint: p.constraint,
+            space,
+        }
+    }
+
+    fn decide(&self, q: Query) -> Solved {
         let start = Instant::now();
         let answer = match self.problem.pool.as_bool(q.exact) {
             // Literal answers need no solver.
@@ -235,5 +265,60 @@ pub fn parallel_map<T: Sync, R: Send>(
     match pool {
         Some(pool) => pool.install(|| items.par_iter().map(&f).collect()),
         None => items.iter().map(f).collect(),
+    }
+}
+
+/// Answers already decided in this process. Region formulas are
+/// hash-consed, and the checks of one design ask the same question many
+/// times (a move's target region in several checks, the same closure for
+/// each neighbour): a random 30-leaf tree asked 3 122 of its 7 720
+/// queries twice. Only decided answers and deterministic open ones are
+/// kept: a timeout or an interrupted solver may go another way next time.
+mod cache {
+    use super::{Answer, Reason, Solved};
+    use crate::expr::ExprId;
+    use crate::smt::Unknown;
+    use rustc_hash::FxHashMap;
+    use std::sync::{Mutex, OnceLock};
+
+    /// Entries kept before the cache starts over (each is small).
+    const LIMIT: usize = 1 << 18;
+
+    #[derive(Clone, PartialEq, Eq, Hash)]
+    pub(super) struct Key {
+        pub lineage: u64,
+        pub exact: ExprId,
+        pub constraint: Option<ExprId>,
+        pub space: Vec<u64>,
+    }
+
+    fn map() -> &'static Mutex<FxHashMap<Key, Answer>> {
+        static MAP: OnceLock<Mutex<FxHashMap<Key, Answer>>> = OnceLock::new();
+        MAP.get_or_init(Default::default)
+    }
+
+    /// A cached answer costs no time and no solver call.
+    pub(super) fn get(key: &Key) -> Option<Solved> {
+        let map = map().lock().unwrap_or_else(|p| p.into_inner());
+        map.get(key).map(|answer| Solved {
+            answer: answer.clone(),
+            millis: 0,
+            calls: 0,
+        })
+    }
+
+    pub(super) fn put(key: Key, solved: &Solved) {
+        let deterministic = matches!(
+            solved.answer,
+            Answer::No | Answer::Yes(_) | Answer::Maybe(Reason::Query(Unknown::NotCertified(_)))
+        );
+        if !deterministic {
+            return;
+        }
+        let mut map = map().lock().unwrap_or_else(|p| p.into_inner());
+        if map.len() >= LIMIT {
+            map.clear();
+        }
+        map.insert(key, solved.answer.clone());
     }
 }

@@ -225,17 +225,59 @@ impl std::fmt::Display for Type {
 }
 
 /// The arena that owns every term and the symbol table.
-#[derive(Clone, Debug, Default)]
+#[derive(Debug)]
 pub struct ExprPool {
     nodes: Vec<Node>,
     types: Vec<Type>,
     interned: HashMap<Node, ExprId>,
     vars: Vec<VarInfo>,
+    /// Unique per pool and per clone (see [`ExprPool::lineage`]).
+    lineage: u64,
+}
+
+/// A fresh lineage number for every pool and clone.
+fn next_lineage() -> u64 {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+    NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+}
+
+impl Default for ExprPool {
+    fn default() -> Self {
+        ExprPool {
+            nodes: Vec::new(),
+            types: Vec::new(),
+            interned: HashMap::default(),
+            vars: Vec::new(),
+            lineage: next_lineage(),
+        }
+    }
+}
+
+impl Clone for ExprPool {
+    /// A clone means what the original means today, but each may grow
+    /// differently afterwards, so it gets its own lineage.
+    fn clone(&self) -> Self {
+        ExprPool {
+            nodes: self.nodes.clone(),
+            types: self.types.clone(),
+            interned: self.interned.clone(),
+            vars: self.vars.clone(),
+            lineage: next_lineage(),
+        }
+    }
 }
 
 impl ExprPool {
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// Identifies this pool among all pools of the process: a term id means
+    /// the same term for as long as the pool lives, since terms are never
+    /// changed or removed (only added), and no other pool or clone shares
+    /// the number. Caches keyed by (lineage, term) are therefore sound.
+    pub fn lineage(&self) -> u64 {
+        self.lineage
     }
 
     /// Adds a variable to the symbol table. Names are not checked for

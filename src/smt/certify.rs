@@ -30,6 +30,9 @@ pub enum Certificate {
     /// A real solution lies within this distance (per coordinate, relative
     /// to max(1, |x|)) of the state (Miranda / intermediate values).
     Box(f64),
+    /// The solver's model, exact rationals, satisfies the formula (exact
+    /// arithmetic, `exact.rs`); the state is its nearest f64.
+    Exact,
 }
 
 /// Three-valued truth over a box.

@@ -76,6 +76,7 @@
 //! z3's own timeout is never used.
 
 mod certify;
+mod exact;
 mod funcs;
 mod interval;
 mod lift;
@@ -458,6 +459,15 @@ fn solve(
             },
             Err(why) => why.to_string(),
         };
+        // On a surface, rounding to f64 loses the model; its exact
+        // rationals may still satisfy the original formula.
+        if let Some(state) = witness::read_exact(&model, &lifted.states)
+            .filter(|p| exact::holds_at(problem, &[formula], p))
+            .and_then(|p| exact::to_f64s(&p))
+        {
+            let certificate = Certificate::Exact;
+            return SatOutcome::Sat(Witness { state, certificate });
+        }
         // Refinement facts are sound, so a later Unsat still proves.
         let Some(level) = levels.next() else {
             return SatOutcome::Unknown(Unknown::NotCertified(spurious));

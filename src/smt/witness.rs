@@ -33,6 +33,21 @@ pub(crate) fn read(
         .collect()
 }
 
+/// The model's exact point: one rational per state, if every state is a
+/// real (not a circle point) whose value is a rational numeral.
+pub(crate) fn read_exact(
+    model: &Model,
+    states: &[StateEnc],
+) -> Option<Vec<num_rational::BigRational>> {
+    states
+        .iter()
+        .map(|enc| match enc {
+            StateEnc::Real(x) => super::exact::parse_numeral(&model.eval(x, true)?.to_string()),
+            StateEnc::Angle { .. } => None,
+        })
+        .collect()
+}
+
 /// Per state: the model's circle point (sin, cos) of an angle when both are
 /// rationals that f64 represents exactly (0, ±1, ±1/2, …), else None.
 pub(crate) fn exact_circle(model: &Model, states: &[StateEnc]) -> Vec<Option<(f64, f64)>> {
