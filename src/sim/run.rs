@@ -25,6 +25,11 @@ struct Driver<'a> {
     seg: Segment,
     t: f64,
     y: Vec<f64>,
+    /// The start time of a smooth segment whose root status has not been
+    /// read inside the segment yet (see [`Driver::read_status_after`]).
+    status_pending: Option<f64>,
+    /// A state inside the current step, for that reading.
+    inside: Vec<f64>,
 }
 
 /// Simulates the closed loop from `x0` (model state order) to the horizon.
@@ -50,7 +55,9 @@ pub fn simulate_with(sys: &System, r: &mut Registers, x0: &[f64], settings: &Set
         rec: Recorder::new(x0, settings.record_trajectory),
         seg: Segment::Smooth(d),
         t: 0.0,
+        inside: vec![0.0; sys.dim()],
         y,
+        status_pending: None,
     };
     driver.run();
     let Driver { rec, t, y, rk, .. } = driver;
@@ -79,10 +86,14 @@ impl Driver<'_> {
                     return;
                 }
             };
-            match self
+            let event = self
                 .ev
-                .scan(sys, self.r, &mut self.sc, &seg, &self.rk, step)
-            {
+                .scan(sys, self.r, &mut self.sc, &seg, &self.rk, step);
+            if let Some(t0) = self.status_pending.take() {
+                let t_next = event.map_or(step.t1, |(_, t)| t);
+                self.read_status_after(t0, (t_next - step.t0) / (step.t1 - step.t0));
+            }
+            match event {
                 Some((kind, t)) => {
                     self.t = t;
                     self.y.copy_from_slice(&self.ev.hit);
@@ -182,8 +193,28 @@ impl Driver<'_> {
         self.rec.sample(self.t, &self.y);
     }
 
+    /// The root status on the open time span from a smooth segment's start
+    /// `t0` to the first event of its first step (at θ_next of that step):
+    /// no surface is crossed inside it, so the status is constant there and
+    /// is read at the span's middle. The status *at* `t0` can differ: an
+    /// event state lies on its surface (g = 0 exactly, or the segment starts
+    /// there), and on the boundary of a strict set such as `y < 5` the
+    /// status is the boundary's, not that of the side the flow enters.
+    fn read_status_after(&mut self, t0: f64, theta_next: f64) {
+        let theta = 0.5 * theta_next.clamp(0.0, 1.0);
+        if theta <= 0.0 {
+            return;
+        }
+        self.rk.dense(theta, &mut self.inside);
+        let root = self.sys.tree_state(self.r, &self.inside).root;
+        self.rec.root(t0, root);
+    }
+
     /// Starts the integrator and the event functions on the current segment.
     fn restart(&mut self, forced: Option<(SurfaceRef, i8)>) {
+        if let Segment::Smooth(_) = self.seg {
+            self.status_pending = Some(self.t);
+        }
         self.rk.set_state(self.t, &self.y);
         self.rk.h_cap = f64::INFINITY;
         self.ev
