@@ -276,13 +276,23 @@ fn common_flags_are_validated_by_every_command() {
             refused_with(&args, &[needle]);
         }
     }
+    // Formats a command does not write are clap's refusal, listing the
+    // command's own (tests/cli_help.rs checks every command).
     refused_with(
         &["simulate", s, "--from", "x=10", "--format", "sarif"],
-        &["--format sarif is for `ctbt check`"],
+        &[
+            "invalid value 'sarif'",
+            "[possible values: text, json]",
+            "--format sarif is for `ctbt check`",
+        ],
     );
     refused_with(
         &["eval", s, "--states", states, "--format", "sarif"],
-        &["--format sarif is for `ctbt check`"],
+        &[
+            "invalid value 'sarif'",
+            "[possible values: text, json, jsonl, csv]",
+            "--format sarif is for `ctbt check`",
+        ],
     );
     refused_with(
         &["check", s, "--horizon=-5", "--simulate", "3"],

@@ -1,7 +1,7 @@
 //! One function per command, each: validate flags → library call → output.
 
 use super::output::{emit_to, print_stdout};
-use super::{CliError, ColorChoice, Command, Common, Format, GraphKind};
+use super::{CheckFormat, CliError, ColorChoice, Command, Common, Format, GraphKind};
 use ctbt::checks::{self, Settings};
 use ctbt::design::Design;
 use ctbt::report::{render_text_coloured, Gate, JsonError, RegionsReport, Report, SarifLog};
@@ -12,6 +12,7 @@ pub fn dispatch(command: Command) -> Result<i32, CliError> {
     match command {
         Command::Check {
             specs,
+            format,
             common,
             strict,
             allow_unknown,
@@ -27,6 +28,7 @@ pub fn dispatch(command: Command) -> Result<i32, CliError> {
             };
             check(
                 &specs,
+                format,
                 &common,
                 Gate {
                     strict,
@@ -36,8 +38,17 @@ pub fn dispatch(command: Command) -> Result<i32, CliError> {
                 color,
             )
         }
-        Command::Regions { spec, common } => regions(&spec, &common),
-        Command::Graph { spec, what, common } => graph(&spec, what, &common),
+        Command::Regions {
+            spec,
+            format,
+            common,
+        } => regions(&spec, format, &common),
+        Command::Graph {
+            spec,
+            what,
+            format,
+            common,
+        } => graph(&spec, what, format, &common),
         Command::Completions { shell } => {
             let mut cmd = <super::Cli as clap::CommandFactory>::command();
             let mut out = Vec::new();
@@ -74,13 +85,10 @@ pub fn dispatch(command: Command) -> Result<i32, CliError> {
 /// --simulate`; runs are streamed, the limit bounds the time).
 use ctbt::sim::montecarlo::MAX_SAMPLES;
 
-/// The one place the common flags (`--format`, `--timeout`, `--jobs`)
+/// The one place the common flags (`--timeout`, `--time-limit`, `--jobs`)
 /// become settings; every command calls it before any work, whether or not
 /// it ends up using them, so a bad flag is exit 2 everywhere.
-pub(super) fn settings(command: &str, common: &Common) -> Result<Settings, CliError> {
-    if command != "check" {
-        no_sarif(command, common)?;
-    }
+pub(super) fn settings(common: &Common) -> Result<Settings, CliError> {
     if !(common.timeout.is_finite() && common.timeout > 0.0 && common.timeout <= 86_400.0) {
         return Err(CliError::Usage(format!(
             "error: --timeout {} is not a number of seconds in (0, 86400]",
@@ -179,21 +187,6 @@ pub(super) fn json_error(e: JsonError) -> CliError {
     CliError::Usage(e.to_string())
 }
 
-/// `--format sarif` is for `check` only (exit code 2 elsewhere).
-pub(super) fn no_sarif(command: &str, common: &Common) -> Result<(), CliError> {
-    if let Format::Sarif | Format::Html = common.format {
-        let format = if common.format == Format::Sarif {
-            "sarif"
-        } else {
-            "html"
-        };
-        return Err(CliError::Usage(format!(
-            "error: --format {format} is for `ctbt check`; `ctbt {command}` writes text or json"
-        )));
-    }
-    Ok(())
-}
-
 /// Whether `check` colours its text: `always`/`never` as asked; `auto` only
 /// when writing to a terminal (not `-o FILE`) and NO_COLOR is unset or empty.
 fn use_colour(color: ColorChoice, common: &Common) -> bool {
@@ -218,12 +211,13 @@ struct Evidence {
 
 fn check(
     specs: &[std::path::PathBuf],
+    format: CheckFormat,
     common: &Common,
     gate: Gate,
     evidence: Evidence,
     color: ColorChoice,
 ) -> Result<i32, CliError> {
-    let settings = settings("check", common)?;
+    let settings = settings(common)?;
     let colour = use_colour(color, common);
     if !(evidence.horizon.is_finite() && evidence.horizon > 0.0 && evidence.horizon <= 1e9) {
         return Err(CliError::Usage(format!(
@@ -267,10 +261,10 @@ fn check(
                 } else {
                     None
                 };
-                if common.format == Format::Sarif {
+                if format == CheckFormat::Sarif {
                     sarif.add(&design, &analysis);
                 }
-                if common.format == Format::Html {
+                if format == CheckFormat::Html {
                     pictures.push(ctbt::report::html_pictures(&mut design, &analysis));
                 }
                 reports.push(Report::new(&design, &analysis, gate).with_evidence(sim.as_ref()));
@@ -284,8 +278,8 @@ fn check(
             }
         }
     }
-    let out = match common.format {
-        Format::Text => {
+    let out = match format {
+        CheckFormat::Text => {
             let mut text = reports
                 .iter()
                 .map(|r| render_text_coloured(r, colour))
@@ -296,16 +290,16 @@ fn check(
             }
             text
         }
-        Format::Json if reports.len() == 1 => reports[0].to_json().map_err(json_error)?,
-        Format::Json => ctbt::report::reports_json(&reports).map_err(json_error)?,
-        Format::Sarif => sarif.to_json().map_err(json_error)?,
-        Format::Html => ctbt::report::render_html(&reports, &pictures),
+        CheckFormat::Json if reports.len() == 1 => reports[0].to_json().map_err(json_error)?,
+        CheckFormat::Json => ctbt::report::reports_json(&reports).map_err(json_error)?,
+        CheckFormat::Sarif => sarif.to_json().map_err(json_error)?,
+        CheckFormat::Html => ctbt::report::render_html(&reports, &pictures),
     };
     // A report missing a spec that could not be read must not replace a
     // complete one: `-o` is left untouched on bad input (SARIF excepted:
     // it reports unreadable specs as tool notifications).
     match &common.output {
-        Some(path) if bad_input && common.format != Format::Sarif => {
+        Some(path) if bad_input && format != CheckFormat::Sarif => {
             eprintln!(
                 "error: {} not written: a spec could not be read (see above)",
                 path.display()
@@ -416,8 +410,8 @@ fn simulate_evidence(
     Ok(result)
 }
 
-fn graph(spec: &Path, what: GraphKind, common: &Common) -> Result<i32, CliError> {
-    let settings = settings("graph", common)?;
+fn graph(spec: &Path, what: GraphKind, format: Format, common: &Common) -> Result<i32, CliError> {
+    let settings = settings(common)?;
     let mut design = load(spec)?;
     let graph = match what {
         GraphKind::Tree => ctbt::report::tree_graph(&design),
@@ -427,30 +421,30 @@ fn graph(spec: &Path, what: GraphKind, common: &Common) -> Result<i32, CliError>
         }
     };
     // `-o FILE.svg` / `-o FILE.png` draws the graph; otherwise DOT (text) or JSON.
-    if let (Format::Text, Some(path)) = (common.format, common.output.as_deref()) {
+    if let (Format::Text, Some(path)) = (format, common.output.as_deref()) {
         if let Some(ext @ ("svg" | "png")) = super::plot::picture_extension(path).as_deref() {
             super::plot::write_picture(path, &graph.to_svg(&design.model.name), ext == "png")?;
             return Ok(0);
         }
     }
-    let out = match common.format {
+    let out = match format {
         Format::Text => graph.to_dot(&design.model.name),
-        Format::Json | Format::Sarif | Format::Html => graph.to_json().map_err(json_error)?,
+        Format::Json => graph.to_json().map_err(json_error)?,
     };
     emit(common, &out)?;
     Ok(0)
 }
 
-fn regions(spec: &Path, common: &Common) -> Result<i32, CliError> {
-    let settings = settings("regions", common)?;
+fn regions(spec: &Path, format: Format, common: &Common) -> Result<i32, CliError> {
+    let settings = settings(common)?;
     let mut design = load(spec)?;
     RegionsReport::check_size(&design).map_err(CliError::Usage)?;
     checks::preflight(&mut design, &settings)?;
     let active = checks::active_leaves(&mut design, &settings);
     let report = RegionsReport::new(&design, &active);
-    let out = match common.format {
+    let out = match format {
         Format::Text => report.to_text(),
-        Format::Json | Format::Sarif | Format::Html => report.to_json().map_err(json_error)?,
+        Format::Json => report.to_json().map_err(json_error)?,
     };
     emit(common, &out)?;
     Ok(0)

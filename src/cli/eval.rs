@@ -3,7 +3,7 @@
 
 use super::commands::{load, settings};
 use super::output::{cannot_write_stdout, stdout_closed, AtomicFile};
-use super::{CliError, Common, Format};
+use super::{CliError, Common};
 use ctbt::design::Design;
 use ctbt::eval::{
     stream, Column, FieldEvaluator, Point, PointEvaluator, RowFormat, RowWriter, StateReader,
@@ -69,9 +69,6 @@ pub enum EvalFormat {
     Jsonl,
     /// A header line, then one row per state.
     Csv,
-    /// Refused: for `check` only.
-    #[value(hide = true)]
-    Sarif,
 }
 
 /// The columns of `--only`.
@@ -141,21 +138,14 @@ pub fn run(args: &EvalArgs) -> Result<i32, CliError> {
 /// (`None` for text).
 fn check_flags(args: &EvalArgs) -> Result<Option<(RowFormat, Vec<Column>)>, CliError> {
     let common = Common {
-        format: Format::Text,
         output: args.output.clone(),
         timeout: args.timeout,
         time_limit: args.time_limit,
         jobs: args.jobs,
         quiet: args.quiet,
     };
-    settings("eval", &common)?;
+    settings(&common)?;
     let format = match args.format {
-        EvalFormat::Sarif => {
-            return Err(CliError::Usage(
-                "error: --format sarif is for `ctbt check`; `ctbt eval` writes text, json, jsonl or csv"
-                    .into(),
-            ))
-        }
         EvalFormat::Text if !args.only.is_empty() => {
             return Err(CliError::Usage(
                 "error: --only chooses the columns of json, jsonl and csv output\n   = help: add --format csv (or jsonl)".into(),

@@ -26,15 +26,28 @@ pub struct Cli {
     pub command: Command,
 }
 
+/// `check --format`: the report formats.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
+pub enum CheckFormat {
+    /// The report for reading (coloured on a terminal, see --color).
+    Text,
+    /// The report document (docs/report-format.md); an array for several
+    /// specs.
+    Json,
+    /// SARIF 2.1.0, for code scanning.
+    Sarif,
+    /// One self-contained HTML page: verdict, checks, witnesses, the
+    /// prepares graph and a phase portrait.
+    Html,
+}
+
+/// `--format` of `regions`, `graph` and `simulate` (each command's own
+/// help says what its text is). Each command lists only the formats it
+/// writes, so `--help`, completions and clap's refusal agree.
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
 pub enum Format {
     Text,
     Json,
-    /// SARIF 2.1.0 (`check` only), for code scanning.
-    Sarif,
-    /// One self-contained HTML page (`check` only): verdict, checks,
-    /// witnesses, the prepares graph and a phase portrait.
-    Html,
 }
 
 /// When `check` colours its text output.
@@ -60,9 +73,6 @@ pub enum GraphKind {
 
 #[derive(clap::Args, Debug, Clone)]
 pub struct Common {
-    /// Output format.
-    #[arg(long, value_enum, default_value = "text")]
-    pub format: Format,
     /// Write the output to FILE instead of standard output.
     #[arg(short = 'o', long = "output", value_name = "FILE")]
     pub output: Option<PathBuf>,
@@ -98,6 +108,9 @@ pub enum Command {
     Check {
         #[arg(required = true, value_name = "SPEC")]
         specs: Vec<PathBuf>,
+        /// Output format.
+        #[arg(long, value_enum, default_value = "text")]
+        format: CheckFormat,
         #[command(flatten)]
         common: Common,
         /// Warnings fail the gate too.
@@ -124,6 +137,9 @@ pub enum Command {
     Regions {
         #[arg(value_name = "SPEC")]
         spec: PathBuf,
+        /// Output format (text: for reading).
+        #[arg(long, value_enum, default_value = "text")]
+        format: Format,
         #[command(flatten)]
         common: Common,
     },
@@ -134,6 +150,10 @@ pub enum Command {
         /// Which graph.
         #[arg(long, value_enum, default_value = "tree")]
         what: GraphKind,
+        /// Output format (text: Graphviz DOT, or a picture when -o names a
+        /// .svg or .png file).
+        #[arg(long, value_enum, default_value = "text")]
+        format: Format,
         #[command(flatten)]
         common: Common,
     },
@@ -166,6 +186,22 @@ pub enum Command {
     Export(import::ExportCommand),
 }
 
+/// A tip for clap's refusal of `--format sarif|html` on a command that
+/// does not write it (clap lists the command's own formats): where it is.
+fn check_only_format(e: &clap::Error) -> Option<String> {
+    use clap::error::{ContextKind, ContextValue, ErrorKind};
+    let text = |kind| match e.get(kind) {
+        Some(ContextValue::String(s)) => Some(s.as_str()),
+        _ => None,
+    };
+    let arg = text(ContextKind::InvalidArg)?;
+    let value = text(ContextKind::InvalidValue)?;
+    (e.kind() == ErrorKind::InvalidValue
+        && arg.starts_with("--format")
+        && matches!(value, "sarif" | "html"))
+    .then(|| format!("--format {value} is for `ctbt check`"))
+}
+
 /// A failure that ends the command with exit code 2.
 #[derive(Debug, thiserror::Error)]
 pub enum CliError {
@@ -178,8 +214,14 @@ pub enum CliError {
 pub fn run() -> i32 {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
-        Err(e) => {
+        Err(mut e) => {
             let code = if e.use_stderr() { 2 } else { 0 };
+            if let Some(tip) = check_only_format(&e) {
+                e.insert(
+                    clap::error::ContextKind::Suggested,
+                    clap::error::ContextValue::StyledStrs(vec![tip.into()]),
+                );
+            }
             let _ = e.print();
             return code;
         }

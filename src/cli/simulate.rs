@@ -67,6 +67,9 @@ pub struct SimulateArgs {
     /// Write the trajectories as CSV (run, t, state..., leaf) to FILE.
     #[arg(long, value_name = "FILE")]
     pub trajectories: Option<PathBuf>,
+    /// Output format (json is streamed run by run).
+    #[arg(long, value_enum, default_value = "text")]
+    pub format: Format,
     #[command(flatten)]
     pub common: Common,
 }
@@ -80,7 +83,7 @@ pub fn run(args: &SimulateArgs) -> Result<i32, CliError> {
     // Every flag is checked before the spec is read; the outputs go to
     // temporary files as the runs are made and are renamed into place only
     // once every run is done.
-    let solver = super::commands::settings("simulate", &args.common)?;
+    let solver = super::commands::settings(&args.common)?;
     let jobs = solver.jobs;
     let settings = settings(args)?;
     if let Some(n) = args.samples {
@@ -229,14 +232,13 @@ impl<'a> Outputs<'a> {
             }
             None => None,
         };
-        let report = match args.common.format {
+        let report = match args.format {
             Format::Json => {
                 let mut to = Destination::open(&args.common)?;
                 let stream = JsonStream::begin(to.writer()).map_err(|e| to.error(e))?;
                 Report::Json(stream, to)
             }
             Format::Text => Report::Text(TextReport::new(TEXT_RUNS)),
-            Format::Sarif | Format::Html => unreachable!("refused by settings"),
         };
         Ok(Outputs {
             common: &args.common,
