@@ -148,3 +148,65 @@ fn completions_offer_each_commands_own_formats() {
         assert_eq!(values, formats, "fish completion of {cmd} --format");
     }
 }
+
+/// The commands that sample states or simulate, and one default each.
+#[test]
+fn every_command_shows_the_same_seed_and_horizon_defaults() {
+    for cmd in ["check", "simulate", "plot"] {
+        let help = stdout_of(&[cmd, "-h"]);
+        for (flag, default) in [
+            ("--seed <S>", "[default: 0]"),
+            ("--horizon <T>", "[default: 30]"),
+        ] {
+            let line = help
+                .lines()
+                .find(|l| l.contains(flag))
+                .unwrap_or_else(|| panic!("no {flag} in `ctbt {cmd} -h`"));
+            assert!(line.ends_with(default), "`ctbt {cmd} -h`: {line}");
+        }
+    }
+}
+
+/// The defaults are the ones used: `check --simulate` without `--seed` or
+/// `--horizon` reports seed 0 and horizon 30, and `simulate` without them
+/// runs as with `--seed 0 --horizon 30`.
+#[test]
+fn the_default_seed_and_horizon_are_the_ones_used() {
+    let s = spec("thermostat.json");
+    let out = ctbt()
+        .args(["check", "--format", "json", "--simulate", "3"])
+        .arg(&s)
+        .output()
+        .unwrap();
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("a JSON report");
+    assert_eq!(report["evidence"]["seed"], 0, "{}", report["evidence"]);
+    assert_eq!(
+        report["evidence"]["horizon"], 30.0,
+        "{}",
+        report["evidence"]
+    );
+    let out = ctbt()
+        .args(["simulate", "--format", "json", "--samples", "1"])
+        .arg(&s)
+        .output()
+        .unwrap();
+    let sim: serde_json::Value = serde_json::from_slice(&out.stdout).expect("a JSON simulation");
+    let explicit = ctbt()
+        .args([
+            "simulate",
+            "--format",
+            "json",
+            "--samples",
+            "1",
+            "--seed",
+            "0",
+            "--horizon",
+            "30",
+        ])
+        .arg(&s)
+        .output()
+        .unwrap();
+    let explicit: serde_json::Value = serde_json::from_slice(&explicit.stdout).unwrap();
+    assert_eq!(sim, explicit, "the defaults are --seed 0 --horizon 30");
+    assert_eq!(sim["runs"][0]["t_end"], 30.0);
+}

@@ -12,6 +12,16 @@ mod simulate;
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
 
+/// The seed of sampled states when `--seed` is not given (`check
+/// --simulate`, `simulate --samples`, `plot --samples`): one default for
+/// every command, so the same flags sample the same states everywhere.
+pub const DEFAULT_SEED: u64 = 0;
+
+/// Simulated time per run when `--horizon` is not given (`check
+/// --simulate`, `simulate`, `plot`); the library's
+/// `ctbt::sim::Settings::default()` uses the same.
+pub const DEFAULT_HORIZON: f64 = 30.0;
+
 #[derive(Parser, Debug)]
 #[command(
     name = "ctbt",
@@ -123,10 +133,10 @@ pub enum Command {
         #[arg(long, value_name = "N", default_value = "0")]
         simulate: usize,
         /// Seed of the simulated states.
-        #[arg(long, value_name = "S", default_value = "1")]
+        #[arg(long, value_name = "S", default_value_t = DEFAULT_SEED)]
         seed: u64,
         /// Simulated time per run.
-        #[arg(long, value_name = "T", default_value = "60")]
+        #[arg(long, value_name = "T", default_value_t = DEFAULT_HORIZON)]
         horizon: f64,
         /// Colour the text report: auto (a terminal without NO_COLOR),
         /// always or never.
@@ -235,5 +245,16 @@ pub fn run() -> i32 {
             }
             2
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_default_horizon_is_the_librarys() {
+        assert_eq!(
+            super::DEFAULT_HORIZON,
+            ctbt::sim::Settings::default().horizon
+        );
     }
 }

@@ -31,13 +31,13 @@ pub struct PlotArgs {
     #[arg(long, value_name = "N", default_value = "0")]
     pub samples: usize,
     /// Seed of the sampled start states.
-    #[arg(long, value_name = "S", default_value = "0")]
+    #[arg(long, value_name = "S", default_value_t = super::DEFAULT_SEED)]
     pub seed: u64,
     /// Simulated time per trajectory.
     #[arg(
         long,
         value_name = "T",
-        default_value = "20",
+        default_value_t = super::DEFAULT_HORIZON,
         allow_negative_numbers = true
     )]
     pub horizon: f64,

@@ -31,13 +31,13 @@ pub struct SimulateArgs {
     #[arg(long, value_name = "N")]
     pub samples: Option<usize>,
     /// Seed of the sampler (the same seed gives the same runs at any --jobs).
-    #[arg(long, value_name = "S", default_value = "0")]
+    #[arg(long, value_name = "S", default_value_t = super::DEFAULT_SEED)]
     pub seed: u64,
     /// Simulated time per run.
     #[arg(
         long,
         value_name = "T",
-        default_value = "30",
+        default_value_t = super::DEFAULT_HORIZON,
         allow_negative_numbers = true
     )]
     pub horizon: f64,
