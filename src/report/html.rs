@@ -234,7 +234,10 @@ fn checks_table(out: &mut String, report: &Report) {
 
 fn bounds(out: &mut String, report: &Report) {
     let Some(b) = &report.bounds else { return };
-    let t_prime = b.t_prime.map_or("unknown".to_string(), |t| t.to_string());
+    // Upper bounds: printed upward (short, never below the bound).
+    let t_prime = b
+        .t_prime
+        .map_or("unknown".to_string(), super::numbers::upper_short);
     let _ = writeln!(
         out,
         "<h3>bounds (Theorem 4)</h3>\n<p class=\"bounds\">N = {}, t′ = {} ({})</p>\n<table class=\"tau\"><thead><tr><th>leaf</th><th>τ</th><th>source</th></tr></thead><tbody>",
@@ -243,7 +246,9 @@ fn bounds(out: &mut String, report: &Report) {
         esc(b.t_prime_verdict.name())
     );
     for (leaf, tau) in &b.tau {
-        let value = tau.value.map_or("unknown".to_string(), |t| t.to_string());
+        let value = tau
+            .value
+            .map_or("unknown".to_string(), super::numbers::upper_short);
         let _ = writeln!(
             out,
             "<tr><td>{}</td><td>{}</td><td>{}</td></tr>",

@@ -7,6 +7,7 @@ pub mod evidence;
 mod graph;
 mod graph_svg;
 mod html;
+pub mod numbers;
 mod points;
 mod regions;
 mod sarif;

@@ -99,10 +99,10 @@ pub fn render_text_coloured(report: &Report, colour: bool) -> String {
         let _ = writeln!(out, "  prepares graph: {graph} (order ≤_f: {})", p.order);
     }
     if let Some(b) = &report.bounds {
-        // An upper bound: printed upward, never truncated.
+        // An upper bound: printed upward (short, never below the bound).
         let t = b
             .t_prime
-            .map_or("unknown".to_string(), crate::checks::upward::upper_decimal);
+            .map_or("unknown".to_string(), super::numbers::upper_short);
         let _ = writeln!(
             out,
             "  bounds: N = {}, t′ = {t} ({})",
