@@ -1,7 +1,7 @@
-//! `ctbt check --format html`: one self-contained page. No headless browser
-//! is installed on the development machine, so the page is checked strictly
-//! here instead: well-formed (it parses as XML), the verdict and every
-//! check row of the JSON report, witnesses, inline SVGs, no external URLs.
+//! `ctbt check --format html`: one self-contained page, checked strictly
+//! here: well-formed (it parses as XML), the verdict and every check row of
+//! the JSON report, witnesses, inline SVGs, no external URLs. How it renders
+//! and whether its filter works in a real browser: tests/html_browser.rs.
 
 mod common;
 use common::*;
