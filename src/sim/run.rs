@@ -202,7 +202,8 @@ impl Driver<'_> {
     /// status is the boundary's, not that of the side the flow enters.
     fn read_status_after(&mut self, t0: f64, theta_next: f64) {
         let theta = 0.5 * theta_next.clamp(0.0, 1.0);
-        if theta <= 0.0 {
+        // NaN (a step of length 0) or an event at the start: no span.
+        if theta.is_nan() || theta <= 0.0 {
             return;
         }
         self.rk.dense(theta, &mut self.inside);
