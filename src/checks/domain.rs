@@ -44,7 +44,7 @@ fn per_leaf(design: &Design, abs: &Abstraction, leaf: usize) -> Check {
             ),
             _ => format!(
                 "the constraint's surface `{}`",
-                design.model.pool.display(m.crossed.term)
+                design.model.show(m.crossed.term)
             ),
         };
         return match &m.answer {

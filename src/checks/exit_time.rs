@@ -137,7 +137,7 @@ impl Ctx<'_> {
         decay: bool,
     ) -> (Verdict, Option<f64>, Option<Vec<f64>>, String) {
         let field = &abs.fields[leaf];
-        let v_text = self.design.model.pool.display(c.v);
+        let v_text = self.design.model.show(c.v);
         if crate::dynamics::closure::discontinuous(&self.design.model.pool, c.v) {
             return (
                 Verdict::Unknown,

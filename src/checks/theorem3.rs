@@ -57,11 +57,7 @@ fn region_surfaces(design: &mut Design, abs: &Abstraction) -> Vec<Surface> {
         }
         let (x, y) = (&design.model.leaves[i].name, &design.model.leaves[j].name);
         out.push(Surface {
-            subject: vec![
-                x.clone(),
-                y.clone(),
-                design.model.pool.display(a.crossed.term),
-            ],
+            subject: vec![x.clone(), y.clone(), design.model.show(a.crossed.term)],
             context: a.context,
             toward_d2: a.toward_positive,
             fields,

@@ -361,7 +361,7 @@ fn invariance(
                 design.model.leaves[to.leaf].name
             )
         };
-        let surface = design.model.pool.display(m.crossed.term);
+        let surface = design.model.show(m.crossed.term);
         // H1 is about the leaf's own field f(x, u_i(x)): a certified escape
         // under it refutes, even where the closed loop would slide.
         let answer = match &m.escape {

@@ -108,11 +108,13 @@ impl RegionsReport {
                 let m = design.regions.metadata[i];
                 let predicates = match n.kind {
                     crate::tree::NodeKind::Leaf(k, _) => {
+                        // The predicates as the user wrote them (defines by name).
                         let l = &design.model.leaves[k];
+                        let written = |e| design.model.show(e);
                         Some(LeafPredicates {
-                            success: show(l.success),
-                            failure: show(l.failure),
-                            running: l.running.map(show),
+                            success: written(l.success),
+                            failure: written(l.failure),
+                            running: l.running.map(written),
                         })
                     }
                     _ => None,

@@ -3,7 +3,8 @@
 
 use super::diag::Diagnostic;
 use super::source::SourceMap;
-use crate::expr::{ExprId, ExprPool, VarId};
+use crate::expr::{ExprId, ExprPool, Node, Op1, VarId};
+use std::collections::HashMap;
 
 /// A validated spec.
 #[derive(Clone, Debug)]
@@ -34,6 +35,10 @@ pub struct Model {
     pub source: SourceMap,
     /// Non-fatal findings (unused leaves, ...).
     pub warnings: Vec<Diagnostic>,
+    /// How the user wrote each term the spec gives whole (a predicate, a
+    /// control, ...: its text; a define: its name), for messages. Terms are
+    /// shared, so a term written twice keeps its first spelling.
+    pub written: HashMap<ExprId, String>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -136,5 +141,26 @@ impl Model {
 
     pub fn leaf_index(&self, name: &str) -> Option<usize> {
         self.leaves.iter().position(|l| l.name == name)
+    }
+
+    /// `e` for a message: as the user wrote it when the spec gives it whole
+    /// (`b >= need`, not the define expanded), or its negation (a
+    /// condition's failure); otherwise printed from the term. Only the
+    /// text differs: the term is the one analysed either way.
+    pub fn show(&self, e: ExprId) -> String {
+        if let Some(text) = self.written.get(&e) {
+            return text.clone();
+        }
+        if let Node::Unary(Op1::Not, inner) = self.pool.node(e) {
+            if let Some(text) = self.written.get(inner) {
+                let name = text.chars().all(|c| c.is_alphanumeric() || c == '_');
+                return if name {
+                    format!("not {text}")
+                } else {
+                    format!("not ({text})")
+                };
+            }
+        }
+        self.pool.display(e)
     }
 }

@@ -5,7 +5,7 @@ use super::diag::{Diagnostic, Snippet};
 use super::model::*;
 use super::raw::{RawCertificate, RawExitTime, RawLeaf, RawSpec};
 use super::source::{index_path, key_path, SourceMap};
-use crate::expr::{self, ExprId, ExprPool, Resolve, Resolved, Type, VarId, VarKind};
+use crate::expr::{self, ExprId, ExprPool, Node, Resolve, Resolved, Type, VarId, VarKind};
 use indexmap::IndexMap;
 use std::collections::{HashMap, HashSet};
 
@@ -82,6 +82,8 @@ struct Validator<'a> {
     define_values: HashMap<String, f64>,
     /// The leaves the tree uses (a hash set: large trees load in linear time).
     used_leaves: HashSet<String>,
+    /// See [`Model::written`].
+    written: HashMap<ExprId, String>,
 }
 
 /// Validates a deserialised spec. `file` names it in diagnostics.
@@ -97,6 +99,7 @@ pub fn validate(raw: RawSpec, file: &str, source: SourceMap) -> Result<Model, Ve
         defines: IndexMap::new(),
         define_values: HashMap::new(),
         used_leaves: HashSet::new(),
+        written: HashMap::new(),
     };
     if raw.ctbt != SPEC_VERSION {
         v.error(
@@ -146,7 +149,7 @@ pub fn validate(raw: RawSpec, file: &str, source: SourceMap) -> Result<Model, Ve
         return Err(v.errors);
     }
     let tree = tree.ok_or_else(Vec::new)?;
-    let (pool, warnings) = (v.pool, v.warnings);
+    let (pool, warnings, written) = (v.pool, v.warnings, v.written);
     Ok(Model {
         name: raw.name,
         description: raw.description,
@@ -164,6 +167,7 @@ pub fn validate(raw: RawSpec, file: &str, source: SourceMap) -> Result<Model, Ve
         prepares,
         source: source.clone(),
         warnings,
+        written,
     })
 }
 
@@ -273,6 +277,12 @@ impl Validator<'_> {
             };
             match expr::parse_value(text, &mut self.pool, &names) {
                 Ok((e, _, value)) => {
+                    // A term stands for its define's name in messages, unless
+                    // it is a constant or a bare name (an alias).
+                    let alias = matches!(self.pool.node(e), Node::Var(_) | Node::Num(_));
+                    if value.is_none() && !alias {
+                        self.written.entry(e).or_insert_with(|| name.clone());
+                    }
                     self.defines.insert(name.clone(), e);
                     if let Some(x) = value {
                         self.define_values.insert(name.clone(), x);
@@ -305,7 +315,12 @@ impl Validator<'_> {
             scope,
         };
         match expr::parse_strict(text, &mut self.pool, &names, ty) {
-            Ok(e) => Some(e),
+            Ok(e) => {
+                self.written
+                    .entry(e)
+                    .or_insert_with(|| text.trim().to_string());
+                Some(e)
+            }
             Err(err) => {
                 self.expr_error(path, text, err);
                 None
