@@ -3,7 +3,10 @@
 
 use super::diag::{Diagnostic, Snippet};
 use super::model::*;
-use super::raw::{RawCertificate, RawExitTime, RawLeaf, RawSpec};
+use super::raw::{
+    composite_key, decorator_key, InvalidNode, RawCertificate, RawExitTime, RawLeaf, RawNode,
+    RawSpec, NODE_KINDS,
+};
 use super::source::{index_path, key_path, SourceMap};
 use crate::expr::{self, ExprId, ExprPool, Resolve, Resolved, Type, VarId, VarKind};
 use indexmap::IndexMap;
@@ -84,6 +87,15 @@ struct Validator<'a> {
     used_leaves: HashSet<String>,
 }
 
+/// What every node of the tree is validated against, and the leaves met
+/// so far (in pre-order: a leaf's index is its place in the model).
+struct TreeContext<'r> {
+    raw_leaves: &'r IndexMap<String, RawLeaf>,
+    inputs: &'r [VarId],
+    idle: &'r [ExprId],
+    leaves: Vec<Leaf>,
+}
+
 /// Validates a deserialised spec. `file` names it in diagnostics.
 pub fn validate(raw: RawSpec, file: &str, source: SourceMap) -> Result<Model, Vec<Diagnostic>> {
     let mut v = Validator {
@@ -120,16 +132,14 @@ pub fn validate(raw: RawSpec, file: &str, source: SourceMap) -> Result<Model, Ve
         .constraint
         .as_deref()
         .and_then(|c| v.expr(c, "constraint", Scope::State, Type::Boolean));
-    let mut leaves = Vec::new();
-    let tree = v.tree(
-        &raw.tree,
-        "tree",
-        0,
-        &raw.leaves,
-        &inputs,
-        &idle,
-        &mut leaves,
-    );
+    let mut cx = TreeContext {
+        raw_leaves: &raw.leaves,
+        inputs: &inputs,
+        idle: &idle,
+        leaves: Vec::new(),
+    };
+    let tree = v.tree(&raw.tree, "tree", 0, &mut cx);
+    let leaves = cx.leaves;
     for (name, raw_leaf) in &raw.leaves {
         if !v.used_leaves.contains(name) {
             v.warn(
@@ -439,16 +449,13 @@ impl Validator<'_> {
         (domain, periodic)
     }
 
-    #[allow(clippy::too_many_arguments)]
+    /// The tree node at `path`, `depth` levels below the root.
     fn tree(
         &mut self,
-        node: &serde_json::Value,
+        node: &RawNode,
         path: &str,
         depth: usize,
-        raw_leaves: &IndexMap<String, RawLeaf>,
-        inputs: &[VarId],
-        idle: &[ExprId],
-        leaves: &mut Vec<Leaf>,
+        cx: &mut TreeContext,
     ) -> Option<NodeSpec> {
         if depth > MAX_TREE_DEPTH {
             self.error(
@@ -458,145 +465,125 @@ impl Validator<'_> {
             );
             return None;
         }
-        use serde_json::Value;
-        let obj = match node {
-            Value::String(name) => {
-                return self.leaf_ref(name, path, raw_leaves, inputs, idle, leaves)
+        match node {
+            RawNode::Leaf { leaf, keyed } => {
+                let at = if *keyed {
+                    key_path(path, "leaf")
+                } else {
+                    path.to_string()
+                };
+                self.leaf_ref(leaf, &at, cx)
             }
-            Value::Object(obj) => obj,
-            _ => {
-                self.error(
-                    path,
-                    "a tree node must be a leaf name or an object".into(),
-                    Some(FORMS.into()),
-                );
-                return None;
+            RawNode::Composite {
+                kind,
+                children,
+                name,
+            } => self.composite(*kind, children, name, path, depth, cx),
+            RawNode::Decorator { kind, child, name } => {
+                let child_path = key_path(path, decorator_key(*kind));
+                let child = self.tree(child, &child_path, depth + 1, cx)?;
+                Some(NodeSpec::Decorator {
+                    kind: *kind,
+                    name: name.clone(),
+                    child: Box::new(child),
+                    path: path.to_string(),
+                })
             }
-        };
-        let name = match obj.get("name") {
-            None => None,
-            Some(Value::String(s)) => Some(s.clone()),
-            Some(_) => {
+            RawNode::Invalid(problem) => self.invalid_node(problem, path, depth, cx),
+        }
+    }
+
+    fn composite(
+        &mut self,
+        kind: CompositeKind,
+        children: &[RawNode],
+        name: &Option<String>,
+        path: &str,
+        depth: usize,
+        cx: &mut TreeContext,
+    ) -> Option<NodeSpec> {
+        let child_path = key_path(path, composite_key(kind));
+        let children: Vec<Option<NodeSpec>> = children
+            .iter()
+            .enumerate()
+            .map(|(i, c)| self.tree(c, &index_path(&child_path, i), depth + 1, cx))
+            .collect();
+        Some(NodeSpec::Composite {
+            kind,
+            name: name.clone(),
+            children: children.into_iter().collect::<Option<Vec<_>>>()?,
+            path: path.to_string(),
+        })
+    }
+
+    /// Reports a node the format does not allow (and validates what it
+    /// holds that is well formed).
+    fn invalid_node(
+        &mut self,
+        problem: &InvalidNode,
+        path: &str,
+        depth: usize,
+        cx: &mut TreeContext,
+    ) -> Option<NodeSpec> {
+        let (at, message, help) = match problem {
+            InvalidNode::NameNotAString(node) => {
                 self.error(
                     &key_path(path, "name"),
                     "a node name must be a string".into(),
                     None,
                 );
-                None
+                return self.tree(node, path, depth, cx);
             }
-        };
-        let keys: Vec<&String> = obj.keys().filter(|k| *k != "name").collect();
-        let [key] = keys.as_slice() else {
-            self.error(path, format!("a tree node needs exactly one of `leaf`, `sequence`, `fallback`, `not`, `force_success`, `force_failure`; found {}", keys.len()), Some(FORMS.into()));
-            return None;
-        };
-        let child_path = key_path(path, key);
-        let value = &obj[key.as_str()];
-        let composite = match key.as_str() {
-            "sequence" => Some(CompositeKind::Sequence),
-            "fallback" => Some(CompositeKind::Fallback),
-            _ => None,
-        };
-        if let Some(kind) = composite {
-            let Value::Array(items) = value else {
-                self.error(
-                    &child_path,
+            InvalidNode::NotANode => (
+                path.to_string(),
+                "a tree node must be a leaf name or an object".into(),
+                Some(FORMS.into()),
+            ),
+            InvalidNode::KindCount(n) => (
+                path.to_string(),
+                format!("a tree node needs exactly one of `leaf`, `sequence`, `fallback`, `not`, `force_success`, `force_failure`; found {n}"),
+                Some(FORMS.into()),
+            ),
+            InvalidNode::NotAnArray(kind) => {
+                let key = composite_key(*kind);
+                (
+                    key_path(path, key),
                     format!("`{key}` takes an array of child nodes"),
                     None,
-                );
-                return None;
-            };
-            if items.is_empty() {
-                self.error(
-                    &child_path,
+                )
+            }
+            InvalidNode::NoChildren(kind) => {
+                let key = composite_key(*kind);
+                (
+                    key_path(path, key),
                     format!("a `{key}` needs at least one child"),
                     None,
-                );
-                return None;
+                )
             }
-            let children: Vec<Option<NodeSpec>> = items
-                .iter()
-                .enumerate()
-                .map(|(i, c)| {
-                    self.tree(
-                        c,
-                        &index_path(&child_path, i),
-                        depth + 1,
-                        raw_leaves,
-                        inputs,
-                        idle,
-                        leaves,
-                    )
-                })
-                .collect();
-            let children = children.into_iter().collect::<Option<Vec<_>>>()?;
-            return Some(NodeSpec::Composite {
-                kind,
-                name,
-                children,
-                path: path.to_string(),
-            });
-        }
-        let decorator = match key.as_str() {
-            "not" => DecoratorKind::Not,
-            "force_success" => DecoratorKind::ForceSuccess,
-            "force_failure" => DecoratorKind::ForceFailure,
-            "leaf" => {
-                let Value::String(leaf) = value else {
-                    self.error(&child_path, "`leaf` takes a leaf name".into(), None);
-                    return None;
-                };
-                return self.leaf_ref(leaf, &child_path, raw_leaves, inputs, idle, leaves);
-            }
-            other => {
-                let forms = [
-                    "leaf",
-                    "sequence",
-                    "fallback",
-                    "not",
-                    "force_success",
-                    "force_failure",
-                ]
-                .map(String::from);
+            InvalidNode::LeafNotAName => (
+                key_path(path, "leaf"),
+                "`leaf` takes a leaf name".into(),
+                None,
+            ),
+            InvalidNode::UnknownKind(other) => {
+                let forms = NODE_KINDS.map(String::from);
                 let help = expr::suggest(other, &forms)
                     .map(|s| format!("did you mean `{s}`?"))
                     .unwrap_or_else(|| FORMS.into());
-                self.error(
-                    &child_path,
+                (
+                    key_path(path, other),
                     format!("unknown node kind `{other}`"),
                     Some(help),
-                );
-                return None;
+                )
             }
         };
-        let child = self.tree(
-            value,
-            &child_path,
-            depth + 1,
-            raw_leaves,
-            inputs,
-            idle,
-            leaves,
-        )?;
-        Some(NodeSpec::Decorator {
-            kind: decorator,
-            name,
-            child: Box::new(child),
-            path: path.to_string(),
-        })
+        self.error(&at, message, help);
+        None
     }
 
-    fn leaf_ref(
-        &mut self,
-        name: &str,
-        path: &str,
-        raw_leaves: &IndexMap<String, RawLeaf>,
-        inputs: &[VarId],
-        idle: &[ExprId],
-        leaves: &mut Vec<Leaf>,
-    ) -> Option<NodeSpec> {
-        let Some(raw) = raw_leaves.get(name) else {
-            let known: Vec<String> = raw_leaves.keys().cloned().collect();
+    fn leaf_ref(&mut self, name: &str, path: &str, cx: &mut TreeContext) -> Option<NodeSpec> {
+        let Some(raw) = cx.raw_leaves.get(name) else {
+            let known: Vec<String> = cx.raw_leaves.keys().cloned().collect();
             let help = expr::suggest(name, &known)
                 .map(|s| format!("did you mean `{s}`?"))
                 .unwrap_or_else(|| {
@@ -618,10 +605,10 @@ impl Validator<'_> {
         }
         // Marked used even when invalid: its errors are reported once.
         self.used_leaves.insert(name.to_string());
-        let leaf = self.leaf(name, raw, inputs, idle)?;
-        leaves.push(leaf);
+        let leaf = self.leaf(name, raw, cx.inputs, cx.idle)?;
+        cx.leaves.push(leaf);
         Some(NodeSpec::Leaf {
-            leaf: leaves.len() - 1,
+            leaf: cx.leaves.len() - 1,
             path: path.to_string(),
         })
     }
