@@ -10,7 +10,7 @@
 //! - `baseline_leaf_predicates_only`: one [`Program::run`] of the leaves'
 //!   success/failure predicates.
 //! - `stream_csv_active` (group `eval_stream_100_leaves`): what `ctbt eval
-//!   --format csv --only active` runs per state, [`ctbt::eval::stream`]:
+//!   --format csv --only active` runs per state, [`ctbt::report::rows::stream`]:
 //!   parse a CSV line, evaluate the statuses, write the active leaf
 //!   (target: ≥ 1 million states per second).
 //!
@@ -26,8 +26,10 @@
 
 use criterion::{criterion_group, Criterion, Throughput};
 use ctbt::design::Design;
-use ctbt::eval::{stream, Column, Point, PointEvaluator, RowFormat, RowWriter, StateReader};
+use ctbt::eval::{Point, PointEvaluator};
 use ctbt::expr::Program;
+use ctbt::report::rows::{stream, Column, RowFormat, RowWriter};
+use ctbt::spec::states::StateReader;
 use std::time::Instant;
 
 #[path = "../tests/common/random.rs"]

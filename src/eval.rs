@@ -7,16 +7,11 @@
 //! [`Tree::statuses`] and [`Tree::active_leaf`]); [`PointEvaluator::evaluate`]
 //! does not allocate.
 //!
-//! At scale, [`stream`] reads states one at a time ([`StateReader`]: JSON
-//! lines or CSV, or a JSON array) and writes a row per state as it goes
-//! ([`RowWriter`]: JSON lines or CSV, chosen [`Column`]s), so memory does
-//! not grow with the number of states.
-
-mod rows;
-mod states;
-
-pub use rows::{csv_field, stream, Column, RowFormat, RowWriter, StreamError};
-pub use states::{StateReader, StatesFormat};
+//! At scale, `report::rows::stream` reads states one at a time
+//! (`spec::states::StateReader`: JSON lines or CSV, or a JSON array) and
+//! writes a row per state as it goes (`report::rows::RowWriter`), so memory
+//! does not grow with the number of states. Evaluation itself knows no
+//! file format.
 
 use crate::design::Design;
 use crate::expr::{ExprId, Program, VarKind};
@@ -395,81 +390,6 @@ impl FieldEvaluator {
             *out = p.output(regs, k);
         }
     }
-}
-
-/// Reads a JSON array of objects `{state name: number}` into state vectors
-/// (model order). Errors name the file, the array index and the fix.
-pub fn parse_states(text: &str, file: &str, names: &[&str]) -> Result<Vec<Vec<f64>>, String> {
-    // Duplicate keys (serde would keep the last) and trailing content.
-    if let Err(errors) = crate::spec::source::scan(text) {
-        return Err(errors
-            .iter()
-            .map(|e| {
-                let help = e
-                    .help
-                    .as_ref()
-                    .map_or(String::new(), |h| format!("\n   = help: {h}"));
-                format!(
-                    "error: {file}:{}:{}: {}{help}",
-                    e.pos.line, e.pos.column, e.message
-                )
-            })
-            .collect::<Vec<_>>()
-            .join("\n"));
-    }
-    let value: serde_json::Value = serde_json::from_str(text).map_err(|e| {
-        format!(
-            "error: {file}: not JSON: {e}\n   = help: give an array like [{{\"{}\": 1.0}}]",
-            names.first().unwrap_or(&"x")
-        )
-    })?;
-    let serde_json::Value::Array(items) = value else {
-        return Err(format!("error: {file}: expected a JSON array of states"));
-    };
-    items
-        .iter()
-        .enumerate()
-        .map(|(i, item)| state_of(item, file, &format!("[{i}]"), names))
-        .collect()
-}
-
-/// The state (model order) an object `{state name: number}` gives; errors
-/// start `error: {place}: {path}`.
-fn state_of(
-    item: &serde_json::Value,
-    place: &str,
-    path: &str,
-    names: &[&str],
-) -> Result<Vec<f64>, String> {
-    let serde_json::Value::Object(obj) = item else {
-        return Err(format!(
-            "error: {place}: {path} is not an object of state values"
-        ));
-    };
-    let known: Vec<String> = names.iter().map(|s| s.to_string()).collect();
-    for k in obj.keys() {
-        if !known.contains(k) {
-            let help = crate::expr::suggest(k, &known)
-                .map(|s| format!("did you mean `{s}`?"))
-                .unwrap_or_else(|| format!("the states are {}", known.join(", ")));
-            return Err(format!(
-                "error: {place}: {path}.{k} is not a state variable\n   = help: {help}"
-            ));
-        }
-    }
-    names
-        .iter()
-        .map(|n| match obj.get(*n).and_then(|v| v.as_f64()) {
-            Some(x) if x.is_finite() => Ok(x),
-            Some(_) | None if obj.contains_key(*n) => {
-                Err(format!("error: {place}: {path}.{n} is not a finite number"))
-            }
-            _ => Err(format!(
-                "error: {place}: {path} has no value for `{n}`\n   = help: give every state: {}",
-                known.join(", ")
-            )),
-        })
-        .collect()
 }
 
 #[cfg(test)]

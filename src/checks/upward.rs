@@ -101,7 +101,7 @@ pub fn finite(x: f64) -> Option<f64> {
 }
 
 /// The float to write for the upper bound `x` so that its shortest
-/// round-trip decimal (what `{}` and serde_json print) is ≥ x: `x` itself
+/// round-trip decimal (what `{}` and the JSON report print) is ≥ x: `x` itself
 /// when that decimal already is, else the next float up, whose shortest
 /// decimal lies above the midpoint between the two and so above x.
 pub fn printable_upper(x: f64) -> f64 {

@@ -5,11 +5,10 @@ use super::commands::{load, settings};
 use super::output::{cannot_write_stdout, stdout_closed, AtomicFile};
 use super::{CliError, Common, Format};
 use ctbt::design::Design;
-use ctbt::eval::{
-    stream, Column, FieldEvaluator, Point, PointEvaluator, RowFormat, RowWriter, StateReader,
-    StreamError,
-};
+use ctbt::eval::{FieldEvaluator, Point, PointEvaluator};
+use ctbt::report::rows::{stream, Column, RowFormat, RowWriter, StreamError};
 use ctbt::report::PointReport;
+use ctbt::spec::states::StateReader;
 use std::io::{BufRead, Write};
 use std::path::PathBuf;
 

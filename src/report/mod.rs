@@ -9,6 +9,7 @@ mod graph_svg;
 mod html;
 mod points;
 mod regions;
+pub mod rows;
 mod sarif;
 pub mod simulation;
 mod text;

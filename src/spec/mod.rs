@@ -1,6 +1,10 @@
-//! Reading a spec file: JSON → raw serde types → a validated [`Model`].
+//! Reading a spec file: JSON → raw serde types → a validated [`Model`];
+//! and the other inputs ctbt reads as JSON: the states `ctbt eval`
+//! evaluates ([`states`]) and the leaves file of `ctbt import`
+//! ([`LeavesFile`]).
 //!
-//! Invariants: only `spec` knows the input JSON; every rejection is a
+//! Invariants: only `spec` knows the input JSON (and writes the specs that
+//! `ctbt import` makes, from the typed [`raw`] model); every rejection is a
 //! [`Diagnostic`] that names the file, the line and column, the JSON path
 //! and (inside expressions) the column, with a suggested fix.
 
@@ -8,6 +12,7 @@ mod diag;
 mod model;
 pub mod raw;
 pub mod source;
+pub mod states;
 mod validate;
 
 pub use diag::{Diagnostic, Snippet, SpecError};

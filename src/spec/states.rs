@@ -75,7 +75,7 @@ impl<R: BufRead> StateReader<R> {
                     .input
                     .read_to_string(&mut consumed)
                     .map_err(|e| format!("error: cannot read {file}: {e}"))?;
-                reader.array = super::parse_states(&consumed, file, names)?.into_iter();
+                reader.array = parse_states(&consumed, file, names)?.into_iter();
             }
             Some(b'{') => reader.format = StatesFormat::JsonLines,
             Some(_) => {
@@ -198,7 +198,7 @@ impl<R: BufRead> StateReader<R> {
     /// One JSON lines record: the checks of a JSON array's element.
     fn json_line(&mut self) -> Result<(), String> {
         let text = self.line.trim_end_matches(['\n', '\r']);
-        if let Err(errors) = crate::spec::source::scan(text) {
+        if let Err(errors) = super::source::scan(text) {
             let e = &errors[0];
             let help = e
                 .help
@@ -215,7 +215,7 @@ impl<R: BufRead> StateReader<R> {
         })?;
         let place = format!("{}:{}:1", self.file, self.line_no);
         let names: Vec<&str> = self.names.iter().map(|s| s.as_str()).collect();
-        self.state = super::state_of(&value, &place, "$", &names)?;
+        self.state = state_of(&value, &place, "$", &names)?;
         Ok(())
     }
 }
@@ -234,4 +234,79 @@ fn read_line(input: &mut impl BufRead, line: &mut String, file: &str) -> Result<
     input
         .read_line(line)
         .map_err(|e| format!("error: cannot read {file}: {e}"))
+}
+
+/// Reads a JSON array of objects `{state name: number}` into state vectors
+/// (model order). Errors name the file, the array index and the fix.
+pub fn parse_states(text: &str, file: &str, names: &[&str]) -> Result<Vec<Vec<f64>>, String> {
+    // Duplicate keys (serde would keep the last) and trailing content.
+    if let Err(errors) = super::source::scan(text) {
+        return Err(errors
+            .iter()
+            .map(|e| {
+                let help = e
+                    .help
+                    .as_ref()
+                    .map_or(String::new(), |h| format!("\n   = help: {h}"));
+                format!(
+                    "error: {file}:{}:{}: {}{help}",
+                    e.pos.line, e.pos.column, e.message
+                )
+            })
+            .collect::<Vec<_>>()
+            .join("\n"));
+    }
+    let value: serde_json::Value = serde_json::from_str(text).map_err(|e| {
+        format!(
+            "error: {file}: not JSON: {e}\n   = help: give an array like [{{\"{}\": 1.0}}]",
+            names.first().unwrap_or(&"x")
+        )
+    })?;
+    let serde_json::Value::Array(items) = value else {
+        return Err(format!("error: {file}: expected a JSON array of states"));
+    };
+    items
+        .iter()
+        .enumerate()
+        .map(|(i, item)| state_of(item, file, &format!("[{i}]"), names))
+        .collect()
+}
+
+/// The state (model order) an object `{state name: number}` gives; errors
+/// start `error: {place}: {path}`.
+fn state_of(
+    item: &serde_json::Value,
+    place: &str,
+    path: &str,
+    names: &[&str],
+) -> Result<Vec<f64>, String> {
+    let serde_json::Value::Object(obj) = item else {
+        return Err(format!(
+            "error: {place}: {path} is not an object of state values"
+        ));
+    };
+    let known: Vec<String> = names.iter().map(|s| s.to_string()).collect();
+    for k in obj.keys() {
+        if !known.contains(k) {
+            let help = crate::expr::suggest(k, &known)
+                .map(|s| format!("did you mean `{s}`?"))
+                .unwrap_or_else(|| format!("the states are {}", known.join(", ")));
+            return Err(format!(
+                "error: {place}: {path}.{k} is not a state variable\n   = help: {help}"
+            ));
+        }
+    }
+    names
+        .iter()
+        .map(|n| match obj.get(*n).and_then(|v| v.as_f64()) {
+            Some(x) if x.is_finite() => Ok(x),
+            Some(_) | None if obj.contains_key(*n) => {
+                Err(format!("error: {place}: {path}.{n} is not a finite number"))
+            }
+            _ => Err(format!(
+                "error: {place}: {path} has no value for `{n}`\n   = help: give every state: {}",
+                known.join(", ")
+            )),
+        })
+        .collect()
 }

@@ -5,8 +5,9 @@
 //! Names are encoded once, when the writer is built; a row is then a few
 //! buffer writes, so writing keeps pace with evaluation.
 
-use super::{FieldEvaluator, Point, PointEvaluator, StateReader};
 use crate::design::Design;
+use crate::eval::{FieldEvaluator, Point, PointEvaluator};
+use crate::spec::states::StateReader;
 use std::io::{self, BufRead, Write};
 
 /// A part of an evaluated state, in output order.
