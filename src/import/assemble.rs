@@ -6,8 +6,8 @@
 use super::btcpp::{walk, WalkOutput};
 use super::scaffold::PLACEHOLDER;
 use super::{ErrorKind, ImportError, ImportErrors, Imported, Limits, Options, Walked};
-use crate::spec::source::{scan, SourceMap};
-use serde_json::{Map, Value};
+use crate::spec::source::{SourceError, SourceMap};
+use crate::spec::LeavesFile;
 
 /// Imports BehaviorTree.CPP XML (v3 or v4) against a leaves file, with the
 /// default [`Limits`].
@@ -42,16 +42,18 @@ pub fn bt_cpp_limited(
     limits: Limits,
 ) -> Result<Imported, ImportErrors> {
     let leaves_file = opts.leaves_file.clone().unwrap_or_else(|| "leaves".into());
-    let (design, source, mut leaves_errors) = read_leaves(leaves_text, &leaves_file);
-    let Some(mut design) = design else {
-        // Still list the XML's own problems.
-        let mut errors = check_structure(xml, file, opts, limits)
-            .err()
-            .map_or_else(Vec::new, |e| e.0);
-        errors.extend(leaves_errors);
-        return Err(ImportErrors(errors));
+    let design = match LeavesFile::read(leaves_text) {
+        Ok(design) => design,
+        Err(problems) => {
+            // Still list the XML's own problems.
+            let mut errors = check_structure(xml, file, opts, limits)
+                .err()
+                .map_or_else(Vec::new, |e| e.0);
+            errors.extend(problems.into_iter().map(|e| leaves_error(e, &leaves_file)));
+            return Err(ImportErrors(errors));
+        }
     };
-    leaves_errors.extend(placeholders(&design, &source, &leaves_file));
+    let leaves_errors = placeholders(&design, &leaves_file);
     let out = match walk(xml, file, Some(&design), opts, limits) {
         Ok(out) if leaves_errors.is_empty() => out,
         Ok(_) => return Err(ImportErrors(leaves_errors)),
@@ -61,12 +63,21 @@ pub fn bt_cpp_limited(
         }
     };
     let mut warnings = design_warnings(&design, &leaves_file);
-    let text = insert_tree(&mut design, &out);
+    let text = design
+        .with_tree(&out.tree, &out.synthesised, &out.copies)
+        .map_err(|message| ImportError {
+            kind: ErrorKind::Spec,
+            file: leaves_file.clone(),
+            line: 1,
+            column: 1,
+            message,
+            help: None,
+        })?;
     if let Err(e) = crate::spec::parse_str(&text, &leaves_file) {
         let errors = e
             .diagnostics
             .iter()
-            .map(|d| located_diagnostic(d, &out, &source, file, &leaves_file))
+            .map(|d| located_diagnostic(d, &out, design.source(), file, &leaves_file))
             .collect();
         return Err(ImportErrors(errors));
     }
@@ -77,69 +88,25 @@ pub fn bt_cpp_limited(
     })
 }
 
-/// The leaves file as a JSON object with its source map, or its problems.
-fn read_leaves(
-    text: &str,
-    leaves_file: &str,
-) -> (Option<Map<String, Value>>, SourceMap, Vec<ImportError>) {
-    let err = |line: usize, column: usize, message: String, help: Option<String>| ImportError {
+/// A problem of the leaves file's JSON, as an import error.
+fn leaves_error(e: SourceError, leaves_file: &str) -> ImportError {
+    ImportError {
         kind: ErrorKind::Spec,
         file: leaves_file.into(),
-        line: line as u32,
-        column: column as u32,
-        message,
-        help,
-    };
-    // The same strict scan as a spec (duplicate keys, trailing content,
-    // depth) before serde, which keeps the last of two equal keys silently.
-    let source = match scan(text) {
-        Ok(s) => s,
-        Err(errors) => {
-            let errors = errors
-                .into_iter()
-                .map(|e| err(e.pos.line, e.pos.column, e.message, e.help))
-                .collect();
-            return (None, SourceMap::default(), errors);
-        }
-    };
-    let problem = match serde_json::from_str::<Value>(text) {
-        Ok(Value::Object(m)) => match m.get("leaves") {
-            None | Some(Value::Object(_)) => return (Some(m), source, Vec::new()),
-            Some(_) => err(
-                1,
-                1,
-                "`leaves` in the leaves file is not an object".into(),
-                Some("write \"leaves\": {\"name\": {...}}".into()),
-            ),
-        },
-        Ok(_) => err(
-            1,
-            1,
-            "the leaves file is not a JSON object".into(),
-            Some("write a spec without `tree` (or make one with --scaffold)".into()),
-        ),
-        Err(e) => err(
-            e.line(),
-            e.column(),
-            format!("the leaves file is not JSON: {e}"),
-            None,
-        ),
-    };
-    (None, source, vec![problem])
+        line: e.pos.line as u32,
+        column: e.pos.column as u32,
+        message: e.message,
+        help: e.help,
+    }
 }
 
 /// Every value of the leaves file still holding a scaffold placeholder.
-fn placeholders(
-    design: &Map<String, Value>,
-    source: &SourceMap,
-    leaves_file: &str,
-) -> Vec<ImportError> {
-    let mut found = Vec::new();
-    collect_placeholders(&Value::Object(design.clone()), "", &mut found);
-    found
+fn placeholders(design: &LeavesFile, leaves_file: &str) -> Vec<ImportError> {
+    design
+        .strings_starting_with(PLACEHOLDER)
         .into_iter()
         .map(|(path, text)| {
-            let pos = source.nearest(&path);
+            let pos = design.source().nearest(&path);
             let what = match path.strip_prefix("leaves.").and_then(|p| p.split_once('.')) {
                 Some((leaf, field)) => format!("leaf `{leaf}`: `{field}`"),
                 None => format!("`{path}`"),
@@ -156,25 +123,8 @@ fn placeholders(
         .collect()
 }
 
-fn collect_placeholders(v: &Value, path: &str, out: &mut Vec<(String, String)>) {
-    match v {
-        Value::String(s) if s.starts_with(PLACEHOLDER) => out.push((path.to_string(), s.clone())),
-        Value::Object(m) => {
-            for (k, v) in m {
-                collect_placeholders(v, &crate::spec::source::key_path(path, k), out);
-            }
-        }
-        Value::Array(a) => {
-            for (i, v) in a.iter().enumerate() {
-                collect_placeholders(v, &crate::spec::source::index_path(path, i), out);
-            }
-        }
-        _ => {}
-    }
-}
-
-fn design_warnings(design: &Map<String, Value>, leaves_file: &str) -> Vec<super::Warning> {
-    if !design.contains_key("tree") {
+fn design_warnings(design: &LeavesFile, leaves_file: &str) -> Vec<super::Warning> {
+    if !design.has_tree() {
         return Vec::new();
     }
     vec![super::Warning {
@@ -182,39 +132,6 @@ fn design_warnings(design: &Map<String, Value>, leaves_file: &str) -> Vec<super:
         line: 1,
         message: "the leaves file already has a `tree`; it is replaced".into(),
     }]
-}
-
-/// The leaves file with `tree` inserted before `leaves`, and the
-/// synthesised and copied leaves added.
-fn insert_tree(design: &mut Map<String, Value>, out: &WalkOutput) -> String {
-    design.shift_remove("tree");
-    let leaves = match design.get("leaves") {
-        Some(Value::Object(m)) => m.clone(),
-        _ => Map::new(),
-    };
-    let mut leaves_out = leaves.clone();
-    for (name, def) in &out.synthesised {
-        leaves_out.insert(name.clone(), def.clone());
-    }
-    for (copy, orig) in &out.copies {
-        leaves_out.insert(copy.clone(), leaves[orig].clone());
-    }
-    let mut spec = Map::new();
-    let mut placed = false;
-    for (k, v) in std::mem::take(design) {
-        if k == "leaves" {
-            spec.insert("tree".into(), out.tree.clone());
-            spec.insert("leaves".into(), Value::Object(leaves_out.clone()));
-            placed = true;
-        } else {
-            spec.insert(k, v);
-        }
-    }
-    if !placed {
-        spec.insert("tree".into(), out.tree.clone());
-        spec.insert("leaves".into(), Value::Object(leaves_out));
-    }
-    serde_json::to_string_pretty(&Value::Object(spec)).unwrap_or_default() + "\n"
 }
 
 /// A diagnostic of the imported spec, at the XML attribute of a synthesised

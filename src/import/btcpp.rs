@@ -5,9 +5,10 @@
 
 use super::xml::{self, Tolerant};
 use super::{script, ErrorKind, ImportError, Warning};
+use crate::spec::raw::{RawLeaf, RawNode};
 use crate::spec::MAX_TREE_DEPTH;
+use crate::spec::{CompositeKind, DecoratorKind, LeavesFile};
 use roxmltree::{Document, Node};
-use serde_json::{Map, Value};
 use std::collections::{HashMap, HashSet};
 
 /// Import settings.
@@ -117,8 +118,9 @@ fn refusal_reason(id: &str) -> Option<&'static str> {
 /// A node that keeps memory between ticks and has a reactive reading
 /// under `--treat-as-reactive` (docs/import.md "Memory nodes").
 struct MemoryNode {
-    /// `sequence` or `fallback`.
-    key: &'static str,
+    /// The reactive composite it is read as (unused for `RateController`,
+    /// which its child replaces).
+    kind: CompositeKind,
     reading: &'static str,
     what: &'static str,
     lost: &'static str,
@@ -128,37 +130,37 @@ fn memory_node(id: &str) -> Option<MemoryNode> {
     const SEQ_LOST: &str = "the resumption of a running child without re-checking the earlier ones";
     Some(match id {
         "SequenceStar" | "SequenceWithMemory" => MemoryNode {
-            key: "sequence",
+            kind: CompositeKind::Sequence,
             reading: "ReactiveSequence",
             what: "it resumes at the child that was running or failed",
             lost: SEQ_LOST,
         },
         "FallbackStar" | "FallbackWithMemory" => MemoryNode {
-            key: "fallback",
+            kind: CompositeKind::Fallback,
             reading: "ReactiveFallback",
             what: "it resumes at the child that was running",
             lost: SEQ_LOST,
         },
         "PipelineSequence" => MemoryNode {
-            key: "sequence",
+            kind: CompositeKind::Sequence,
             reading: "ReactiveSequence",
             what: "it keeps ticking an earlier RUNNING child together with the later children it has reached",
             lost: "the concurrency: where an earlier child is running, it is the only active one and the later children are halted",
         },
         "RoundRobin" => MemoryNode {
-            key: "fallback",
+            kind: CompositeKind::Fallback,
             reading: "ReactiveFallback",
             what: "each tick starts at the child after the one that last succeeded",
             lost: "the rotation: every instant starts at the first child",
         },
         "RateController" => MemoryNode {
-            key: "",
+            kind: CompositeKind::Sequence,
             reading: "its child, ticked at every instant",
             what: "after its child succeeds it returns RUNNING until 1/hz seconds have passed",
             lost: "the throttling: the child's status is passed on at every instant",
         },
         "RecoveryNode" => MemoryNode {
-            key: "fallback",
+            kind: CompositeKind::Fallback,
             reading: "ReactiveFallback(first, ForceFailure(recovery))",
             what: "it counts recoveries up to number_of_retries and runs a recovery to its end without re-checking the first child",
             lost: "the retry bound (recoveries are unbounded) and the latching of a running recovery (the first child is re-checked at every instant)",
@@ -179,7 +181,7 @@ enum Kind {
 /// (a ctbt boolean expression; `None` if never), and whether it can be
 /// running.
 struct Conv {
-    value: Value,
+    value: RawNode,
     skip: Option<String>,
     can_run: bool,
 }
@@ -215,12 +217,12 @@ pub(super) struct Ctx<'a, 'i> {
     /// IDs declared `<Condition>` in TreeNodesModel.
     model_conditions: HashSet<String>,
     /// The leaves file's leaves; `None` for a structure check or scaffold.
-    leaves: Option<&'a Map<String, Value>>,
+    leaves: Option<&'a LeavesFile>,
     known: Vec<String>,
     /// Leaf name → line of first use.
     used: HashMap<String, u32>,
     /// Synthesised leaves: name → definition (`{"condition": …}`).
-    synthesised: Vec<(String, Value)>,
+    synthesised: Vec<(String, RawLeaf)>,
     origins: HashMap<String, Origin>,
     copies: Vec<(String, String)>,
     /// Keys read by a script or a `{key}` port anywhere in the file.
@@ -241,9 +243,8 @@ impl<'a, 'i> Ctx<'a, 'i> {
     /// `base` if free, else a fresh `base_k` (k ≥ 2) not in the leaves file
     /// and not used.
     fn fresh(&mut self, base: &str, allow_base: bool) -> String {
-        let taken = |s: &Self, n: &str| {
-            s.leaves.is_some_and(|l| l.contains_key(n)) || s.used.contains_key(n)
-        };
+        let taken =
+            |s: &Self, n: &str| s.leaves.is_some_and(|l| l.has_leaf(n)) || s.used.contains_key(n);
         if allow_base && !taken(self, base) {
             return base.to_string();
         }
@@ -302,15 +303,15 @@ impl<'a, 'i> Ctx<'a, 'i> {
     }
 
     /// A synthesised condition leaf with expression `expr`.
-    fn condition_leaf(&mut self, n: Node, base: &str, expr: String, what: String) -> Value {
+    fn condition_leaf(&mut self, n: Node, base: &str, expr: String, what: String) -> RawNode {
         let name = self.fresh(base, true);
         let (line, column) = self.pos(n);
         self.used.insert(name.clone(), line);
         self.synthesised
-            .push((name.clone(), serde_json::json!({ "condition": expr })));
+            .push((name.clone(), RawLeaf::condition(expr)));
         self.origins
             .insert(name.clone(), Origin { line, column, what });
-        Value::String(name)
+        RawNode::leaf(name)
     }
 
     /// Checks the depth and node limits; false (with an error) past one.
@@ -411,23 +412,23 @@ impl<'a, 'i> Ctx<'a, 'i> {
     ) -> Option<Option<Conv>> {
         let kids = Self::children(n);
         Some(match id {
-            "ReactiveSequence" => self.composite(n, id, "sequence", stack, depth),
-            "ReactiveFallback" => self.composite(n, id, "fallback", stack, depth),
-            "Inverter" => self.decorator(n, id, "not", stack, depth),
-            "ForceSuccess" => self.decorator(n, id, "force_success", stack, depth),
-            "ForceFailure" => self.decorator(n, id, "force_failure", stack, depth),
+            "ReactiveSequence" => self.composite(n, id, CompositeKind::Sequence, stack, depth),
+            "ReactiveFallback" => self.composite(n, id, CompositeKind::Fallback, stack, depth),
+            "Inverter" => self.decorator(n, id, DecoratorKind::Not, stack, depth),
+            "ForceSuccess" => self.decorator(n, id, DecoratorKind::ForceSuccess, stack, depth),
+            "ForceFailure" => self.decorator(n, id, DecoratorKind::ForceFailure, stack, depth),
             "Sequence" | "Fallback" => {
                 if !self.plain_memory_allowed(n, id) {
                     // Still walk the children, for their problems.
                     self.walk_children(&kids, stack, depth);
                     return Some(None);
                 }
-                let key = if id == "Sequence" {
-                    "sequence"
+                let kind = if id == "Sequence" {
+                    CompositeKind::Sequence
                 } else {
-                    "fallback"
+                    CompositeKind::Fallback
                 };
-                self.composite(n, id, key, stack, depth)
+                self.composite(n, id, kind, stack, depth)
             }
             "AlwaysSuccess" | "AlwaysFailure" if kids.is_empty() => {
                 let name_attr = n.attribute("name").filter(|s| !s.is_empty());
@@ -514,7 +515,7 @@ impl<'a, 'i> Ctx<'a, 'i> {
             return self.convert(kids[0], stack, depth + 1);
         }
         if id != "RecoveryNode" {
-            return self.composite(n, id, m.key, stack, depth);
+            return self.composite(n, id, m.kind, stack, depth);
         }
         if kids.len() != 2 {
             self.error(
@@ -529,15 +530,10 @@ impl<'a, 'i> Ctx<'a, 'i> {
         let first = self.child_no_skip(n, kids[0], stack, depth);
         let recovery = self.child_no_skip(n, kids[1], stack, depth);
         let (first, recovery) = (first?, recovery?);
-        let mut out = Map::new();
-        let recovery_value = serde_json::json!({ "force_failure": recovery.value });
-        out.insert(
-            "fallback".into(),
-            Value::Array(vec![first.value, recovery_value]),
-        );
-        self.named(n, &mut out);
+        let recovery_value = RawNode::decorator(DecoratorKind::ForceFailure, recovery.value);
+        let value = RawNode::composite(CompositeKind::Fallback, vec![first.value, recovery_value]);
         Some(Conv {
-            value: Value::Object(out),
+            value: value.named(Self::node_name(n)),
             skip: None,
             can_run: first.can_run || recovery.can_run,
         })
@@ -575,10 +571,11 @@ impl<'a, 'i> Ctx<'a, 'i> {
         }
     }
 
-    fn named(&self, n: Node, m: &mut Map<String, Value>) {
-        if let Some(nm) = n.attribute("name").filter(|s| !s.is_empty()) {
-            m.insert("name".into(), nm.into());
-        }
+    /// The node's `name` attribute, if not empty (the spec node's name).
+    fn node_name(n: Node) -> Option<String> {
+        n.attribute("name")
+            .filter(|s| !s.is_empty())
+            .map(str::to_string)
     }
 
     /// A sequence or fallback: every child converted (all problems listed);
@@ -587,7 +584,7 @@ impl<'a, 'i> Ctx<'a, 'i> {
         &mut self,
         n: Node<'a, 'i>,
         id: &str,
-        key: &str,
+        kind: CompositeKind,
         stack: &mut Vec<String>,
         depth: usize,
     ) -> Option<Conv> {
@@ -616,35 +613,36 @@ impl<'a, 'i> Ctx<'a, 'i> {
                 (None, _) => all_skip = None,
                 _ => {}
             }
-            cs.push(self.absorb_skip(*c, key, conv));
+            cs.push(self.absorb_skip(*c, kind, conv));
         }
         if !ok {
             return None;
         }
-        let mut m = Map::new();
-        m.insert(key.into(), Value::Array(cs));
-        self.named(n, &mut m);
         Some(Conv {
-            value: Value::Object(m),
+            value: RawNode::composite(kind, cs).named(Self::node_name(n)),
             // All children skipped: BT.CPP's sequence and fallback skip too.
             skip: all_skip.map(|ks| and_all(&ks)),
             can_run,
         })
     }
 
-    /// A child that BT.CPP may skip, read in a `key` parent: where it is
+    /// A child that BT.CPP may skip, read in a `kind` parent: where it is
     /// skipped it passes (success in a sequence, failure in a fallback).
-    fn absorb_skip(&mut self, c: Node, key: &str, conv: Conv) -> Value {
+    fn absorb_skip(&mut self, c: Node, kind: CompositeKind, conv: Conv) -> RawNode {
         let Some(k) = conv.skip else {
             return conv.value;
         };
         let base = format!("{}_skipped", self.base_name(c));
         let what = "where BT.CPP skips this node".to_string();
         let skipped = self.condition_leaf(c, &base, k, what);
-        if key == "sequence" {
-            serde_json::json!({ "fallback": [skipped, conv.value] })
-        } else {
-            serde_json::json!({ "sequence": [{ "not": skipped }, conv.value] })
+        match kind {
+            CompositeKind::Sequence => {
+                RawNode::composite(CompositeKind::Fallback, vec![skipped, conv.value])
+            }
+            CompositeKind::Fallback => RawNode::composite(
+                CompositeKind::Sequence,
+                vec![RawNode::decorator(DecoratorKind::Not, skipped), conv.value],
+            ),
         }
     }
 
@@ -660,7 +658,7 @@ impl<'a, 'i> Ctx<'a, 'i> {
         &mut self,
         n: Node<'a, 'i>,
         id: &str,
-        key: &str,
+        kind: DecoratorKind,
         stack: &mut Vec<String>,
         depth: usize,
     ) -> Option<Conv> {
@@ -677,12 +675,9 @@ impl<'a, 'i> Ctx<'a, 'i> {
             return None;
         }
         let child = self.convert(kids[0], stack, depth + 1)?;
-        let mut m = Map::new();
-        m.insert(key.into(), child.value);
-        self.named(n, &mut m);
         // BT.CPP's decorators return SKIPPED when their child does.
         Some(Conv {
-            value: Value::Object(m),
+            value: RawNode::decorator(kind, child.value).named(Self::node_name(n)),
             skip: child.skip,
             can_run: child.can_run,
         })
@@ -864,21 +859,19 @@ impl<'a, 'i> Ctx<'a, 'i> {
             self.record_leaf(n, &name, id, declared_condition);
             let used = self.use_leaf(n, shown, &name)?;
             return Some(Conv {
-                value: Value::String(used),
+                value: RawNode::leaf(used),
                 skip: None,
                 can_run: !declared_condition,
             });
         };
         let candidates: Vec<&str> = name_attr.into_iter().chain([id]).collect();
-        if let Some(found) = candidates.iter().find(|c| leaves.contains_key(**c)) {
+        if let Some(found) = candidates.iter().find(|c| leaves.has_leaf(c)) {
             let found = found.to_string();
-            let condition = leaves[&found]
-                .get("condition")
-                .is_some_and(|c| !c.is_null());
+            let condition = leaves.is_condition(&found);
             self.record_leaf(n, &found, id, condition);
             let used = self.use_leaf(n, shown, &found)?;
             return Some(Conv {
-                value: Value::String(used),
+                value: RawNode::leaf(used),
                 skip: None,
                 can_run: !condition,
             });
@@ -929,12 +922,12 @@ impl<'a, 'i> Ctx<'a, 'i> {
     ) -> Option<Conv> {
         let leaves = self.leaves;
         let conv = |name: String| Conv {
-            value: Value::String(name),
+            value: RawNode::leaf(name),
             skip: None,
             can_run: false,
         };
         for c in name_attr.into_iter().chain([id]) {
-            if leaves.is_some_and(|l| l.contains_key(c)) && !self.used.contains_key(c) {
+            if leaves.is_some_and(|l| l.has_leaf(c)) && !self.used.contains_key(c) {
                 let (line, _) = self.pos(n);
                 self.used.insert(c.to_string(), line);
                 return Some(conv(c.to_string()));
@@ -943,10 +936,8 @@ impl<'a, 'i> Ctx<'a, 'i> {
         let name = self.fresh(id, true);
         let (line, _) = self.pos(n);
         self.used.insert(name.clone(), line);
-        self.synthesised.push((
-            name.clone(),
-            serde_json::json!({ "condition": success.to_string() }),
-        ));
+        self.synthesised
+            .push((name.clone(), RawLeaf::condition(success.to_string())));
         self.warn(
             n,
             format!("<{id}> became the synthesised condition leaf `{name}` (always {success})"),
@@ -1156,20 +1147,6 @@ fn main_warning(root: Node, d: &Doc, src: &Tolerant, file: &str) -> Option<Warni
     })
 }
 
-/// The states, params and defines a leaves file declares.
-fn design_names(design: &Map<String, Value>) -> HashSet<String> {
-    let mut names = HashSet::new();
-    if let Some(Value::Array(states)) = design.get("state") {
-        names.extend(states.iter().filter_map(Value::as_str).map(str::to_string));
-    }
-    for key in ["params", "define"] {
-        if let Some(Value::Object(m)) = design.get(key) {
-            names.extend(m.keys().cloned());
-        }
-    }
-    names
-}
-
 /// Every key a `{key}` port or a script of the file reads.
 fn read_keys(doc: &Document) -> HashSet<String> {
     let mut keys = HashSet::new();
@@ -1195,9 +1172,9 @@ fn read_keys(doc: &Document) -> HashSet<String> {
 /// The main tree converted against `leaves` (or none): the tree, or every
 /// problem found.
 pub(super) struct WalkOutput {
-    pub tree: Value,
+    pub tree: RawNode,
     pub walked: Walked,
-    pub synthesised: Vec<(String, Value)>,
+    pub synthesised: Vec<(String, RawLeaf)>,
     pub copies: Vec<(String, String)>,
     origins: HashMap<String, Origin>,
 }
@@ -1215,12 +1192,10 @@ impl WalkOutput {
 pub(super) fn walk(
     xml: &str,
     file: &str,
-    design: Option<&Map<String, Value>>,
+    leaves: Option<&LeavesFile>,
     opts: &Options,
     limits: Limits,
 ) -> Result<WalkOutput, (Vec<ImportError>, Vec<Warning>)> {
-    let empty = Map::new();
-    let leaves = design.map(|d| d.get("leaves").and_then(Value::as_object).unwrap_or(&empty));
     let src = xml::tolerate(xml, file);
     let mut warnings = src.warnings.clone();
     xml::check_depth(&src, file).map_err(|e| (vec![e], warnings.clone()))?;
@@ -1251,13 +1226,13 @@ pub(super) fn walk(
         model: d.model,
         model_conditions: d.model_conditions,
         leaves,
-        known: leaves.map_or_else(Vec::new, |l| l.keys().cloned().collect()),
+        known: leaves.map_or_else(Vec::new, LeavesFile::leaf_names),
         used: HashMap::new(),
         synthesised: Vec::new(),
         origins: HashMap::new(),
         copies: Vec::new(),
         read_keys: read_keys(&doc),
-        design_names: design.map_or_else(HashSet::new, design_names),
+        design_names: leaves.map_or_else(HashSet::new, LeavesFile::declared_names),
         walked: Walked {
             warnings,
             main: d.main.clone(),

@@ -1,7 +1,8 @@
 //! ctbt spec → BehaviorTree.CPP v4 XML.
 
 use super::{ErrorKind, ImportError};
-use serde_json::{Map, Value};
+use crate::spec::raw::{RawNode, RawSpec};
+use crate::spec::{CompositeKind, DecoratorKind};
 use std::fmt::Write;
 
 fn escape(s: &str) -> String {
@@ -20,54 +21,61 @@ fn escape(s: &str) -> String {
     o
 }
 
-fn is_condition(leaves: &Map<String, Value>, name: &str) -> bool {
-    leaves
-        .get(name)
-        .and_then(|l| l.get("condition"))
-        .is_some_and(|c| !c.is_null())
+fn is_condition(spec: &RawSpec, name: &str) -> bool {
+    spec.leaves.get(name).is_some_and(|l| l.condition.is_some())
 }
 
-fn node(out: &mut String, v: &Value, leaves: &Map<String, Value>, depth: usize) {
-    let pad = "  ".repeat(depth);
-    let leaf = |out: &mut String, name: &str| {
-        let tag = if is_condition(leaves, name) {
-            "Condition"
-        } else {
-            "Action"
-        };
-        let _ = writeln!(out, "{pad}<{tag} ID=\"{}\"/>", escape(name));
-    };
-    match v {
-        Value::String(name) => leaf(out, name),
-        Value::Object(m) => {
-            if let Some(Value::String(name)) = m.get("leaf") {
-                return leaf(out, name);
-            }
-            let name = m
-                .get("name")
-                .and_then(Value::as_str)
-                .map(|n| format!(" name=\"{}\"", escape(n)))
-                .unwrap_or_default();
-            for (key, tag) in [
-                ("sequence", "ReactiveSequence"),
-                ("fallback", "ReactiveFallback"),
-                ("not", "Inverter"),
-                ("force_success", "ForceSuccess"),
-                ("force_failure", "ForceFailure"),
-            ] {
-                if let Some(c) = m.get(key) {
-                    let _ = writeln!(out, "{pad}<{tag}{name}>");
-                    match c {
-                        Value::Array(cs) => cs.iter().for_each(|c| node(out, c, leaves, depth + 1)),
-                        c => node(out, c, leaves, depth + 1),
-                    }
-                    let _ = writeln!(out, "{pad}</{tag}>");
-                    return;
-                }
-            }
-        }
-        _ => {}
+fn leaf_tag(spec: &RawSpec, name: &str) -> &'static str {
+    if is_condition(spec, name) {
+        "Condition"
+    } else {
+        "Action"
     }
+}
+
+fn node(out: &mut String, node: &RawNode, spec: &RawSpec, depth: usize) {
+    let pad = "  ".repeat(depth);
+    let (tag, name, children): (_, _, Vec<&RawNode>) = match node {
+        RawNode::Leaf { leaf, .. } => {
+            let _ = writeln!(
+                out,
+                "{pad}<{} ID=\"{}\"/>",
+                leaf_tag(spec, leaf),
+                escape(leaf)
+            );
+            return;
+        }
+        RawNode::Composite {
+            kind,
+            children,
+            name,
+        } => {
+            let tag = match kind {
+                CompositeKind::Sequence => "ReactiveSequence",
+                CompositeKind::Fallback => "ReactiveFallback",
+            };
+            (tag, name, children.iter().collect())
+        }
+        RawNode::Decorator { kind, child, name } => {
+            let tag = match kind {
+                DecoratorKind::Not => "Inverter",
+                DecoratorKind::ForceSuccess => "ForceSuccess",
+                DecoratorKind::ForceFailure => "ForceFailure",
+            };
+            (tag, name, vec![&**child])
+        }
+        // Not in a validated spec.
+        RawNode::Invalid(_) => return,
+    };
+    let name = name
+        .as_ref()
+        .map(|n| format!(" name=\"{}\"", escape(n)))
+        .unwrap_or_default();
+    let _ = writeln!(out, "{pad}<{tag}{name}>");
+    for c in children {
+        self::node(out, c, spec, depth + 1);
+    }
+    let _ = writeln!(out, "{pad}</{tag}>");
 }
 
 /// BehaviorTree.CPP v4 XML of a spec's tree: `ReactiveSequence`,
@@ -76,25 +84,25 @@ fn node(out: &mut String, v: &Value, leaves: &Map<String, Value>, depth: usize) 
 /// `TreeNodesModel` listing the leaves (for Groot). The spec is validated
 /// first, so the XML imports back (against the spec as leaves file) to the
 /// same tree.
-pub fn export_bt_cpp(spec: &str, file: &str) -> Result<String, ImportError> {
-    if let Err(e) = crate::spec::parse_str(spec, file) {
-        let d = e.diagnostics.first();
-        return Err(ImportError {
-            kind: ErrorKind::Spec,
-            file: file.into(),
-            line: d.map_or(1, |d| d.pos.line as u32),
-            column: d.map_or(1, |d| d.pos.column as u32),
-            message: d.map_or("invalid spec".into(), |d| d.message.clone()),
-            help: d.and_then(|d| d.help.clone()).or(Some(
-                "run `ctbt check` on the spec to see every problem".into(),
-            )),
-        });
-    }
-    let v: Value = serde_json::from_str(spec).unwrap_or(Value::Null);
-    let empty = Map::new();
-    let leaves = v.get("leaves").and_then(Value::as_object).unwrap_or(&empty);
-    let name = v.get("name").and_then(Value::as_str).unwrap_or("MainTree");
-    let id = escape(name);
+pub fn export_bt_cpp(text: &str, file: &str) -> Result<String, ImportError> {
+    let read = crate::spec::parse_str(text, file).and_then(|_| crate::spec::parse_raw(text, file));
+    let spec = match read {
+        Ok(spec) => spec,
+        Err(e) => {
+            let d = e.diagnostics.first();
+            return Err(ImportError {
+                kind: ErrorKind::Spec,
+                file: file.into(),
+                line: d.map_or(1, |d| d.pos.line as u32),
+                column: d.map_or(1, |d| d.pos.column as u32),
+                message: d.map_or("invalid spec".into(), |d| d.message.clone()),
+                help: d.and_then(|d| d.help.clone()).or(Some(
+                    "run `ctbt check` on the spec to see every problem".into(),
+                )),
+            });
+        }
+    };
+    let id = escape(&spec.name);
     let mut out = String::new();
     out.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
     let _ = writeln!(
@@ -107,15 +115,10 @@ pub fn export_bt_cpp(spec: &str, file: &str) -> Result<String, ImportError> {
         "<root BTCPP_format=\"4\" main_tree_to_execute=\"{id}\">"
     );
     let _ = writeln!(out, "  <BehaviorTree ID=\"{id}\">");
-    node(&mut out, v.get("tree").unwrap_or(&Value::Null), leaves, 2);
+    node(&mut out, &spec.tree, &spec, 2);
     out.push_str("  </BehaviorTree>\n  <TreeNodesModel>\n");
-    for l in leaves.keys() {
-        let tag = if is_condition(leaves, l) {
-            "Condition"
-        } else {
-            "Action"
-        };
-        let _ = writeln!(out, "    <{tag} ID=\"{}\"/>", escape(l));
+    for l in spec.leaves.keys() {
+        let _ = writeln!(out, "    <{} ID=\"{}\"/>", leaf_tag(&spec, l), escape(l));
     }
     out.push_str("  </TreeNodesModel>\n</root>\n");
     Ok(out)

@@ -5,8 +5,9 @@
 //! (`TODO` is no known name).
 
 use super::assemble::check_structure;
-use super::{ImportErrors, LeafUse, Limits, Options, Warning};
-use serde_json::{json, Map, Value};
+use super::{ErrorKind, ImportError, ImportErrors, LeafUse, Limits, Options, Warning};
+use crate::spec::raw::{RawLeaf, RawNode, RawSpec};
+use indexmap::IndexMap;
 
 /// How every placeholder value starts.
 pub const PLACEHOLDER: &str = "TODO";
@@ -40,15 +41,15 @@ pub fn scaffold(
     if !from_scripts {
         states.push("x".into());
     }
-    let dynamics: Map<String, Value> = states
+    let dynamics: IndexMap<String, String> = states
         .iter()
         .map(|s| {
             let text =
                 format!("{PLACEHOLDER}: d/dt of `{s}`, an expression of the states and inputs");
-            (s.clone(), Value::String(text))
+            (s.clone(), text)
         })
         .collect();
-    let leaves: Map<String, Value> = walked
+    let leaves: IndexMap<String, RawLeaf> = walked
         .leaves
         .iter()
         .map(|l| (l.name.clone(), leaf_placeholder(l, file)))
@@ -62,16 +63,37 @@ pub fn scaffold(
         "Leaves of {file} (BehaviorTree `{}`), written by `ctbt import bt-cpp --scaffold`. Replace every value that starts with {PLACEHOLDER} (ctbt refuses them), declare the states (here {origin}) and inputs, give each state its dynamics and a domain, then run `ctbt import bt-cpp {file} --leaves THIS_FILE`. See docs/import.md.",
         walked.main
     );
-    let spec = json!({
-        "ctbt": 1,
-        "name": walked.main,
-        "description": description,
-        "state": states,
-        "dynamics": dynamics,
-        "leaves": leaves,
-    });
+    let spec = RawSpec {
+        schema: None,
+        ctbt: crate::spec::SPEC_VERSION,
+        name: walked.main.clone(),
+        description: Some(description),
+        state: states,
+        input: Vec::new(),
+        params: IndexMap::new(),
+        define: IndexMap::new(),
+        dynamics,
+        domain: IndexMap::new(),
+        periodic: Vec::new(),
+        constraint: None,
+        idle: IndexMap::new(),
+        // Not written: a leaves file has no tree (the import makes it).
+        tree: RawNode::leaf(""),
+        leaves,
+        prepares: Vec::new(),
+    };
+    let text = crate::spec::leaves_file_text(&spec).map_err(|message| {
+        ImportErrors::from(ImportError {
+            kind: ErrorKind::Spec,
+            file: file.into(),
+            line: 1,
+            column: 1,
+            message,
+            help: None,
+        })
+    })?;
     Ok(Scaffold {
-        text: serde_json::to_string_pretty(&spec).unwrap_or_default() + "\n",
+        text,
         leaves: walked.leaves.len(),
         warnings: walked.warnings,
     })
@@ -79,7 +101,7 @@ pub fn scaffold(
 
 /// `{"condition": "TODO: …"}` or `{"control": {}, "success": "TODO: …"}`,
 /// the placeholder naming the XML node, its position and its ports.
-fn leaf_placeholder(l: &LeafUse, file: &str) -> Value {
+fn leaf_placeholder(l: &LeafUse, file: &str) -> RawLeaf {
     let ports = if l.ports.is_empty() {
         String::new()
     } else {
@@ -92,11 +114,14 @@ fn leaf_placeholder(l: &LeafUse, file: &str) -> Value {
     };
     let node = format!("{} at {file}:{}:{}{ports}", l.shown, l.line, l.column);
     if l.condition {
-        json!({ "condition": format!("{PLACEHOLDER}: where {node} holds, a boolean expression over the state") })
+        RawLeaf::condition(format!(
+            "{PLACEHOLDER}: where {node} holds, a boolean expression over the state"
+        ))
     } else {
-        json!({
-            "control": {},
-            "success": format!("{PLACEHOLDER}: where {node} succeeds, a boolean expression over the state (add `failure`, `control` and `exit_time` as needed)"),
-        })
+        // An action leaf writes its (empty) `control`: where it goes.
+        RawLeaf {
+            success: Some(format!("{PLACEHOLDER}: where {node} succeeds, a boolean expression over the state (add `failure`, `control` and `exit_time` as needed)")),
+            ..RawLeaf::default()
+        }
     }
 }

@@ -9,6 +9,7 @@
 //! and (inside expressions) the column, with a suggested fix.
 
 mod diag;
+mod leaves_file;
 mod model;
 pub mod raw;
 pub mod source;
@@ -16,6 +17,7 @@ pub mod states;
 mod validate;
 
 pub use diag::{Diagnostic, Snippet, SpecError};
+pub use leaves_file::{leaves_file_text, spec_text, LeavesFile};
 pub use model::*;
 pub use validate::{MAX_TREE_DEPTH, SPEC_VERSION};
 
@@ -52,6 +54,18 @@ pub fn load(path: &std::path::Path) -> Result<Model, SpecError> {
 ///
 /// [`load`] reads a file, or standard input when the path is `-`.
 pub fn parse_str(text: &str, file: &str) -> Result<Model, SpecError> {
+    let (raw, map) = read_raw(text, file)?;
+    validate::validate(raw, file, map).map_err(|diagnostics| SpecError { diagnostics })
+}
+
+/// Spec text read into the typed [`raw`] model, without validating names
+/// and expressions (the form of every tree node is not checked either:
+/// an ill-formed one is a [`raw::RawNode::Invalid`]).
+pub fn parse_raw(text: &str, file: &str) -> Result<raw::RawSpec, SpecError> {
+    read_raw(text, file).map(|(raw, _)| raw)
+}
+
+fn read_raw(text: &str, file: &str) -> Result<(raw::RawSpec, source::SourceMap), SpecError> {
     let one = |pos: Pos, path: String, message: String, help: Option<String>| SpecError {
         diagnostics: vec![Diagnostic {
             file: file.to_string(),
@@ -62,23 +76,7 @@ pub fn parse_str(text: &str, file: &str) -> Result<Model, SpecError> {
             snippet: None,
         }],
     };
-    let map = source::scan(text).map_err(|errors| SpecError {
-        diagnostics: errors
-            .into_iter()
-            .map(|e| Diagnostic {
-                file: file.to_string(),
-                pos: e.pos,
-                path: e.path,
-                help: e.help.or_else(|| {
-                    e.message.contains("nests deeper").then(|| {
-                        "a behavior tree rarely needs more than a few dozen levels".to_string()
-                    })
-                }),
-                message: e.message,
-                snippet: None,
-            })
-            .collect(),
-    })?;
+    let map = source::scan(text).map_err(|errors| scan_errors(errors, file))?;
     let mut de = serde_json::Deserializer::from_str(text);
     de.disable_recursion_limit();
     let raw: raw::RawSpec = serde_path_to_error::deserialize(&mut de).map_err(|e| {
@@ -110,7 +108,27 @@ pub fn parse_str(text: &str, file: &str) -> Result<Model, SpecError> {
             Some("a file holds one JSON value: remove what follows its closing bracket".into()),
         )
     })?;
-    validate::validate(raw, file, map).map_err(|diagnostics| SpecError { diagnostics })
+    Ok((raw, map))
+}
+
+fn scan_errors(errors: Vec<source::SourceError>, file: &str) -> SpecError {
+    SpecError {
+        diagnostics: errors
+            .into_iter()
+            .map(|e| Diagnostic {
+                file: file.to_string(),
+                pos: e.pos,
+                path: e.path,
+                help: e.help.or_else(|| {
+                    e.message.contains("nests deeper").then(|| {
+                        "a behavior tree rarely needs more than a few dozen levels".to_string()
+                    })
+                }),
+                message: e.message,
+                snippet: None,
+            })
+            .collect(),
+    }
 }
 
 /// For serde's "unknown field `x`, expected one of `a`, `b`": the nearest.

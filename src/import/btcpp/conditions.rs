@@ -105,12 +105,15 @@ impl<'a, 'i> Ctx<'a, 'i> {
         if let Some(b) = exprs.get("_successIf") {
             let what = format!("_successIf=\"{}\" of {shown}", raw("_successIf"));
             let leaf = self.condition_leaf(n, &format!("{base}_successIf"), b.clone(), what);
-            value = serde_json::json!({ "fallback": [leaf, value] });
+            value = RawNode::composite(CompositeKind::Fallback, vec![leaf, value]);
         }
         if let Some(a) = exprs.get("_failureIf") {
             let what = format!("_failureIf=\"{}\" of {shown}", raw("_failureIf"));
             let leaf = self.condition_leaf(n, &format!("{base}_failureIf"), a.clone(), what);
-            value = serde_json::json!({ "sequence": [{ "not": leaf }, value] });
+            value = RawNode::composite(
+                CompositeKind::Sequence,
+                vec![RawNode::decorator(DecoratorKind::Not, leaf), value],
+            );
         }
         let mut parts: Vec<String> = Vec::new();
         if let Some(c) = exprs.get("_skipIf") {
