@@ -5,7 +5,7 @@
 //! (`TODO` is no known name).
 
 use super::assemble::check_structure;
-use super::{ErrorKind, ImportError, ImportErrors, LeafUse, Limits, Options, Warning};
+use super::{ErrorKind, ImportError, ImportErrors, LeafUse, Limits, Options, Walked, Warning};
 use crate::spec::raw::{RawLeaf, RawNode, RawSpec};
 use indexmap::IndexMap;
 
@@ -31,6 +31,26 @@ pub fn scaffold(
     limits: Limits,
 ) -> Result<Scaffold, ImportErrors> {
     let walked = check_structure(xml, file, opts, limits)?;
+    let text = crate::spec::leaves_file_text(&leaves_file(&walked, file)).map_err(|message| {
+        ImportErrors::from(ImportError {
+            kind: ErrorKind::Spec,
+            file: file.into(),
+            line: 1,
+            column: 1,
+            message,
+            help: None,
+        })
+    })?;
+    Ok(Scaffold {
+        text,
+        leaves: walked.leaves.len(),
+        warnings: walked.warnings,
+    })
+}
+
+/// The states to declare: the names the preconditions' scripts read, in
+/// order, else a placeholder `x`; and whether they came from the scripts.
+fn states(walked: &Walked) -> (Vec<String>, bool) {
     let mut states: Vec<String> = Vec::new();
     for n in &walked.script_names {
         if !states.contains(n) {
@@ -41,6 +61,13 @@ pub fn scaffold(
     if !from_scripts {
         states.push("x".into());
     }
+    (states, from_scripts)
+}
+
+/// The leaves file of the scaffold: every leaf of the tree, placeholders
+/// in every field to fill.
+fn leaves_file(walked: &Walked, file: &str) -> RawSpec {
+    let (states, from_scripts) = states(walked);
     let dynamics: IndexMap<String, String> = states
         .iter()
         .map(|s| {
@@ -48,11 +75,6 @@ pub fn scaffold(
                 format!("{PLACEHOLDER}: d/dt of `{s}`, an expression of the states and inputs");
             (s.clone(), text)
         })
-        .collect();
-    let leaves: IndexMap<String, RawLeaf> = walked
-        .leaves
-        .iter()
-        .map(|l| (l.name.clone(), leaf_placeholder(l, file)))
         .collect();
     let origin = if from_scripts {
         "the names the preconditions' scripts read"
@@ -63,7 +85,7 @@ pub fn scaffold(
         "Leaves of {file} (BehaviorTree `{}`), written by `ctbt import bt-cpp --scaffold`. Replace every value that starts with {PLACEHOLDER} (ctbt refuses them), declare the states (here {origin}) and inputs, give each state its dynamics and a domain, then run `ctbt import bt-cpp {file} --leaves THIS_FILE`. See docs/import.md.",
         walked.main
     );
-    let spec = RawSpec {
+    RawSpec {
         schema: None,
         ctbt: crate::spec::SPEC_VERSION,
         name: walked.main.clone(),
@@ -79,24 +101,13 @@ pub fn scaffold(
         idle: IndexMap::new(),
         // Not written: a leaves file has no tree (the import makes it).
         tree: RawNode::leaf(""),
-        leaves,
+        leaves: walked
+            .leaves
+            .iter()
+            .map(|l| (l.name.clone(), leaf_placeholder(l, file)))
+            .collect(),
         prepares: Vec::new(),
-    };
-    let text = crate::spec::leaves_file_text(&spec).map_err(|message| {
-        ImportErrors::from(ImportError {
-            kind: ErrorKind::Spec,
-            file: file.into(),
-            line: 1,
-            column: 1,
-            message,
-            help: None,
-        })
-    })?;
-    Ok(Scaffold {
-        text,
-        leaves: walked.leaves.len(),
-        warnings: walked.warnings,
-    })
+    }
 }
 
 /// `{"condition": "TODO: …"}` or `{"control": {}, "success": "TODO: …"}`,

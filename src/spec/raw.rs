@@ -486,4 +486,24 @@ mod tests {
             RawNode::Invalid(InvalidNode::NoChildren(CompositeKind::Fallback))
         );
     }
+
+    #[test]
+    fn an_action_leaf_writes_its_control_and_a_condition_leaf_does_not() {
+        let action = RawLeaf {
+            success: Some("x > 1".into()),
+            ..RawLeaf::default()
+        };
+        assert_eq!(
+            serde_json::to_string(&action).unwrap(),
+            r#"{"control":{},"success":"x > 1"}"#
+        );
+        let condition = RawLeaf::condition("x < 0");
+        assert_eq!(
+            serde_json::to_string(&condition).unwrap(),
+            r#"{"condition":"x < 0"}"#
+        );
+        let text = r#"{"control":{"u":"1"},"success":"s","failure":"f","running":"r","exit_time":{"progress":{"V":"x","rate":2.0,"bounds":[0.0,1.0]}}}"#;
+        let leaf: RawLeaf = serde_json::from_str(text).unwrap();
+        assert_eq!(serde_json::to_string(&leaf).unwrap(), text);
+    }
 }

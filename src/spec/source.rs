@@ -115,14 +115,16 @@ fn describe_object(path: &str) -> String {
 }
 
 fn scan_with(text: &str, strict: bool) -> Result<SourceMap, Vec<SourceError>> {
-    let mut map = SourceMap::default();
-    let mut errors: Vec<SourceError> = Vec::new();
-    let mut stack: Vec<Frame> = Vec::new();
+    let mut scanner = Scanner {
+        strict,
+        map: SourceMap::default(),
+        errors: Vec::new(),
+        stack: Vec::new(),
+        pending_key: None,
+        done: false,
+    };
     let (mut line, mut column) = (1usize, 1usize);
     let mut chars = text.chars().peekable();
-    let mut pending_key: Option<String> = None;
-    // The top-level value has ended: anything but whitespace is trailing.
-    let mut done = false;
     while let Some(c) = chars.next() {
         let here = Pos { line, column };
         if c == '\n' {
@@ -131,8 +133,8 @@ fn scan_with(text: &str, strict: bool) -> Result<SourceMap, Vec<SourceError>> {
             continue;
         }
         column += 1;
-        if done && strict && !c.is_whitespace() {
-            errors.push(SourceError {
+        if scanner.done && strict && !c.is_whitespace() {
+            scanner.errors.push(SourceError {
                 pos: here,
                 path: String::new(),
                 message: "unexpected content after the end of the top-level JSON value".into(),
@@ -145,78 +147,24 @@ fn scan_with(text: &str, strict: bool) -> Result<SourceMap, Vec<SourceError>> {
         match c {
             '"' => {
                 let s = scan_string(&mut chars, &mut column);
-                match stack.last_mut() {
-                    Some(Frame::Object { key, seen, path })
-                        if key.is_none() && pending_key.is_none() =>
-                    {
-                        if strict {
-                            if let Some(first) = seen.get(&s) {
-                                if errors.len() < MAX_REPORTED {
-                                    errors.push(SourceError {
-                                        pos: here,
-                                        path: key_path(path, &s),
-                                        message: format!(
-                                            "duplicate key \"{s}\" {} (first at line {}:{}); remove one",
-                                            describe_object(path),
-                                            first.line,
-                                            first.column
-                                        ),
-                                        help: Some(
-                                            "JSON readers disagree on which of the two counts (ctbt's would silently take the last)".into(),
-                                        ),
-                                    });
-                                }
-                            } else {
-                                seen.insert(s.clone(), here);
-                            }
-                        }
-                        pending_key = Some(s);
-                    }
-                    _ => {
-                        record(&mut map, &mut stack, &mut pending_key, here);
-                        done = stack.is_empty();
-                    }
-                }
+                scanner.string(s, here);
             }
             ':' => {
-                if let Some(Frame::Object { key, .. }) = stack.last_mut() {
-                    *key = pending_key.take();
+                if let Some(Frame::Object { key, .. }) = scanner.stack.last_mut() {
+                    *key = scanner.pending_key.take();
                 }
             }
             ',' => {
-                if let Some(Frame::Object { key, .. }) = stack.last_mut() {
+                if let Some(Frame::Object { key, .. }) = scanner.stack.last_mut() {
                     *key = None;
                 }
             }
-            '{' | '[' => {
-                let path = value_path(&mut stack, &mut pending_key);
-                map.positions.entry(path.clone()).or_insert(here);
-                if stack.len() >= MAX_JSON_DEPTH {
-                    return Err(vec![SourceError {
-                        pos: here,
-                        path,
-                        message: format!("the JSON nests deeper than {MAX_JSON_DEPTH} levels"),
-                        help: None,
-                    }]);
-                }
-                stack.push(if c == '{' {
-                    Frame::Object {
-                        path,
-                        key: None,
-                        seen: HashMap::new(),
-                    }
-                } else {
-                    Frame::Array { path, next: 0 }
-                });
-            }
-            '}' | ']' => {
-                done = stack.pop().is_some() && stack.is_empty();
-            }
+            '{' | '[' => scanner.open(c == '{', here)?,
+            '}' | ']' => scanner.done = scanner.stack.pop().is_some() && scanner.stack.is_empty(),
             c if c.is_whitespace() => {}
             _ => {
                 // A number, true, false or null: record it, skip the rest.
-                record(&mut map, &mut stack, &mut pending_key, here);
-                done = stack.is_empty();
+                scanner.value(here);
                 while let Some(&n) = chars.peek() {
                     if n.is_alphanumeric() || matches!(n, '.' | '-' | '+') {
                         chars.next();
@@ -228,10 +176,97 @@ fn scan_with(text: &str, strict: bool) -> Result<SourceMap, Vec<SourceError>> {
             }
         }
     }
-    if errors.is_empty() {
-        Ok(map)
+    if scanner.errors.is_empty() {
+        Ok(scanner.map)
     } else {
-        Err(errors)
+        Err(scanner.errors)
+    }
+}
+
+/// The scanner's state between characters.
+struct Scanner {
+    /// Refuse duplicate keys and trailing content (see [`scan`]).
+    strict: bool,
+    map: SourceMap,
+    errors: Vec<SourceError>,
+    /// The open objects and arrays, innermost last.
+    stack: Vec<Frame>,
+    /// A key read, waiting for its colon.
+    pending_key: Option<String>,
+    /// The top-level value has ended: anything but whitespace is trailing.
+    done: bool,
+}
+
+impl Scanner {
+    /// A string at `here`: an object's key, or a value.
+    fn string(&mut self, s: String, here: Pos) {
+        match self.stack.last_mut() {
+            Some(Frame::Object { key, seen, path })
+                if key.is_none() && self.pending_key.is_none() =>
+            {
+                if self.strict {
+                    if let Some(first) = seen.get(&s) {
+                        let error = duplicate_key(&s, path, here, *first);
+                        if self.errors.len() < MAX_REPORTED {
+                            self.errors.push(error);
+                        }
+                    } else {
+                        seen.insert(s.clone(), here);
+                    }
+                }
+                self.pending_key = Some(s);
+            }
+            _ => self.value(here),
+        }
+    }
+
+    /// A value (not an object or array) starts at `here`.
+    fn value(&mut self, here: Pos) {
+        record(&mut self.map, &mut self.stack, &mut self.pending_key, here);
+        self.done = self.stack.is_empty();
+    }
+
+    /// An object (`{`) or array (`[`) opens at `here`; refused past
+    /// [`MAX_JSON_DEPTH`].
+    fn open(&mut self, object: bool, here: Pos) -> Result<(), Vec<SourceError>> {
+        let path = value_path(&mut self.stack, &mut self.pending_key);
+        self.map.positions.entry(path.clone()).or_insert(here);
+        if self.stack.len() >= MAX_JSON_DEPTH {
+            return Err(vec![SourceError {
+                pos: here,
+                path,
+                message: format!("the JSON nests deeper than {MAX_JSON_DEPTH} levels"),
+                help: None,
+            }]);
+        }
+        self.stack.push(if object {
+            Frame::Object {
+                path,
+                key: None,
+                seen: HashMap::new(),
+            }
+        } else {
+            Frame::Array { path, next: 0 }
+        });
+        Ok(())
+    }
+}
+
+/// Key `key` of the object at `path` given again at `here`.
+fn duplicate_key(key: &str, path: &str, here: Pos, first: Pos) -> SourceError {
+    SourceError {
+        pos: here,
+        path: key_path(path, key),
+        message: format!(
+            "duplicate key \"{key}\" {} (first at line {}:{}); remove one",
+            describe_object(path),
+            first.line,
+            first.column
+        ),
+        help: Some(
+            "JSON readers disagree on which of the two counts (ctbt's would silently take the last)"
+                .into(),
+        ),
     }
 }
 
