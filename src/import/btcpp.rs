@@ -1026,18 +1026,44 @@ fn read_document<'a, 'i>(
         main: String::new(),
         warnings: Vec::new(),
     };
-    let mut errors = Vec::new();
-    if let Some(v) = root
-        .attribute("BTCPP_format")
-        .filter(|v| !matches!(*v, "3" | "4"))
-    {
-        let (line, _) = src.pos(root.range().start);
-        d.warnings.push(Warning {
-            file: file.into(),
-            line,
-            message: format!("BTCPP_format=\"{v}\" is not 3 or 4; read as 4"),
-        });
+    d.warnings.extend(format_warning(root, src, file));
+    let mut errors = read_children(root, &mut d, src, file);
+    match main_tree(root, &d, src, file) {
+        Ok(main) => d.main = main,
+        Err(e) => errors.push(e),
     }
+    if let Some(w) = main_warning(root, &d, src, file) {
+        d.warnings.push(w);
+    }
+    if errors.is_empty() {
+        Ok(d)
+    } else {
+        Err(errors)
+    }
+}
+
+/// A warning for a `BTCPP_format` other than 3 or 4.
+fn format_warning(root: Node, src: &Tolerant, file: &str) -> Option<Warning> {
+    let v = root
+        .attribute("BTCPP_format")
+        .filter(|v| !matches!(*v, "3" | "4"))?;
+    let (line, _) = src.pos(root.range().start);
+    Some(Warning {
+        file: file.into(),
+        line,
+        message: format!("BTCPP_format=\"{v}\" is not 3 or 4; read as 4"),
+    })
+}
+
+/// The trees and TreeNodesModel under `<root>` into `d`; the problems
+/// (a tree defined twice, an `<include>`).
+fn read_children<'a, 'i>(
+    root: Node<'a, 'i>,
+    d: &mut Doc<'a, 'i>,
+    src: &Tolerant,
+    file: &str,
+) -> Vec<ImportError> {
+    let mut errors = Vec::new();
     for c in root.children().filter(|c| c.is_element()) {
         match c.tag_name().name() {
             "BehaviorTree" => {
@@ -1056,7 +1082,7 @@ fn read_document<'a, 'i>(
                     d.order.push(id.to_string());
                 }
             }
-            "TreeNodesModel" => read_model(c, &mut d),
+            "TreeNodesModel" => read_model(c, d),
             "include" => {
                 let path = c.attribute("path").unwrap_or("");
                 let message = format!("<include path=\"{path}\"> is not supported");
@@ -1072,18 +1098,7 @@ fn read_document<'a, 'i>(
             _ => {}
         }
     }
-    match main_tree(root, &d, src, file) {
-        Ok(main) => d.main = main,
-        Err(e) => errors.push(e),
-    }
-    if let Some(w) = main_warning(root, &d, src, file) {
-        d.warnings.push(w);
-    }
-    if errors.is_empty() {
-        Ok(d)
-    } else {
-        Err(errors)
-    }
+    errors
 }
 
 fn read_model(c: Node, d: &mut Doc) {
