@@ -195,8 +195,3 @@ pub fn leaves_file_text(spec: &RawSpec) -> Result<String, String> {
     }
     pretty(&value).map_err(written)
 }
-
-/// `spec` as JSON, pretty-printed with a final line break.
-pub fn spec_text(spec: &RawSpec) -> Result<String, String> {
-    pretty(spec).map_err(|e| format!("the spec cannot be written: {e}"))
-}

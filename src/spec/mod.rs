@@ -17,7 +17,7 @@ pub mod states;
 mod validate;
 
 pub use diag::{Diagnostic, Snippet, SpecError};
-pub use leaves_file::{leaves_file_text, spec_text, LeavesFile};
+pub use leaves_file::{leaves_file_text, LeavesFile};
 pub use model::*;
 pub use validate::{MAX_TREE_DEPTH, SPEC_VERSION};
 

@@ -757,3 +757,37 @@ impl Validator<'_> {
 }
 
 const FORMS: &str = "node forms: \"leaf_name\", {\"leaf\": name}, {\"sequence\": [..]}, {\"fallback\": [..]}, {\"not\": node}, {\"force_success\": node}, {\"force_failure\": node}";
+
+#[cfg(test)]
+mod tests {
+    /// Every ill-formed node of a tree is reported, in pre-order, at its
+    /// JSON path and position, together with the leaves' own problems.
+    #[test]
+    fn every_tree_problem_is_reported_in_order_at_its_path() {
+        let text = r#"{"ctbt": 1, "name": "t", "state": ["x"], "dynamics": {"x": "0"},
+ "tree": {"sequence": [{"name": 1}, {"fallback": [], "name": "x"}, null, "nope", {"leaf": 3}, {"sequnce": ["a"]}, {"not": "c"}]},
+ "leaves": {"a": {"success": "x > 1"}, "c": {"success": "x > 3", "failure": "x < zz"}}}"#;
+        let errors = super::super::parse_str(text, "t.json")
+            .unwrap_err()
+            .diagnostics;
+        let got: Vec<(&str, usize, usize)> = errors
+            .iter()
+            .map(|d| (d.path.as_str(), d.pos.line, d.pos.column))
+            .collect();
+        assert_eq!(
+            got,
+            [
+                ("tree.sequence[0].name", 2, 33),
+                ("tree.sequence[0]", 2, 24),
+                ("tree.sequence[1].fallback", 2, 50),
+                ("tree.sequence[2]", 2, 68),
+                ("tree.sequence[3]", 2, 74),
+                ("tree.sequence[4].leaf", 2, 91),
+                ("tree.sequence[5].sequnce", 2, 107),
+                ("leaves.c.failure", 3, 77),
+            ]
+        );
+        assert!(errors[6].help.as_deref() == Some("did you mean `sequence`?"));
+        assert!(errors[1].message.ends_with("found 0"));
+    }
+}
