@@ -100,7 +100,7 @@ pub fn index(text: &str) -> Result<SourceMap, (Pos, String)> {
 /// Indexes `text` and refuses, besides excessive depth, a key that occurs
 /// twice in one object (naming both places) and any content after the
 /// top-level value. Returns every such problem (the first
-/// [`MAX_REPORTED`]); a depth error comes alone.
+/// `MAX_REPORTED`); a depth error comes alone.
 pub fn scan(text: &str) -> Result<SourceMap, Vec<SourceError>> {
     scan_with(text, true)
 }
