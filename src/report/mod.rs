@@ -10,6 +10,7 @@ mod html;
 pub mod numbers;
 mod points;
 mod regions;
+pub mod rows;
 mod sarif;
 pub mod simulation;
 mod text;
