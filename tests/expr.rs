@@ -1277,3 +1277,16 @@ fn substitution_rebuilds_and_folds() {
     let free = env.pool.free_vars(e);
     assert_eq!(free, vec![env.var("x"), env.var("y")]);
 }
+
+/// Solver answers are cached by (pool lineage, term id): a clone may grow
+/// differently from its original, so it must not share the lineage, and
+/// no two pools may.
+#[test]
+fn every_pool_and_clone_has_its_own_lineage() {
+    let a = ctbt::expr::ExprPool::new();
+    let b = ctbt::expr::ExprPool::new();
+    let c = a.clone();
+    assert_ne!(a.lineage(), b.lineage());
+    assert_ne!(a.lineage(), c.lineage());
+    assert_ne!(b.lineage(), c.lineage());
+}

@@ -193,6 +193,48 @@ fn equality_without_f64_solution_is_certified_by_a_box() {
     }
 }
 
+/// Models on surfaces are rationals that f64 cannot hold: a corner of two
+/// lines (Miranda's theorem certifies a box around it), or a corner given
+/// by tight non-strict bounds, which no box can certify (the bounds fail
+/// on every box) — exact rational arithmetic on the model does.
+#[test]
+fn corners_are_certified_by_a_box_or_exactly() {
+    // (42/85, 14/85); a box certificate places it within 1e-4 of the state.
+    let near_corner =
+        |w: &[f64], tol: f64| (w[0] - 42.0 / 85.0).abs() < tol && (w[1] - 14.0 / 85.0).abs() < tol;
+    let corner = "x + 0.4 * y == 0.56 and 0.2 * x - 0.6 * y == 0";
+    match xy_in(-1.0, 1.0).check(corner) {
+        SatOutcome::Sat(w) => assert!(near_corner(&w.state, 2e-4), "{w:?}"),
+        other => panic!("expected a witness, got {other:?}"),
+    }
+    let tight = "x + 0.4 * y >= 0.56 and x + 0.4 * y <= 0.56 and 0.2 * x - 0.6 * y >= 0 and 0.2 * x - 0.6 * y <= 0";
+    match xy_in(-1.0, 1.0).check(tight) {
+        SatOutcome::Sat(w) => {
+            assert_eq!(w.certificate, ctbt::smt::Certificate::Exact, "{w:?}");
+            assert!(near_corner(&w.state, 1e-15), "{w:?}");
+        }
+        other => panic!("expected an exact witness, got {other:?}"),
+    }
+}
+
+/// Literals are the decimals written: 10 · 0.1 = 1 over the reals (not in
+/// f64 at every step), and 3 · 0.1 is not 0.30000000000000004.
+#[test]
+fn exact_witnesses_read_literals_as_decimals() {
+    assert!(matches!(
+        x_in(0.0, 1.0).check("x == 0.1 and 10 * x == 1"),
+        SatOutcome::Sat(_)
+    ));
+    x_in(0.0, 1.0).unsat("x == 0.1 and 3 * x == 0.30000000000000004");
+    // Box bounds too: 0.1 is inside [0, 0.1], nothing above it is.
+    let mut s = Space::new().state("x", Some((0.0, 0.1)));
+    assert!(matches!(
+        s.check("x == 0.1 and 10 * x >= 1"),
+        SatOutcome::Sat(_)
+    ));
+    s.unsat("x == 0.1 and 10 * x > 1");
+}
+
 #[test]
 fn a_violation_within_rounding_is_not_a_witness() {
     // Two equalities whose only real solution f64 cannot hold, with the
