@@ -28,7 +28,7 @@ pub(crate) fn contract(
         pool,
         states,
         memo: HashMap::default(),
-        orders: HashMap::default(),
+        tapes: HashMap::default(),
     };
     let mut bx = start;
     for _ in 0..ROUNDS {
@@ -61,7 +61,22 @@ struct Contractor<'a> {
     states: &'a [VarId],
     memo: HashMap<(ExprId, bool, Box<[u64]>), Option<Vec<Iv>>>,
     /// Per comparison: its numeric subterms, children first.
-    orders: HashMap<ExprId, std::rc::Rc<[ExprId]>>,
+    tapes: HashMap<ExprId, std::rc::Rc<Tape>>,
+}
+
+/// A comparison's numeric subterms, children first, with each term's
+/// position (so revising it fills a vector instead of a hash map).
+struct Tape {
+    order: Vec<ExprId>,
+    position: HashMap<ExprId, usize>,
+}
+
+impl Tape {
+    fn new(pool: &ExprPool, a: ExprId, b: ExprId) -> Tape {
+        let order = pool.topological(&[a, b]);
+        let position = order.iter().enumerate().map(|(i, &e)| (e, i)).collect();
+        Tape { order, position }
+    }
 }
 
 fn box_key(bx: &[Iv]) -> Box<[u64]> {
@@ -126,12 +141,12 @@ impl Contractor<'_> {
         b: ExprId,
     ) -> Option<Vec<Iv>> {
         let pool = self.pool;
-        let order = self
-            .orders
+        let tape = self
+            .tapes
             .entry(cmp)
-            .or_insert_with(|| pool.topological(&[a, b]).into())
+            .or_insert_with(|| Tape::new(pool, a, b).into())
             .clone();
-        revise(pool, self.states, bx, op, a, b, &order)
+        revise(pool, self.states, bx, op, a, b, &tape)
     }
 }
 
@@ -149,11 +164,12 @@ fn revise(
     op: Op2,
     a: ExprId,
     b: ExprId,
-    order: &[ExprId],
+    tape: &Tape,
 ) -> Option<Vec<Iv>> {
     if op == Op2::Ne {
         return Some(bx);
     }
+    let order = &tape.order;
     if order.iter().any(|&e| pool.ty(e) != Type::Number) {
         return Some(bx);
     }
@@ -164,13 +180,14 @@ fn revise(
             .position(|s| *s == v)
             .map_or(Iv::FULL, |i| bx[i]),
     };
-    let mut iv: HashMap<ExprId, Iv> = HashMap::default();
+    let at = |e: ExprId| tape.position[&e];
+    let mut iv: Vec<Iv> = Vec::with_capacity(order.len());
     for &e in order {
-        let of = |c: ExprId| iv.get(&c).copied().unwrap_or(Iv::FULL);
+        let of = |c: ExprId| tape.position.get(&c).map_or(Iv::FULL, |&i| iv[i]);
         let v = enclose(pool, e, &of, &|v| var_iv(&bx, v));
-        iv.insert(e, v);
+        iv.push(v);
     }
-    let (ia, ib) = (iv[&a], iv[&b]);
+    let (ia, ib) = (iv[at(a)], iv[at(b)]);
     let (na, nb) = match op {
         Op2::Le | Op2::Lt => (
             meet(ia, Iv::new(f64::NEG_INFINITY, ib.hi))?,
@@ -187,41 +204,44 @@ fn revise(
     if matches!(op, Op2::Lt | Op2::Gt) && na.lo == na.hi && nb.lo == nb.hi && na.lo == nb.lo {
         return None;
     }
-    iv.insert(a, meet(iv[&a], na)?);
-    iv.insert(b, meet(iv[&b], nb)?);
-    for &e in order.iter().rev() {
-        let z = iv[&e];
+    narrow(&mut iv, at(a), na)?;
+    narrow(&mut iv, at(b), nb)?;
+    for (k, &e) in order.iter().enumerate().rev() {
+        let z = iv[k];
         match *pool.node(e) {
             Node::Var(v) => {
                 if let Some(i) = states.iter().position(|s| *s == v) {
                     bx[i] = meet(bx[i], z)?;
                 }
             }
-            Node::Unary(Op1::Neg, x) => narrow(&mut iv, x, z.neg())?,
+            Node::Unary(Op1::Neg, x) => narrow(&mut iv, at(x), z.neg())?,
             Node::Binary(Op2::Add, x, y) => {
-                let (vx, vy) = (iv[&x], iv[&y]);
-                narrow(&mut iv, x, z.add(vy.neg()))?;
-                narrow(&mut iv, y, z.add(vx.neg()))?;
+                let (px, py) = (at(x), at(y));
+                let (vx, vy) = (iv[px], iv[py]);
+                narrow(&mut iv, px, z.add(vy.neg()))?;
+                narrow(&mut iv, py, z.add(vx.neg()))?;
             }
             Node::Binary(Op2::Sub, x, y) => {
-                let (vx, vy) = (iv[&x], iv[&y]);
-                narrow(&mut iv, x, z.add(vy))?;
-                narrow(&mut iv, y, vx.add(z.neg()))?;
+                let (px, py) = (at(x), at(y));
+                let (vx, vy) = (iv[px], iv[py]);
+                narrow(&mut iv, px, z.add(vy))?;
+                narrow(&mut iv, py, vx.add(z.neg()))?;
             }
             Node::Binary(Op2::Mul, x, y) => {
-                let (vx, vy) = (iv[&x], iv[&y]);
+                let (px, py) = (at(x), at(y));
+                let (vx, vy) = (iv[px], iv[py]);
                 if let Some(q) = quotient(z, vy) {
-                    narrow(&mut iv, x, q)?;
+                    narrow(&mut iv, px, q)?;
                 }
                 if let Some(q) = quotient(z, vx) {
-                    narrow(&mut iv, y, q)?;
+                    narrow(&mut iv, py, q)?;
                 }
             }
             Node::Binary(Op2::Div, x, y) => {
                 // x = z·y wherever the quotient is defined.
-                let vy = iv[&y];
+                let vy = iv[at(y)];
                 if vy.lo > 0.0 || vy.hi < 0.0 {
-                    narrow(&mut iv, x, z.mul(vy))?;
+                    narrow(&mut iv, at(x), z.mul(vy))?;
                 }
             }
             _ => {}
@@ -235,9 +255,8 @@ fn quotient(z: Iv, y: Iv) -> Option<Iv> {
     (y.lo > 0.0 || y.hi < 0.0).then(|| z.mul(y.recip()))
 }
 
-fn narrow(iv: &mut HashMap<ExprId, Iv>, e: ExprId, with: Iv) -> Option<()> {
-    let cur = iv.get(&e).copied().unwrap_or(Iv::FULL);
-    iv.insert(e, meet(cur, with)?);
+fn narrow(iv: &mut [Iv], at: usize, with: Iv) -> Option<()> {
+    iv[at] = meet(iv[at], with)?;
     Some(())
 }
 
