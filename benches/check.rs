@@ -4,7 +4,7 @@
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use ctbt::checks::{analyse, Settings};
-use ctbt::design::Design;
+use ctbt::Design;
 use std::time::Duration;
 
 #[path = "../tests/common/random.rs"]

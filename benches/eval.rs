@@ -25,9 +25,9 @@
 //! (criterion's means are lower and noisier under load).
 
 use criterion::{criterion_group, Criterion, Throughput};
-use ctbt::design::Design;
 use ctbt::eval::{stream, Column, Point, PointEvaluator, RowFormat, RowWriter, StateReader};
 use ctbt::expr::Program;
+use ctbt::Design;
 use std::time::Instant;
 
 #[path = "../tests/common/random.rs"]

@@ -10,9 +10,9 @@
 //!     (horizon 30, default tolerances); compare benches/scipy_pendulum.py.
 
 use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use ctbt::design::Design;
 use ctbt::expr::Program;
 use ctbt::sim::{monte_carlo, Settings, System};
+use ctbt::Design;
 use std::time::Duration;
 
 fn load(name: &str) -> Design {
@@ -47,7 +47,7 @@ fn swing_up_by_hand(y: &[f64; 2], out: &mut [f64; 2]) {
 
 /// States spread over the domain (fixed, so every variant sees the same).
 fn states() -> Vec<[f64; 2]> {
-    let mut rng = ctbt::sim::montecarlo::SplitMix64::new(1);
+    let mut rng = ctbt::sim::SplitMix64::new(1);
     (0..1024)
         .map(|_| {
             let th = std::f64::consts::PI * (2.0 * rng.next_f64() - 1.0);

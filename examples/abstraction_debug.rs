@@ -1,9 +1,9 @@
 //! Prints the local abstraction of a spec (surfaces, parts, moves, prepares edges).
 //! `cargo run --example abstraction_debug -- specs/kitchen.json`
 
-use ctbt::dynamics::abstraction::{Abstraction, Target};
-use ctbt::dynamics::graph::Prepares;
-use ctbt::dynamics::solve::SolverSettings;
+use ctbt::Prepares;
+use ctbt::SolverSettings;
+use ctbt::{Abstraction, Target};
 use std::time::Duration;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

@@ -2,9 +2,9 @@
 //! Control Systems Letters 2022) with proofs or counterexample states.
 //!
 //! The stages, in data-flow order: [`spec`] reads and validates a design,
-//! [`tree`] numbers it and computes the pathways, [`regions`] builds the
+//! the [`Tree`] numbers it and computes the pathways, [`Regions`] are the
 //! operating-region formulas, [`checks`] decides the proof obligations (with
-//! [`smt`] and [`eval`]), and [`report`] presents the verdicts.
+//! the SMT layer and [`eval`]), and [`report`] presents the verdicts.
 //!
 //! ```
 //! use ctbt::{analyse, Design, Settings, Verdict};
@@ -32,21 +32,84 @@
 //! assert_eq!(verdict("theorem4.acyclic"), Verdict::Unknown);
 //! ```
 
-pub mod checks;
-pub mod design;
-pub mod dynamics;
-pub mod eval;
-pub mod expr;
-pub mod import;
-pub mod plot;
-pub mod regions;
-pub mod report;
-pub mod sim;
-pub mod smt;
-pub mod spec;
-pub mod tree;
+// The public API: a few namespaces, each curating its own items in its
+// mod.rs, and the names a library user needs most re-exported below. The
+// internal stages are crate-private; tests/api_invariants.rs lists every
+// `pub mod` with the reason it is public.
 
-pub use checks::{analyse, Analysis, Check, Settings, Severity, Verdict};
+// Proof obligations and verdicts: [`analyse`] and its variants.
+pub mod checks;
+// Pointwise evaluation of states; streams of states in and rows out.
+pub mod eval;
+// The expression language: every term of a [`Model`] lives in its pool.
+pub mod expr;
+// BehaviorTree.CPP XML to a spec.
+pub mod import;
+// Phase portraits and timelines as SVG (and PNG).
+pub mod plot;
+// The report (a compatibility promise): JSON, text, SARIF, HTML, graphs, schemas.
+pub mod report;
+// The Filippov simulator and Monte Carlo evidence (its own `Settings`).
+pub mod sim;
+// Reading a spec: [`load`], [`parse_str`], diagnostics.
+pub mod spec;
+
+// Public only for the binary's imports (src/cli), hidden from the docs:
+// private once src/cli imports the curated paths (tests/api_invariants.rs).
+#[doc(hidden)]
+pub mod design;
+#[doc(hidden)]
+pub mod dynamics;
+#[doc(hidden)]
+pub mod smt;
+
+mod regions;
+mod tree;
+
+pub use checks::{
+    analyse, analyse_checked, apply_evidence, Analysis, Check, CheckKind, Settings, Severity,
+    Verdict,
+};
 pub use design::Design;
+pub use dynamics::abstraction::{Abstraction, Target};
+pub use dynamics::graph::Prepares;
+pub use dynamics::solve::SolverSettings;
+pub use regions::Regions;
 pub use report::Report;
-pub use spec::{load, Model, SpecError};
+pub use smt::{queries_started, set_run_deadline};
+pub use spec::{load, parse_str, Model, SpecError};
+pub use tree::{Status, Tree};
+
+/// Internal stages re-exported for this crate's own integration tests,
+/// benches and examples, which test the simulator's kernel and integrator,
+/// the SMT layer and the abstraction directly. Not API: hidden from the
+/// docs, no compatibility promise.
+#[doc(hidden)]
+pub mod internals {
+    /// Decimal comparison of the bounds' upward rounding.
+    pub mod checks {
+        pub use crate::checks::upward::decimal_ge;
+    }
+    /// Atoms, modes and surfaces of the abstraction.
+    pub mod dynamics {
+        pub use crate::dynamics::abstraction::state_vars;
+        pub use crate::dynamics::field_switches;
+        pub use crate::dynamics::modes::{all_modes, specialise};
+        pub use crate::dynamics::surface::SurfaceTable;
+    }
+    /// The f64 meaning of every operation.
+    pub mod scalar {
+        pub use crate::expr::scalar::*;
+    }
+    /// The simulator's kernel and integrator.
+    pub mod sim {
+        pub use crate::sim::kernel::Kernel;
+        pub use crate::sim::rk::{integrate, Dopri5};
+    }
+    /// The z3 layer.
+    pub mod smt {
+        pub use crate::smt::{
+            check_sat, check_sat_with_stats, engine_name, Certificate, Limits, Problem, SatOutcome,
+        };
+    }
+}

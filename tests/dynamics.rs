@@ -3,12 +3,12 @@
 
 mod common;
 use ctbt::checks::{self, Analysis, Check, Settings, Verdict};
-use ctbt::design::Design;
-use ctbt::dynamics::abstraction::Abstraction;
-use ctbt::dynamics::graph::Prepares;
-use ctbt::dynamics::solve::SolverSettings;
 use ctbt::eval::{Point, PointEvaluator};
 use ctbt::expr::Program;
+use ctbt::Abstraction;
+use ctbt::Design;
+use ctbt::Prepares;
+use ctbt::SolverSettings;
 use std::time::Duration;
 
 fn settings() -> Settings {

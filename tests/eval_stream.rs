@@ -14,7 +14,7 @@ use std::process::Stdio;
 /// States over the shipped spec's domain, some on round values where
 /// predicates tie.
 fn states(design: &ctbt::Design, n: usize) -> Vec<Vec<f64>> {
-    let mut rng = ctbt::sim::montecarlo::SplitMix64::new(11);
+    let mut rng = ctbt::sim::SplitMix64::new(11);
     (0..n)
         .map(|_| {
             design

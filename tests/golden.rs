@@ -2,9 +2,9 @@
 
 mod common;
 use ctbt::checks::{self, Settings, Verdict};
-use ctbt::design::Design;
 use ctbt::expr::ExprId;
-use ctbt::smt::{self, Limits, Problem, SatOutcome};
+use ctbt::internals::smt::{self, Limits, Problem, SatOutcome};
+use ctbt::Design;
 use std::time::Duration;
 
 fn shipped(name: &str) -> Design {

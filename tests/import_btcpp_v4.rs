@@ -5,7 +5,7 @@
 use assert_cmd::Command;
 use ctbt::eval::{Point, PointEvaluator};
 use ctbt::import::{bt_cpp_with, scaffold, ErrorKind, Limits, Options, PLACEHOLDER};
-use ctbt::tree::Status;
+use ctbt::Status;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 

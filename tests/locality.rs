@@ -11,12 +11,13 @@
 
 mod common;
 
-use ctbt::design::Design;
-use ctbt::dynamics::abstraction::{state_vars, Abstraction};
-use ctbt::dynamics::solve::SolverSettings;
 use ctbt::eval::{Point, PointEvaluator};
 use ctbt::expr::{ExprId, ExprPool, Node, Op1, Op2, Program, VarKind};
-use ctbt::tree::Status;
+use ctbt::internals::dynamics::state_vars;
+use ctbt::Abstraction;
+use ctbt::Design;
+use ctbt::SolverSettings;
+use ctbt::Status;
 use proptest::prelude::*;
 use std::time::Duration;
 

@@ -12,9 +12,11 @@
 mod common;
 
 use common::reference::{reference, same};
-use ctbt::expr::scalar::{binary_ordinal, ternary_ordinal, unary_ordinal, BINARY, TERNARY, UNARY};
 use ctbt::expr::{ExprId, ExprPool, Node, Program, VarId, VarKind};
-use ctbt::sim::kernel::Kernel;
+use ctbt::internals::scalar::{
+    binary_ordinal, ternary_ordinal, unary_ordinal, BINARY, TERNARY, UNARY,
+};
+use ctbt::internals::sim::Kernel;
 
 const VALUES: [f64; 20] = [
     0.0,

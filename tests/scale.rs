@@ -6,7 +6,7 @@
 mod common;
 
 use ctbt::checks::{analyse, Settings, Verdict};
-use ctbt::design::Design;
+use ctbt::Design;
 use std::time::Duration;
 
 fn settings() -> Settings {

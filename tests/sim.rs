@@ -6,7 +6,8 @@ mod common;
 use common::*;
 
 use ctbt::eval::{Point, PointEvaluator};
-use ctbt::sim::rk::{integrate, Dopri5, Tolerances};
+use ctbt::internals::sim::{integrate, Dopri5};
+use ctbt::sim::Tolerances;
 use ctbt::sim::{monte_carlo, simulate, summarise, Run, Settings, System};
 use std::collections::HashSet;
 
@@ -553,13 +554,13 @@ fn formulas(design: &mut ctbt::Design) -> Vec<ctbt::expr::ExprId> {
         .collect();
     roots.extend(design.model.constraint);
     for k in 0..design.model.leaves.len() {
-        let (field, switches) = ctbt::dynamics::field_switches(design, k);
+        let (field, switches) = ctbt::internals::dynamics::field_switches(design, k);
         roots.extend(&field);
         roots.extend(switches.iter().map(|s| s.g));
-        for mode in ctbt::dynamics::modes::all_modes(switches.len().min(4)) {
+        for mode in ctbt::internals::dynamics::all_modes(switches.len().min(4)) {
             let mut mode = mode;
             mode.resize(switches.len(), 1);
-            roots.extend(ctbt::dynamics::modes::specialise(
+            roots.extend(ctbt::internals::dynamics::specialise(
                 &mut design.model.pool,
                 &field,
                 &switches,
@@ -582,10 +583,10 @@ fn kernels_are_bit_identical_to_programs() {
         let roots = formulas(&mut design);
         let program = ctbt::expr::Program::compile(&design.model.pool, &roots);
         let kernel =
-            ctbt::sim::kernel::Kernel::compile(&design.model.pool, &roots, &design.model.states);
+            ctbt::internals::sim::Kernel::compile(&design.model.pool, &roots, &design.model.states);
         let mut vars = ctbt::eval::parameter_values(&design);
         let mut regs = vec![0.0; kernel.slots()];
-        let mut rng = ctbt::sim::montecarlo::SplitMix64::new(9);
+        let mut rng = ctbt::sim::SplitMix64::new(9);
         for _ in 0..500 {
             // Some states on round values, where comparisons tie.
             let x: Vec<f64> = design
@@ -626,7 +627,7 @@ fn tree_state_agrees_with_the_point_evaluator() {
     let mut evaluator = PointEvaluator::new(&mut design);
     let mut point = Point::new(&design);
     let mut r = sys.registers();
-    let mut rng = ctbt::sim::montecarlo::SplitMix64::new(5);
+    let mut rng = ctbt::sim::SplitMix64::new(5);
     for _ in 0..2000 {
         let x: Vec<f64> = design
             .model
@@ -747,18 +748,18 @@ fn sampling_needs_a_box_for_every_state() {
 
 /// The derived prepares graph's leaf edges (the abstraction must be complete).
 fn prepares_edges(design: &mut ctbt::Design) -> HashSet<(usize, usize)> {
-    let solver = ctbt::dynamics::solve::SolverSettings {
+    let solver = ctbt::SolverSettings {
         timeout: std::time::Duration::from_secs(20),
         jobs: 2,
     };
-    let abs = ctbt::dynamics::abstraction::Abstraction::build(design, solver);
+    let abs = ctbt::Abstraction::build(design, solver);
     assert!(
         abs.incomplete.is_none(),
         "abstraction incomplete: {:?}",
         abs.incomplete
     );
     let leaves: Vec<usize> = (0..design.model.leaves.len()).collect();
-    let graph = ctbt::dynamics::graph::Prepares::new(&abs, &leaves);
+    let graph = ctbt::Prepares::new(&abs, &leaves);
     graph.edges.iter().map(|e| (e.from, e.to)).collect()
 }
 

@@ -6,7 +6,9 @@ use std::f64::consts::PI;
 use std::time::{Duration, Instant};
 
 use ctbt::expr::{parse, ExprId, ExprPool, Program, Resolve, Resolved, Type, VarId, VarKind};
-use ctbt::smt::{check_sat, check_sat_with_stats, engine_name, Limits, Problem, SatOutcome};
+use ctbt::internals::smt::{
+    check_sat, check_sat_with_stats, engine_name, Limits, Problem, SatOutcome,
+};
 
 struct Names<'a>(&'a HashMap<String, VarId>);
 
@@ -184,7 +186,7 @@ fn equality_without_f64_solution_is_certified_by_a_box() {
     match x_in(0.0, 1.0).check("x^2 == 0.5") {
         SatOutcome::Sat(w) => {
             assert!(
-                matches!(w.certificate, ctbt::smt::Certificate::Box(_)),
+                matches!(w.certificate, ctbt::internals::smt::Certificate::Box(_)),
                 "{w:?}"
             );
             assert!((w.state[0] - 0.5f64.sqrt()).abs() < 1e-9, "{w:?}");

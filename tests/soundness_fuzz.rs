@@ -26,10 +26,10 @@ mod common;
 
 use common::random::Gen;
 use ctbt::checks::{self, Analysis, Settings};
-use ctbt::design::Design;
 use ctbt::eval::{Point, PointEvaluator};
 use ctbt::expr::Program;
-use ctbt::tree::Status;
+use ctbt::Design;
+use ctbt::Status;
 use std::collections::BTreeSet;
 use std::f64::consts::PI;
 use std::time::Duration;
@@ -100,7 +100,7 @@ impl Sys {
 
 type Edges = BTreeSet<(usize, usize)>;
 
-fn edge_set(graph: &ctbt::dynamics::graph::Prepares) -> Edges {
+fn edge_set(graph: &ctbt::Prepares) -> Edges {
     graph.edges.iter().map(|e| (e.from, e.to)).collect()
 }
 

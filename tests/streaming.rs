@@ -5,9 +5,9 @@
 
 mod common;
 use common::*;
-use ctbt::sim::evidence::{condense, evidence};
-use ctbt::sim::montecarlo::{for_each_run, monte_carlo, summarise};
-use ctbt::sim::output::{JsonStream, RunReport, SimReport, SummaryReport};
+use ctbt::report::{JsonStream, RunReport, SimReport, SummaryReport};
+use ctbt::sim::{condense, evidence};
+use ctbt::sim::{for_each_run, monte_carlo, summarise};
 use ctbt::sim::{Run, Settings, System};
 use std::collections::HashSet;
 use std::ops::ControlFlow;

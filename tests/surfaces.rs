@@ -2,8 +2,8 @@
 //! gives the same answer for each way of writing it (issue 8, defect 1).
 
 use ctbt::checks::{self, Settings};
-use ctbt::design::Design;
-use ctbt::dynamics::surface::SurfaceTable;
+use ctbt::internals::dynamics::SurfaceTable;
+use ctbt::Design;
 use std::time::Duration;
 
 fn settings() -> Settings {

@@ -307,9 +307,9 @@ fn t_prime_is_printed_upward_in_text_and_json() {
     let value: f64 = printed.parse().unwrap();
     assert!(value >= json_t, "{printed} < {json_t}");
     // Exactly, not just after rounding the decimal back to a float.
-    assert!(ctbt::checks::upward::decimal_ge(&printed, json_t));
+    assert!(ctbt::internals::checks::decimal_ge(&printed, json_t));
     let raw = serde_json::to_string(&r["bounds"]["t_prime"]).unwrap();
-    assert!(ctbt::checks::upward::decimal_ge(&raw, json_t), "{raw}");
+    assert!(ctbt::internals::checks::decimal_ge(&raw, json_t), "{raw}");
 }
 
 #[test]
@@ -324,11 +324,11 @@ fn every_printed_bound_is_at_least_its_value() {
         .unwrap();
     let printed = text_t_prime(&String::from_utf8_lossy(&out.stdout));
     assert!(
-        ctbt::checks::upward::decimal_ge(&printed, 9f64.ln()),
+        ctbt::internals::checks::decimal_ge(&printed, 9f64.ln()),
         "{printed}"
     );
     assert!(
-        ctbt::checks::upward::decimal_ge(&printed, t),
+        ctbt::internals::checks::decimal_ge(&printed, t),
         "{printed} < {t}"
     );
 }
@@ -455,7 +455,7 @@ fn without_simulation_a_wrong_assumption_is_only_assumed() {
 #[test]
 fn apply_evidence_works_through_the_library_too() {
     let model = ctbt::spec::load(&fixture("assumed-wrong.json")).unwrap();
-    let mut design = ctbt::design::Design::new(model);
+    let mut design = ctbt::Design::new(model);
     let settings = ctbt::Settings {
         timeout: std::time::Duration::from_secs(10),
         jobs: 1,

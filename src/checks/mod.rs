@@ -16,7 +16,7 @@ mod preflight;
 mod theorem2;
 mod theorem3;
 mod theorem4;
-pub mod upward;
+pub(crate) mod upward;
 
 use crate::design::Design;
 use crate::dynamics;

@@ -2,8 +2,7 @@
 //! switching surfaces inside controllers (sgn, abs, min, max, sat, clamp,
 //! if). Both are surfaces g = 0 where the closed loop can change.
 
-use super::surface::comparisons;
-use crate::expr::{ExprId, ExprPool, Node, Op1, Op2, Op3};
+use crate::expr::{ExprId, ExprPool, Node, Op1, Op2, Op3, Type};
 
 /// Which side of g = 0 a comparison's true side is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -226,27 +225,26 @@ impl AtomTable {
             self.terms.insert(e, (k, negated));
         }
     }
+}
 
-    /// The truth of boolean term `e` when atom k has truth `truth[k]`;
-    /// `None` if `e` has a comparison outside the table.
-    pub fn eval(&self, pool: &ExprPool, e: ExprId, truth: &[bool]) -> Option<bool> {
+/// Comparison terms reachable through the boolean structure of `roots`.
+pub fn comparisons(pool: &ExprPool, roots: &[ExprId]) -> Vec<ExprId> {
+    let mut stack: Vec<ExprId> = roots.to_vec();
+    let mut seen = rustc_hash::FxHashSet::default();
+    let mut out = Vec::new();
+    while let Some(e) = stack.pop() {
+        if !seen.insert(e) {
+            continue;
+        }
         match pool.node(e) {
-            Node::Bool(b) => Some(*b),
-            Node::And(ts) => ts
-                .iter()
-                .try_fold(true, |acc, &t| Some(acc & self.eval(pool, t, truth)?)),
-            Node::Or(ts) => ts
-                .iter()
-                .try_fold(false, |acc, &t| Some(acc | self.eval(pool, t, truth)?)),
-            Node::Unary(Op1::Not, a) => self.eval(pool, *a, truth).map(|b| !b),
-            Node::Ternary(Op3::If, c, a, b) => {
-                if self.eval(pool, *c, truth)? {
-                    self.eval(pool, *a, truth)
-                } else {
-                    self.eval(pool, *b, truth)
-                }
+            Node::And(ts) | Node::Or(ts) => stack.extend(ts.iter().rev()),
+            Node::Unary(Op1::Not, a) => stack.push(*a),
+            Node::Ternary(Op3::If, c, a, b) if pool.ty(e) == Type::Boolean => {
+                stack.extend([*b, *a, *c])
             }
-            _ => self.terms.get(&e).map(|&(k, negated)| truth[k] != negated),
+            Node::Binary(op, _, _) if op.is_comparison() => out.push(e),
+            _ => {}
         }
     }
+    out
 }

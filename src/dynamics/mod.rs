@@ -6,14 +6,17 @@
 //! present (sound over-approximation); precision comes from higher-order
 //! Lie derivatives and from specialising each field to its open modes.
 
+// Public for the binary (src/cli) until it imports the curated re-exports.
 pub mod abstraction;
-pub mod atoms;
-pub mod closure;
+pub(crate) mod atoms;
+pub(crate) mod closure;
+// Public for the binary (src/cli) until it imports the curated re-exports.
 pub mod graph;
-pub mod lie;
-pub mod modes;
+pub(crate) mod lie;
+pub(crate) mod modes;
+// Public for the binary (src/cli) until it imports the curated re-exports.
 pub mod solve;
-pub mod surface;
+pub(crate) mod surface;
 
 use crate::design::Design;
 use crate::expr::ExprId;

@@ -17,8 +17,8 @@
 //! because a move is considered wherever closures meet, not only across one
 //! surface at a time (see `abstraction.rs`).
 
-use super::atoms::{normalise, AtomKind};
-use crate::expr::{ExprId, ExprPool, Node, Op1, Op2, Op3, Type, VarKind};
+use super::atoms::{comparisons, normalise, AtomKind};
+use crate::expr::{ExprId, ExprPool, Node, Op1, Op2, Type, VarKind};
 use rustc_hash::FxHashMap;
 use std::collections::{BTreeMap, HashMap};
 
@@ -180,28 +180,6 @@ impl SurfaceTable {
         }
         super::modes::replace_terms(pool, e, &with)
     }
-}
-
-/// Comparison terms reachable through the boolean structure of `roots`.
-pub fn comparisons(pool: &ExprPool, roots: &[ExprId]) -> Vec<ExprId> {
-    let mut stack: Vec<ExprId> = roots.to_vec();
-    let mut seen = rustc_hash::FxHashSet::default();
-    let mut out = Vec::new();
-    while let Some(e) = stack.pop() {
-        if !seen.insert(e) {
-            continue;
-        }
-        match pool.node(e) {
-            Node::And(ts) | Node::Or(ts) => stack.extend(ts.iter().rev()),
-            Node::Unary(Op1::Not, a) => stack.push(*a),
-            Node::Ternary(Op3::If, c, a, b) if pool.ty(e) == Type::Boolean => {
-                stack.extend([*b, *a, *c])
-            }
-            Node::Binary(op, _, _) if op.is_comparison() => out.push(e),
-            _ => {}
-        }
-    }
-    out
 }
 
 /// An exact rational n/d (d > 0, reduced).

@@ -20,7 +20,7 @@ mod compile;
 mod diff;
 mod parse;
 mod print;
-pub mod scalar;
+pub(crate) mod scalar;
 
 use rustc_hash::FxHashMap as HashMap;
 

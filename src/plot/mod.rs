@@ -26,16 +26,19 @@
 //! viewer (`font-family="sans-serif"`), so nothing can panic on a machine
 //! without system fonts.
 
-pub mod contour;
+pub(crate) mod contour;
 mod layers;
+// Public for the binary (src/cli) until it imports the curated re-exports.
 pub mod png;
 mod portrait;
-pub mod svg;
+pub(crate) mod svg;
 mod timeline;
 
 use crate::design::Design;
 use crate::sim::montecarlo::SplitMix64;
 use crate::sim::System;
+
+pub use png::svg_to_png;
 
 /// What to draw.
 #[derive(Clone, Debug, PartialEq)]

@@ -3,13 +3,14 @@
 //!
 //! Invariant: only `report` knows the report JSON and the text layout.
 
-pub mod evidence;
+pub(crate) mod evidence;
 mod graph;
 mod graph_svg;
 mod html;
 mod points;
 mod regions;
 mod sarif;
+// Public for the binary (src/cli) until it imports the curated re-exports.
 pub mod simulation;
 mod text;
 
@@ -19,11 +20,18 @@ use indexmap::IndexMap;
 use schemars::JsonSchema;
 use serde::Serialize;
 
+pub use evidence::{
+    ContradictedAssumption, ContradictedLeaf, Evidence, LeafExitTimes, UnexpectedTransition,
+};
 pub use graph::{longest_chain, prepares_graph, tree_graph, GraphNode, GraphReport};
 pub use html::{html_pictures, render_html, HtmlPictures};
 pub use points::PointReport;
 pub use regions::{NodeRegions, RegionsReport};
 pub use sarif::{artifact_uri, SarifLog};
+pub use simulation::{
+    JsonStream, RepulsiveReport, RunReport, SimReport, SlidingReport, SummaryReport, TextReport,
+    TransitionReport, UnexpectedReport,
+};
 pub use text::{render_text, render_text_coloured};
 
 /// Report format version.
@@ -532,7 +540,7 @@ fn bounds_report(design: &Design, analysis: &Analysis, b: &crate::checks::Bounds
 
 impl GraphReport {
     /// The graph as pretty JSON, with a final newline (here, not in
-    /// `graph.rs`: every JSON document goes through [`pretty`]).
+    /// `graph.rs`: every JSON document goes through `pretty`).
     pub fn to_json(&self) -> Result<String, JsonError> {
         pretty(self)
     }

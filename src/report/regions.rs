@@ -82,7 +82,7 @@ pub fn printed_terms(design: &Design) -> u64 {
 
 impl RegionsReport {
     /// Refuses, with the message to print, a report whose formulas would
-    /// print more than [`MAX_PRINTED_TERMS`] terms: checked right after
+    /// print more than `MAX_PRINTED_TERMS` terms: checked right after
     /// loading, before any formula is analysed or printed.
     pub fn check_size(design: &Design) -> Result<(), String> {
         let terms = printed_terms(design);

@@ -3,14 +3,15 @@
 //!
 //! A run integrates one smooth field at a time (the active leaf's, in the
 //! mode its controller's switches are in) with Dormand–Prince 5(4)
-//! ([`rk`]), samples every surface on which that field could change on the
+//! (`rk`), samples every surface on which that field could change on the
 //! dense output of each step and stops at the earliest crossing
-//! ([`events`]), then decides what the surface does ([`sliding`]): the
+//! (`events`), then decides what the surface does (`sliding`): the
 //! flow crosses it, slides along it on the Filippov convex combination, or
 //! it is repulsive. Periodic variables wrap at their box; leaving the
 //! domain box ∩ constraint ends the run. [`montecarlo`] runs many in
 //! parallel from seeded uniform samples; [`evidence()`] condenses them for a
-//! report; [`output`] writes the `ctbt simulate` JSON, text and CSV.
+//! report; [`output`] writes the trajectory CSV of `ctbt simulate` (its JSON
+//! and text reports live in `report`).
 //!
 //! Invariants: the design is compiled once ([`System::new`]); evaluating a
 //! field allocates nothing; a Monte Carlo result depends on the seed and
@@ -31,20 +32,30 @@
 //! assert_eq!(run.sliding.len(), 1); // on x = 20 from t = 10 to the horizon
 //! ```
 
-pub mod events;
+pub(crate) mod events;
+// Public for the binary (src/cli) until it imports the curated re-exports.
 pub mod evidence;
-pub mod field;
-pub mod kernel;
+pub(crate) mod field;
+pub(crate) mod kernel;
+// Public for the binary (src/cli) until it imports the curated re-exports.
 pub mod montecarlo;
+// Public for the binary (src/cli) until it imports the curated re-exports.
 pub mod output;
-pub mod record;
-pub mod rk;
+pub(crate) mod record;
+pub(crate) mod rk;
 mod run;
-pub mod sliding;
+pub(crate) mod sliding;
 
-pub use evidence::{evidence, Evidence};
+pub use evidence::{
+    condense, evidence, ContradictedAssumption, ContradictedLeaf, Evidence, LeafExitTimes,
+    UnexpectedTransition,
+};
 pub use field::{Discrete, Registers, System};
-pub use montecarlo::{monte_carlo, sample_state, summarise, Summary};
+pub use montecarlo::{
+    for_each_run, monte_carlo, sample_state, summarise, SplitMix64, Summariser, Summary,
+    Unexpected, MAX_SAMPLES,
+};
+pub use output::{trajectories_csv, trajectories_csv_header, trajectory_rows};
 pub use record::{Repulsion, Run, Sample, SlidingSpan, Transition, Visit};
 pub use rk::Tolerances;
 

@@ -4,13 +4,6 @@
 use super::record::Run;
 use super::System;
 
-/// The simulation report's old path, kept for library users; the types
-/// live in [`crate::report::simulation`].
-pub use crate::report::simulation::{
-    JsonStream, RepulsiveReport, RunReport, SimReport, SlidingReport, SummaryReport, TextReport,
-    TransitionReport, UnexpectedReport,
-};
-
 /// CSV of recorded trajectories: `run,t,<states>,leaf`.
 pub fn trajectories_csv(sys: &System, runs: &[Run]) -> String {
     let mut out = trajectories_csv_header(sys);

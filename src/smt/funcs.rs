@@ -1,5 +1,7 @@
 //! Lifting of the non-polynomial functions other than trig: each becomes a
-//! fresh variable y with facts that the true value satisfies.
+//! fresh variable y with facts that the true value satisfies, pushed onto
+//! the caller's list (`asserted`): the rules know nothing of the
+//! translator that calls them.
 //!
 //! Soundness rule for every fact here: for *any* real values of the
 //! arguments, the true function value (where defined) satisfies the facts
@@ -13,7 +15,6 @@ use z3::ast::{Bool, Real};
 use super::interval::Iv;
 use super::num::{self, lib_down, lib_up, next_up};
 use super::term::{and_defs, guard_implies, NumT};
-use super::translate::Translator;
 
 fn zero() -> Real {
     num::int(0)
@@ -24,11 +25,11 @@ fn one() -> Real {
 }
 
 /// sqrt e = r with r ≥ 0 and (e ≥ 0 → r² = e); defined where e ≥ 0.
-pub(crate) fn sqrt(tr: &mut Translator, e: &NumT) -> NumT {
+pub(crate) fn sqrt(asserted: &mut Vec<Bool>, e: &NumT) -> NumT {
     let r = Real::fresh_const("sqrt");
     let nonneg = e.v.ge(zero());
-    tr.facts.push(r.ge(zero()));
-    tr.facts.push(nonneg.implies(Real::mul(&[&r, &r]).eq(&e.v)));
+    asserted.push(r.ge(zero()));
+    asserted.push(nonneg.implies(Real::mul(&[&r, &r]).eq(&e.v)));
     NumT {
         v: r,
         def: and_defs(&[&e.def, &Some(nonneg)]),
@@ -37,21 +38,20 @@ pub(crate) fn sqrt(tr: &mut Translator, e: &NumT) -> NumT {
 
 /// e / d. By a literal or parameter: exact rational division (undefined by
 /// 0). Otherwise a fresh q with (d ≠ 0 → q·d = e), defined where d ≠ 0.
-pub(crate) fn divide(tr: &mut Translator, e: &NumT, d: &NumT, d_const: Option<f64>) -> NumT {
+pub(crate) fn divide(asserted: &mut Vec<Bool>, e: &NumT, d: &NumT, d_const: Option<f64>) -> NumT {
     match d_const {
         Some(k) if k != 0.0 && k.is_finite() => NumT {
             v: e.v.div(&d.v),
             def: e.def.clone(),
         },
-        _ => quotient(tr, e, d),
+        _ => quotient(asserted, e, d),
     }
 }
 
-pub(crate) fn quotient(tr: &mut Translator, e: &NumT, d: &NumT) -> NumT {
+pub(crate) fn quotient(asserted: &mut Vec<Bool>, e: &NumT, d: &NumT) -> NumT {
     let q = Real::fresh_const("div");
     let nonzero = d.v.eq(zero()).not();
-    tr.facts
-        .push(nonzero.implies(Real::mul(&[&q, &d.v]).eq(&e.v)));
+    asserted.push(nonzero.implies(Real::mul(&[&q, &d.v]).eq(&e.v)));
     NumT {
         v: q,
         def: and_defs(&[&e.def, &d.def, &Some(nonzero)]),
@@ -66,7 +66,7 @@ const MAX_EXPANDED_EXPONENT: f64 = 64.0;
 /// monotonicity facts (so x^1000000000 never becomes a huge product).
 /// Non-constant p: a fresh value with fresh definedness (no facts).
 pub(crate) fn power(
-    tr: &mut Translator,
+    asserted: &mut Vec<Bool>,
     x: &NumT,
     p: &NumT,
     p_const: Option<f64>,
@@ -84,7 +84,7 @@ pub(crate) fn power(
             return Ok(prod);
         }
         return Ok(quotient(
-            tr,
+            asserted,
             &NumT {
                 v: one(),
                 def: None,
@@ -92,7 +92,7 @@ pub(crate) fn power(
             &prod,
         ));
     }
-    const_power(tr, x, k)
+    const_power(asserted, x, k)
 }
 
 /// base^n by repeated squaring (n = 0 gives 1).
@@ -128,7 +128,7 @@ fn opaque(x: &NumT, p: &NumT) -> NumT {
 /// facts about z = b^k: positivity, b = 0 and b = 1 values, which side of 1
 /// z lies on, and the tangent at b = 1 (Bernoulli: above for k ≥ 1 or
 /// k < 0, below for 0 < k < 1).
-fn const_power(tr: &mut Translator, x: &NumT, k: f64) -> Result<NumT, String> {
+fn const_power(asserted: &mut Vec<Bool>, x: &NumT, k: f64) -> Result<NumT, String> {
     let y = Real::fresh_const("pow");
     let kr = num::exact(k).ok_or("non-finite exponent")?;
     let integer = k.fract() == 0.0;
@@ -165,7 +165,7 @@ fn const_power(tr: &mut Translator, x: &NumT, k: f64) -> Result<NumT, String> {
         facts.push(b.gt(zero()).implies(z.ge(&tangent)));
     }
     for f in facts {
-        tr.facts.push(pre.implies(&f));
+        asserted.push(pre.implies(&f));
     }
     let domain = match (integer, k > 0.0) {
         (true, true) => None,
@@ -182,17 +182,17 @@ fn const_power(tr: &mut Translator, x: &NumT, k: f64) -> Result<NumT, String> {
 /// exp a = y: y > 0, y ≥ 1 + a, y ≥ e^m·(1 + a − m) (tangents; below the
 /// convex exp everywhere), and on a's enclosure [lo, hi]:
 /// e^lo ≤ y ≤ e^hi and y below the chord (convexity), outward-rounded.
-pub(crate) fn exp(tr: &mut Translator, a: &NumT, iv: Iv) -> Result<NumT, String> {
+pub(crate) fn exp(asserted: &mut Vec<Bool>, a: &NumT, iv: Iv) -> Result<NumT, String> {
     let y = Real::fresh_const("exp");
-    tr.facts.push(y.gt(zero()));
-    tr.facts.push(y.ge(Real::add(&[&one(), &a.v])));
+    asserted.push(y.gt(zero()));
+    asserted.push(y.ge(Real::add(&[&one(), &a.v])));
     if iv.is_bounded() {
         let m = iv.lo / 2.0 + iv.hi / 2.0;
         // Lowered e^m keeps the tangent below exp where 1 + a − m ≥ 0; where
         // it is negative the right side is negative and y > 0 anyway.
         if let (Some(em), Some(mr)) = (num::exact(lib_down(m.exp()).max(0.0)), num::exact(m)) {
             let rhs = Real::mul(&[&em, &Real::add(&[&one(), &Real::sub(&[&a.v, &mr])])]);
-            tr.facts.push(y.ge(&rhs));
+            asserted.push(y.ge(&rhs));
         }
     }
     let mut bounded = Vec::new();
@@ -205,7 +205,7 @@ pub(crate) fn exp(tr: &mut Translator, a: &NumT, iv: Iv) -> Result<NumT, String>
     }
     bounded.extend(chord(&y, &a.v, iv, e_lo, e_hi, true));
     if !bounded.is_empty() {
-        tr.facts.push(guard_implies(&a.def, Bool::and(&bounded)));
+        asserted.push(guard_implies(&a.def, Bool::and(&bounded)));
     }
     Ok(NumT {
         v: y,
@@ -238,15 +238,15 @@ fn chord(y: &Real, a: &Real, iv: Iv, f_lo: f64, f_hi: f64, convex: bool) -> Opti
 /// log a = y, defined where a > 0: y ≤ a − 1 and y ≤ log m + (a − m)/m
 /// (tangents; above the concave log), and on a's enclosure with lo > 0:
 /// log lo ≤ y ≤ log hi and y above the chord.
-pub(crate) fn log(tr: &mut Translator, a: &NumT, iv: Iv) -> Result<NumT, String> {
+pub(crate) fn log(asserted: &mut Vec<Bool>, a: &NumT, iv: Iv) -> Result<NumT, String> {
     let y = Real::fresh_const("log");
     let positive = a.v.gt(zero());
-    tr.facts.push(y.le(Real::sub(&[&a.v, &one()])));
+    asserted.push(y.le(Real::sub(&[&a.v, &one()])));
     if iv.is_bounded() && iv.lo > 0.0 {
         let m = iv.lo / 2.0 + iv.hi / 2.0;
         if let (Some(lm), Some(mr)) = (num::exact(lib_up(m.ln())), num::exact(m)) {
             let rhs = Real::add(&[&lm, &Real::sub(&[&a.v, &mr]).div(&mr)]);
-            tr.facts.push(positive.implies(y.le(&rhs)));
+            asserted.push(positive.implies(y.le(&rhs)));
         }
     }
     let def = and_defs(&[&a.def, &Some(positive)]);
@@ -270,7 +270,7 @@ pub(crate) fn log(tr: &mut Translator, a: &NumT, iv: Iv) -> Result<NumT, String>
         }
     }
     if !bounded.is_empty() {
-        tr.facts.push(guard_implies(&def, Bool::and(&bounded)));
+        asserted.push(guard_implies(&def, Bool::and(&bounded)));
     }
     Ok(NumT { v: y, def })
 }
@@ -278,7 +278,7 @@ pub(crate) fn log(tr: &mut Translator, a: &NumT, iv: Iv) -> Result<NumT, String>
 /// atan2(y, x) = t ∈ [−π, π] (outward), with the sign of t following y and
 /// |t| < π/2 when x > 0, |t| > π/2 when x < 0 and y ≠ 0. At y = 0, x < 0
 /// both ±π are allowed (f64 gives −π for y = −0.0).
-pub(crate) fn atan2(tr: &mut Translator, y: &NumT, x: &NumT) -> Result<NumT, String> {
+pub(crate) fn atan2(asserted: &mut Vec<Bool>, y: &NumT, x: &NumT) -> Result<NumT, String> {
     let t = Real::fresh_const("atan2");
     let pi = std::f64::consts::PI;
     let exact = |v: f64| num::exact(v).ok_or("internal: π is not finite");
@@ -299,7 +299,7 @@ pub(crate) fn atan2(tr: &mut Translator, y: &NumT, x: &NumT) -> Result<NumT, Str
         Bool::and(&[x.v.lt(&z), y.v.lt(&z)]).implies(t.lt(neg(&half_down))),
         Bool::and(&[x.v.gt(&z), y.v.eq(&z)]).implies(t.eq(&z)),
     ];
-    tr.facts.extend(facts);
+    asserted.extend(facts);
     Ok(NumT {
         v: t,
         def: and_defs(&[&y.def, &x.def]),

@@ -7,7 +7,7 @@
 //! below the exact one.
 
 use super::num::{lib_down, lib_up, next_down, next_up};
-use crate::expr::{ExprId, ExprPool, Node, Op1, Op2, Op3};
+use crate::expr::{ExprId, ExprPool, Node, Op1, Op2, Op3, VarKind};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct Iv {
@@ -298,10 +298,22 @@ fn binary(pool: &ExprPool, op: Op2, a: Iv, b: Iv, b_term: ExprId) -> Iv {
     }
 }
 
+/// The value of a literal or parameter term.
+pub(crate) fn constant(pool: &ExprPool, e: ExprId) -> Option<f64> {
+    match pool.node(e) {
+        Node::Num(n) => Some(n.0),
+        Node::Var(v) => match pool.var(*v).kind {
+            VarKind::Param(p) => Some(p),
+            _ => None,
+        },
+        _ => None,
+    }
+}
+
 /// The exponent of `x^n` when it is a literal or parameter integer with
 /// |n| ≤ 64 (the range expanded by exact multiplication).
 pub(crate) fn small_int_exponent(pool: &ExprPool, e: ExprId) -> Option<i32> {
-    let v = super::translate::constant(pool, e)?;
+    let v = constant(pool, e)?;
     (v.fract() == 0.0 && v.abs() <= 64.0).then_some(v as i32)
 }
 

@@ -22,7 +22,6 @@ use z3::ast::{Bool, Real};
 use super::interval::Iv;
 use super::num::{self, lib_up, next_down, next_up, TRIG_ABS};
 use super::term::{guard_implies, NumT};
-use super::translate::Translator;
 use crate::expr::{ExprId, ExprPool, Node, Op1, VarId};
 
 /// States whose every occurrence in `order` is the direct argument of sin,
@@ -65,12 +64,17 @@ pub(crate) fn circle_point(facts: &mut Vec<Bool>, name: &str, iv: Iv) -> (Real, 
 }
 
 /// The pair for a compound (or kept) argument `x` with enclosure `iv`.
-pub(crate) fn trig_pair(tr: &mut Translator, x: &NumT, iv: Iv) -> (Real, Real) {
+pub(crate) fn trig_pair(
+    asserted: &mut Vec<Bool>,
+    refinements: &mut [Vec<Bool>],
+    x: &NumT,
+    iv: Iv,
+) -> (Real, Real) {
     let s = Real::fresh_const("sin");
     let c = Real::fresh_const("cos");
-    tr.facts.push(circle(&s, &c));
+    asserted.push(circle(&s, &c));
     if let Some(a) = arc(&s, &c, iv) {
-        tr.facts.push(guard_implies(&x.def, a));
+        asserted.push(guard_implies(&x.def, a));
     }
     // Refinement levels: Taylor enclosures on pieces of a's enclosure with
     // half-width ≤ 1/2 (or the global one at 0), then ≤ 1/16.
@@ -79,7 +83,7 @@ pub(crate) fn trig_pair(tr: &mut Translator, x: &NumT, iv: Iv) -> (Real, Real) {
     let fine = piecewise(&s, &c, &x.v, iv, 1.0 / 16.0, 64).unwrap_or_default();
     for (level, facts) in [coarse, fine].into_iter().enumerate() {
         if !facts.is_empty() {
-            tr.refinements[level].push(guard_implies(&x.def, Bool::and(&facts)));
+            refinements[level].push(guard_implies(&x.def, Bool::and(&facts)));
         }
     }
     (s, c)

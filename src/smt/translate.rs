@@ -14,7 +14,7 @@ use std::collections::{HashMap, HashSet};
 
 use z3::ast::{Bool, Real};
 
-use super::interval::{enclose, Iv};
+use super::interval::{constant, enclose, Iv};
 use super::term::{and_defs, compare, ite_def, max, min, num_term, NumT, Term};
 use super::{funcs, lift, num, Problem};
 use crate::expr::{ExprId, ExprPool, Node, Op1, Op2, Op3, VarId, VarKind};
@@ -42,18 +42,6 @@ pub(crate) struct Lifted {
 
 /// Refinement levels the lifting rules fill (see `lift::trig_pair`).
 const REFINEMENT_LEVELS: usize = 2;
-
-/// The value of a literal or parameter term.
-pub(crate) fn constant(pool: &ExprPool, e: ExprId) -> Option<f64> {
-    match pool.node(e) {
-        Node::Num(n) => Some(n.0),
-        Node::Var(v) => match pool.var(*v).kind {
-            VarKind::Param(p) => Some(p),
-            _ => None,
-        },
-        _ => None,
-    }
-}
 
 pub(crate) fn lift(problem: &Problem, formula: ExprId) -> Result<Lifted, String> {
     let mut roots = vec![formula];
@@ -287,9 +275,9 @@ impl<'p> Translator<'p> {
                     def: x.def,
                 }
             }
-            Op1::Exp => funcs::exp(self, &x, iv)?,
-            Op1::Log => funcs::log(self, &x, iv)?,
-            Op1::Sqrt => funcs::sqrt(self, &x),
+            Op1::Exp => funcs::exp(&mut self.facts, &x, iv)?,
+            Op1::Log => funcs::log(&mut self.facts, &x, iv)?,
+            Op1::Sqrt => funcs::sqrt(&mut self.facts, &x),
             Op1::Not | Op1::Sin | Op1::Cos | Op1::Tan => {
                 return Err(format!("internal: {op:?} reached the arithmetic rules"))
             }
@@ -308,7 +296,7 @@ impl<'p> Translator<'p> {
             Some(p) => p.clone(),
             None => {
                 let (x, iv) = (self.num(a)?.clone(), self.iv(a));
-                let p = lift::trig_pair(self, &x, iv);
+                let p = lift::trig_pair(&mut self.facts, &mut self.refinements, &x, iv);
                 self.trig.insert(a, p.clone());
                 p
             }
@@ -316,7 +304,11 @@ impl<'p> Translator<'p> {
         Ok(match op {
             Op1::Sin => NumT { v: s, def },
             Op1::Cos => NumT { v: c, def },
-            _ => funcs::quotient(self, &NumT { v: s, def }, &NumT { v: c, def: None }),
+            _ => funcs::quotient(
+                &mut self.facts,
+                &NumT { v: s, def },
+                &NumT { v: c, def: None },
+            ),
         })
     }
 
@@ -334,9 +326,9 @@ impl<'p> Translator<'p> {
             Op2::Min => min(&x.v, &y.v),
             Op2::Max => max(&x.v, &y.v),
             Op2::Sat => min(&max(&x.v, &y.v.unary_minus()), &y.v),
-            Op2::Div => return Ok(Term::Num(funcs::divide(self, &x, &y, b_const))),
-            Op2::Pow => return funcs::power(self, &x, &y, b_const).map(Term::Num),
-            Op2::Atan2 => return funcs::atan2(self, &x, &y).map(Term::Num),
+            Op2::Div => return Ok(Term::Num(funcs::divide(&mut self.facts, &x, &y, b_const))),
+            Op2::Pow => return funcs::power(&mut self.facts, &x, &y, b_const).map(Term::Num),
+            Op2::Atan2 => return funcs::atan2(&mut self.facts, &x, &y).map(Term::Num),
             _ => return Err(format!("internal: {op:?} reached the arithmetic rules")),
         };
         Ok(Term::Num(NumT { v, def }))

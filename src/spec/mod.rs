@@ -6,8 +6,8 @@
 
 mod diag;
 mod model;
-pub mod raw;
-pub mod source;
+pub(crate) mod raw;
+pub(crate) mod source;
 mod validate;
 
 pub use diag::{Diagnostic, Snippet, SpecError};

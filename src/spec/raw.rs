@@ -18,6 +18,7 @@ pub struct RawSpec {
     /// The URI or path of a JSON Schema, for editors (for example
     /// `specs/schema/spec.schema.json`). ctbt ignores it.
     #[serde(rename = "$schema", default)]
+    #[allow(dead_code)] // accepted for editors, never read
     pub schema: Option<String>,
     /// Spec format version; must be 1.
     pub ctbt: u32,

@@ -89,7 +89,8 @@ const MAX_REPORTED: usize = 20;
 /// Indexes `text`. Malformed JSON is left for serde to report (it has
 /// better messages); only excessive depth is an error here. See [`scan`]
 /// for the strict variant that also refuses duplicate keys and trailing
-/// content.
+/// content. (Only the tests index leniently; the reader uses [`scan`].)
+#[cfg(test)]
 pub fn index(text: &str) -> Result<SourceMap, (Pos, String)> {
     scan_with(text, false).map_err(|mut e| {
         let e = e.remove(0);

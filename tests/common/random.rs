@@ -3,7 +3,7 @@
 //! x, y ∈ [-1, 1].
 #![allow(dead_code)]
 
-use ctbt::design::Design;
+use ctbt::Design;
 
 /// A small deterministic generator, so a failing seed reproduces.
 pub struct Gen(pub u64);
