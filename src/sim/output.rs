@@ -3,6 +3,7 @@
 
 use super::record::Run;
 use super::System;
+use crate::eval::csv_field;
 
 /// CSV of recorded trajectories: `run,t,<states>,leaf`.
 pub fn trajectories_csv(sys: &System, runs: &[Run]) -> String {
@@ -37,12 +38,4 @@ pub fn trajectory_rows(sys: &System, i: usize, r: &Run) -> String {
         out += "\n";
     }
     out
-}
-
-fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
 }
