@@ -39,7 +39,7 @@
 
 // Proof obligations and verdicts: [`analyse`] and its variants.
 pub mod checks;
-// Pointwise evaluation of states; streams of states in and rows out.
+// Pointwise evaluation of states: statuses, active leaf, fields.
 pub mod eval;
 // The expression language: every term of a [`Model`] lives in its pool.
 pub mod expr;
@@ -47,11 +47,11 @@ pub mod expr;
 pub mod import;
 // Phase portraits and timelines as SVG (and PNG).
 pub mod plot;
-// The report (a compatibility promise): JSON, text, SARIF, HTML, graphs, schemas.
+// The report (a compatibility promise): JSON, text, SARIF, HTML, graphs, rows, schemas.
 pub mod report;
 // The Filippov simulator and Monte Carlo evidence (its own `Settings`).
 pub mod sim;
-// Reading a spec: [`load`], [`parse_str`], diagnostics.
+// Reading a spec ([`load`], [`parse_str`], diagnostics) and the states `ctbt eval` reads.
 pub mod spec;
 
 // Public only for the binary's imports (src/cli), hidden from the docs:
@@ -88,7 +88,11 @@ pub use tree::{Status, Tree};
 pub mod internals {
     /// Decimal comparison of the bounds' upward rounding.
     pub mod checks {
-        pub use crate::checks::upward::decimal_ge;
+        pub use crate::checks::upward::{decimal_ge, is_its_decimal};
+    }
+    /// Bounds printed short for reading, rounded outward.
+    pub mod report {
+        pub use crate::report::numbers::{lower_short, upper_short, SHORT_DIGITS};
     }
     /// Atoms, modes and surfaces of the abstraction.
     pub mod dynamics {

@@ -8,15 +8,15 @@
 use std::fs;
 use std::path::{Path, PathBuf};
 
-/// The modules lib.rs declares `pub mod`, each with why it is public.
-const PUBLIC: [(&str, &str); 9] = [
+/// The modules declared `pub mod` for good, each with why it is public.
+const PUBLIC: [(&str, &str); 10] = [
     (
         "checks",
         "analyse and its variants, Settings, Check, Verdict (also at the top)",
     ),
     (
         "eval",
-        "pointwise evaluation and the state/row streams (Point, PointEvaluator)",
+        "pointwise evaluation of states (Point, PointEvaluator, FieldEvaluator)",
     ),
     (
         "expr",
@@ -43,6 +43,10 @@ const PUBLIC: [(&str, &str); 9] = [
         "reading a spec: load, parse_str, Model, diagnostics",
     ),
     (
+        "spec::raw",
+        "the typed input format, serialisable: what spec::parse_raw returns and import writes",
+    ),
+    (
         "internals",
         "hidden: this crate's own tests, benches and examples test the kernel, the \
          integrator, the SMT layer and the abstraction directly (no compatibility promise)",
@@ -53,7 +57,7 @@ const PUBLIC: [(&str, &str); 9] = [
 /// `#[doc(hidden)]` (at the top) and its items are re-exported on curated
 /// paths. When the binary stops naming the path, make the module private
 /// (`mod x;` / `pub(crate) mod x;`) and drop it here: the test says when.
-const FOR_THE_BINARY: [(&str, &str); 11] = [
+const FOR_THE_BINARY: [(&str, &str); 13] = [
     ("design", "ctbt::design::"),
     ("dynamics", "ctbt::dynamics::"),
     ("smt", "ctbt::smt::"),
@@ -64,7 +68,9 @@ const FOR_THE_BINARY: [(&str, &str); 11] = [
     ("sim::montecarlo", "ctbt::sim::montecarlo::"),
     ("sim::output", "ctbt::sim::output::"),
     ("plot::png", "ctbt::plot::png::"),
+    ("report::rows", "ctbt::report::rows::"),
     ("report::simulation", "ctbt::report::simulation::"),
+    ("spec::states", "ctbt::spec::states::"),
 ];
 
 fn root() -> PathBuf {

@@ -12,6 +12,16 @@ mod simulate;
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
 
+/// The seed of sampled states when `--seed` is not given (`check
+/// --simulate`, `simulate --samples`, `plot --samples`): one default for
+/// every command, so the same flags sample the same states everywhere.
+pub const DEFAULT_SEED: u64 = 0;
+
+/// Simulated time per run when `--horizon` is not given (`check
+/// --simulate`, `simulate`, `plot`); the library's
+/// `ctbt::sim::Settings::default()` uses the same.
+pub const DEFAULT_HORIZON: f64 = 30.0;
+
 #[derive(Parser, Debug)]
 #[command(
     name = "ctbt",
@@ -26,15 +36,28 @@ pub struct Cli {
     pub command: Command,
 }
 
+/// `check --format`: the report formats.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
+pub enum CheckFormat {
+    /// The report for reading (coloured on a terminal, see --color).
+    Text,
+    /// The report document (docs/report-format.md); an array for several
+    /// specs.
+    Json,
+    /// SARIF 2.1.0, for code scanning.
+    Sarif,
+    /// One self-contained HTML page: verdict, checks, witnesses, the
+    /// prepares graph and a phase portrait.
+    Html,
+}
+
+/// `--format` of `regions`, `graph` and `simulate` (each command's own
+/// help says what its text is). Each command lists only the formats it
+/// writes, so `--help`, completions and clap's refusal agree.
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
 pub enum Format {
     Text,
     Json,
-    /// SARIF 2.1.0 (`check` only), for code scanning.
-    Sarif,
-    /// One self-contained HTML page (`check` only): verdict, checks,
-    /// witnesses, the prepares graph and a phase portrait.
-    Html,
 }
 
 /// When `check` colours its text output.
@@ -60,9 +83,6 @@ pub enum GraphKind {
 
 #[derive(clap::Args, Debug, Clone)]
 pub struct Common {
-    /// Output format.
-    #[arg(long, value_enum, default_value = "text")]
-    pub format: Format,
     /// Write the output to FILE instead of standard output.
     #[arg(short = 'o', long = "output", value_name = "FILE")]
     pub output: Option<PathBuf>,
@@ -98,6 +118,9 @@ pub enum Command {
     Check {
         #[arg(required = true, value_name = "SPEC")]
         specs: Vec<PathBuf>,
+        /// Output format.
+        #[arg(long, value_enum, default_value = "text")]
+        format: CheckFormat,
         #[command(flatten)]
         common: Common,
         /// Warnings fail the gate too.
@@ -110,10 +133,10 @@ pub enum Command {
         #[arg(long, value_name = "N", default_value = "0")]
         simulate: usize,
         /// Seed of the simulated states.
-        #[arg(long, value_name = "S", default_value = "1")]
+        #[arg(long, value_name = "S", default_value_t = DEFAULT_SEED)]
         seed: u64,
         /// Simulated time per run.
-        #[arg(long, value_name = "T", default_value = "60")]
+        #[arg(long, value_name = "T", default_value_t = DEFAULT_HORIZON)]
         horizon: f64,
         /// Colour the text report: auto (a terminal without NO_COLOR),
         /// always or never.
@@ -124,6 +147,9 @@ pub enum Command {
     Regions {
         #[arg(value_name = "SPEC")]
         spec: PathBuf,
+        /// Output format (text: for reading).
+        #[arg(long, value_enum, default_value = "text")]
+        format: Format,
         #[command(flatten)]
         common: Common,
     },
@@ -134,6 +160,10 @@ pub enum Command {
         /// Which graph.
         #[arg(long, value_enum, default_value = "tree")]
         what: GraphKind,
+        /// Output format (text: Graphviz DOT, or a picture when -o names a
+        /// .svg or .png file).
+        #[arg(long, value_enum, default_value = "text")]
+        format: Format,
         #[command(flatten)]
         common: Common,
     },
@@ -166,6 +196,22 @@ pub enum Command {
     Export(import::ExportCommand),
 }
 
+/// A tip for clap's refusal of `--format sarif|html` on a command that
+/// does not write it (clap lists the command's own formats): where it is.
+fn check_only_format(e: &clap::Error) -> Option<String> {
+    use clap::error::{ContextKind, ContextValue, ErrorKind};
+    let text = |kind| match e.get(kind) {
+        Some(ContextValue::String(s)) => Some(s.as_str()),
+        _ => None,
+    };
+    let arg = text(ContextKind::InvalidArg)?;
+    let value = text(ContextKind::InvalidValue)?;
+    (e.kind() == ErrorKind::InvalidValue
+        && arg.starts_with("--format")
+        && matches!(value, "sarif" | "html"))
+    .then(|| format!("--format {value} is for `ctbt check`"))
+}
+
 /// A failure that ends the command with exit code 2.
 #[derive(Debug, thiserror::Error)]
 pub enum CliError {
@@ -178,8 +224,14 @@ pub enum CliError {
 pub fn run() -> i32 {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
-        Err(e) => {
+        Err(mut e) => {
             let code = if e.use_stderr() { 2 } else { 0 };
+            if let Some(tip) = check_only_format(&e) {
+                e.insert(
+                    clap::error::ContextKind::Suggested,
+                    clap::error::ContextValue::StyledStrs(vec![tip.into()]),
+                );
+            }
             let _ = e.print();
             return code;
         }
@@ -193,5 +245,16 @@ pub fn run() -> i32 {
             }
             2
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_default_horizon_is_the_librarys() {
+        assert_eq!(
+            super::DEFAULT_HORIZON,
+            ctbt::sim::Settings::default().horizon
+        );
     }
 }

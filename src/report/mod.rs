@@ -7,8 +7,11 @@ pub(crate) mod evidence;
 mod graph;
 mod graph_svg;
 mod html;
+pub(crate) mod numbers;
 mod points;
 mod regions;
+// Public for the binary (src/cli) until it imports the curated re-exports.
+pub mod rows;
 mod sarif;
 // Public for the binary (src/cli) until it imports the curated re-exports.
 pub mod simulation;
@@ -27,6 +30,7 @@ pub use graph::{longest_chain, prepares_graph, tree_graph, GraphNode, GraphRepor
 pub use html::{html_pictures, render_html, HtmlPictures};
 pub use points::PointReport;
 pub use regions::{NodeRegions, RegionsReport};
+pub use rows::{csv_field, stream, Column, RowFormat, RowWriter, StreamError};
 pub use sarif::{artifact_uri, SarifLog};
 pub use simulation::{
     JsonStream, RepulsiveReport, RunReport, SimReport, SlidingReport, SummaryReport, TextReport,

@@ -3,7 +3,6 @@
 
 use super::record::Run;
 use super::System;
-use crate::eval::csv_field;
 
 /// CSV of recorded trajectories: `run,t,<states>,leaf`.
 pub fn trajectories_csv(sys: &System, runs: &[Run]) -> String {
@@ -38,4 +37,14 @@ pub fn trajectory_rows(sys: &System, i: usize, r: &Run) -> String {
         out += "\n";
     }
     out
+}
+
+// Not report's `rows::csv_field`: sim must not depend on report (report
+// depends on sim). The trajectory CSV belongs in report; then one function.
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
 }
