@@ -10,7 +10,7 @@
 //! - `baseline_leaf_predicates_only`: one [`Program::run`] of the leaves'
 //!   success/failure predicates.
 //! - `stream_csv_active` (group `eval_stream_100_leaves`): what `ctbt eval
-//!   --format csv --only active` runs per state, [`ctbt::report::rows::stream`]:
+//!   --format csv --only active` runs per state, [`ctbt::report::stream`]:
 //!   parse a CSV line, evaluate the statuses, write the active leaf
 //!   (target: ≥ 1 million states per second).
 //!
@@ -25,11 +25,11 @@
 //! (criterion's means are lower and noisier under load).
 
 use criterion::{criterion_group, Criterion, Throughput};
-use ctbt::design::Design;
 use ctbt::eval::{Point, PointEvaluator};
 use ctbt::expr::Program;
-use ctbt::report::rows::{stream, Column, RowFormat, RowWriter};
-use ctbt::spec::states::StateReader;
+use ctbt::report::{stream, Column, RowFormat, RowWriter};
+use ctbt::spec::StateReader;
+use ctbt::Design;
 use std::time::Instant;
 
 #[path = "../tests/common/random.rs"]

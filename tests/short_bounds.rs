@@ -1,8 +1,8 @@
-//! Bounds printed for reading (`ctbt::report::numbers`): short, and on the
+//! Bounds printed for reading (`report::numbers`): short, and on the
 //! safe side of the number they bound, exactly.
 
-use ctbt::checks::upward::decimal_ge;
-use ctbt::report::numbers::{lower_short, upper_short, SHORT_DIGITS};
+use ctbt::internals::checks::decimal_ge;
+use ctbt::internals::report::{lower_short, upper_short, SHORT_DIGITS};
 use proptest::prelude::*;
 
 /// Significant digits of a printed decimal (`1.25e-8`, `-0.0012`, `300`).
@@ -95,7 +95,7 @@ proptest! {
     fn short_exact_numbers_print_as_written(m in 0i64..=9_999_999, e in -3i32..4) {
         let x = m as f64 * 2f64.powi(e);
         if format!("{x:e}").split('e').next().unwrap().replace(['.', '-'], "").trim_end_matches('0').len() <= SHORT_DIGITS
-            && ctbt::checks::upward::is_its_decimal(x)
+            && ctbt::internals::checks::is_its_decimal(x)
         {
             prop_assert_eq!(upper_short(x).parse::<f64>().unwrap(), x);
             prop_assert_eq!(lower_short(x).parse::<f64>().unwrap(), x);

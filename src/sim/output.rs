@@ -4,13 +4,6 @@
 use super::record::Run;
 use super::System;
 
-/// The simulation report's old path, kept for library users; the types
-/// live in [`crate::report::simulation`].
-pub use crate::report::simulation::{
-    JsonStream, RepulsiveReport, RunReport, SimReport, SlidingReport, SummaryReport, TextReport,
-    TransitionReport, UnexpectedReport,
-};
-
 /// CSV of recorded trajectories: `run,t,<states>,leaf`.
 pub fn trajectories_csv(sys: &System, runs: &[Run]) -> String {
     let mut out = trajectories_csv_header(sys);
@@ -46,8 +39,10 @@ pub fn trajectory_rows(sys: &System, i: usize, r: &Run) -> String {
     out
 }
 
+// Not report's `rows::csv_field`: sim must not depend on report (report
+// depends on sim). The trajectory CSV belongs in report; then one function.
 fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n']) {
+    if s.contains([',', '"', '\n', '\r']) {
         format!("\"{}\"", s.replace('"', "\"\""))
     } else {
         s.to_string()

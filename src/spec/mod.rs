@@ -11,14 +11,17 @@
 mod diag;
 mod leaves_file;
 mod model;
+// The typed input format (what `parse_raw` returns, `ctbt import` writes).
 pub mod raw;
-pub mod source;
+pub(crate) mod source;
+// Public for the binary (src/cli) until it imports the curated re-exports.
 pub mod states;
 mod validate;
 
 pub use diag::{Diagnostic, Snippet, SpecError};
 pub use leaves_file::{leaves_file_text, LeavesFile};
 pub use model::*;
+pub use states::{parse_states, StateReader, StatesFormat};
 pub use validate::{MAX_TREE_DEPTH, SPEC_VERSION};
 
 use source::Pos;
