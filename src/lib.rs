@@ -54,16 +54,10 @@ pub mod sim;
 // Reading a spec ([`load`], [`parse_str`], diagnostics) and the states `ctbt eval` reads.
 pub mod spec;
 
-// Public only for the binary's imports (src/cli), hidden from the docs:
-// private once src/cli imports the curated paths (tests/api_invariants.rs).
-#[doc(hidden)]
-pub mod design;
-#[doc(hidden)]
-pub mod dynamics;
-#[doc(hidden)]
-pub mod smt;
-
+mod design;
+mod dynamics;
 mod regions;
+mod smt;
 mod tree;
 
 pub use checks::{

@@ -53,25 +53,11 @@ const PUBLIC: [(&str, &str); 10] = [
     ),
 ];
 
-/// Modules public only because src/cli imports them by path; each is
-/// `#[doc(hidden)]` (at the top) and its items are re-exported on curated
-/// paths. When the binary stops naming the path, make the module private
-/// (`mod x;` / `pub(crate) mod x;`) and drop it here: the test says when.
-const FOR_THE_BINARY: [(&str, &str); 13] = [
-    ("design", "ctbt::design::"),
-    ("dynamics", "ctbt::dynamics::"),
-    ("smt", "ctbt::smt::"),
-    ("dynamics::abstraction", "ctbt::dynamics::abstraction::"),
-    ("dynamics::graph", "ctbt::dynamics::graph::"),
-    ("dynamics::solve", "ctbt::dynamics::solve::"),
-    ("sim::evidence", "ctbt::sim::evidence::"),
-    ("sim::montecarlo", "ctbt::sim::montecarlo::"),
-    ("sim::output", "ctbt::sim::output::"),
-    ("plot::png", "ctbt::plot::png::"),
-    ("report::rows", "ctbt::report::rows::"),
-    ("report::simulation", "ctbt::report::simulation::"),
-    ("spec::states", "ctbt::spec::states::"),
-];
+/// Modules public only because src/cli imports them by path (`#[doc(hidden)]`
+/// at the top, their items re-exported on curated paths): none now. When one
+/// is needed, list it as ("module::path", "ctbt::module::path::"); the test
+/// says when the binary stops naming it.
+const FOR_THE_BINARY: [(&str, &str); 0] = [];
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

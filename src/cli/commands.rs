@@ -3,8 +3,8 @@
 use super::output::{emit_to, print_stdout};
 use super::{CheckFormat, CliError, ColorChoice, Command, Common, Format, GraphKind};
 use ctbt::checks::{self, Settings};
-use ctbt::design::Design;
 use ctbt::report::{render_text_coloured, Gate, JsonError, RegionsReport, Report, SarifLog};
+use ctbt::Design;
 use std::path::Path;
 use std::time::Duration;
 
@@ -83,7 +83,7 @@ pub fn dispatch(command: Command) -> Result<i32, CliError> {
 
 /// Largest number of simulated runs (`simulate --samples`, `check
 /// --simulate`; runs are streamed, the limit bounds the time).
-use ctbt::sim::montecarlo::MAX_SAMPLES;
+use ctbt::sim::MAX_SAMPLES;
 
 /// The one place the common flags (`--timeout`, `--time-limit`, `--jobs`)
 /// become settings; every command calls it before any work, whether or not
@@ -102,9 +102,7 @@ pub(super) fn settings(common: &Common) -> Result<Settings, CliError> {
             common.time_limit
         )));
     }
-    ctbt::smt::set_run_deadline(
-        std::time::Instant::now() + Duration::from_secs_f64(common.time_limit),
-    );
+    ctbt::set_run_deadline(std::time::Instant::now() + Duration::from_secs_f64(common.time_limit));
     let jobs = common
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
@@ -338,14 +336,14 @@ fn with_progress<T>(common: &Common, name: &str, work: impl FnOnce() -> T) -> T 
         return work();
     }
     let bar = indicatif::ProgressBar::new_spinner();
-    let start = ctbt::smt::queries_started();
+    let start = ctbt::queries_started();
     let done = std::sync::atomic::AtomicBool::new(false);
     std::thread::scope(|scope| {
         scope.spawn(|| {
             while !done.load(std::sync::atomic::Ordering::Relaxed) {
                 bar.set_message(format!(
                     "checking {name}: {} solver queries",
-                    ctbt::smt::queries_started() - start
+                    ctbt::queries_started() - start
                 ));
                 bar.tick();
                 std::thread::sleep(std::time::Duration::from_millis(100));
@@ -365,7 +363,7 @@ fn simulate_evidence(
     analysis: &checks::Analysis,
     e: &Evidence,
     jobs: usize,
-) -> Result<ctbt::sim::evidence::Evidence, CliError> {
+) -> Result<ctbt::sim::Evidence, CliError> {
     let allowed: Option<std::collections::HashSet<(usize, usize)>> = analysis
         .prepares
         .as_ref()
@@ -383,7 +381,7 @@ fn simulate_evidence(
         .collect();
     let mut assumed = assumed;
     assumed.resize(design.model.leaves.len(), None);
-    let result = ctbt::sim::evidence::evidence(
+    let result = ctbt::sim::evidence(
         design,
         e.runs,
         e.seed,

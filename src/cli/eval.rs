@@ -4,11 +4,11 @@
 use super::commands::{load, settings};
 use super::output::{cannot_write_stdout, stdout_closed, AtomicFile};
 use super::{CliError, Common};
-use ctbt::design::Design;
 use ctbt::eval::{FieldEvaluator, Point, PointEvaluator};
-use ctbt::report::rows::{stream, Column, RowFormat, RowWriter, StreamError};
 use ctbt::report::PointReport;
-use ctbt::spec::states::StateReader;
+use ctbt::report::{stream, Column, RowFormat, RowWriter, StreamError};
+use ctbt::spec::StateReader;
+use ctbt::Design;
 use std::io::{BufRead, Write};
 use std::path::PathBuf;
 

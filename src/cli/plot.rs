@@ -1,8 +1,8 @@
 //! `ctbt plot`: flags → [`ctbt::plot::phase_portrait`] → an SVG (or PNG) file.
 
 use super::CliError;
-use ctbt::design::Design;
 use ctbt::plot::{phase_portrait_with_notes, PlotError, PlotSettings, Role};
+use ctbt::Design;
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Debug)]
@@ -126,7 +126,7 @@ pub(super) fn picture_extension(path: &Path) -> Option<String> {
 /// Writes `svg` (atomically), rendered to PNG first when `png`.
 pub(super) fn write_picture(path: &Path, svg: &str, png: bool) -> Result<(), CliError> {
     if png {
-        let bytes = ctbt::plot::png::svg_to_png(svg)
+        let bytes = ctbt::plot::svg_to_png(svg)
             .map_err(|e| CliError::Usage(format!("error: -o {}: {e}", path.display())))?;
         super::output::write_atomic(path, &bytes)
     } else {

@@ -3,14 +3,13 @@
 use super::commands::{emit, load};
 use super::output::{AtomicFile, Stdout};
 use super::{CliError, Common, Format};
-use ctbt::design::Design;
-use ctbt::dynamics::abstraction::Abstraction;
-use ctbt::dynamics::graph::Prepares;
-use ctbt::dynamics::solve::SolverSettings;
-use ctbt::report::simulation::{JsonStream, RunReport, SummaryReport, TextReport};
-use ctbt::sim::montecarlo::{for_each_run, Summariser, Summary, MAX_SAMPLES};
-use ctbt::sim::output::{trajectories_csv_header, trajectory_rows};
-use ctbt::sim::{simulate, Run, Settings, System, Tolerances};
+use ctbt::report::{JsonStream, RunReport, SummaryReport, TextReport};
+use ctbt::sim::{
+    for_each_run, simulate, trajectories_csv_header, trajectory_rows, Run, Settings, Summariser,
+    Summary, System, Tolerances, MAX_SAMPLES,
+};
+use ctbt::Design;
+use ctbt::{Abstraction, Prepares, SolverSettings};
 use std::collections::HashSet;
 use std::io::{IsTerminal, Write};
 use std::ops::ControlFlow;

@@ -24,45 +24,6 @@ pub struct Atom {
     pub term: ExprId,
 }
 
-impl Atom {
-    /// The atom as a boolean term of the pool.
-    pub fn holds(&self, pool: &mut ExprPool) -> ExprId {
-        let zero = pool.num(0.0);
-        let op = match self.kind {
-            AtomKind::Strict => Op2::Gt,
-            AtomKind::Closed => Op2::Ge,
-            AtomKind::Equal => Op2::Eq,
-        };
-        pool.binary(op, self.g, zero)
-    }
-
-    /// The closure of the side where the atom has truth value `value`:
-    /// g ≥ 0 for the true side of g > 0 or g ≥ 0, g ≤ 0 for their false side.
-    pub fn closure(&self, pool: &mut ExprPool, value: bool) -> ExprId {
-        let zero = pool.num(0.0);
-        match (self.kind, value) {
-            (AtomKind::Equal, true) => pool.binary(Op2::Eq, self.g, zero),
-            (AtomKind::Equal, false) => pool.bool(true),
-            (_, true) => pool.binary(Op2::Ge, self.g, zero),
-            (_, false) => pool.binary(Op2::Le, self.g, zero),
-        }
-    }
-
-    /// The surface g = 0.
-    pub fn surface(&self, pool: &mut ExprPool) -> ExprId {
-        let zero = pool.num(0.0);
-        pool.binary(Op2::Eq, self.g, zero)
-    }
-
-    /// Whether the surface g = 0 itself belongs to the side with truth `value`.
-    pub fn surface_is_on(&self, value: bool) -> bool {
-        match self.kind {
-            AtomKind::Strict => !value,
-            AtomKind::Closed | AtomKind::Equal => value,
-        }
-    }
-}
-
 /// Normalises a comparison term; `None` for anything else.
 pub fn normalise(pool: &mut ExprPool, term: ExprId) -> Option<Atom> {
     let Node::Binary(op, a, b) = *pool.node(term) else {

@@ -128,37 +128,3 @@ impl Prepares {
         reach
     }
 }
-
-/// Longest chain of an acyclic order given as `le[i][j]` (i ≤ j), by
-/// weight: the chain from `start` maximising Σ weight, and its length.
-/// Returns (number of elements, total weight) for each start in `among`.
-pub fn longest_chains(
-    le: &[Vec<bool>],
-    among: &[usize],
-    weight: &dyn Fn(usize) -> f64,
-) -> Vec<(usize, usize, f64)> {
-    let n = le.len();
-    // Longest path in the DAG of strict relations, by memoised DFS in a
-    // topological order (elements with more successors first).
-    let mut order: Vec<usize> = among.to_vec();
-    let successors = |i: usize| {
-        among
-            .iter()
-            .copied()
-            .filter(move |&j| j != i && le[i][j])
-            .collect::<Vec<_>>()
-    };
-    order.sort_by_key(|&i| successors(i).len());
-    let mut count = vec![0usize; n];
-    let mut total = vec![0f64; n];
-    for &i in &order {
-        let (mut best_c, mut best_t) = (0usize, 0f64);
-        for j in successors(i) {
-            best_c = best_c.max(count[j]);
-            best_t = best_t.max(total[j]);
-        }
-        count[i] = best_c + 1;
-        total[i] = best_t + weight(i);
-    }
-    among.iter().map(|&i| (i, count[i], total[i])).collect()
-}

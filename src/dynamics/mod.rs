@@ -6,16 +6,13 @@
 //! present (sound over-approximation); precision comes from higher-order
 //! Lie derivatives and from specialising each field to its open modes.
 
-// Public for the binary (src/cli) until it imports the curated re-exports.
-pub mod abstraction;
+pub(crate) mod abstraction;
 pub(crate) mod atoms;
 pub(crate) mod closure;
-// Public for the binary (src/cli) until it imports the curated re-exports.
-pub mod graph;
+pub(crate) mod graph;
 pub(crate) mod lie;
 pub(crate) mod modes;
-// Public for the binary (src/cli) until it imports the curated re-exports.
-pub mod solve;
+pub(crate) mod solve;
 pub(crate) mod surface;
 
 use crate::design::Design;

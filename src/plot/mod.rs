@@ -28,8 +28,7 @@
 
 pub(crate) mod contour;
 mod layers;
-// Public for the binary (src/cli) until it imports the curated re-exports.
-pub mod png;
+pub(crate) mod png;
 mod portrait;
 pub(crate) mod svg;
 mod timeline;

@@ -5,7 +5,7 @@
 /// Pixels per SVG unit: twice the SVG size, so labels stay legible.
 pub const SCALE: f32 = 2.0;
 
-/// `svg` rendered to PNG bytes at [`SCALE`].
+/// `svg` rendered to PNG bytes at `SCALE`.
 pub fn svg_to_png(svg: &str) -> Result<Vec<u8>, String> {
     use resvg::{tiny_skia, usvg};
     let mut options = usvg::Options::default();

@@ -10,11 +10,9 @@ mod html;
 pub(crate) mod numbers;
 mod points;
 mod regions;
-// Public for the binary (src/cli) until it imports the curated re-exports.
-pub mod rows;
+pub(crate) mod rows;
 mod sarif;
-// Public for the binary (src/cli) until it imports the curated re-exports.
-pub mod simulation;
+pub(crate) mod simulation;
 mod text;
 
 use crate::checks::{Analysis, Check, CheckKind, Engine, Severity, Verdict};

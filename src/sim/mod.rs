@@ -8,9 +8,9 @@
 //! (`events`), then decides what the surface does (`sliding`): the
 //! flow crosses it, slides along it on the Filippov convex combination, or
 //! it is repulsive. Periodic variables wrap at their box; leaving the
-//! domain box ∩ constraint ends the run. [`montecarlo`] runs many in
+//! domain box ∩ constraint ends the run. [`monte_carlo`] runs many in
 //! parallel from seeded uniform samples; [`evidence()`] condenses them for a
-//! report; [`output`] writes the trajectory CSV of `ctbt simulate` (its JSON
+//! report; [`trajectories_csv`] writes the trajectory CSV of `ctbt simulate` (its JSON
 //! and text reports live in `report`).
 //!
 //! Invariants: the design is compiled once ([`System::new`]); evaluating a
@@ -33,14 +33,11 @@
 //! ```
 
 pub(crate) mod events;
-// Public for the binary (src/cli) until it imports the curated re-exports.
-pub mod evidence;
+pub(crate) mod evidence;
 pub(crate) mod field;
 pub(crate) mod kernel;
-// Public for the binary (src/cli) until it imports the curated re-exports.
-pub mod montecarlo;
-// Public for the binary (src/cli) until it imports the curated re-exports.
-pub mod output;
+pub(crate) mod montecarlo;
+pub(crate) mod output;
 pub(crate) mod record;
 pub(crate) mod rk;
 mod run;

@@ -1,6 +1,6 @@
 //! Reading a spec file: JSON → raw serde types → a validated [`Model`];
 //! and the other inputs ctbt reads as JSON: the states `ctbt eval`
-//! evaluates ([`states`]) and the leaves file of `ctbt import`
+//! evaluates ([`StateReader`]) and the leaves file of `ctbt import`
 //! ([`LeavesFile`]).
 //!
 //! Invariants: only `spec` knows the input JSON (and writes the specs that
@@ -14,8 +14,7 @@ mod model;
 // The typed input format (what `parse_raw` returns, `ctbt import` writes).
 pub mod raw;
 pub(crate) mod source;
-// Public for the binary (src/cli) until it imports the curated re-exports.
-pub mod states;
+pub(crate) mod states;
 mod validate;
 
 pub use diag::{Diagnostic, Snippet, SpecError};
