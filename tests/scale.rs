@@ -37,3 +37,30 @@ fn staircase_binary_tree_is_proved() {
         .collect();
     assert!(open.is_empty(), "{open:#?}");
 }
+
+/// A flat fallback of 40 000 leaves: its region formulas share prefix
+/// blocks (a spliced prefix per leaf stored K²/2 terms and ran out of
+/// memory) and its pathways are read by sibling position (a search per
+/// question took minutes). Building the design must take seconds.
+#[test]
+fn a_forty_thousand_leaf_fallback_builds_in_seconds() {
+    let k = 40_000;
+    let leaves: Vec<String> = (0..k)
+        .map(|i| format!(r#""l{i}": {{"control": {{"u": "1"}}, "success": "x >= {}"}}"#, i + 1))
+        .collect();
+    let names: Vec<String> = (0..k).map(|i| format!("\"l{i}\"")).collect();
+    let text = format!(
+        r#"{{"ctbt": 1, "name": "fb", "state": ["x"], "input": ["u"], "dynamics": {{"x": "u"}},
+            "domain": {{"x": [0, {}]}}, "tree": {{"fallback": [{}]}}, "leaves": {{{}}}}}"#,
+        k + 1,
+        names.join(", "),
+        leaves.join(", ")
+    );
+    let t = std::time::Instant::now();
+    let d = design(&text);
+    let terminal: usize = (0..d.tree.len()).filter(|&i| d.tree.success_pathway(i)).count();
+    let elapsed = t.elapsed();
+    eprintln!("fallback of {k}: design and pathways in {elapsed:?}");
+    assert_eq!(terminal, k + 1, "every leaf's success reaches the root of a fallback");
+    assert!(elapsed < Duration::from_secs(60), "took {elapsed:?}");
+}

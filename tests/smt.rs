@@ -212,7 +212,11 @@ fn corners_are_certified_by_a_box_or_exactly() {
     let tight = "x + 0.4 * y >= 0.56 and x + 0.4 * y <= 0.56 and 0.2 * x - 0.6 * y >= 0 and 0.2 * x - 0.6 * y <= 0";
     match xy_in(-1.0, 1.0).check(tight) {
         SatOutcome::Sat(w) => {
-            assert_eq!(w.certificate, ctbt::smt::Certificate::Exact, "{w:?}");
+            assert_eq!(
+                w.certificate,
+                ctbt::internals::smt::Certificate::Exact,
+                "{w:?}"
+            );
             assert!(near_corner(&w.state, 1e-15), "{w:?}");
         }
         other => panic!("expected an exact witness, got {other:?}"),

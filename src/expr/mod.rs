@@ -224,6 +224,15 @@ impl std::fmt::Display for Type {
     }
 }
 
+/// Junctions with more terms than this are kept whole as a term of an
+/// enclosing junction of the same kind instead of being spliced into it.
+/// A fallback of K leaves builds its running prefixes as and(prefix, pass):
+/// spliced, the i-th prefix stores i terms and the K prefixes K²/2 (40 000
+/// leaves ran out of memory); kept whole past this size, they share blocks
+/// and store O(K · FLATTEN_LIMIT). Bound subsumption sees only within a
+/// block, which only leaves formulas larger, never different.
+const FLATTEN_LIMIT: usize = 64;
+
 /// The arena that owns every term and the symbol table.
 #[derive(Debug)]
 pub struct ExprPool {
@@ -444,8 +453,12 @@ impl ExprPool {
             match self.node(t) {
                 Node::Bool(b) if *b == unit => {}
                 Node::Bool(_) => return self.bool(!unit),
-                Node::And(ts) if is_and => out.extend(ts.iter().copied()),
-                Node::Or(ts) if !is_and => out.extend(ts.iter().copied()),
+                Node::And(ts) if is_and && ts.len() <= FLATTEN_LIMIT => {
+                    out.extend(ts.iter().copied())
+                }
+                Node::Or(ts) if !is_and && ts.len() <= FLATTEN_LIMIT => {
+                    out.extend(ts.iter().copied())
+                }
                 _ => out.push(t),
             }
         }

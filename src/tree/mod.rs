@@ -75,6 +75,8 @@ pub struct TreeNode {
     /// The leaf name, the composite's `name`, or `<kind>#<id>`.
     pub name: String,
     pub parent: Option<NodeId>,
+    /// The node's position among its parent's children (0 for the root).
+    pub sibling: usize,
     pub children: Vec<NodeId>,
     /// JSON path in the spec.
     pub path: String,
@@ -132,10 +134,13 @@ impl Tree {
             } => (NodeKind::Decorator(*kind), name.clone(), path),
         };
         let name = name.unwrap_or_else(|| format!("{}#{id}", kind.name()));
+        // Earlier siblings are already in the parent's list.
+        let sibling = parent.map_or(0, |p| self.nodes[p].children.len());
         self.nodes.push(TreeNode {
             kind,
             name,
             parent,
+            sibling,
             children: vec![],
             path: path.clone(),
         });
@@ -193,11 +198,7 @@ impl Tree {
     pub fn left_siblings(&self, a: NodeId) -> &[NodeId] {
         match self.nodes[a].parent {
             None => &[],
-            Some(p) => {
-                let ch = &self.nodes[p].children;
-                let k = ch.iter().position(|&c| c == a).unwrap_or(0);
-                &ch[..k]
-            }
+            Some(p) => &self.nodes[p].children[..self.nodes[a].sibling],
         }
     }
 
@@ -205,11 +206,10 @@ impl Tree {
     pub fn right_siblings(&self, a: NodeId) -> &[NodeId] {
         match self.nodes[a].parent {
             None => &[],
-            Some(p) => {
-                let ch = &self.nodes[p].children;
-                let k = ch.iter().position(|&c| c == a).map_or(ch.len(), |k| k + 1);
-                &ch[k..]
-            }
+            // By position, not by search: a search made every pathway
+            // question linear in the number of siblings (a 40 000-leaf
+            // fallback took minutes in `ctbt regions`).
+            Some(p) => &self.nodes[p].children[self.nodes[a].sibling + 1..],
         }
     }
 

@@ -60,3 +60,28 @@ fn execution_follows_definitions_3_and_4() {
     assert_eq!(t.active_leaf(&out), 0);
     assert_eq!(out[0], Failure);
 }
+
+/// Siblings by stored position agree with a search of the parent's list.
+#[test]
+fn sibling_positions_match_the_parent_lists() {
+    for src in [
+        r#"{"fallback": [{"sequence": ["a", "b", "c"]}, "d", {"not": "e"}]}"#,
+        r#"{"sequence": ["a", {"fallback": ["b", "c"]}, "d", "e"]}"#,
+    ] {
+        let leaves: String = ["a", "b", "c", "d", "e"]
+            .map(|l| format!(r#""{l}": {{"success": "x > 1"}}"#))
+            .join(", ");
+        let text = format!(
+            r#"{{"ctbt": 1, "name": "s", "state": ["x"], "dynamics": {{"x": "0"}}, "tree": {src}, "leaves": {{{leaves}}}}}"#
+        );
+        let t = Tree::build(&parse_str(&text, "s.json").unwrap());
+        for i in 0..t.len() {
+            let Some(p) = t.node(i).parent else { continue };
+            let ch = &t.node(p).children;
+            let k = ch.iter().position(|&c| c == i).expect("a child");
+            assert_eq!(t.node(i).sibling, k);
+            assert_eq!(t.left_siblings(i), &ch[..k]);
+            assert_eq!(t.right_siblings(i), &ch[k + 1..]);
+        }
+    }
+}
