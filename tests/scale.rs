@@ -46,7 +46,12 @@ fn staircase_binary_tree_is_proved() {
 fn a_forty_thousand_leaf_fallback_builds_in_seconds() {
     let k = 40_000;
     let leaves: Vec<String> = (0..k)
-        .map(|i| format!(r#""l{i}": {{"control": {{"u": "1"}}, "success": "x >= {}"}}"#, i + 1))
+        .map(|i| {
+            format!(
+                r#""l{i}": {{"control": {{"u": "1"}}, "success": "x >= {}"}}"#,
+                i + 1
+            )
+        })
         .collect();
     let names: Vec<String> = (0..k).map(|i| format!("\"l{i}\"")).collect();
     let text = format!(
@@ -58,9 +63,15 @@ fn a_forty_thousand_leaf_fallback_builds_in_seconds() {
     );
     let t = std::time::Instant::now();
     let d = design(&text);
-    let terminal: usize = (0..d.tree.len()).filter(|&i| d.tree.success_pathway(i)).count();
+    let terminal: usize = (0..d.tree.len())
+        .filter(|&i| d.tree.success_pathway(i))
+        .count();
     let elapsed = t.elapsed();
     eprintln!("fallback of {k}: design and pathways in {elapsed:?}");
-    assert_eq!(terminal, k + 1, "every leaf's success reaches the root of a fallback");
+    assert_eq!(
+        terminal,
+        k + 1,
+        "every leaf's success reaches the root of a fallback"
+    );
     assert!(elapsed < Duration::from_secs(60), "took {elapsed:?}");
 }

@@ -74,7 +74,7 @@ impl Default for PlotSettings {
             from: Vec::new(),
             samples: 0,
             seed: 0,
-            horizon: 20.0,
+            horizon: crate::sim::Settings::default().horizon, // one default everywhere (30)
             resolution: 200,
             arrows: 20,
         }
