@@ -22,29 +22,15 @@ use crate::design::Design;
 use crate::dynamics;
 use crate::expr::{ExprId, ExprPool, Program};
 use crate::smt;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 pub use preflight::{analyse_checked, apply_evidence, claimed_order, preflight};
 pub use theorem4::{claimed_cycle, Bounds, OrderSource, PreparesResult};
 pub use upward::{upper_add, upper_div, upper_ln, upper_sub};
 
-/// Limits for one analysis run.
-#[derive(Clone, Debug)]
-pub struct Settings {
-    /// Per solver query.
-    pub timeout: Duration,
-    /// Solver threads (one z3 context each).
-    pub jobs: usize,
-}
-
-impl Default for Settings {
-    fn default() -> Self {
-        Settings {
-            timeout: Duration::from_secs(10),
-            jobs: 1,
-        }
-    }
-}
+/// Limits for one analysis run: the solver's (per-query timeout, threads).
+/// One type for every stage that asks the solver.
+pub type Settings = dynamics::solve::SolverSettings;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Verdict {
@@ -408,10 +394,7 @@ pub fn analyse(design: &mut Design, settings: &Settings) -> Analysis {
         timeout_hints(&mut analysis, settings);
         return analysis;
     }
-    let solver = dynamics::solve::SolverSettings {
-        timeout: settings.timeout,
-        jobs: settings.jobs,
-    };
+    let solver = *settings;
     let abs =
         dynamics::abstraction::Abstraction::build_for(design, &analysis.active_leaves, solver);
     analysis.queries += abs.queries;

@@ -11,10 +11,22 @@ use crate::smt::{self, SatOutcome};
 use crate::spec::Model;
 use std::time::{Duration, Instant};
 
+/// Limits of the solver: the analysis's settings (`checks::Settings`).
 #[derive(Clone, Copy, Debug)]
 pub struct SolverSettings {
+    /// Per solver query.
     pub timeout: Duration,
+    /// Solver threads (one z3 context per query).
     pub jobs: usize,
+}
+
+impl Default for SolverSettings {
+    fn default() -> Self {
+        SolverSettings {
+            timeout: Duration::from_secs(10),
+            jobs: 1,
+        }
+    }
 }
 
 /// One question: is `exact` satisfiable in the analysed space?
