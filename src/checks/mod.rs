@@ -21,8 +21,6 @@ pub(crate) mod upward;
 use crate::design::Design;
 use crate::dynamics;
 use crate::expr::{ExprId, ExprPool, Program};
-use crate::smt;
-use std::time::Instant;
 
 pub use preflight::{analyse_checked, apply_evidence, claimed_order, preflight};
 pub use theorem4::{claimed_cycle, Bounds, OrderSource, PreparesResult};
@@ -553,7 +551,7 @@ pub fn active_leaves(design: &mut Design, settings: &Settings) -> Vec<usize> {
     let omegas = design.leaf_operating_predicates();
     let answers = solve_all(design, &omegas, settings);
     (0..omegas.len())
-        .filter(|&k| !matches!(answers[k].outcome, smt::SatOutcome::Unsat))
+        .filter(|&k| answers[k].answer != dynamics::solve::Answer::No)
         .collect()
 }
 
@@ -566,12 +564,8 @@ enum Polarity {
     SatProves,
 }
 
-struct Answer {
-    outcome: smt::SatOutcome,
-    millis: u64,
-    /// z3 checks made: 0 when interval propagation decided alone.
-    z3_checks: u32,
-}
+/// One query's answer through the one runner (`dynamics::solve`).
+type Answer = dynamics::solve::Solved;
 
 /// What decided an obligation from its queries: interval propagation when
 /// none of them reached z3 (and the verdict is decided), z3 otherwise.
@@ -585,51 +579,28 @@ fn engine_of(verdict: Verdict, answers: &[&Answer]) -> Engine {
 
 /// Decides `formulas` in parallel on `settings.jobs` threads.
 fn solve_all(design: &Design, formulas: &[ExprId], settings: &Settings) -> Vec<Answer> {
-    let m = &design.model;
-    let problem = smt::Problem {
-        pool: &m.pool,
-        states: m.states.clone(),
-        domain: m.domain.clone(),
-        periodic: m.periodic.clone(),
-        constraint: m.constraint,
-    };
-    let limits = smt::Limits {
-        timeout: settings.timeout,
-    };
-    let run = |f: &ExprId| {
-        let start = Instant::now();
-        let (outcome, stats) = smt::check_sat_with_stats(&problem, *f, &limits);
-        Answer {
-            outcome,
-            millis: start.elapsed().as_millis() as u64,
-            z3_checks: stats.checks,
-        }
-    };
-    dynamics::solve::parallel_map(settings.jobs, formulas, run)
+    let queries: Vec<dynamics::solve::Query> = formulas.iter().map(|&f| f.into()).collect();
+    dynamics::solve::Solver::new(&design.model, *settings).ask_all(&queries)
 }
 
 /// Combines the answers of one obligation's queries into a verdict.
 fn combine(polarity: Polarity, answers: &[&Answer]) -> (Verdict, Option<Vec<f64>>, Option<String>) {
     let mut unknown = None;
+    use dynamics::solve::Answer as A;
     for a in answers {
-        match (&a.outcome, polarity) {
-            (smt::SatOutcome::Sat(w), Polarity::UnsatProves) => {
-                return (Verdict::Refuted, Some(w.state.clone()), None)
-            }
-            (smt::SatOutcome::Unsat, Polarity::SatProves) => return (Verdict::Refuted, None, None),
-            (smt::SatOutcome::Unknown(why), _) => unknown = unknown.or(Some(why.clone())),
+        match (&a.answer, polarity) {
+            (A::Yes(w), Polarity::UnsatProves) => return (Verdict::Refuted, Some(w.clone()), None),
+            (A::No, Polarity::SatProves) => return (Verdict::Refuted, None, None),
+            (A::Maybe(why), _) => unknown = unknown.or(Some(why.clone())),
             _ => {}
         }
     }
     match (unknown, polarity) {
         (Some(why), _) => (Verdict::Unknown, None, Some(why.to_string())),
         (None, Polarity::SatProves) => {
-            let example = answers.iter().find_map(|a| {
-                if let smt::SatOutcome::Sat(w) = &a.outcome {
-                    Some(w.state.clone())
-                } else {
-                    None
-                }
+            let example = answers.iter().find_map(|a| match &a.answer {
+                A::Yes(w) => Some(w.clone()),
+                _ => None,
             });
             (Verdict::Proved, example, None)
         }

@@ -97,8 +97,10 @@ fn empty_space(design: &Design, why: &str) -> SpecError {
 fn analysed_space(design: &mut Design, settings: &Settings) -> Result<(), SpecError> {
     let everything = design.model.pool.bool(true);
     let answer = solve_all(design, &[everything], settings);
-    match answer.first().map(|a| &a.outcome) {
-        Some(crate::smt::SatOutcome::Unsat) => Err(empty_space(design, "no state satisfies it")),
+    match answer.first().map(|a| &a.answer) {
+        Some(crate::dynamics::solve::Answer::No) => {
+            Err(empty_space(design, "no state satisfies it"))
+        }
         _ => Ok(()),
     }
 }

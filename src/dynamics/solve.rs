@@ -92,7 +92,11 @@ impl Answer {
 pub struct Solved {
     pub answer: Answer,
     pub millis: u64,
+    /// Solver queries run for it (0 when answered from the cache).
     pub calls: usize,
+    /// z3 checks behind the answer: 0 when interval propagation (or exact
+    /// arithmetic) decided it alone — what a check names as its engine.
+    pub z3_checks: u32,
 }
 
 /// `g = 0 ∧ rest`.
@@ -171,14 +175,20 @@ impl<'a> Solver<'a> {
 
     fn decide(&self, q: Query) -> Solved {
         let start = Instant::now();
+        let mut z3_checks = 0;
         let answer = match self.problem.pool.as_bool(q.exact) {
             // Literal answers need no solver.
             Some(false) => Answer::No,
-            _ => match smt::check_sat(&self.problem, q.exact, &self.limits) {
-                SatOutcome::Unsat => Answer::No,
-                SatOutcome::Sat(w) => Answer::Yes(w.state),
-                SatOutcome::Unknown(why) => Answer::Maybe(Reason::Query(why)),
-            },
+            _ => {
+                let (outcome, stats) =
+                    smt::check_sat_with_stats(&self.problem, q.exact, &self.limits);
+                z3_checks = stats.checks;
+                match outcome {
+                    SatOutcome::Unsat => Answer::No,
+                    SatOutcome::Sat(w) => Answer::Yes(w.state),
+                    SatOutcome::Unknown(why) => Answer::Maybe(Reason::Query(why)),
+                }
+            }
         };
         if std::env::var_os("CTBT_TRACE").is_some() {
             eprintln!(
@@ -192,6 +202,7 @@ impl<'a> Solver<'a> {
             answer,
             millis: start.elapsed().as_millis() as u64,
             calls: 1,
+            z3_checks,
         }
     }
 
@@ -304,18 +315,23 @@ mod cache {
         pub space: Vec<u64>,
     }
 
-    fn map() -> &'static Mutex<FxHashMap<Key, Answer>> {
-        static MAP: OnceLock<Mutex<FxHashMap<Key, Answer>>> = OnceLock::new();
+    /// The answer and the z3 checks that decided it (so a cached answer
+    /// names the same engine as the original).
+    type Entry = (Answer, u32);
+
+    fn map() -> &'static Mutex<FxHashMap<Key, Entry>> {
+        static MAP: OnceLock<Mutex<FxHashMap<Key, Entry>>> = OnceLock::new();
         MAP.get_or_init(Default::default)
     }
 
     /// A cached answer costs no time and no solver call.
     pub(super) fn get(key: &Key) -> Option<Solved> {
         let map = map().lock().unwrap_or_else(|p| p.into_inner());
-        map.get(key).map(|answer| Solved {
+        map.get(key).map(|(answer, z3_checks)| Solved {
             answer: answer.clone(),
             millis: 0,
             calls: 0,
+            z3_checks: *z3_checks,
         })
     }
 
@@ -331,6 +347,6 @@ mod cache {
         if map.len() >= LIMIT {
             map.clear();
         }
-        map.insert(key, solved.answer.clone());
+        map.insert(key, (solved.answer.clone(), solved.z3_checks));
     }
 }
