@@ -248,7 +248,13 @@ fn decimals_params_boxes_constraints() {
         let out = show(&mut s, src, None);
         assert!(!matches!(out, SatOutcome::Unsat), "{src}");
     }
-    for src in ["10*x > 1", "x > p", "x == p and 10*x != 1", "x > 0.1", "x == 0.1 + 1e-17*0 and x != p"] {
+    for src in [
+        "10*x > 1",
+        "x > p",
+        "x == p and 10*x != 1",
+        "x > 0.1",
+        "x == 0.1 + 1e-17*0 and x != p",
+    ] {
         let out = show(&mut s, src, None);
         not_sat(&out, src);
     }
@@ -332,6 +338,109 @@ fn exact_tower_does_not_starve_the_next_query() {
     }
     let start = Instant::now();
     let easy = s.check_with("3*x >= 1 and 3*x <= 1 and 7*y == x", None, 2);
-    eprintln!("then `3*x >= 1 and 3*x <= 1 and 7*y == x`: {easy:?} in {:?}", start.elapsed());
-    assert!(matches!(easy, SatOutcome::Sat(_)), "the next query: {easy:?}");
+    eprintln!(
+        "then `3*x >= 1 and 3*x <= 1 and 7*y == x`: {easy:?} in {:?}",
+        start.elapsed()
+    );
+    assert!(
+        matches!(easy, SatOutcome::Sat(_)),
+        "the next query: {easy:?}"
+    );
+}
+
+/// HELD (pinned): the process-wide query cache does not carry answers
+/// between specs. Five specs (two differing only in a parameter, one only
+/// in its box, and wide fallback/sequence trees past the flatten limit)
+/// checked in one process, in both orders, give the reports each gives
+/// alone (timings aside).
+#[test]
+fn multi_spec_check_matches_single_checks() {
+    let dir = std::env::temp_dir().join(format!("ctbt-redteam4-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut files = Vec::new();
+    for (name, k, lo) in [("pa", 1, 0), ("pb", -1, 0), ("pc", 1, 8)] {
+        let text = format!(
+            r#"{{"ctbt": 1, "name": "{name}", "state": ["x"], "input": ["u"], "params": {{"k": {k}}},
+                "dynamics": {{"x": "u"}}, "domain": {{"x": [{lo}, 10]}},
+                "tree": {{"fallback": ["done", "go"]}},
+                "leaves": {{"done": {{"condition": "x >= 8"}},
+                           "go": {{"control": {{"u": "k*(9 - x)"}}, "success": "x >= 8"}}}}}}"#
+        );
+        files.push(write(&dir, name, &text));
+    }
+    for kind in ["fallback", "sequence"] {
+        let k = 70;
+        let names: Vec<String> = (0..k).map(|i| format!("\"l{i}\"")).collect();
+        let leaves: Vec<String> = (0..k)
+            .map(|i| {
+                let u = if i == 1 { -1 } else { 1 };
+                format!(
+                    r#""l{i}": {{"control": {{"u": "{u}"}}, "success": "x >= {}"}}"#,
+                    i + 1
+                )
+            })
+            .collect();
+        let text = format!(
+            r#"{{"ctbt": 1, "name": "{kind}", "state": ["x"], "input": ["u"], "dynamics": {{"x": "u"}},
+                "domain": {{"x": [0, {}]}}, "tree": {{"{kind}": [{}]}}, "leaves": {{{}}}}}"#,
+            k + 2,
+            names.join(", "),
+            leaves.join(", ")
+        );
+        files.push(write(&dir, kind, &text));
+    }
+    let single: Vec<String> = files
+        .iter()
+        .map(|f| reports(&[f.clone()]).remove(0))
+        .collect();
+    let together = reports(&files);
+    assert_eq!(together, single, "checked together");
+    let mut backwards = files.clone();
+    backwards.reverse();
+    let mut back = reports(&backwards);
+    back.reverse();
+    assert_eq!(back, single, "checked together, reversed");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn write(dir: &std::path::Path, name: &str, text: &str) -> std::path::PathBuf {
+    let p = dir.join(format!("{name}.json"));
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// Each spec's JSON report with every timing-like field removed.
+fn reports(files: &[std::path::PathBuf]) -> Vec<String> {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_ctbt"))
+        .arg("check")
+        .args(["--format", "json"])
+        .args(files)
+        .output()
+        .unwrap();
+    let text = String::from_utf8(out.stdout).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text)
+        .unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&out.stderr)));
+    let list = match v {
+        serde_json::Value::Array(a) => a,
+        one => vec![one],
+    };
+    assert_eq!(list.len(), files.len());
+    list.into_iter().map(|r| strip(r).to_string()).collect()
+}
+
+fn strip(v: serde_json::Value) -> serde_json::Value {
+    use serde_json::Value;
+    let timing = [
+        "ms", "millis", "time", "elapsed", "calls", "queries", "duration", "cache",
+    ];
+    match v {
+        Value::Object(m) => Value::Object(
+            m.into_iter()
+                .filter(|(k, _)| !timing.iter().any(|t| k.contains(t)))
+                .map(|(k, v)| (k, strip(v)))
+                .collect(),
+        ),
+        Value::Array(a) => Value::Array(a.into_iter().map(strip).collect()),
+        other => other,
+    }
 }
