@@ -444,3 +444,55 @@ fn strip(v: serde_json::Value) -> serde_json::Value {
         other => other,
     }
 }
+
+/// FINDING (design level): one condition with a variable-exponent tower
+/// makes unrelated checks unknown. Without the `or … > 0` disjunct the
+/// design's `domain.invariance` of `go` is ok in ~1 s; with it (three
+/// levels, (((x^n)^n)^n)) the run takes ~45 s and `domain.invariance`,
+/// `domain.defined` and two theorem-3 checks are unknown: "not started
+/// within its time limit: 2 solver threads that outlived their limit are
+/// still running" — the threads are in the exact evaluator, not in z3.
+#[test]
+fn design_tower_starves_unrelated_checks() {
+    let dir = std::env::temp_dir().join(format!("ctbt-redteam4-tower-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let spec = |tower: &str| {
+        format!(
+            r#"{{"ctbt": 1, "name": "tower", "state": ["x", "n", "y"], "input": ["u"],
+ "dynamics": {{"x": "u", "n": "0", "y": "0"}},
+ "domain": {{"x": [0, 1], "n": [0, 100], "y": [-1, 1]}},
+ "tree": {{"fallback": ["probe", "go"]}},
+ "leaves": {{
+   "probe": {{"condition": "3*x >= 1 and 3*x <= 1 and n >= 64 and n <= 64 and (y > 0{tower})"}},
+   "go": {{"control": {{"u": "1 - x"}}, "success": "x >= 0.9"}}
+ }}}}"#
+        )
+    };
+    let run = |name: &str, text: &str| {
+        let file = write(&dir, name, text);
+        let start = Instant::now();
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_ctbt"))
+            .args(["check", "--timeout", "2"])
+            .arg(&file)
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&out.stdout).to_string();
+        (text, start.elapsed())
+    };
+    // `go`'s invariance does not involve the tower at all.
+    let invariance_ok = |report: &str| {
+        report.lines().any(|l| {
+            let l = l.trim_start();
+            l.starts_with("ok") && l.contains("domain.invariance") && l.contains(" go:")
+        })
+    };
+    let (plain, t0) = run("plain", &spec(""));
+    assert!(invariance_ok(&plain), "baseline:\n{plain}");
+    let (towered, t3) = run("tower3", &spec(" or (((x^n)^n)^n) > 0"));
+    eprintln!("baseline {t0:?}, with the tower {t3:?}");
+    assert!(
+        invariance_ok(&towered),
+        "with the tower, in {t3:?}:\n{towered}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
