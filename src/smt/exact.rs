@@ -26,6 +26,21 @@ use super::num::decimal_parts;
 use super::Problem;
 use crate::expr::{ExprId, ExprPool, Node, Op1, Op2, Op3, VarKind};
 
+/// Largest exact value kept, in bits of numerator plus denominator: past
+/// it a term is *not known*. Exact arithmetic runs on the solver thread,
+/// outside z3's interrupt, so its cost must be bounded: a tower of powers
+/// with a variable exponent, (((x^n)^n)^n)^n at n = 64, would otherwise
+/// compute a rational of 10⁸ digits past the query's time limit.
+const MAX_BITS: u64 = 1 << 14;
+
+/// Most bits of exact values one evaluation may produce in all (with
+/// MAX_BITS per value, about a second of arithmetic at worst).
+const WORK_BITS: u64 = 1 << 26;
+
+fn small(v: BigRational) -> Option<BigRational> {
+    (v.numer().bits() + v.denom().bits() <= MAX_BITS).then_some(v)
+}
+
 /// A term's exact value, if the fragment knows it.
 #[derive(Clone, Debug, PartialEq)]
 enum Value {
@@ -111,9 +126,17 @@ fn in_box(problem: &Problem, point: &[BigRational]) -> bool {
 fn evaluate(problem: &Problem, roots: &[ExprId], point: &[BigRational]) -> HashMap<ExprId, Value> {
     let pool = problem.pool;
     let mut values: HashMap<ExprId, Value> = HashMap::default();
+    let mut spent: u64 = 0;
     for e in pool.topological(roots) {
         let v = value_of(problem, pool, e, point, &values);
+        if let Value::Num(Some(x)) = &v {
+            spent += x.numer().bits() + x.denom().bits();
+        }
         values.insert(e, v);
+        if spent > WORK_BITS {
+            // Unevaluated roots are not known: no certificate, bounded time.
+            break;
+        }
     }
     values
 }
@@ -138,13 +161,16 @@ fn value_of(
         Node::Bool(b) => Value::Bool(Some(*b)),
         Node::Var(v) => Value::Num(variable(problem, pool, *v, point)),
         Node::Unary(Op1::Not, a) => Value::Bool(truth(a).map(|b| !b)),
-        Node::Unary(op, a) => Value::Num(num(a).and_then(|a| unary(*op, a))),
+        Node::Unary(op, a) => Value::Num(num(a).and_then(|a| unary(*op, a)).and_then(small)),
         Node::Binary(op, a, b) if comparison(*op) => {
             Value::Bool(num(a).zip(num(b)).map(|(a, b)| compare(*op, &a, &b)))
         }
-        Node::Binary(op, a, b) => {
-            Value::Num(num(a).zip(num(b)).and_then(|(a, b)| binary(*op, a, b)))
-        }
+        Node::Binary(op, a, b) => Value::Num(
+            num(a)
+                .zip(num(b))
+                .and_then(|(a, b)| binary(*op, a, b))
+                .and_then(small),
+        ),
         Node::Ternary(Op3::If, c, a, b) => match truth(c) {
             Some(true) => values.get(a).cloned().unwrap_or(Value::Num(None)),
             Some(false) => values.get(b).cloned().unwrap_or(Value::Num(None)),
@@ -239,6 +265,11 @@ fn power(a: BigRational, n: &BigRational) -> Option<BigRational> {
     if n < 0 && a.is_zero() {
         return None;
     }
+    // The result's size, bounded before computing it.
+    let bits = a.numer().bits() + a.denom().bits();
+    if bits.saturating_mul(u64::from(n.unsigned_abs())) > MAX_BITS {
+        return None;
+    }
     Some(num_traits::pow(a, n.unsigned_abs() as usize)).map(|p| if n < 0 { p.recip() } else { p })
 }
 
@@ -303,6 +334,12 @@ mod tests {
         assert_eq!(power(q(0, 1), &q(-1, 1)), None);
         assert_eq!(power(q(2, 1), &q(1, 2)), None);
         assert_eq!(power(q(2, 1), &q(65, 1)), None);
+        // Past MAX_BITS a value is not known (bounded work on the solver
+        // thread): (1/3)^64 has about 100 bits; its 64th power 6 500; the
+        // next 64th power would have 416 000.
+        let p1 = power(q(1, 3), &q(64, 1)).expect("about 100 bits");
+        let p2 = power(p1, &q(64, 1)).expect("about 6 500 bits");
+        assert_eq!(power(p2, &q(64, 1)), None);
         assert_eq!(binary(Op2::Div, q(1, 1), q(0, 1)), None);
         assert_eq!(binary(Op2::Sat, q(5, 1), q(2, 1)), Some(q(2, 1)));
         assert_eq!(binary(Op2::Sat, q(-5, 1), q(2, 1)), Some(q(-2, 1)));
