@@ -117,3 +117,395 @@ fn the_scan_sees_uses_and_paths_but_not_longer_names() {
     assert!(!names_crate("engine: \"z3\"", "z3"));
     assert!(!names_crate("let clapped = clap_count;", "clap"));
 }
+
+// ---------------------------------------------------------------------------
+// No module imports in a circle.
+//
+// The graph: one node per file of src/; an edge A → B where A names B by a
+// path (`use super::b::X`, `crate::spec::states::Y`, `super::b::f(..)` in
+// code, grouped `use super::{b, c::Z}`), or names an item its parent
+// re-exports from B (`use super::Walked` with `pub use btcpp::Walked` in
+// mod.rs). Uses between a file and the modules it is inside are not edges:
+// a parent declares and re-exports its children, and children use the
+// types their parent defines; that is one unit. Inline modules (`mod tests
+// { use super::*; }`) resolve `super` from inside themselves.
+
+/// A file's module path: `import/btcpp.rs` → [import, btcpp],
+/// `import/mod.rs` → [import], `lib.rs` and `main.rs` → [].
+fn module_path(relative: &str) -> Vec<String> {
+    let stem = relative.trim_end_matches(".rs");
+    let stem = stem.strip_suffix("/mod").unwrap_or(stem);
+    if stem == "lib" || stem == "main" {
+        return Vec::new();
+    }
+    stem.split('/').map(str::to_string).collect()
+}
+
+fn is_ident(c: char) -> bool {
+    c.is_alphanumeric() || c == '_'
+}
+
+/// The code of a line: without its `//` comment.
+fn code_of(line: &str) -> &str {
+    match line.find("//") {
+        Some(at) => &line[..at],
+        None => line,
+    }
+}
+
+/// The paths a `use` tree names, each as its segments:
+/// `super::{a, b::{C, D}}` → [super, a], [super, b, C], [super, b, D].
+fn use_tree_paths(text: &str) -> Vec<Vec<String>> {
+    fn parse(chars: &[char], at: &mut usize, prefix: &[String], out: &mut Vec<Vec<String>>) {
+        let mut path = prefix.to_vec();
+        loop {
+            while *at < chars.len() && chars[*at].is_whitespace() {
+                *at += 1;
+            }
+            if *at < chars.len() && chars[*at] == '{' {
+                *at += 1;
+                loop {
+                    parse(chars, at, &path, out);
+                    while *at < chars.len() && chars[*at].is_whitespace() {
+                        *at += 1;
+                    }
+                    match chars.get(*at) {
+                        Some(',') => *at += 1,
+                        Some('}') => {
+                            *at += 1;
+                            return;
+                        }
+                        _ => return,
+                    }
+                    while *at < chars.len() && chars[*at].is_whitespace() {
+                        *at += 1;
+                    }
+                    if chars.get(*at) == Some(&'}') {
+                        *at += 1;
+                        return;
+                    }
+                }
+            }
+            let start = *at;
+            while *at < chars.len() && (is_ident(chars[*at]) || chars[*at] == '*') {
+                *at += 1;
+            }
+            if *at == start {
+                break;
+            }
+            path.push(chars[start..*at].iter().collect());
+            if chars[*at..].starts_with(&[':', ':']) {
+                *at += 2;
+            } else {
+                break;
+            }
+        }
+        // `X as Y`: the alias is not part of the path.
+        while *at < chars.len() && !matches!(chars[*at], ',' | '}' | ';') {
+            *at += 1;
+        }
+        if !path.is_empty() {
+            out.push(path);
+        }
+    }
+    let chars: Vec<char> = text.chars().collect();
+    let mut out = Vec::new();
+    parse(&chars, &mut 0, &[], &mut out);
+    out
+}
+
+/// The `super::…`/`crate::…`/`self::…` paths named outside `use` lines:
+/// `super::plot::write(x)` → [super, plot, write].
+fn inline_paths(code: &str) -> Vec<Vec<String>> {
+    let mut out = Vec::new();
+    for root in ["super::", "crate::", "self::"] {
+        for (at, _) in code.match_indices(root) {
+            let before = code[..at].chars().next_back();
+            if before.is_some_and(|c| is_ident(c) || c == ':') {
+                continue; // `super::super::x` is read from its first `super`
+            }
+            let rest = &code[at..];
+            let end = rest
+                .find(|c: char| !(is_ident(c) || c == ':'))
+                .unwrap_or(rest.len());
+            let path: Vec<String> = rest[..end]
+                .split("::")
+                .filter(|s| !s.is_empty())
+                .map(str::to_string)
+                .collect();
+            out.push(path);
+        }
+    }
+    out
+}
+
+/// One file's named paths with their line numbers, and the module each is
+/// named from (the file's, or an inline module's inside it).
+fn named_paths(relative: &str, text: &str) -> Vec<(usize, Vec<String>, Vec<String>)> {
+    let file_module = module_path(relative);
+    let mut scope = file_module.clone();
+    let mut out = Vec::new();
+    let lines: Vec<&str> = text.lines().collect();
+    let mut i = 0;
+    while i < lines.len() {
+        let line = lines[i];
+        // rustfmt puts an inline module's `mod x {` and `}` at column 0
+        // when it is at the top of the file.
+        let head = line.trim_end();
+        if let Some(name) = head
+            .strip_prefix("mod ")
+            .or_else(|| head.strip_prefix("pub mod "))
+            .or_else(|| head.strip_prefix("pub(crate) mod "))
+            .and_then(|r| r.strip_suffix(" {"))
+        {
+            scope = file_module.clone();
+            scope.push(name.to_string());
+        } else if head == "}" {
+            scope = file_module.clone();
+        }
+        let code = code_of(line).trim_start();
+        let code = ["pub(crate) ", "pub(super) ", "pub "]
+            .iter()
+            .find_map(|p| code.strip_prefix(p))
+            .unwrap_or(code);
+        if let Some(tree) = code.strip_prefix("use ") {
+            // A `use` may span lines (rustfmt breaks long groups).
+            let mut statement = tree.to_string();
+            let first = i;
+            while !statement.contains(';') && i + 1 < lines.len() {
+                i += 1;
+                statement += " ";
+                statement += code_of(lines[i]);
+            }
+            for path in use_tree_paths(&statement) {
+                out.push((first + 1, scope.clone(), path));
+            }
+        } else {
+            for path in inline_paths(code) {
+                out.push((i + 1, scope.clone(), path));
+            }
+        }
+        i += 1;
+    }
+    out
+}
+
+/// `path` named from module `scope`, as an absolute module path; None for
+/// paths into other crates (`ctbt::`, `std::`) or into child modules.
+fn absolute(scope: &[String], path: &[String]) -> Option<Vec<String>> {
+    let mut base: Vec<String> = match path.first().map(String::as_str) {
+        Some("crate") => Vec::new(),
+        Some("self") => scope.to_vec(),
+        Some("super") => scope.to_vec(),
+        _ => return None,
+    };
+    let mut rest = &path[1..];
+    if path[0] == "super" {
+        base.pop()?;
+        while rest.first().is_some_and(|s| s == "super") {
+            base.pop()?;
+            rest = &rest[1..];
+        }
+    }
+    base.extend(rest.iter().filter(|s| *s != "*").cloned());
+    Some(base)
+}
+
+struct ImportGraph {
+    files: Vec<String>,
+    /// (from, to) file indices with the line of `from` that names `to`.
+    edges: Vec<(usize, usize, usize)>,
+}
+
+fn import_graph() -> ImportGraph {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut paths = Vec::new();
+    rust_files(&src, &mut paths);
+    paths.sort();
+    let files: Vec<(String, String)> = paths
+        .iter()
+        .map(|p| {
+            let relative = p
+                .strip_prefix(&src)
+                .unwrap()
+                .to_string_lossy()
+                .replace('\\', "/");
+            (relative, std::fs::read_to_string(p).unwrap())
+        })
+        .collect();
+    assert!(files.len() > 20, "src/ was not found: {}", src.display());
+    // The binary (main.rs, cli/) and the library are two crates.
+    let binary = |r: &str| r == "main.rs" || r.starts_with("cli/");
+    let modules: Vec<Vec<String>> = files.iter().map(|(r, _)| module_path(r)).collect();
+    let file_of = |in_binary: bool, module: &[String]| {
+        (0..files.len()).find(|&k| binary(&files[k].0) == in_binary && modules[k] == module)
+    };
+    // `pub use child::{A, B}` in a parent: A and B lead to the child's file.
+    let mut reexports: Vec<(bool, Vec<String>, usize)> = Vec::new();
+    for (k, (relative, text)) in files.iter().enumerate() {
+        let lines: Vec<&str> = text.lines().collect();
+        for (i, line) in lines.iter().enumerate() {
+            let Some(tree) = ["pub use ", "pub(crate) use "]
+                .iter()
+                .find_map(|p| line.strip_prefix(p))
+            else {
+                continue;
+            };
+            let mut statement = tree.to_string();
+            for more in &lines[i + 1..] {
+                if statement.contains(';') {
+                    break;
+                }
+                statement += " ";
+                statement += code_of(more);
+            }
+            for path in use_tree_paths(&statement) {
+                let mut child = modules[k].clone();
+                child.push(path[0].clone());
+                if let Some(c) = file_of(binary(relative), &child) {
+                    let mut name = modules[k].clone();
+                    name.push(path.last().unwrap().clone());
+                    reexports.push((binary(relative), name, c));
+                }
+            }
+        }
+    }
+    let mut edges = Vec::new();
+    for (k, (relative, text)) in files.iter().enumerate() {
+        let in_binary = binary(relative);
+        for (line, scope, path) in named_paths(relative, text) {
+            let Some(target) = absolute(&scope, &path) else {
+                continue;
+            };
+            // The longest prefix that is a file, or an item re-exported
+            // from one.
+            let to = (1..=target.len()).rev().find_map(|n| {
+                file_of(in_binary, &target[..n]).or_else(|| {
+                    reexports
+                        .iter()
+                        .find(|(b, name, _)| *b == in_binary && name[..] == target[..n])
+                        .map(|&(_, _, c)| c)
+                })
+            });
+            let Some(to) = to else { continue };
+            let nested = |a: &[String], b: &[String]| a.len() <= b.len() && b[..a.len()] == *a;
+            if to != k && !nested(&modules[to], &modules[k]) && !nested(&modules[k], &modules[to]) {
+                edges.push((k, to, line));
+            }
+        }
+    }
+    ImportGraph {
+        files: files.into_iter().map(|(r, _)| r).collect(),
+        edges,
+    }
+}
+
+/// Every circle of imports, each as `a.rs:LINE → b.rs:LINE → a.rs`: the
+/// shortest circle through each file on one.
+fn import_cycles(graph: &ImportGraph) -> Vec<String> {
+    let n = graph.files.len();
+    let mut seen_cycles: Vec<Vec<usize>> = Vec::new();
+    let mut found = Vec::new();
+    for start in 0..n {
+        // Breadth-first from `start` back to `start`.
+        let mut previous: Vec<Option<(usize, usize)>> = vec![None; n];
+        let mut queue = std::collections::VecDeque::from([start]);
+        let mut reached = false;
+        'search: while let Some(a) = queue.pop_front() {
+            for &(from, to, line) in &graph.edges {
+                if from != a {
+                    continue;
+                }
+                if to == start {
+                    previous[start] = Some((a, line));
+                    reached = true;
+                    break 'search;
+                }
+                if previous[to].is_none() {
+                    previous[to] = Some((a, line));
+                    queue.push_back(to);
+                }
+            }
+        }
+        if !reached {
+            continue;
+        }
+        let mut circle = Vec::new();
+        let mut at = start;
+        loop {
+            let (from, line) = previous[at].unwrap();
+            circle.push((from, line));
+            at = from;
+            if at == start {
+                break;
+            }
+        }
+        circle.reverse();
+        let mut members: Vec<usize> = circle.iter().map(|&(f, _)| f).collect();
+        members.sort();
+        if seen_cycles.contains(&members) {
+            continue;
+        }
+        seen_cycles.push(members);
+        let steps: Vec<String> = circle
+            .iter()
+            .map(|&(f, line)| format!("src/{}:{line}", graph.files[f]))
+            .collect();
+        found.push(format!(
+            "{} → src/{}",
+            steps.join(" → "),
+            graph.files[start]
+        ));
+    }
+    found
+}
+
+#[test]
+fn no_module_imports_in_a_circle() {
+    let graph = import_graph();
+    // The scan sees the graph: the CLI's commands call the eval command.
+    let named = |a: &str, b: &str| {
+        graph
+            .edges
+            .iter()
+            .any(|&(f, t, _)| graph.files[f] == a && graph.files[t] == b)
+    };
+    assert!(
+        named("cli/commands.rs", "cli/eval.rs"),
+        "the scan missed `super::eval::run`"
+    );
+    assert!(
+        named("import/assemble.rs", "import/btcpp.rs"),
+        "the scan missed a re-export"
+    );
+    let cycles = import_cycles(&graph);
+    assert!(
+        cycles.is_empty(),
+        "modules import each other in a circle (each step `file:line` names the next file); \
+         move what both need into a module below them:\n{}",
+        cycles.join("\n")
+    );
+}
+
+#[test]
+fn use_trees_are_read_whole() {
+    assert_eq!(
+        use_tree_paths("super::{a, b::{C, D as E}, f::*};"),
+        vec![
+            vec!["super", "a"],
+            vec!["super", "b", "C"],
+            vec!["super", "b", "D"],
+            vec!["super", "f", "*"],
+        ]
+    );
+    assert_eq!(
+        inline_paths("let x = super::plot::write(p, crate::spec::X);"),
+        vec![vec!["super", "plot", "write"], vec!["crate", "spec", "X"]]
+    );
+    let base = vec!["import".to_string(), "scaffold".to_string()];
+    let path: Vec<String> = ["super", "assemble", "check"].map(String::from).to_vec();
+    assert_eq!(
+        absolute(&base, &path),
+        Some(vec!["import".into(), "assemble".into(), "check".into()])
+    );
+}

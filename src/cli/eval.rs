@@ -1,7 +1,7 @@
 //! `ctbt eval`: states in (streamed), one line or row per state out
 //! (streamed), so a million states need seconds and no more memory than one.
 
-use super::commands::{load, settings};
+use super::common::{load, settings};
 use super::output::{cannot_write_stdout, stdout_closed, AtomicFile};
 use super::{CliError, Common};
 use ctbt::eval::{FieldEvaluator, Point, PointEvaluator};

@@ -3,6 +3,7 @@
 //! check is refuted or unknown, 2 bad input or usage.
 
 mod commands;
+mod common;
 mod eval;
 mod import;
 mod output;

@@ -1,6 +1,6 @@
 //! `ctbt simulate`: flags → runs → JSON/text, optional trajectory CSV.
 
-use super::commands::{emit, load};
+use super::common::{emit, load};
 use super::output::{AtomicFile, Stdout};
 use super::{CliError, Common, Format};
 use ctbt::report::{JsonStream, RunReport, SummaryReport, TextReport};
@@ -82,7 +82,7 @@ pub fn run(args: &SimulateArgs) -> Result<i32, CliError> {
     // Every flag is checked before the spec is read; the outputs go to
     // temporary files as the runs are made and are renamed into place only
     // once every run is done.
-    let solver = super::commands::settings(&args.common)?;
+    let solver = super::common::settings(&args.common)?;
     let jobs = solver.jobs;
     let settings = settings(args)?;
     if let Some(n) = args.samples {

@@ -3,9 +3,9 @@
 //! result is validated as a spec (errors inside synthesised precondition
 //! leaves reported at their XML attribute).
 
-use super::btcpp::{walk, WalkOutput};
+use super::btcpp::{check_structure, walk, WalkOutput};
 use super::scaffold::PLACEHOLDER;
-use super::{ErrorKind, ImportError, ImportErrors, Imported, Limits, Options, Walked};
+use super::{ErrorKind, ImportError, ImportErrors, Imported, Limits, Options};
 use crate::spec::source::{SourceError, SourceMap};
 use crate::spec::LeavesFile;
 
@@ -18,19 +18,6 @@ pub fn bt_cpp_with(
     opts: &Options,
 ) -> Result<Imported, ImportErrors> {
     bt_cpp_limited(xml, file, leaves_text, opts, Limits::default())
-}
-
-/// The structure check alone, before a leaves file exists: every problem
-/// of the XML that no leaves file can fix (every leaf is accepted).
-pub fn check_structure(
-    xml: &str,
-    file: &str,
-    opts: &Options,
-    limits: Limits,
-) -> Result<Walked, ImportErrors> {
-    walk(xml, file, None, opts, limits)
-        .map(|w| w.walked)
-        .map_err(|(e, _)| ImportErrors(e))
 }
 
 /// [`bt_cpp_with`] with explicit [`Limits`].

@@ -4,7 +4,7 @@
 //! exists — against none, collecting the leaves it meets instead.
 
 use super::xml::{self, Tolerant};
-use super::{script, ErrorKind, ImportError, Warning};
+use super::{script, ErrorKind, ImportError, ImportErrors, Warning};
 use crate::spec::raw::{RawLeaf, RawNode};
 use crate::spec::MAX_TREE_DEPTH;
 use crate::spec::{CompositeKind, DecoratorKind, LeavesFile};
@@ -1278,4 +1278,17 @@ pub(super) fn walk(
         }),
         _ => Err((ctx.errors, ctx.walked.warnings)),
     }
+}
+
+/// The structure check alone, before a leaves file exists: every problem
+/// of the XML that no leaves file can fix (every leaf is accepted).
+pub fn check_structure(
+    xml: &str,
+    file: &str,
+    opts: &Options,
+    limits: Limits,
+) -> Result<Walked, ImportErrors> {
+    walk(xml, file, None, opts, limits)
+        .map(|w| w.walked)
+        .map_err(|(e, _)| ImportErrors(e))
 }

@@ -30,8 +30,10 @@ mod scaffold;
 mod script;
 mod xml;
 
-pub use assemble::{bt_cpp_limited, bt_cpp_with, check_structure};
-pub use btcpp::{Imported, LeafUse, Limits, Options, Walked, DEFAULT_MAX_NODES, MAX_PROBLEMS};
+pub use assemble::{bt_cpp_limited, bt_cpp_with};
+pub use btcpp::{
+    check_structure, Imported, LeafUse, Limits, Options, Walked, DEFAULT_MAX_NODES, MAX_PROBLEMS,
+};
 pub use export::export_bt_cpp;
 pub use scaffold::{scaffold, Scaffold, PLACEHOLDER};
 pub use xml::{tolerant_text, MAX_XML_DEPTH};

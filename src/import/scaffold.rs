@@ -4,7 +4,7 @@
 //! (naming the leaf, field, line and column), and so does `ctbt check`
 //! (`TODO` is no known name).
 
-use super::assemble::check_structure;
+use super::btcpp::check_structure;
 use super::{ErrorKind, ImportError, ImportErrors, LeafUse, Limits, Options, Walked, Warning};
 use crate::spec::raw::{RawLeaf, RawNode, RawSpec};
 use indexmap::IndexMap;
