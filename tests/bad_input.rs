@@ -243,6 +243,26 @@ fn bad_flags_and_files_exit_2() {
     ctbt().arg("frobnicate").assert().code(2);
 }
 
+/// The library's states readers refuse with the spec's typed diagnostic:
+/// file, line and column, JSON path.
+#[test]
+fn states_errors_are_typed_diagnostics() {
+    let e = ctbt::spec::parse_states("[\n {\"x\": 1, \"y\": 2}]", "s.json", &["x"]).unwrap_err();
+    let d = &e.diagnostics[0];
+    assert_eq!(
+        (d.file.as_str(), d.pos.line, d.pos.column, d.path.as_str()),
+        ("s.json", 2, 16, "[0].y")
+    );
+    assert_eq!(d.help.as_deref(), Some("the states are x"));
+    let lines = "{\"x\": 1}\n{\"x\": null}\n";
+    let mut reader = ctbt::spec::StateReader::new(lines.as_bytes(), "s.jsonl", &["x"]).unwrap();
+    assert_eq!(reader.next_state().unwrap(), Some(&[1.0][..]));
+    let e = reader.next_state().unwrap_err();
+    let d = &e.diagnostics[0];
+    assert_eq!((d.pos.line, d.pos.column, d.path.as_str()), (2, 7, "$.x"));
+    assert_eq!(d.message, "`x` is not a finite number");
+}
+
 #[test]
 fn eval_states_are_validated() {
     let run = |stdin: &str| {
@@ -253,28 +273,43 @@ fn eval_states_are_validated() {
             .assert()
             .code(2)
     };
-    run(r#"[{"y": 1}]"#).stderr(predicate::str::contains("[0].y is not a state variable"));
-    run(r#"[{}]"#).stderr(predicate::str::contains("[0] has no value for `x`"));
-    run("[{\"x\": \"hot\"}]").stderr(predicate::str::contains("not a finite number"));
+    // A JSON array: line and column of the value, and its JSON path.
+    run(r#"[{"y": 1}]"#).stderr(
+        predicate::str::contains("error: `y` is not a state variable")
+            .and(predicate::str::contains("--> <stdin>:1:8 at [0].y")),
+    );
+    run(r#"[{}]"#).stderr(
+        predicate::str::contains("no value for `x`")
+            .and(predicate::str::contains("<stdin>:1:2 at [0]")),
+    );
+    run("[{\"x\": \"hot\"}]").stderr(
+        predicate::str::contains("`x` is not a finite number")
+            .and(predicate::str::contains("<stdin>:1:8 at [0].x")),
+    );
     // JSON lines: the line, and the key as a JSON path.
-    run("{\"x\": 1}\n{\"y\": 1}").stderr(predicate::str::contains(
-        "<stdin>:2:1: $.y is not a state variable",
-    ));
+    run("{\"x\": 1}\n{\"y\": 1}").stderr(
+        predicate::str::contains("`y` is not a state variable")
+            .and(predicate::str::contains("--> <stdin>:2:7 at $.y")),
+    );
     run("{\"x\": 1, \"x\": 2}").stderr(predicate::str::contains("duplicate key \"x\""));
     run("{\n\"x\": 1}").stderr(
-        predicate::str::contains("<stdin>:1:1: not JSON")
+        predicate::str::contains("error: not JSON")
+            .and(predicate::str::contains("--> <stdin>:1:1"))
             .and(predicate::str::contains("one object per line")),
     );
     // CSV: line and column of the field.
-    run("x\n1\nhot").stderr(predicate::str::contains(
-        "<stdin>:3:1: `hot` (column `x`) is not a finite number",
-    ));
-    run("x\n1,2").stderr(predicate::str::contains(
-        "<stdin>:2:3: more fields than the header's 1",
-    ));
-    run("x,x\n1,1").stderr(predicate::str::contains(
-        "<stdin>:1:3: column `x` is given twice",
-    ));
+    run("x\n1\nhot").stderr(
+        predicate::str::contains("error: `hot` (column `x`) is not a finite number")
+            .and(predicate::str::contains("--> <stdin>:3:1")),
+    );
+    run("x\n1,2").stderr(
+        predicate::str::contains("error: more fields than the header's 1")
+            .and(predicate::str::contains("--> <stdin>:2:3")),
+    );
+    run("x,x\n1,1").stderr(
+        predicate::str::contains("error: column `x` is given twice")
+            .and(predicate::str::contains("--> <stdin>:1:3")),
+    );
     run("xx\n1").stderr(
         predicate::str::contains("column `xx` of the CSV header is not a state variable")
             .and(predicate::str::contains("did you mean `x`?")),

@@ -229,7 +229,11 @@ fn an_output_file_is_written_whole_or_not_at_all() {
     input += "hot\n";
     let out = run(&input);
     assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("100002:1: `hot`"));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("`hot` (column `x`)") && stderr.contains("<stdin>:100002:1"),
+        "{stderr}"
+    );
     assert_eq!(std::fs::read_to_string(&target).unwrap(), "old\n");
     let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
     assert_eq!(left.len(), 1, "a temporary file was left behind");

@@ -115,8 +115,7 @@ pub fn run(args: &EvalArgs) -> Result<i32, CliError> {
             file,
         )
     };
-    let mut states =
-        StateReader::new(input, &file, &design.model.state_names()).map_err(CliError::Usage)?;
+    let mut states = StateReader::new(input, &file, &design.model.state_names())?;
     let mut sink = Sink::open(args)?;
     let result = match rows {
         Some((format, columns)) => {
@@ -127,7 +126,7 @@ pub fn run(args: &EvalArgs) -> Result<i32, CliError> {
     };
     match result {
         Ok(()) => sink.finish()?,
-        Err(StreamError::Input(message)) => return Err(CliError::Usage(message)),
+        Err(StreamError::Input(e)) => return Err(CliError::Spec(e)),
         Err(StreamError::Output(e)) => sink.failed(e)?,
     }
     Ok(0)

@@ -260,8 +260,8 @@ impl RowWriter {
 /// Why [`stream`] stopped early.
 #[derive(Debug)]
 pub enum StreamError {
-    /// Bad input: the message names the file and line.
-    Input(String),
+    /// Bad input: the diagnostic names the file, line, column and path.
+    Input(crate::spec::SpecError),
     /// Writing failed (a closed pipe among others).
     Output(io::Error),
 }

@@ -64,7 +64,8 @@ impl fmt::Display for Diagnostic {
     }
 }
 
-/// Every problem found in one spec file.
+/// Every problem found in one input file: a spec, or the states of
+/// `ctbt eval` ([`super::StateReader`]).
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub struct SpecError {
     pub diagnostics: Vec<Diagnostic>,
