@@ -990,3 +990,61 @@ fn cli_bad_from_exits_2_with_a_suggestion() {
         .assert()
         .code(2);
 }
+
+/// `--trajectories` writes the same bytes as before the CSV writer moved
+/// from `sim` to `report` (fixtures made by the earlier writer): one run,
+/// and seeded Monte Carlo runs (whose order does not depend on --jobs).
+#[test]
+fn trajectory_csv_is_byte_identical_to_the_pinned_fixtures() {
+    let fixtures =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/trajectories");
+    let cases: [(&str, &[&str], &str); 2] = [
+        (
+            "thermostat.json",
+            &["--from", "x=30", "--horizon", "15"],
+            "thermostat-from-x30-horizon15.csv",
+        ),
+        (
+            "pendulum-published.json",
+            &[
+                "--samples",
+                "2",
+                "--seed",
+                "7",
+                "--horizon",
+                "2",
+                "--jobs",
+                "2",
+            ],
+            "pendulum-published-samples2-seed7-horizon2.csv",
+        ),
+    ];
+    for (name, args, fixture) in cases {
+        let dir = tempfile::tempdir().unwrap();
+        let csv = dir.path().join("t.csv");
+        let out = ctbt()
+            .arg("simulate")
+            .arg(spec(name))
+            .args(args)
+            .args(["--quiet", "--trajectories"])
+            .arg(&csv)
+            .output()
+            .unwrap();
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let written = std::fs::read(&csv).unwrap();
+        let pinned = std::fs::read(fixtures.join(fixture)).unwrap();
+        assert!(
+            pinned.len() > 1000,
+            "{fixture} is too short to pin anything"
+        );
+        assert!(
+            written == pinned,
+            "{name} {args:?}: the CSV differs from tests/fixtures/trajectories/{fixture}"
+        );
+    }
+}

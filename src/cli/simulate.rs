@@ -3,10 +3,11 @@
 use super::common::{emit, load};
 use super::output::{AtomicFile, Stdout};
 use super::{CliError, Common, Format};
-use ctbt::report::{JsonStream, RunReport, SummaryReport, TextReport};
+use ctbt::report::{
+    trajectories_csv_header, trajectory_rows, JsonStream, RunReport, SummaryReport, TextReport,
+};
 use ctbt::sim::{
-    for_each_run, simulate, trajectories_csv_header, trajectory_rows, Run, Settings, Summariser,
-    Summary, System, Tolerances, MAX_SAMPLES,
+    for_each_run, simulate, Run, Settings, Summariser, Summary, System, Tolerances, MAX_SAMPLES,
 };
 use ctbt::Design;
 use ctbt::{Abstraction, Prepares, SolverSettings};

@@ -31,8 +31,9 @@ pub use regions::{NodeRegions, RegionsReport};
 pub use rows::{csv_field, stream, Column, RowFormat, RowWriter, StreamError};
 pub use sarif::{artifact_uri, SarifLog};
 pub use simulation::{
-    JsonStream, RepulsiveReport, RunReport, SimReport, SlidingReport, SummaryReport, TextReport,
-    TransitionReport, UnexpectedReport,
+    trajectories_csv, trajectories_csv_header, trajectory_rows, JsonStream, RepulsiveReport,
+    RunReport, SimReport, SlidingReport, SummaryReport, TextReport, TransitionReport,
+    UnexpectedReport,
 };
 pub use text::{render_text, render_text_coloured};
 

@@ -1,7 +1,9 @@
 //! The `ctbt simulate` report: JSON (CONTRACT.md, with extensions noted
-//! below) and text. The simulator hands over plain runs and summaries;
-//! this module alone decides how they are written.
+//! below), text, and the trajectory CSV of `--trajectories`. The simulator
+//! hands over plain runs and summaries; this module alone decides how they
+//! are written.
 
+use super::rows::csv_field;
 use super::{pretty, pretty_piece, JsonError};
 use crate::sim::montecarlo::Summary;
 use crate::sim::{Run, System};
@@ -397,4 +399,41 @@ fn fmt(x: f64) -> String {
     } else {
         format!("{x:.5e}")
     }
+}
+
+/// CSV of recorded trajectories: `run,t,<states>,leaf`, a row per
+/// recorded step.
+pub fn trajectories_csv(sys: &System, runs: &[Run]) -> String {
+    let mut out = trajectories_csv_header(sys);
+    for (i, r) in runs.iter().enumerate() {
+        out += &trajectory_rows(sys, i, r);
+    }
+    out
+}
+
+/// The trajectory CSV's header line (written before the runs, which are
+/// streamed: [`trajectory_rows`] one run at a time).
+pub fn trajectories_csv_header(sys: &System) -> String {
+    let mut out = String::from("run,t");
+    for n in sys.state_names() {
+        out += ",";
+        out += &csv_field(n);
+    }
+    out += ",leaf\n";
+    out
+}
+
+/// The trajectory CSV's rows of run `i`.
+pub fn trajectory_rows(sys: &System, i: usize, r: &Run) -> String {
+    let mut out = String::new();
+    for s in &r.trajectory {
+        out += &format!("{i},{}", s.t);
+        for x in &s.state {
+            out += &format!(",{x}");
+        }
+        out += ",";
+        out += &csv_field(&sys.leaf_names()[s.leaf]);
+        out += "\n";
+    }
+    out
 }

@@ -10,8 +10,8 @@
 //! it is repulsive. Periodic variables wrap at their box; leaving the
 //! domain box ∩ constraint ends the run. [`monte_carlo`] runs many in
 //! parallel from seeded uniform samples; [`evidence()`] condenses them for a
-//! report; [`trajectories_csv`] writes the trajectory CSV of `ctbt simulate` (its JSON
-//! and text reports live in `report`).
+//! report. How runs are written (JSON, text, the trajectory CSV of `ctbt
+//! simulate --trajectories`) is `report`'s alone (`report::simulation`).
 //!
 //! Invariants: the design is compiled once ([`System::new`]); evaluating a
 //! field allocates nothing; a Monte Carlo result depends on the seed and
@@ -37,7 +37,6 @@ pub(crate) mod evidence;
 pub(crate) mod field;
 pub(crate) mod kernel;
 pub(crate) mod montecarlo;
-pub(crate) mod output;
 pub(crate) mod record;
 pub(crate) mod rk;
 mod run;
@@ -52,7 +51,6 @@ pub use montecarlo::{
     for_each_run, monte_carlo, sample_state, summarise, SplitMix64, Summariser, Summary,
     Unexpected, MAX_SAMPLES,
 };
-pub use output::{trajectories_csv, trajectories_csv_header, trajectory_rows};
 pub use record::{Repulsion, Run, Sample, SlidingSpan, Transition, Visit};
 pub use rk::Tolerances;
 
