@@ -2,97 +2,15 @@
 //! junction flattening and sibling positions (see the redteam4 report).
 //! Each test states what is true; a failing one is a finding.
 
-use std::collections::HashMap;
+mod common;
+
+use common::space::Space;
 use std::time::{Duration, Instant};
 
-use ctbt::expr::{parse, ExprId, ExprPool, Program, Resolve, Resolved, Type, VarId, VarKind};
-use ctbt::internals::smt::{check_sat, Certificate, Limits, Problem, SatOutcome};
-
-struct Names<'a>(&'a HashMap<String, VarId>);
-
-impl Resolve for Names<'_> {
-    fn resolve(&self, name: &str) -> Resolved {
-        self.0
-            .get(name)
-            .map_or(Resolved::Unknown, |v| Resolved::Var(*v))
-    }
-    fn candidates(&self) -> Vec<String> {
-        self.0.keys().cloned().collect()
-    }
-}
-
-#[derive(Default)]
-struct Space {
-    pool: ExprPool,
-    names: HashMap<String, VarId>,
-    states: Vec<VarId>,
-    domain: Vec<Option<(f64, f64)>>,
-    periodic: Vec<bool>,
-}
-
-impl Space {
-    fn state(mut self, name: &str, dom: Option<(f64, f64)>) -> Self {
-        let v = self.pool.add_var(name, VarKind::State);
-        self.names.insert(name.to_string(), v);
-        self.states.push(v);
-        self.domain.push(dom);
-        self.periodic.push(false);
-        self
-    }
-
-    fn param(mut self, name: &str, p: f64) -> Self {
-        let v = self.pool.add_var(name, VarKind::Param(p));
-        self.names.insert(name.to_string(), v);
-        self
-    }
-
-    fn f(&mut self, src: &str) -> ExprId {
-        parse(src, &mut self.pool, &Names(&self.names), Type::Boolean)
-            .unwrap_or_else(|e| panic!("`{src}`: {e}"))
-    }
-
-    fn check_with(&mut self, src: &str, constraint: Option<&str>, secs: u64) -> SatOutcome {
-        let f = self.f(src);
-        let c = constraint.map(|c| self.f(c));
-        let problem = Problem {
-            pool: &self.pool,
-            states: self.states.clone(),
-            domain: self.domain.clone(),
-            periodic: self.periodic.clone(),
-            constraint: c,
-        };
-        check_sat(
-            &problem,
-            f,
-            &Limits {
-                timeout: Duration::from_secs(secs),
-            },
-        )
-    }
-
-    fn check(&mut self, src: &str) -> SatOutcome {
-        self.check_with(src, None, 10)
-    }
-
-    fn eval(&self, f: ExprId, state: &[f64]) -> f64 {
-        let mut vars: Vec<f64> = self
-            .pool
-            .vars()
-            .iter()
-            .map(|v| match v.kind {
-                VarKind::Param(p) => p,
-                _ => f64::NAN,
-            })
-            .collect();
-        for (v, x) in self.states.iter().zip(state) {
-            vars[v.index()] = *x;
-        }
-        Program::compile(&self.pool, &[f]).eval(&vars)[0]
-    }
-}
+use ctbt::internals::smt::{Certificate, SatOutcome};
 
 fn space() -> Space {
-    Space::default()
+    Space::new()
 }
 
 /// Never Sat for an unsatisfiable formula: the claim that matters.

@@ -1,140 +1,14 @@
 //! The SMT layer through its public API: one test per lifting rule, the
 //! angle encodings, witness validation, time limits and threads.
 
-use std::collections::HashMap;
+mod common;
+
+use common::space::{limits, Space};
 use std::f64::consts::PI;
 use std::time::{Duration, Instant};
 
-use ctbt::expr::{parse, ExprId, ExprPool, Program, Resolve, Resolved, Type, VarId, VarKind};
-use ctbt::internals::smt::{
-    check_sat, check_sat_with_stats, engine_name, Limits, Problem, SatOutcome,
-};
-
-struct Names<'a>(&'a HashMap<String, VarId>);
-
-impl Resolve for Names<'_> {
-    fn resolve(&self, name: &str) -> Resolved {
-        self.0
-            .get(name)
-            .map_or(Resolved::Unknown, |v| Resolved::Var(*v))
-    }
-    fn candidates(&self) -> Vec<String> {
-        self.0.keys().cloned().collect()
-    }
-}
-
-/// A state space under construction, and queries over it.
-#[derive(Default)]
-struct Space {
-    pool: ExprPool,
-    names: HashMap<String, VarId>,
-    states: Vec<VarId>,
-    domain: Vec<Option<(f64, f64)>>,
-    periodic: Vec<bool>,
-}
-
-impl Space {
-    fn new() -> Self {
-        Space::default()
-    }
-
-    fn state(mut self, name: &str, dom: Option<(f64, f64)>) -> Self {
-        let v = self.declare(name, VarKind::State);
-        self.states.push(v);
-        self.domain.push(dom);
-        self.periodic.push(false);
-        self
-    }
-
-    fn angle(mut self, name: &str, lo: f64, hi: f64) -> Self {
-        self = self.state(name, Some((lo, hi)));
-        *self.periodic.last_mut().expect("just pushed") = true;
-        self
-    }
-
-    fn param(mut self, name: &str, v: f64) -> Self {
-        self.declare(name, VarKind::Param(v));
-        self
-    }
-
-    fn input(mut self, name: &str) -> Self {
-        self.declare(name, VarKind::Input);
-        self
-    }
-
-    fn declare(&mut self, name: &str, kind: VarKind) -> VarId {
-        let v = self.pool.add_var(name, kind);
-        self.names.insert(name.to_string(), v);
-        v
-    }
-
-    fn f(&mut self, src: &str) -> ExprId {
-        parse(src, &mut self.pool, &Names(&self.names), Type::Boolean)
-            .unwrap_or_else(|e| panic!("`{src}`: {e}"))
-    }
-
-    fn problem(&self, constraint: Option<ExprId>) -> Problem<'_> {
-        Problem {
-            pool: &self.pool,
-            states: self.states.clone(),
-            domain: self.domain.clone(),
-            periodic: self.periodic.clone(),
-            constraint,
-        }
-    }
-
-    fn check(&mut self, src: &str) -> SatOutcome {
-        let f = self.f(src);
-        check_sat(&self.problem(None), f, &limits(10))
-    }
-
-    fn unsat(&mut self, src: &str) {
-        let out = self.check(src);
-        assert_eq!(out, SatOutcome::Unsat, "`{src}` should be unsat");
-    }
-
-    /// Asserts Sat and that the witness really satisfies `src` in f64.
-    fn sat(&mut self, src: &str) -> Vec<f64> {
-        let f = self.f(src);
-        match check_sat(&self.problem(None), f, &limits(10)) {
-            SatOutcome::Sat(w) => {
-                assert_eq!(
-                    self.eval(f, &w.state),
-                    1.0,
-                    "`{src}`: witness {:?} does not satisfy it",
-                    w.state
-                );
-                w.state
-            }
-            other => panic!("`{src}` should be sat, got {other:?}"),
-        }
-    }
-
-    fn eval(&self, f: ExprId, state: &[f64]) -> f64 {
-        let mut vars: Vec<f64> = self
-            .pool
-            .vars()
-            .iter()
-            .map(|v| {
-                if let VarKind::Param(p) = v.kind {
-                    p
-                } else {
-                    f64::NAN
-                }
-            })
-            .collect();
-        for (v, x) in self.states.iter().zip(state) {
-            vars[v.index()] = *x;
-        }
-        Program::compile(&self.pool, &[f]).eval(&vars)[0]
-    }
-}
-
-fn limits(secs: u64) -> Limits {
-    Limits {
-        timeout: Duration::from_secs(secs),
-    }
-}
+use ctbt::expr::VarKind;
+use ctbt::internals::smt::{check_sat, check_sat_with_stats, engine_name, Limits, SatOutcome};
 
 fn x_in(lo: f64, hi: f64) -> Space {
     Space::new().state("x", Some((lo, hi)))

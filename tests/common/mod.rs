@@ -3,6 +3,7 @@
 
 pub mod random;
 pub mod reference;
+pub mod space;
 pub mod trees;
 
 use assert_cmd::Command;
