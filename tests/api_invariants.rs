@@ -5,8 +5,10 @@
 //!
 //! These tests read the sources (src/, Cargo.toml) as text.
 
+mod common;
+
+use common::sources::{root, sources};
 use std::fs;
-use std::path::{Path, PathBuf};
 
 /// The modules declared `pub mod` for good, each with why it is public.
 const PUBLIC: [(&str, &str); 10] = [
@@ -58,45 +60,6 @@ const PUBLIC: [(&str, &str); 10] = [
 /// is needed, list it as ("module::path", "ctbt::module::path::"); the test
 /// says when the binary stops naming it.
 const FOR_THE_BINARY: [(&str, &str); 0] = [];
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
-    for entry in fs::read_dir(dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display())) {
-        let path = entry.unwrap().path();
-        if path.is_dir() {
-            rust_files(&path, out);
-        } else if path.extension().is_some_and(|x| x == "rs") {
-            out.push(path);
-        }
-    }
-}
-
-/// Every .rs file under src/, relative to src/ with `/` separators.
-fn sources() -> Vec<(String, String)> {
-    let src = root().join("src");
-    let mut files = Vec::new();
-    rust_files(&src, &mut files);
-    files.sort();
-    assert!(
-        files.len() > 20,
-        "read only {} files under src/",
-        files.len()
-    );
-    files
-        .into_iter()
-        .map(|p| {
-            let rel = p
-                .strip_prefix(&src)
-                .unwrap()
-                .to_string_lossy()
-                .replace('\\', "/");
-            (rel, fs::read_to_string(&p).unwrap())
-        })
-        .collect()
-}
 
 fn is_binary(rel: &str) -> bool {
     rel == "main.rs" || rel.starts_with("cli/")

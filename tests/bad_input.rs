@@ -273,43 +273,61 @@ fn eval_states_are_validated() {
             .assert()
             .code(2)
     };
-    // A JSON array: line and column of the value, and its JSON path.
-    run(r#"[{"y": 1}]"#).stderr(
-        predicate::str::contains("error: `y` is not a state variable")
-            .and(predicate::str::contains("--> <stdin>:1:8 at [0].y")),
-    );
-    run(r#"[{}]"#).stderr(
-        predicate::str::contains("no value for `x`")
-            .and(predicate::str::contains("<stdin>:1:2 at [0]")),
-    );
-    run("[{\"x\": \"hot\"}]").stderr(
-        predicate::str::contains("`x` is not a finite number")
-            .and(predicate::str::contains("<stdin>:1:8 at [0].x")),
-    );
-    // JSON lines: the line, and the key as a JSON path.
-    run("{\"x\": 1}\n{\"y\": 1}").stderr(
-        predicate::str::contains("`y` is not a state variable")
-            .and(predicate::str::contains("--> <stdin>:2:7 at $.y")),
-    );
-    run("{\"x\": 1, \"x\": 2}").stderr(predicate::str::contains("duplicate key \"x\""));
-    run("{\n\"x\": 1}").stderr(
-        predicate::str::contains("error: not JSON")
-            .and(predicate::str::contains("--> <stdin>:1:1"))
-            .and(predicate::str::contains("one object per line")),
-    );
-    // CSV: line and column of the field.
-    run("x\n1\nhot").stderr(
-        predicate::str::contains("error: `hot` (column `x`) is not a finite number")
-            .and(predicate::str::contains("--> <stdin>:3:1")),
-    );
-    run("x\n1,2").stderr(
-        predicate::str::contains("error: more fields than the header's 1")
-            .and(predicate::str::contains("--> <stdin>:2:3")),
-    );
-    run("x,x\n1,1").stderr(
-        predicate::str::contains("error: column `x` is given twice")
-            .and(predicate::str::contains("--> <stdin>:1:3")),
-    );
+    // Each refusal names what is wrong and where: file:line:column, and the
+    // JSON path of a JSON value (`[0].y` in an array, `$.y` in a JSON line).
+    let refusals: [(&str, &[&str]); 9] = [
+        (
+            r#"[{"y": 1}]"#,
+            &[
+                "error: `y` is not a state variable",
+                "--> <stdin>:1:8 at [0].y",
+            ],
+        ),
+        (
+            r#"[{}]"#,
+            &["error: no value for `x`", "--> <stdin>:1:2 at [0]"],
+        ),
+        (
+            "[{\"x\": \"hot\"}]",
+            &["`x` is not a finite number", "--> <stdin>:1:8 at [0].x"],
+        ),
+        (
+            "{\"x\": 1}\n{\"y\": 1}",
+            &["`y` is not a state variable", "--> <stdin>:2:7 at $.y"],
+        ),
+        (
+            "{\"x\": 1, \"x\": 2}",
+            &["duplicate key \"x\"", "--> <stdin>:1:10 at $.x"],
+        ),
+        (
+            "{\n\"x\": 1}",
+            &["error: not JSON", "--> <stdin>:1:1", "one object per line"],
+        ),
+        (
+            "x\n1\nhot",
+            &[
+                "error: `hot` (column `x`) is not a finite number",
+                "--> <stdin>:3:1",
+            ],
+        ),
+        (
+            "x\n1,2",
+            &["error: more fields than the header's 1", "--> <stdin>:2:3"],
+        ),
+        (
+            "x,x\n1,1",
+            &["error: column `x` is given twice", "--> <stdin>:1:3"],
+        ),
+    ];
+    for (input, needles) in refusals {
+        let stderr = String::from_utf8(run(input).get_output().stderr.clone()).unwrap();
+        for needle in needles {
+            assert!(
+                stderr.contains(needle),
+                "{input:?}: no `{needle}` in\n{stderr}"
+            );
+        }
+    }
     run("xx\n1").stderr(
         predicate::str::contains("column `xx` of the CSV header is not a state variable")
             .and(predicate::str::contains("did you mean `x`?")),

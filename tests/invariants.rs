@@ -3,7 +3,9 @@
 //! Comment lines are skipped: the invariants are about code, and a comment
 //! may well say why a module does *not* use a crate.
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use common::sources::sources;
 
 /// A crate and the parts of src/ (directories end in `/`) that may use it.
 struct Confined {
@@ -35,17 +37,6 @@ const CONFINED: [Confined; 4] = [
     },
 ];
 
-fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
-    for entry in std::fs::read_dir(dir).unwrap() {
-        let path = entry.unwrap().path();
-        if path.is_dir() {
-            rust_files(&path, out);
-        } else if path.extension().is_some_and(|e| e == "rs") {
-            out.push(path);
-        }
-    }
-}
-
 /// Whether `line` names crate `name` as a path (`serde_json::`, `use z3`,
 /// `z3::`), not inside a longer identifier (`my_z3`, `z3_solver`).
 fn names_crate(line: &str, name: &str) -> bool {
@@ -63,19 +54,8 @@ fn names_crate(line: &str, name: &str) -> bool {
 /// Every `file:line: text` of src/ where a confined crate appears outside
 /// its modules.
 fn violations() -> Vec<String> {
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
-    let mut files = Vec::new();
-    rust_files(&src, &mut files);
-    files.sort();
-    assert!(files.len() > 20, "src/ was not found: {}", src.display());
     let mut found = Vec::new();
-    for file in files {
-        let relative = file
-            .strip_prefix(&src)
-            .unwrap()
-            .to_string_lossy()
-            .replace('\\', "/");
-        let text = std::fs::read_to_string(&file).unwrap();
+    for (relative, text) in sources() {
         for c in &CONFINED {
             if c.allowed.iter().any(|a| relative.starts_with(a)) {
                 continue;
@@ -318,22 +298,7 @@ struct ImportGraph {
 }
 
 fn import_graph() -> ImportGraph {
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
-    let mut paths = Vec::new();
-    rust_files(&src, &mut paths);
-    paths.sort();
-    let files: Vec<(String, String)> = paths
-        .iter()
-        .map(|p| {
-            let relative = p
-                .strip_prefix(&src)
-                .unwrap()
-                .to_string_lossy()
-                .replace('\\', "/");
-            (relative, std::fs::read_to_string(p).unwrap())
-        })
-        .collect();
-    assert!(files.len() > 20, "src/ was not found: {}", src.display());
+    let files = sources();
     // The binary (main.rs, cli/) and the library are two crates.
     let binary = |r: &str| r == "main.rs" || r.starts_with("cli/");
     let modules: Vec<Vec<String>> = files.iter().map(|(r, _)| module_path(r)).collect();

@@ -1006,36 +1006,17 @@ fn trajectory_csv_is_byte_identical_to_the_pinned_fixtures() {
         ),
         (
             "pendulum-published.json",
-            &[
-                "--samples",
-                "2",
-                "--seed",
-                "7",
-                "--horizon",
-                "2",
-                "--jobs",
-                "2",
-            ],
+            &["--samples", "2", "--seed", "7", "--horizon=2", "--jobs=2"],
             "pendulum-published-samples2-seed7-horizon2.csv",
         ),
     ];
     for (name, args, fixture) in cases {
         let dir = tempfile::tempdir().unwrap();
         let csv = dir.path().join("t.csv");
-        let out = ctbt()
-            .arg("simulate")
-            .arg(spec(name))
-            .args(args)
-            .args(["--quiet", "--trajectories"])
-            .arg(&csv)
-            .output()
-            .unwrap();
-        assert_eq!(
-            out.status.code(),
-            Some(0),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        let mut simulate = ctbt();
+        simulate.arg("simulate").arg(spec(name)).args(args);
+        simulate.args(["--quiet", "--trajectories"]).arg(&csv);
+        simulate.assert().success();
         let written = std::fs::read(&csv).unwrap();
         let pinned = std::fs::read(fixtures.join(fixture)).unwrap();
         assert!(

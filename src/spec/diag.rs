@@ -71,6 +71,22 @@ pub struct SpecError {
     pub diagnostics: Vec<Diagnostic>,
 }
 
+impl SpecError {
+    /// One problem, outside any expression.
+    pub fn one(file: &str, pos: Pos, path: String, message: String, help: Option<String>) -> Self {
+        SpecError {
+            diagnostics: vec![Diagnostic {
+                file: file.to_string(),
+                pos,
+                path,
+                message,
+                help,
+                snippet: None,
+            }],
+        }
+    }
+}
+
 impl fmt::Display for SpecError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         for d in &self.diagnostics {

@@ -68,16 +68,7 @@ pub fn parse_raw(text: &str, file: &str) -> Result<raw::RawSpec, SpecError> {
 }
 
 fn read_raw(text: &str, file: &str) -> Result<(raw::RawSpec, source::SourceMap), SpecError> {
-    let one = |pos: Pos, path: String, message: String, help: Option<String>| SpecError {
-        diagnostics: vec![Diagnostic {
-            file: file.to_string(),
-            pos,
-            path,
-            message,
-            help,
-            snippet: None,
-        }],
-    };
+    let one = |pos, path, message, help| SpecError::one(file, pos, path, message, help);
     let map = source::scan(text).map_err(|errors| scan_errors(errors, file))?;
     let mut de = serde_json::Deserializer::from_str(text);
     de.disable_recursion_limit();

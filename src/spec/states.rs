@@ -11,7 +11,7 @@
 //! the file, line and column, the JSON path (`[3].x`, `$.x` in a JSON
 //! line) and the fix.
 
-use super::diag::{Diagnostic, SpecError};
+use super::diag::SpecError;
 use super::source::{Pos, SourceMap};
 use std::io::BufRead;
 
@@ -129,7 +129,7 @@ impl<R: BufRead> StateReader<R> {
             line: self.line_no,
             column,
         };
-        refusal(&self.file, pos, String::new(), message, help)
+        SpecError::one(&self.file, pos, String::new(), message, help)
     }
 
     /// The state index of each column of the header in `line`.
@@ -263,23 +263,9 @@ fn line_path(path: &str) -> String {
     }
 }
 
-/// One refusal of a states input.
-fn refusal(file: &str, pos: Pos, path: String, message: String, help: Option<String>) -> SpecError {
-    SpecError {
-        diagnostics: vec![Diagnostic {
-            file: file.to_string(),
-            pos,
-            path,
-            message,
-            help,
-            snippet: None,
-        }],
-    }
-}
-
 fn cannot_read(file: &str, e: std::io::Error) -> SpecError {
     let pos = Pos { line: 0, column: 0 };
-    refusal(
+    SpecError::one(
         file,
         pos,
         String::new(),
@@ -327,7 +313,7 @@ pub fn parse_states(text: &str, file: &str, names: &[&str]) -> Result<Vec<Vec<f6
             "give an array like [{{\"{}\": 1.0}}]",
             names.first().unwrap_or(&"x")
         );
-        refusal(
+        SpecError::one(
             file,
             pos,
             String::new(),
@@ -336,7 +322,7 @@ pub fn parse_states(text: &str, file: &str, names: &[&str]) -> Result<Vec<Vec<f6
         )
     })?;
     let serde_json::Value::Array(items) = value else {
-        return Err(refusal(
+        return Err(SpecError::one(
             file,
             map.nearest(""),
             String::new(),
@@ -370,7 +356,7 @@ impl Place<'_> {
     /// A problem of the value at `path` (the document's own path).
     fn refusal(&self, path: &str, message: String, help: Option<String>) -> SpecError {
         let pos = (self.pos)(self.map.nearest(path));
-        refusal(self.file, pos, (self.path)(path), message, help)
+        SpecError::one(self.file, pos, (self.path)(path), message, help)
     }
 }
 

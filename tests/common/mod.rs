@@ -3,6 +3,7 @@
 
 pub mod random;
 pub mod reference;
+pub mod sources;
 pub mod space;
 pub mod trees;
 
