@@ -3,8 +3,9 @@
 use super::common::{emit, json_error, load, settings};
 use super::output::print_stdout;
 use super::{CheckFormat, CliError, ColorChoice, Command, Common, Format, GraphKind};
-use ctbt::checks;
-use ctbt::report::{render_text_coloured, Gate, RegionsReport, Report, SarifLog};
+use ctbt::checks::{self, Settings};
+use ctbt::report::{render_text_coloured, Gate, HtmlPictures, RegionsReport, Report, SarifLog};
+use ctbt::sim::MAX_SAMPLES;
 use ctbt::Design;
 use std::path::Path;
 
@@ -81,10 +82,6 @@ pub fn dispatch(command: Command) -> Result<i32, CliError> {
     }
 }
 
-/// Largest number of simulated runs (`simulate --samples`, `check
-/// --simulate`; runs are streamed, the limit bounds the time).
-use ctbt::sim::MAX_SAMPLES;
-
 /// Whether `check` colours its text: `always`/`never` as asked; `auto` only
 /// when writing to a terminal (not `-o FILE`) and NO_COLOR is unset or empty.
 fn use_colour(color: ColorChoice, common: &Common) -> bool {
@@ -107,6 +104,43 @@ struct Evidence {
     horizon: f64,
 }
 
+impl Evidence {
+    /// The flags are usable (checked before any spec is read).
+    fn validate(&self) -> Result<(), CliError> {
+        if !(self.horizon.is_finite() && self.horizon > 0.0 && self.horizon <= 1e9) {
+            return Err(CliError::Usage(format!(
+                "error: --horizon {} is not a time in (0, 1e9]",
+                self.horizon
+            )));
+        }
+        if self.runs > MAX_SAMPLES {
+            return Err(CliError::Usage(format!(
+                "error: --simulate {} is more runs than the limit of {MAX_SAMPLES}\n   = help: the runs would take days; split them over several seeds (--seed), which gives independent samples (docs/limits.md)",
+                self.runs
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// What one `check` asks, the same for every spec.
+struct CheckRun<'a> {
+    format: CheckFormat,
+    common: &'a Common,
+    gate: Gate,
+    evidence: &'a Evidence,
+    settings: &'a Settings,
+}
+
+/// What `check` has made so far: a report per spec read, the HTML
+/// pictures and SARIF results, and whether any spec was bad input.
+struct Checked {
+    reports: Vec<Report>,
+    pictures: Vec<HtmlPictures>,
+    sarif: SarifLog,
+    bad_input: bool,
+}
+
 fn check(
     specs: &[std::path::PathBuf],
     format: CheckFormat,
@@ -117,87 +151,29 @@ fn check(
 ) -> Result<i32, CliError> {
     let settings = settings(common)?;
     let colour = use_colour(color, common);
-    if !(evidence.horizon.is_finite() && evidence.horizon > 0.0 && evidence.horizon <= 1e9) {
-        return Err(CliError::Usage(format!(
-            "error: --horizon {} is not a time in (0, 1e9]",
-            evidence.horizon
-        )));
-    }
-    if evidence.runs > MAX_SAMPLES {
-        return Err(CliError::Usage(format!(
-            "error: --simulate {} is more runs than the limit of {MAX_SAMPLES}\n   = help: the runs would take days; split them over several seeds (--seed), which gives independent samples (docs/limits.md)",
-            evidence.runs
-        )));
-    }
-    let mut reports = Vec::new();
-    let mut pictures = Vec::new();
-    let mut sarif = SarifLog::new();
-    let mut bad_input = false;
-    for path in specs {
-        match load(path) {
-            Ok(mut design) => {
-                let name = design.model.name.clone();
-                // An empty analysed space or P is bad input (exit 2).
-                let analysis = match with_progress(common, &name, || {
-                    checks::analyse_checked(&mut design, &settings)
-                }) {
-                    Ok(a) => a,
-                    Err(e) => {
-                        eprint!("{e}");
-                        sarif.add_failure(&path.display().to_string(), &e);
-                        bad_input = true;
-                        continue;
-                    }
-                };
-                let mut analysis = analysis;
-                // Evidence wins over assumptions: a contradicted assumed τ
-                // is refuted before the report and its verdict are made.
-                let sim = if evidence.runs > 0 {
-                    let sim = simulate_evidence(&mut design, &analysis, &evidence, settings.jobs)?;
-                    checks::apply_evidence(&design, &mut analysis, &sim);
-                    Some(sim)
-                } else {
-                    None
-                };
-                if format == CheckFormat::Sarif {
-                    sarif.add(&design, &analysis);
-                }
-                if format == CheckFormat::Html {
-                    pictures.push(ctbt::report::html_pictures(&mut design, &analysis));
-                }
-                reports.push(Report::new(&design, &analysis, gate).with_evidence(sim.as_ref()));
-            }
-            Err(e) => {
-                eprint!("{e}");
-                if let CliError::Spec(e) = &e {
-                    sarif.add_failure(&path.display().to_string(), e);
-                }
-                bad_input = true;
-            }
-        }
-    }
-    let out = match format {
-        CheckFormat::Text => {
-            let mut text = reports
-                .iter()
-                .map(|r| render_text_coloured(r, colour))
-                .collect::<Vec<_>>()
-                .join("\n");
-            if reports.len() > 1 {
-                text += &summary_line(&reports);
-            }
-            text
-        }
-        CheckFormat::Json if reports.len() == 1 => reports[0].to_json().map_err(json_error)?,
-        CheckFormat::Json => ctbt::report::reports_json(&reports).map_err(json_error)?,
-        CheckFormat::Sarif => sarif.to_json().map_err(json_error)?,
-        CheckFormat::Html => ctbt::report::render_html(&reports, &pictures),
+    evidence.validate()?;
+    let run = CheckRun {
+        format,
+        common,
+        gate,
+        evidence: &evidence,
+        settings: &settings,
     };
+    let mut checked = Checked {
+        reports: Vec::new(),
+        pictures: Vec::new(),
+        sarif: SarifLog::new(),
+        bad_input: false,
+    };
+    for path in specs {
+        run.spec(path, &mut checked)?;
+    }
+    let out = checked.render(format, colour)?;
     // A report missing a spec that could not be read must not replace a
     // complete one: `-o` is left untouched on bad input (SARIF excepted:
     // it reports unreadable specs as tool notifications).
     match &common.output {
-        Some(path) if bad_input && format != CheckFormat::Sarif => {
+        Some(path) if checked.bad_input && format != CheckFormat::Sarif => {
             eprintln!(
                 "error: {} not written: a spec could not be read (see above)",
                 path.display()
@@ -205,13 +181,90 @@ fn check(
         }
         _ => emit(common, &out)?,
     }
-    Ok(if bad_input {
+    Ok(if checked.bad_input {
         2
-    } else if reports.iter().all(|r| r.passes(gate)) {
+    } else if checked.reports.iter().all(|r| r.passes(gate)) {
         0
     } else {
         1
     })
+}
+
+impl CheckRun<'_> {
+    /// The spec at `path` checked into `checked`: its report, or (bad
+    /// input) its error on standard error and in the SARIF log.
+    fn spec(&self, path: &Path, checked: &mut Checked) -> Result<(), CliError> {
+        let mut design = match load(path) {
+            Ok(design) => design,
+            Err(e) => {
+                eprint!("{e}");
+                if let CliError::Spec(e) = &e {
+                    checked.sarif.add_failure(&path.display().to_string(), e);
+                }
+                checked.bad_input = true;
+                return Ok(());
+            }
+        };
+        let name = design.model.name.clone();
+        // An empty analysed space or P is bad input (exit 2).
+        let analysis = match with_progress(self.common, &name, || {
+            checks::analyse_checked(&mut design, self.settings)
+        }) {
+            Ok(a) => a,
+            Err(e) => {
+                eprint!("{e}");
+                checked.sarif.add_failure(&path.display().to_string(), &e);
+                checked.bad_input = true;
+                return Ok(());
+            }
+        };
+        let mut analysis = analysis;
+        // Evidence wins over assumptions: a contradicted assumed τ
+        // is refuted before the report and its verdict are made.
+        let sim = if self.evidence.runs > 0 {
+            let jobs = self.settings.jobs;
+            let sim = simulate_evidence(&mut design, &analysis, self.evidence, jobs)?;
+            checks::apply_evidence(&design, &mut analysis, &sim);
+            Some(sim)
+        } else {
+            None
+        };
+        if self.format == CheckFormat::Sarif {
+            checked.sarif.add(&design, &analysis);
+        }
+        if self.format == CheckFormat::Html {
+            checked
+                .pictures
+                .push(ctbt::report::html_pictures(&mut design, &analysis));
+        }
+        let report = Report::new(&design, &analysis, self.gate).with_evidence(sim.as_ref());
+        checked.reports.push(report);
+        Ok(())
+    }
+}
+
+impl Checked {
+    /// The document of every report in `format`.
+    fn render(&self, format: CheckFormat, colour: bool) -> Result<String, CliError> {
+        let reports = &self.reports;
+        Ok(match format {
+            CheckFormat::Text => {
+                let mut text = reports
+                    .iter()
+                    .map(|r| render_text_coloured(r, colour))
+                    .collect::<Vec<_>>()
+                    .join("\n");
+                if reports.len() > 1 {
+                    text += &summary_line(reports);
+                }
+                text
+            }
+            CheckFormat::Json if reports.len() == 1 => reports[0].to_json().map_err(json_error)?,
+            CheckFormat::Json => ctbt::report::reports_json(reports).map_err(json_error)?,
+            CheckFormat::Sarif => self.sarif.to_json().map_err(json_error)?,
+            CheckFormat::Html => ctbt::report::render_html(reports, &self.pictures),
+        })
+    }
 }
 
 /// "summary: 3 specs: 1 proved, 2 refuted" after several reports.

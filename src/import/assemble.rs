@@ -137,13 +137,13 @@ fn located_diagnostic(
     let at = d.snippet.as_ref().map_or(String::new(), |s| {
         format!(" (column {} of `{}`)", s.column, s.text)
     });
-    if let Some((line, column, what)) = leaf.and_then(|l| out.origin(l)) {
+    if let Some(origin) = leaf.and_then(|l| out.origin(l)) {
         return ImportError {
             kind: ErrorKind::Spec,
             file: file.into(),
-            line,
-            column,
-            message: format!("{what}: {}{at}", d.message),
+            line: origin.line,
+            column: origin.column,
+            message: format!("{}: {}{at}", origin.what, d.message),
             help: d.help.clone().or(Some(
                 "a precondition's script must be a boolean expression over the leaves file's states, params and defines".into(),
             )),

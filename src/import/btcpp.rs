@@ -197,10 +197,11 @@ const POSTCONDITIONS: [&str; 4] = ["_onSuccess", "_onFailure", "_post", "_onHalt
 const IGNORED: [&str; 4] = ["_autoremap", "_description", "_uid", "_fullpath"];
 
 /// A synthesised precondition leaf: where it came from, for messages.
-struct Origin {
-    line: u32,
-    column: u32,
-    what: String,
+pub(super) struct Origin {
+    pub line: u32,
+    pub column: u32,
+    /// What it stands for, for messages (`_successIf="…" of <Action ID="Open">`).
+    pub what: String,
 }
 
 pub(super) struct Ctx<'a, 'i> {
@@ -1195,11 +1196,9 @@ pub(super) struct WalkOutput {
 }
 
 impl WalkOutput {
-    /// Where a synthesised leaf came from: (line, column, what).
-    pub(super) fn origin(&self, leaf: &str) -> Option<(u32, u32, &str)> {
-        self.origins
-            .get(leaf)
-            .map(|o| (o.line, o.column, o.what.as_str()))
+    /// Where a synthesised leaf came from.
+    pub(super) fn origin(&self, leaf: &str) -> Option<&Origin> {
+        self.origins.get(leaf)
     }
 }
 
@@ -1214,19 +1213,8 @@ pub(super) fn walk(
     let src = xml::tolerate(xml, file);
     let mut warnings = src.warnings.clone();
     xml::check_depth(&src, file).map_err(|e| (vec![e], warnings.clone()))?;
-    let doc = Document::parse(&src.text).map_err(|e| {
-        let p = e.pos();
-        let (line, column) = src.pos_of_row_col(p.row, p.col);
-        let e = ImportError {
-            kind: ErrorKind::Xml,
-            file: file.into(),
-            line,
-            column,
-            message: format!("not well-formed XML: {e}"),
-            help: Some("fix the XML (tinyxml2, BehaviorTree.CPP's parser, rejects it too)".into()),
-        };
-        (vec![e], warnings.clone())
-    })?;
+    let doc = Document::parse(&src.text)
+        .map_err(|e| (vec![not_well_formed(&e, &src, file)], warnings.clone()))?;
     let d = read_document(&doc, &src, file).map_err(|e| (e, warnings.clone()))?;
     warnings.extend(d.warnings);
     let mut ctx = Ctx {
@@ -1259,24 +1247,50 @@ pub(super) fn walk(
     let main_node = ctx.trees[d.main.as_str()];
     let mut stack = vec![d.main.clone()];
     let tree = ctx.tree_body(main_node, &mut stack, 0);
-    if let Some(Conv { skip: Some(k), .. }) = &tree {
-        let root = Ctx::children(main_node)[0];
-        ctx.error(
-            root,
-            ErrorKind::Unsupported,
-            format!("the root node can be skipped (where {k}); BT.CPP then returns SKIPPED to its caller, which a ctbt tree's root cannot"),
-            Some("move the _skipIf/_while below a ReactiveSequence or ReactiveFallback".into()),
-        );
+    ctx.finish(main_node, tree)
+}
+
+/// roxmltree's refusal, at its place in the text as written.
+fn not_well_formed(e: &roxmltree::Error, src: &Tolerant, file: &str) -> ImportError {
+    let p = e.pos();
+    let (line, column) = src.pos_of_row_col(p.row, p.col);
+    ImportError {
+        kind: ErrorKind::Xml,
+        file: file.into(),
+        line,
+        column,
+        message: format!("not well-formed XML: {e}"),
+        help: Some("fix the XML (tinyxml2, BehaviorTree.CPP's parser, rejects it too)".into()),
     }
-    match tree {
-        Some(t) if ctx.errors.is_empty() => Ok(WalkOutput {
-            tree: t.value,
-            walked: ctx.walked,
-            synthesised: ctx.synthesised,
-            copies: ctx.copies,
-            origins: ctx.origins,
-        }),
-        _ => Err((ctx.errors, ctx.walked.warnings)),
+}
+
+impl<'i> Ctx<'_, 'i> {
+    /// The walked main tree, or every problem found (a root that can be
+    /// skipped among them).
+    fn finish(
+        mut self,
+        main_node: Node<'_, 'i>,
+        tree: Option<Conv>,
+    ) -> Result<WalkOutput, (Vec<ImportError>, Vec<Warning>)> {
+        if let Some(Conv { skip: Some(k), .. }) = &tree {
+            let root = Ctx::children(main_node)[0];
+            self.error(
+                root,
+                ErrorKind::Unsupported,
+                format!("the root node can be skipped (where {k}); BT.CPP then returns SKIPPED to its caller, which a ctbt tree's root cannot"),
+                Some("move the _skipIf/_while below a ReactiveSequence or ReactiveFallback".into()),
+            );
+        }
+        match tree {
+            Some(t) if self.errors.is_empty() => Ok(WalkOutput {
+                tree: t.value,
+                walked: self.walked,
+                synthesised: self.synthesised,
+                copies: self.copies,
+                origins: self.origins,
+            }),
+            _ => Err((self.errors, self.walked.warnings)),
+        }
     }
 }
 

@@ -100,28 +100,8 @@ struct TreeContext<'r> {
 
 /// Validates a deserialised spec. `file` names it in diagnostics.
 pub fn validate(raw: RawSpec, file: &str, source: SourceMap) -> Result<Model, Vec<Diagnostic>> {
-    let mut v = Validator {
-        file,
-        source: &source,
-        errors: vec![],
-        warnings: vec![],
-        pool: ExprPool::new(),
-        vars: HashMap::new(),
-        kinds: HashMap::new(),
-        defines: IndexMap::new(),
-        define_values: HashMap::new(),
-        used_leaves: HashSet::new(),
-        written: HashMap::new(),
-    };
-    if raw.ctbt != SPEC_VERSION {
-        v.error(
-            "ctbt",
-            format!("unsupported spec version {}", raw.ctbt),
-            Some(format!(
-                "this ctbt reads version {SPEC_VERSION}; write \"ctbt\": {SPEC_VERSION}"
-            )),
-        );
-    }
+    let mut v = Validator::new(file, &source);
+    v.version(raw.ctbt);
     let states = v.declare_all(&raw.state, "state", VarKind::State);
     let inputs = v.declare_all(&raw.input, "input", VarKind::Input);
     for (name, value) in &raw.params {
@@ -143,17 +123,7 @@ pub fn validate(raw: RawSpec, file: &str, source: SourceMap) -> Result<Model, Ve
     };
     let tree = v.tree(&raw.tree, "tree", 0, &mut cx);
     let leaves = cx.leaves;
-    for (name, raw_leaf) in &raw.leaves {
-        if !v.used_leaves.contains(name) {
-            v.warn(
-                &key_path("leaves", name),
-                format!("leaf `{name}` is not used in the tree"),
-            );
-            // Validated all the same: a broken leaf is an error wherever it
-            // stands (and `ctbt import` copies leaves files whole).
-            let _ = v.leaf(name, raw_leaf, &inputs, &idle);
-        }
-    }
+    v.unused_leaves(&raw.leaves, &inputs, &idle);
     let prepares = v.prepares(&raw.prepares, &leaves);
     if !v.errors.is_empty() {
         return Err(v.errors);
@@ -181,7 +151,56 @@ pub fn validate(raw: RawSpec, file: &str, source: SourceMap) -> Result<Model, Ve
     })
 }
 
-impl Validator<'_> {
+impl<'a> Validator<'a> {
+    fn new(file: &'a str, source: &'a SourceMap) -> Self {
+        Validator {
+            file,
+            source,
+            errors: vec![],
+            warnings: vec![],
+            pool: ExprPool::new(),
+            vars: HashMap::new(),
+            kinds: HashMap::new(),
+            defines: IndexMap::new(),
+            define_values: HashMap::new(),
+            used_leaves: HashSet::new(),
+            written: HashMap::new(),
+        }
+    }
+
+    /// The spec's `ctbt` version is the one this ctbt reads.
+    fn version(&mut self, version: u32) {
+        if version != SPEC_VERSION {
+            self.error(
+                "ctbt",
+                format!("unsupported spec version {version}"),
+                Some(format!(
+                    "this ctbt reads version {SPEC_VERSION}; write \"ctbt\": {SPEC_VERSION}"
+                )),
+            );
+        }
+    }
+
+    /// A warning for each leaf the tree does not use; each is validated all
+    /// the same: a broken leaf is an error wherever it stands (and `ctbt
+    /// import` copies leaves files whole).
+    fn unused_leaves(
+        &mut self,
+        leaves: &IndexMap<String, RawLeaf>,
+        inputs: &[VarId],
+        idle: &[ExprId],
+    ) {
+        for (name, raw_leaf) in leaves {
+            if !self.used_leaves.contains(name) {
+                self.warn(
+                    &key_path("leaves", name),
+                    format!("leaf `{name}` is not used in the tree"),
+                );
+                let _ = self.leaf(name, raw_leaf, inputs, idle);
+            }
+        }
+    }
+
     fn diag(&self, path: &str, message: String, help: Option<String>) -> Diagnostic {
         Diagnostic {
             file: self.file.to_string(),
