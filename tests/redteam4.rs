@@ -309,7 +309,7 @@ fn multi_spec_check_matches_single_checks() {
     }
     let single: Vec<String> = files
         .iter()
-        .map(|f| reports(&[f.clone()]).remove(0))
+        .map(|f| reports(std::slice::from_ref(f)).remove(0))
         .collect();
     let together = reports(&files);
     assert_eq!(together, single, "checked together");

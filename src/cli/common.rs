@@ -109,3 +109,19 @@ pub(super) fn emit(common: &Common, text: &str) -> Result<(), CliError> {
 pub(super) fn json_error(e: JsonError) -> CliError {
     CliError::Usage(e.to_string())
 }
+
+/// The finite number `value` gives `name` in a `name=value,...` flag
+/// (`--from`, `--params`).
+pub(super) fn finite_value(flag: &str, name: &str, value: &str) -> Result<f64, CliError> {
+    value
+        .trim()
+        .parse()
+        .ok()
+        .filter(|v: &f64| v.is_finite())
+        .ok_or_else(|| {
+            CliError::Usage(format!(
+                "error: {flag}: `{}` is not a finite number (for `{name}`)",
+                value.trim()
+            ))
+        })
+}

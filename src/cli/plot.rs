@@ -176,17 +176,7 @@ fn pairs(flag: &str, text: &str) -> Result<Vec<(String, f64)>, CliError> {
             )));
         };
         let name = name.trim();
-        let v: f64 = value
-            .trim()
-            .parse()
-            .ok()
-            .filter(|v: &f64| v.is_finite())
-            .ok_or_else(|| {
-                CliError::Usage(format!(
-                    "error: {flag}: `{}` is not a finite number (for `{name}`)",
-                    value.trim()
-                ))
-            })?;
+        let v = super::common::finite_value(flag, name, value)?;
         if out.iter().any(|(n, _): &(String, f64)| n == name) {
             return Err(CliError::Usage(format!(
                 "error: {flag}: `{name}` is given twice"

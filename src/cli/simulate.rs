@@ -416,17 +416,7 @@ fn parse_from(text: &str, design: &Design) -> Result<Vec<f64>, CliError> {
                 "error: --from: `{name}` is not a state variable\n   = help: {help}"
             )));
         };
-        let v: f64 = value
-            .trim()
-            .parse()
-            .ok()
-            .filter(|v: &f64| v.is_finite())
-            .ok_or_else(|| {
-                CliError::Usage(format!(
-                    "error: --from: `{}` is not a finite number (for `{name}`)",
-                    value.trim()
-                ))
-            })?;
+        let v = super::common::finite_value("--from", name, value)?;
         if x[k].replace(v).is_some() {
             return Err(CliError::Usage(format!(
                 "error: --from: `{name}` is given twice"

@@ -193,6 +193,8 @@ fn is_meta(attr: &str) -> bool {
 
 const PRECONDITIONS: [&str; 4] = ["_failureIf", "_successIf", "_skipIf", "_while"];
 const POSTCONDITIONS: [&str; 4] = ["_onSuccess", "_onFailure", "_post", "_onHalted"];
+/// The help of a decorator with other than one child.
+const ONE_CHILD: &str = "a decorator takes exactly one child";
 /// Underscore attributes that change nothing in a continuous-time tree.
 const IGNORED: [&str; 4] = ["_autoremap", "_description", "_uid", "_fullpath"];
 
@@ -503,14 +505,7 @@ impl<'a, 'i> Ctx<'a, 'i> {
             ),
         );
         if id == "RateController" {
-            if kids.len() != 1 {
-                self.error(
-                    n,
-                    ErrorKind::Structure,
-                    format!("{shown} has {} child nodes", kids.len()),
-                    Some("a decorator takes exactly one child".into()),
-                );
-                self.walk_children(&kids, stack, depth);
+            if !self.has_children(n, &shown, 1, ONE_CHILD, stack, depth) {
                 return None;
             }
             return self.convert(kids[0], stack, depth + 1);
@@ -518,14 +513,8 @@ impl<'a, 'i> Ctx<'a, 'i> {
         if id != "RecoveryNode" {
             return self.composite(n, id, m.kind, stack, depth);
         }
-        if kids.len() != 2 {
-            self.error(
-                n,
-                ErrorKind::Structure,
-                format!("{shown} has {} child nodes", kids.len()),
-                Some("a RecoveryNode has exactly two: the action and its recovery".into()),
-            );
-            self.walk_children(&kids, stack, depth);
+        let two = "a RecoveryNode has exactly two: the action and its recovery";
+        if !self.has_children(n, &shown, 2, two, stack, depth) {
             return None;
         }
         let first = self.child_no_skip(n, kids[0], stack, depth);
@@ -570,6 +559,27 @@ impl<'a, 'i> Ctx<'a, 'i> {
         for c in kids {
             let _ = self.convert(*c, stack, depth + 1);
         }
+    }
+
+    /// Whether `n` (shown as `shown`) has `want` children; if not, an
+    /// error with `help`, and the children walked for their own problems.
+    fn has_children(
+        &mut self,
+        n: Node<'a, 'i>,
+        shown: &str,
+        want: usize,
+        help: &str,
+        stack: &mut Vec<String>,
+        depth: usize,
+    ) -> bool {
+        let kids = Self::children(n);
+        if kids.len() == want {
+            return true;
+        }
+        let message = format!("{shown} has {} child nodes", kids.len());
+        self.error(n, ErrorKind::Structure, message, Some(help.into()));
+        self.walk_children(&kids, stack, depth);
+        false
     }
 
     /// The node's `name` attribute, if not empty (the spec node's name).
@@ -664,15 +674,7 @@ impl<'a, 'i> Ctx<'a, 'i> {
         depth: usize,
     ) -> Option<Conv> {
         let kids = Self::children(n);
-        if kids.len() != 1 {
-            let shown = Self::show(n, id);
-            self.error(
-                n,
-                ErrorKind::Structure,
-                format!("{shown} has {} child nodes", kids.len()),
-                Some("a decorator takes exactly one child".into()),
-            );
-            self.walk_children(&kids, stack, depth);
+        if !self.has_children(n, &Self::show(n, id), 1, ONE_CHILD, stack, depth) {
             return None;
         }
         let child = self.convert(kids[0], stack, depth + 1)?;

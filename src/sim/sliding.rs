@@ -220,6 +220,7 @@ pub struct Classified {
 /// Classifies the surface at `y` (a located event point, within tolerance
 /// of the surface). Leaves the surface point in `sc.star` and the point to
 /// continue from in `sc.probe`.
+// Long (85 lines): one decision read top to bottom (project, the two sides, Filippov's cases of their normal speeds), each step already a function.
 pub fn classify(
     sys: &System,
     r: &mut Registers,
