@@ -474,3 +474,232 @@ fn use_trees_are_read_whole() {
         Some(vec!["import".into(), "assemble".into(), "check".into()])
     );
 }
+
+// ---------------------------------------------------------------------------
+// Short functions: none over MAX_FUNCTION_LINES lines (its first line to its
+// closing brace) unless a `// Long (…): why` comment right above it (above
+// its doc comment and attributes too) says why.
+
+const MAX_FUNCTION_LINES: usize = 80;
+
+/// Parts of src/ still being split (the issue of long functions is open
+/// for them), each with why; drop an entry once its functions are short.
+const NOT_YET_SHORT: [(&str, &str); 5] = [
+    (
+        "dynamics/",
+        "the abstraction's long builders are being split",
+    ),
+    ("smt/", "the solver layer is being reworked"),
+    ("checks/", "the checks are being reworked"),
+    ("expr/", "compile_bound is being reworked"),
+    ("report/text.rs", "the text report is being reworked"),
+];
+
+/// `text` with every comment, string and character literal blanked out
+/// (line breaks kept), so braces and `fn` are only the code's.
+fn code_only(text: &str) -> String {
+    let chars: Vec<char> = text.chars().collect();
+    let mut out = String::with_capacity(text.len());
+    let blank = |out: &mut String, c: char| out.push(if c == '\n' { '\n' } else { ' ' });
+    let mut i = 0;
+    while i < chars.len() {
+        let c = chars[i];
+        let next = chars.get(i + 1).copied();
+        let ident_before = i > 0 && (chars[i - 1].is_alphanumeric() || chars[i - 1] == '_');
+        // The end of the literal or comment starting at i, if one does.
+        let end = if c == '/' && next == Some('/') {
+            Some(
+                (i..chars.len())
+                    .find(|&k| chars[k] == '\n')
+                    .unwrap_or(chars.len()),
+            )
+        } else if c == '/' && next == Some('*') {
+            let mut depth = 0;
+            let mut k = i;
+            loop {
+                if k + 1 >= chars.len() {
+                    break Some(chars.len());
+                }
+                if chars[k] == '/' && chars[k + 1] == '*' {
+                    depth += 1;
+                    k += 2;
+                } else if chars[k] == '*' && chars[k + 1] == '/' {
+                    depth -= 1;
+                    k += 2;
+                    if depth == 0 {
+                        break Some(k);
+                    }
+                } else {
+                    k += 1;
+                }
+            }
+        } else if c == 'r' && !ident_before && matches!(next, Some('"' | '#')) {
+            let hashes = chars[i + 1..].iter().take_while(|&&h| h == '#').count();
+            if chars.get(i + 1 + hashes) == Some(&'"') {
+                let close: String = std::iter::once('"')
+                    .chain("#".repeat(hashes).chars())
+                    .collect();
+                let from = i + 2 + hashes;
+                let rest: String = chars[from..].iter().collect();
+                Some(rest.find(&close).map_or(chars.len(), |at| {
+                    from + rest[..at].chars().count() + close.chars().count()
+                }))
+            } else {
+                None
+            }
+        } else if c == '"' {
+            let mut k = i + 1;
+            while k < chars.len() && chars[k] != '"' {
+                k += if chars[k] == '\\' { 2 } else { 1 };
+            }
+            Some((k + 1).min(chars.len()))
+        } else if c == '\'' && next == Some('\\') {
+            (i + 2..chars.len())
+                .find(|&k| chars[k] == '\'')
+                .map(|k| k + 1)
+        } else if c == '\'' && chars.get(i + 2) == Some(&'\'') {
+            Some(i + 3)
+        } else {
+            None
+        };
+        match end {
+            Some(end) => {
+                for &c in &chars[i..end] {
+                    blank(&mut out, c);
+                }
+                i = end;
+            }
+            None => {
+                out.push(c);
+                i += 1;
+            }
+        }
+    }
+    out
+}
+
+/// Whether a code line starts a function (`pub(crate) const fn x`).
+fn starts_fn(line: &str) -> Option<String> {
+    let mut rest = line.trim_start();
+    for prefix in [
+        "pub(crate) ",
+        "pub(super) ",
+        "pub ",
+        "const ",
+        "async ",
+        "unsafe ",
+    ] {
+        rest = rest.strip_prefix(prefix).unwrap_or(rest);
+    }
+    let name: String = rest
+        .strip_prefix("fn ")?
+        .chars()
+        .take_while(|c| c.is_alphanumeric() || *c == '_')
+        .collect();
+    (!name.is_empty()).then_some(name)
+}
+
+/// `(name, first line, lines)` of every function with a body in `text`.
+fn functions(text: &str) -> Vec<(String, usize, usize)> {
+    let code = code_only(text);
+    let mut starts = Vec::new(); // byte offset of each line
+    let mut offset = 0;
+    for line in code.split('\n') {
+        starts.push(offset);
+        offset += line.len() + 1;
+    }
+    let line_at = |byte: usize| starts.partition_point(|&s| s <= byte);
+    let bytes = code.as_bytes();
+    let mut found = Vec::new();
+    for (number, line) in code.split('\n').enumerate() {
+        let Some(name) = starts_fn(line) else {
+            continue;
+        };
+        // The body's `{`: the first outside the signature's brackets (a `;`
+        // first is a declaration without a body).
+        let mut k = starts[number];
+        let mut nesting = 0i32;
+        let body = loop {
+            match bytes.get(k) {
+                None | Some(b';') if nesting == 0 => break None,
+                None => break None,
+                Some(b'(' | b'[') => nesting += 1,
+                Some(b')' | b']') => nesting -= 1,
+                Some(b'{') if nesting == 0 => break Some(k),
+                _ => {}
+            }
+            k += 1;
+        };
+        let Some(body) = body else { continue };
+        let mut depth = 0;
+        let end = (body..bytes.len()).find(|&k| {
+            match bytes[k] {
+                b'{' => depth += 1,
+                b'}' => depth -= 1,
+                _ => {}
+            }
+            depth == 0
+        });
+        let end_line = end.map_or(starts.len(), line_at);
+        found.push((name, number + 1, end_line - number));
+    }
+    found
+}
+
+/// Whether the lines above line `number` (1-based), past its doc comment
+/// and attributes, hold a `// Long (…)` comment.
+fn says_why_long(lines: &[&str], number: usize) -> bool {
+    lines[..number - 1]
+        .iter()
+        .rev()
+        .map(|l| l.trim_start())
+        .take_while(|l| l.starts_with("//") || l.starts_with("#["))
+        .any(|l| l.starts_with("// Long ("))
+}
+
+#[test]
+fn functions_are_short_or_say_why() {
+    let mut long = Vec::new();
+    let mut seen = 0;
+    for (relative, text) in sources() {
+        if NOT_YET_SHORT
+            .iter()
+            .any(|(part, _)| relative.starts_with(part))
+        {
+            continue;
+        }
+        let lines: Vec<&str> = text.lines().collect();
+        for (name, number, length) in functions(&text) {
+            seen += 1;
+            if length > MAX_FUNCTION_LINES && !says_why_long(&lines, number) {
+                long.push(format!(
+                    "src/{relative}:{number}: `{name}` has {length} lines"
+                ));
+            }
+        }
+    }
+    assert!(seen > 500, "the scan found only {seen} functions");
+    assert!(
+        long.is_empty(),
+        "functions over {MAX_FUNCTION_LINES} lines: split them into named pieces, or say why \
+         in a `// Long (N lines): …` comment above the function:\n{}",
+        long.join("\n")
+    );
+}
+
+#[test]
+fn function_lengths_are_counted_in_code_only() {
+    let text = "/// Doc.\npub(crate) fn a(x: [u8; 2]) -> u8 {\n    let s = \"}}{\";\n    let c = '}';\n    // }\n    x[0]\n}\nfn b();\nfn c<'a>(s: &'a str) {\n}\n";
+    let found = functions(text);
+    assert_eq!(
+        found,
+        vec![("a".to_string(), 2, 6), ("c".to_string(), 9, 2)],
+        "{}",
+        code_only(text)
+    );
+    let lines: Vec<&str> = "// Long (90 lines): one table.\n/// Doc.\n#[inline]\nfn x() {}"
+        .lines()
+        .collect();
+    assert!(says_why_long(&lines, 4));
+    assert!(!says_why_long(&lines[1..], 3));
+}
