@@ -107,7 +107,8 @@ pub mod internals {
     /// The z3 layer.
     pub mod smt {
         pub use crate::smt::{
-            check_sat, check_sat_with_stats, engine_name, Certificate, Limits, Problem, SatOutcome,
+            check_sat, check_sat_by_solver, check_sat_with_stats, decide_by_sweep, engine_name,
+            Certificate, Limits, Problem, SatOutcome,
         };
     }
 }

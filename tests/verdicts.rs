@@ -64,6 +64,23 @@ fn proved_with_assumptions_exits_0() {
     assert_eq!(r["bounds"]["t_prime"], 5.0);
 }
 
+/// Affine queries on a line are decided exactly, without z3 (`smt/sweep.rs`):
+/// even a 1 ms solver limit leaves nothing unknown, and the engine says so.
+#[test]
+fn an_affine_one_state_design_needs_no_solver_time() {
+    let (code, r, _) = check_json(&fixture("decay-proved.json"), &["--timeout", "0.001"]);
+    assert_eq!(code, 0);
+    assert_eq!(r["verdict"], "proved");
+    let engines: Vec<&str> = r["checks"]
+        .as_array()
+        .expect("checks")
+        .iter()
+        .map(|c| c["engine"].as_str().expect("engine"))
+        .collect();
+    assert!(engines.contains(&"exact"), "{engines:?}");
+    assert!(!engines.contains(&"z3"), "{engines:?}");
+}
+
 #[test]
 fn refuted_exits_1() {
     ctbt()
@@ -77,7 +94,8 @@ fn refuted_exits_1() {
 
 #[test]
 fn unknown_exits_1_and_allow_unknown_lets_it_pass() {
-    let spec = fixture("decay-proved.json");
+    // Its queries are not affine: they need z3, which 1 ms does not allow.
+    let spec = fixture("decay-cubic.json");
     let (code, r, _) = check_json(&spec, &["--timeout", "0.001"]);
     assert_eq!(code, 1);
     assert_eq!(r["verdict"], "unknown");

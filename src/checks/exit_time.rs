@@ -38,6 +38,8 @@ pub(super) fn exit_time(
         settings,
         queries: 0,
         millis: 0,
+        z3_checks: 0,
+        swept: 0,
     };
     let never_outside = ctx.ask(Query::from(set)) == Answer::No;
     let (verdict, tau, witness, detail) = match ctx.design.model.leaves[leaf].exit_time.clone() {
@@ -54,10 +56,10 @@ pub(super) fn exit_time(
         },
     };
     // An assumed τ is the spec's word (z3 only failed to refute it).
-    let engine = if verdict == Verdict::Assumed {
-        Engine::Spec
-    } else {
-        Engine::Z3
+    let engine = match verdict {
+        Verdict::Assumed => Engine::Spec,
+        Verdict::Unknown => Engine::Z3,
+        _ => super::decided_by(ctx.z3_checks + abs.z3_checks, ctx.swept + abs.swept),
     };
     let check = Check::new(
         CheckKind::Theorem4ExitTime,
@@ -100,6 +102,8 @@ struct Ctx<'a> {
     settings: SolverSettings,
     queries: usize,
     millis: u64,
+    z3_checks: u64,
+    swept: u64,
 }
 
 impl Ctx<'_> {
@@ -107,6 +111,8 @@ impl Ctx<'_> {
         let s = Solver::new(&self.design.model, self.settings).ask(q);
         self.queries += s.calls;
         self.millis += s.millis;
+        self.z3_checks += u64::from(s.z3_checks);
+        self.swept += u64::from(s.swept);
         s.answer
     }
 

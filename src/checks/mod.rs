@@ -234,6 +234,9 @@ pub enum Engine {
     Z3,
     /// Interval propagation and certification alone, before z3 was asked.
     Intervals,
+    /// Exact rational arithmetic alone: the line sweep decided every
+    /// query that intervals did not (`smt/sweep.rs`).
+    Exact,
     /// A search of the prepares graph (cycles), whose edges are the
     /// abstraction's moves.
     Graph,
@@ -247,9 +250,10 @@ pub enum Engine {
 
 impl Engine {
     /// Every engine a report can name.
-    pub const ALL: [Engine; 6] = [
+    pub const ALL: [Engine; 7] = [
         Engine::Z3,
         Engine::Intervals,
+        Engine::Exact,
         Engine::Graph,
         Engine::Syntax,
         Engine::Spec,
@@ -260,6 +264,7 @@ impl Engine {
         match self {
             Engine::Z3 => crate::smt::engine_name(),
             Engine::Intervals => "intervals",
+            Engine::Exact => "exact",
             Engine::Graph => "graph",
             Engine::Syntax => "syntax",
             Engine::Spec => "spec",
@@ -419,6 +424,17 @@ pub fn analyse(design: &mut Design, settings: &Settings) -> Analysis {
     analysis
         .checks
         .extend(domain::analyse(design, &abs, &active));
+    // Facts over the abstraction's moves name what decided the moves.
+    let moves_engine = decided_by(abs.z3_checks, abs.swept);
+    for c in &mut analysis.checks {
+        let over_moves = matches!(
+            c.name,
+            CheckKind::Theorem4Sinks | CheckKind::Theorem4Invariance | CheckKind::DomainInvariance
+        );
+        if over_moves && c.engine == Engine::Z3 && c.verdict != Verdict::Unknown {
+            c.engine = moves_engine;
+        }
+    }
     analysis
         .checks
         .extend(defined::analyse(design, &active, solver));
@@ -567,13 +583,29 @@ enum Polarity {
 /// One query's answer through the one runner (`dynamics::solve`).
 type Answer = dynamics::solve::Solved;
 
-/// What decided an obligation from its queries: interval propagation when
-/// none of them reached z3 (and the verdict is decided), z3 otherwise.
+/// What decided an obligation from its queries: when none of them reached
+/// z3 (and the verdict is decided), exact arithmetic if the sweep decided
+/// any, else interval propagation; z3 otherwise.
 fn engine_of(verdict: Verdict, answers: &[&Answer]) -> Engine {
-    if verdict != Verdict::Unknown && answers.iter().all(|a| a.z3_checks == 0) {
-        Engine::Intervals
-    } else {
+    if verdict == Verdict::Unknown || answers.iter().any(|a| a.z3_checks > 0) {
         Engine::Z3
+    } else if answers.iter().any(|a| a.swept) {
+        Engine::Exact
+    } else {
+        Engine::Intervals
+    }
+}
+
+/// What decided a fact built from many queries (the abstraction's moves,
+/// an exit-time argument): z3 if any query reached it, else exact
+/// arithmetic if the sweep decided any, else intervals.
+pub(crate) fn decided_by(z3_checks: u64, swept: u64) -> Engine {
+    if z3_checks > 0 {
+        Engine::Z3
+    } else if swept > 0 {
+        Engine::Exact
+    } else {
+        Engine::Intervals
     }
 }
 

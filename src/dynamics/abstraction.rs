@@ -169,6 +169,10 @@ pub struct Abstraction {
     pub built_for: Vec<bool>,
     pub queries: usize,
     pub millis: u64,
+    /// z3 checks behind the moves (0: none reached z3).
+    pub z3_checks: u64,
+    /// Queries the exact line sweep decided.
+    pub swept: u64,
     memo: Memo,
 }
 
@@ -270,6 +274,8 @@ impl Abstraction {
                 .collect(),
             queries: 0,
             millis: 0,
+            z3_checks: 0,
+            swept: 0,
             memo: Memo::default(),
         };
         abs.make_parts(design, leaves);
@@ -286,6 +292,8 @@ impl Abstraction {
     fn note(&mut self, solved: &[Solved]) {
         self.queries += solved.iter().map(|s| s.calls).sum::<usize>();
         self.millis += solved.iter().map(|s| s.millis).sum::<u64>();
+        self.z3_checks += solved.iter().map(|s| u64::from(s.z3_checks)).sum::<u64>();
+        self.swept += solved.iter().filter(|s| s.swept).count() as u64;
     }
 
     /// `SurfaceTable::at_sign`, memoised.

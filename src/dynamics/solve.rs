@@ -97,6 +97,8 @@ pub struct Solved {
     /// z3 checks behind the answer: 0 when interval propagation (or exact
     /// arithmetic) decided it alone — what a check names as its engine.
     pub z3_checks: u32,
+    /// Decided exactly by the line sweep (no z3 check, no intervals).
+    pub swept: bool,
 }
 
 /// `g = 0 ∧ rest`.
@@ -176,6 +178,7 @@ impl<'a> Solver<'a> {
     fn decide(&self, q: Query) -> Solved {
         let start = Instant::now();
         let mut z3_checks = 0;
+        let mut swept = false;
         let answer = match self.problem.pool.as_bool(q.exact) {
             // Literal answers need no solver.
             Some(false) => Answer::No,
@@ -183,6 +186,7 @@ impl<'a> Solver<'a> {
                 let (outcome, stats) =
                     smt::check_sat_with_stats(&self.problem, q.exact, &self.limits);
                 z3_checks = stats.checks;
+                swept = stats.swept;
                 match outcome {
                     SatOutcome::Unsat => Answer::No,
                     SatOutcome::Sat(w) => Answer::Yes(w.state),
@@ -203,6 +207,7 @@ impl<'a> Solver<'a> {
             millis: start.elapsed().as_millis() as u64,
             calls: 1,
             z3_checks,
+            swept,
         }
     }
 
@@ -317,7 +322,7 @@ mod cache {
 
     /// The answer and the z3 checks that decided it (so a cached answer
     /// names the same engine as the original).
-    type Entry = (Answer, u32);
+    type Entry = (Answer, u32, bool);
 
     fn map() -> &'static Mutex<FxHashMap<Key, Entry>> {
         static MAP: OnceLock<Mutex<FxHashMap<Key, Entry>>> = OnceLock::new();
@@ -327,11 +332,12 @@ mod cache {
     /// A cached answer costs no time and no solver call.
     pub(super) fn get(key: &Key) -> Option<Solved> {
         let map = map().lock().unwrap_or_else(|p| p.into_inner());
-        map.get(key).map(|(answer, z3_checks)| Solved {
+        map.get(key).map(|(answer, z3_checks, swept)| Solved {
             answer: answer.clone(),
             millis: 0,
             calls: 0,
             z3_checks: *z3_checks,
+            swept: *swept,
         })
     }
 
@@ -347,6 +353,6 @@ mod cache {
         if map.len() >= LIMIT {
             map.clear();
         }
-        map.insert(key, (solved.answer.clone(), solved.z3_checks));
+        map.insert(key, (solved.answer.clone(), solved.z3_checks, solved.swept));
     }
 }

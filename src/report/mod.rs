@@ -128,6 +128,8 @@ pub struct CheckReport {
     pub severity: Severity,
     /// What decided it: `z3` (a solver query, or the abstraction's moves
     /// that z3 decided), `intervals` (interval propagation before z3),
+    /// `exact` (exact rational arithmetic: affine queries on a line or at a
+    /// point, swept cell by cell, no z3),
     /// `graph` (a cycle search of the prepares graph), `syntax` (the terms
     /// alone), `spec` (an exit time the spec assumes) or `simulation`
     /// (evidence that refuted an assumption).

@@ -107,7 +107,7 @@ fn parse_decimal(text: &str) -> Option<BigRational> {
 }
 
 /// The shortest decimal of a finite f64, exactly (how literals read).
-fn decimal(v: f64) -> Option<BigRational> {
+pub(crate) fn decimal(v: f64) -> Option<BigRational> {
     let (num, den) = decimal_parts(v)?;
     Some(BigRational::new(num.parse().ok()?, den.parse().ok()?))
 }
@@ -217,7 +217,10 @@ fn junction(truths: impl Iterator<Item = Option<bool>>, and: bool) -> Option<boo
 }
 
 fn comparison(op: Op2) -> bool {
-    matches!(op, Op2::Lt | Op2::Le | Op2::Gt | Op2::Ge | Op2::Eq)
+    matches!(
+        op,
+        Op2::Lt | Op2::Le | Op2::Gt | Op2::Ge | Op2::Eq | Op2::Ne
+    )
 }
 
 fn compare(op: Op2, a: &BigRational, b: &BigRational) -> bool {
@@ -226,6 +229,7 @@ fn compare(op: Op2, a: &BigRational, b: &BigRational) -> bool {
         Op2::Le => a <= b,
         Op2::Gt => a > b,
         Op2::Ge => a >= b,
+        Op2::Ne => a != b,
         _ => a == b,
     }
 }

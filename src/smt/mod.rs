@@ -82,6 +82,7 @@ mod interval;
 mod lift;
 mod num;
 mod prune;
+mod sweep;
 mod term;
 mod translate;
 mod watchdog;
@@ -185,6 +186,8 @@ pub struct QueryStats {
     /// Number of z3 checks (more than 1 when spurious witnesses led to
     /// refinement).
     pub checks: u32,
+    /// Decided by the exact line sweep (`sweep.rs`), with no z3 check.
+    pub swept: bool,
 }
 
 /// Queries started in this process (all threads), for progress display.
@@ -221,14 +224,48 @@ pub fn check_sat_with_stats(
     formula: ExprId,
     limits: &Limits,
 ) -> (SatOutcome, QueryStats) {
+    decide(problem, formula, limits, Sweep::First)
+}
+
+/// [`check_sat`] without the exact line sweep: intervals, then z3 (for
+/// differential tests of the sweep).
+pub fn check_sat_by_solver(problem: &Problem, formula: ExprId, limits: &Limits) -> SatOutcome {
+    decide(problem, formula, limits, Sweep::Skip).0
+}
+
+/// The exact line sweep alone (`sweep.rs`): `None` where it does not apply.
+pub fn decide_by_sweep(problem: &Problem, formula: ExprId) -> Option<SatOutcome> {
+    validate_problem(problem, formula).ok()?;
+    sweep::decide(problem, formula)
+}
+
+/// Whether a query tries the exact sweep before intervals and z3.
+#[derive(Clone, Copy, PartialEq)]
+enum Sweep {
+    First,
+    Skip,
+}
+
+fn decide(
+    problem: &Problem,
+    formula: ExprId,
+    limits: &Limits,
+    sweep: Sweep,
+) -> (SatOutcome, QueryStats) {
     let start = Instant::now();
     QUERIES_STARTED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let mut checks = 0;
+    let mut swept = None;
     let run_over = RUN_DEADLINE.get().is_some_and(|d| Instant::now() >= *d);
     let outcome = match validate_problem(problem, formula) {
         _ if run_over => SatOutcome::Unknown(Unknown::RunLimit),
         Err(why) => SatOutcome::Unknown(Unknown::Solver(format!("invalid query: {why}"))),
-        Ok(()) => match cheap(problem, formula) {
+        Ok(()) => match (sweep == Sweep::First)
+            .then(|| sweep::decide(problem, formula))
+            .flatten()
+            .inspect(|_| swept = Some(()))
+            .or_else(|| cheap(problem, formula))
+        {
             Some(outcome) => outcome,
             None if problem.pool.topological(&[formula]).len() > MAX_NODES => {
                 SatOutcome::Unknown(Unknown::Solver(format!(
@@ -261,7 +298,15 @@ pub fn check_sat_with_stats(
         },
     };
     let millis = u64::try_from(start.elapsed().as_millis()).unwrap_or(u64::MAX);
-    (outcome, QueryStats { millis, checks })
+    let swept = swept.is_some();
+    (
+        outcome,
+        QueryStats {
+            millis,
+            checks,
+            swept,
+        },
+    )
 }
 
 /// True if on the box of relative half-width `delta` around `centre` every
