@@ -298,3 +298,105 @@ fn regions_refuses_a_report_past_the_printed_terms_limit() {
     assert!(!report.exists());
     assert!(start.elapsed() < Duration::from_secs(60));
 }
+
+/// A spec whose leaf condition is `d<n> > 0` for `defines` (one per line).
+fn spec_with_defines(defines: &[String], top: &str) -> String {
+    format!(
+        r#"{{"ctbt": 1, "name": "t", "state": ["x"], "input": ["u"], "define": {{{}}}, "dynamics": {{"x": "u"}}, "domain": {{"x": [-1, 1]}}, "tree": "a", "leaves": {{"a": {{"control": {{"u": "1"}}, "success": "{top} > 0"}}}}}}"#,
+        defines.join(", ")
+    )
+}
+
+/// `ctbt check` on `text` under `--timeout 1 --time-limit 20`: (exit code,
+/// stderr, seconds). Asserts no crash (a stack overflow aborts: code 134).
+fn check_briefly(text: &str) -> (Option<i32>, String, f64) {
+    let (dir, path) = temp_spec(text);
+    let start = Instant::now();
+    let out = ctbt()
+        .arg("check")
+        .arg(&path)
+        .args(["--timeout", "1", "--time-limit", "20", "-o"])
+        .arg(dir.path().join("report.json"))
+        .timeout(Duration::from_secs(300))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(
+        !err.contains("overflowed its stack") && !err.contains("panicked"),
+        "{}",
+        &err[..err.len().min(2000)]
+    );
+    (out.status.code(), err, start.elapsed().as_secs_f64())
+}
+
+/// Found by the issue-12 audit: `domain.defined` walked every term
+/// recursively, so a chain of 100 000 defines (`d_i = d_(i-1) + 1`; each
+/// expression is short, the term is 100 000 deep) overflowed the stack of
+/// `ctbt check` (abort, exit 134), as did long sums `x + x + … + x`.
+#[test]
+fn a_deep_chain_of_defines_is_checked_without_overflowing_the_stack() {
+    let mut defines = vec![r#""d0": "x""#.to_string()];
+    defines.extend((1..100_000).map(|i| format!("\"d{i}\": \"d{} + 1\"", i - 1)));
+    let (code, err, _) = check_briefly(&spec_with_defines(&defines, "d99999"));
+    assert_eq!(code, Some(1), "{}", &err[..err.len().min(2000)]);
+}
+
+/// Found by the issue-12 audit: the same walk visited a shared subterm once
+/// per path to it, so 40 doubling defines (`d_i = d_(i-1) + d_(i-1)`, a
+/// 2 KB spec) meant 2^40 visits: `ctbt check` ran past any `--time-limit`
+/// (killed after 60 s). Each (term, guard) is visited once now.
+#[test]
+fn doubling_defines_are_checked_in_linear_time() {
+    let mut defines = vec![r#""d0": "sqrt(x + 2)""#.to_string()];
+    defines.extend((1..=40).map(|i| format!("\"d{i}\": \"d{j} + d{j}\"", j = i - 1)));
+    let (code, err, secs) = check_briefly(&spec_with_defines(&defines, "d40"));
+    assert!(matches!(code, Some(0 | 1)), "{err}");
+    // sqrt(x + 2) is defined on [-1, 1]: the walk found it and proved it.
+    assert!(!err.contains("error"), "{err}");
+    assert!(secs < 60.0, "took {secs} s");
+}
+
+/// Found by the issue-12 audit: the subterm limit of a query was checked
+/// only after interval propagation and the certification of the box's
+/// centre, which run outside the watchdog: on a chain of 250 000 divisions
+/// each query took seconds past `--timeout` before being refused as too big.
+#[test]
+fn a_query_past_the_subterm_limit_is_refused_before_any_work() {
+    use ctbt::expr::{ExprPool, Op2, VarKind};
+    use ctbt::internals::smt::{check_sat_with_stats, Limits, Problem, SatOutcome};
+    let mut pool = ExprPool::new();
+    let xv = pool.add_var("x", VarKind::State);
+    let x = pool.var_ref(xv);
+    let mut chain = x;
+    for _ in 0..250_000 {
+        chain = pool.binary(Op2::Div, chain, x);
+    }
+    let zero = pool.num(0.0);
+    let formula = pool.binary(Op2::Gt, chain, zero);
+    let problem = Problem {
+        pool: &pool,
+        states: vec![xv],
+        domain: vec![Some((0.5, 1.0))],
+        periodic: vec![false],
+        constraint: None,
+    };
+    let limits = Limits {
+        timeout: Duration::from_millis(200),
+    };
+    let start = Instant::now();
+    let (out, _) = check_sat_with_stats(&problem, formula, &limits);
+    let secs = start.elapsed().as_secs_f64();
+    match out {
+        SatOutcome::Unknown(why) => {
+            assert!(
+                why.to_string()
+                    .contains("more than 200000 distinct subterms"),
+                "{why}"
+            )
+        }
+        other => panic!("expected unknown, got {other:?}"),
+    }
+    // Walking the term once (a debug build takes ~0.1 s); the propagation
+    // and certification took 6 s in a release build.
+    assert!(secs < 2.0, "took {secs} s");
+}

@@ -16,6 +16,7 @@ use crate::design::Design;
 use crate::dynamics::solve::{Answer, Query, Solver, SolverSettings};
 use crate::expr::{ExprId, ExprPool, Node, Op1, Op2, Op3, Type};
 use crate::spec::ExitTime;
+use rustc_hash::FxHashSet as HashSet;
 
 /// One check per leaf of P (its field, its predicates, its certificate),
 /// and one for the constraint and the other leaves' predicates.
@@ -130,8 +131,24 @@ fn check_group(
     }
 }
 
+/// What is left to do for one term: visit it under a guard, or continue
+/// where the recursive definition would after a child returns.
+enum Task {
+    Visit(ExprId, ExprId),
+    /// All children of `e` are done: its own condition, under `guard`.
+    Own(ExprId, ExprId),
+    /// The condition of `if(c, a, b)` is done: the branches next.
+    Branches(ExprId, ExprId, ExprId, ExprId),
+    /// Terms `..i` of a junction are done; `g` guards term `i`.
+    Junction(ExprId, usize, ExprId),
+}
+
 /// Pushes (guard ∧ "the operation is undefined", the operation's name) for
 /// every partial operation inside `e`, evaluated where `guard` holds.
+/// An explicit stack (terms can be deep: a define chain, a long sum) and
+/// each (term, guard) pair once (terms are DAGs: `d1 = d0 + d0`, … would
+/// otherwise be visited 2^k times); terms are built in the order the plain
+/// recursion builds them, so ids and queries are unchanged.
 fn undefined_where(
     pool: &mut ExprPool,
     e: ExprId,
@@ -139,53 +156,88 @@ fn undefined_where(
     out: &mut Vec<(ExprId, &'static str)>,
 ) {
     let zero = pool.num(0.0);
-    match pool.node(e).clone() {
+    let mut seen: HashSet<(ExprId, ExprId)> = HashSet::default();
+    let mut stack = vec![Task::Visit(e, guard)];
+    while let Some(task) = stack.pop() {
+        match task {
+            Task::Visit(e, guard) => {
+                if seen.insert((e, guard)) {
+                    visit(pool, e, guard, &mut stack);
+                }
+            }
+            Task::Own(e, guard) => {
+                if let Some((cond, what)) = own_condition(pool, e, zero) {
+                    if pool.ty(cond) == Type::Boolean && pool.as_bool(cond) != Some(false) {
+                        out.push((pool.and([guard, cond]), what));
+                    }
+                }
+            }
+            Task::Branches(c, a, b, guard) => {
+                let yes = pool.and([guard, c]);
+                let not_c = pool.not(c);
+                let no = pool.and([guard, not_c]);
+                stack.push(Task::Visit(b, no));
+                stack.push(Task::Visit(a, yes));
+            }
+            Task::Junction(e, i, g) => {
+                // (is it an and, term i − 1, term i): no copy of the terms.
+                let (is_and, prev, next) = match pool.node(e) {
+                    Node::And(ts) => (true, i.checked_sub(1).map(|k| ts[k]), ts.get(i).copied()),
+                    Node::Or(ts) => (false, i.checked_sub(1).map(|k| ts[k]), ts.get(i).copied()),
+                    _ => unreachable!("a junction task is made for junctions only"),
+                };
+                // Term i − 1 is done: the next is evaluated only where it
+                // holds (and) or fails (or).
+                let g = match prev {
+                    Some(t) => {
+                        let pass = if is_and { t } else { pool.not(t) };
+                        pool.and([g, pass])
+                    }
+                    None => g,
+                };
+                if let Some(t) = next {
+                    stack.push(Task::Junction(e, i + 1, g));
+                    stack.push(Task::Visit(t, g));
+                }
+            }
+        }
+    }
+}
+
+/// The tasks of visiting `e` under `guard`, in the recursion's order.
+fn visit(pool: &ExprPool, e: ExprId, guard: ExprId, stack: &mut Vec<Task>) {
+    match pool.node(e) {
         Node::Num(_) | Node::Bool(_) | Node::Var(_) => {}
-        Node::Ternary(Op3::If, c, a, b) => {
-            undefined_where(pool, c, guard, out);
-            let yes = pool.and([guard, c]);
-            let not_c = pool.not(c);
-            let no = pool.and([guard, not_c]);
-            undefined_where(pool, a, yes, out);
-            undefined_where(pool, b, no, out);
+        &Node::Ternary(Op3::If, c, a, b) => {
+            stack.push(Task::Branches(c, a, b, guard));
+            stack.push(Task::Visit(c, guard));
         }
-        Node::And(ts) | Node::Or(ts) => {
-            let is_and = matches!(pool.node(e), Node::And(_));
-            let mut g = guard;
-            for &t in ts.iter() {
-                undefined_where(pool, t, g, out);
-                let pass = if is_and { t } else { pool.not(t) };
-                g = pool.and([g, pass]);
-            }
+        Node::And(_) | Node::Or(_) => stack.push(Task::Junction(e, 0, guard)),
+        _ => {
+            stack.push(Task::Own(e, guard));
+            let children = pool.children(e);
+            stack.extend(children.into_iter().rev().map(|c| Task::Visit(c, guard)));
         }
-        node => {
-            for c in pool.children(e) {
-                undefined_where(pool, c, guard, out);
-            }
-            let bad = match node {
-                Node::Unary(Op1::Sqrt, a) => {
-                    Some((pool.binary(Op2::Lt, a, zero), "sqrt of a negative number"))
-                }
-                Node::Unary(Op1::Log, a) => Some((
-                    pool.binary(Op2::Le, a, zero),
-                    "log of a non-positive number",
-                )),
-                Node::Unary(Op1::Tan, a) => {
-                    let c = pool.unary(Op1::Cos, a);
-                    Some((pool.binary(Op2::Eq, c, zero), "tan where cos = 0"))
-                }
-                Node::Binary(Op2::Div, _, b) => {
-                    Some((pool.binary(Op2::Eq, b, zero), "division by zero"))
-                }
-                Node::Binary(Op2::Pow, x, p) => power_condition(pool, x, p, zero),
-                _ => None,
-            };
-            if let Some((cond, what)) = bad {
-                if pool.ty(cond) == Type::Boolean && pool.as_bool(cond) != Some(false) {
-                    out.push((pool.and([guard, cond]), what));
-                }
-            }
+    }
+}
+
+/// The condition under which the operation at the top of `e` is undefined.
+fn own_condition(pool: &mut ExprPool, e: ExprId, zero: ExprId) -> Option<(ExprId, &'static str)> {
+    match pool.node(e).clone() {
+        Node::Unary(Op1::Sqrt, a) => {
+            Some((pool.binary(Op2::Lt, a, zero), "sqrt of a negative number"))
         }
+        Node::Unary(Op1::Log, a) => Some((
+            pool.binary(Op2::Le, a, zero),
+            "log of a non-positive number",
+        )),
+        Node::Unary(Op1::Tan, a) => {
+            let c = pool.unary(Op1::Cos, a);
+            Some((pool.binary(Op2::Eq, c, zero), "tan where cos = 0"))
+        }
+        Node::Binary(Op2::Div, _, b) => Some((pool.binary(Op2::Eq, b, zero), "division by zero")),
+        Node::Binary(Op2::Pow, x, p) => power_condition(pool, x, p, zero),
+        _ => None,
     }
 }
 

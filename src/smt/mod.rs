@@ -228,13 +228,17 @@ pub fn check_sat_with_stats(
     let outcome = match validate_problem(problem, formula) {
         _ if run_over => SatOutcome::Unknown(Unknown::RunLimit),
         Err(why) => SatOutcome::Unknown(Unknown::Solver(format!("invalid query: {why}"))),
+        // The size limit comes first: interval propagation and the
+        // certification of its centre run outside the watchdog, so on a
+        // huge query they must not run at all (a 200 000-term chain took
+        // 6 s per query past `--timeout` and `--time-limit`).
+        Ok(()) if problem.pool.topological(&[formula]).len() > MAX_NODES => {
+            SatOutcome::Unknown(Unknown::Solver(format!(
+                "the query has more than {MAX_NODES} distinct subterms; simplify the design"
+            )))
+        }
         Ok(()) => match cheap(problem, formula) {
             Some(outcome) => outcome,
-            None if problem.pool.topological(&[formula]).len() > MAX_NODES => {
-                SatOutcome::Unknown(Unknown::Solver(format!(
-                    "the query has more than {MAX_NODES} distinct subterms; simplify the design"
-                )))
-            }
             None if degree(problem, formula) > MAX_DEGREE => {
                 SatOutcome::Unknown(Unknown::Solver(format!(
                     "the query's polynomial degree exceeds {MAX_DEGREE} (z3 cannot be interrupted reliably on such terms); simplify the expression"
