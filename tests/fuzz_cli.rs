@@ -1070,7 +1070,9 @@ fn gen_case(r: &mut Rng, c: &Corpus) -> Case {
                         (st[i].clone(), st[j].clone())
                     }
                 };
-                if x == y {
+                // A one-state design is drawn over time: its only state
+                // may be named for either axis (src/plot, `axes`).
+                if x == y && st.len() >= 2 {
                     invalid = invalid.or(Some("plot --x = --y".into()));
                 }
                 push(&mut args, &["plot", &spec, "--x", &x, "--y", &y]);
@@ -1279,8 +1281,12 @@ enum Outcome {
 
 struct Run {
     outcome: Outcome,
+    /// Standard error without the `CTBT_TRACE` lines.
     stderr: String,
     wall: Duration,
+    /// The slowest solver query (`CTBT_TRACE`) less the `--timeout` it ran
+    /// under: how far the per-query limit was overshot (negative: within).
+    overshoot: Option<f64>,
     /// Findings (bugs) of this run.
     bugs: Vec<String>,
     nonsense: Option<String>,
@@ -1307,6 +1313,7 @@ fn run_case(case: &Case, dir: &Path) -> Run {
     let mut child = Command::new(binary())
         .args(&args)
         .env("NO_COLOR", "1")
+        .env("CTBT_TRACE", "1")
         .env_remove("RUST_BACKTRACE")
         .stdin(Stdio::null())
         .stdout(Stdio::null())
@@ -1330,8 +1337,9 @@ fn run_case(case: &Case, dir: &Path) -> Run {
         std::thread::sleep(Duration::from_millis(5));
     };
     let wall = start.elapsed();
-    let stderr =
-        String::from_utf8_lossy(&std::fs::read(&err_path).unwrap_or_default()).into_owned();
+    let full = String::from_utf8_lossy(&std::fs::read(&err_path).unwrap_or_default()).into_owned();
+    let (stderr, slowest) = split_trace(&full);
+    let overshoot = slowest.map(|s| s - timeout_of(&args));
     let mut bugs = Vec::new();
     match &outcome {
         Outcome::Hang => bugs.push(format!("hang (> {LIMIT:?})")),
@@ -1339,7 +1347,15 @@ fn run_case(case: &Case, dir: &Path) -> Run {
         Outcome::Exit(c) if ![0, 1, 2].contains(c) => bugs.push(format!("exit code {c}")),
         _ => {}
     }
-    if stderr.contains("panicked at") || stderr.contains("RUST_BACKTRACE") {
+    // docs/limits.md: a query returns within 2 × --timeout + 0.25 s of
+    // wall time whatever z3 does; 3 s of slack for a loaded machine.
+    if let Some(s) = slowest {
+        let t = timeout_of(&args);
+        if s > 2.0 * t + 3.0 {
+            bugs.push(format!("a solver query took {s:.2} s under --timeout {t}"));
+        }
+    }
+    if full.contains("panicked at") || full.contains("RUST_BACKTRACE") {
         bugs.push("panic".into());
     }
     if outcome == Outcome::Exit(2) {
@@ -1390,9 +1406,47 @@ fn run_case(case: &Case, dir: &Path) -> Run {
         outcome,
         stderr,
         wall,
+        overshoot,
         bugs,
         nonsense,
     }
+}
+
+/// Splits the `CTBT_TRACE` lines (`[N ms] answer <- query`) off standard
+/// error: (the rest, the slowest query in seconds).
+fn split_trace(full: &str) -> (String, Option<f64>) {
+    let mut rest = String::new();
+    let mut slowest: Option<f64> = None;
+    for line in full.lines() {
+        let ms = line
+            .strip_prefix('[')
+            .and_then(|l| l.split_once(" ms] "))
+            .and_then(|(ms, _)| ms.parse::<f64>().ok());
+        match ms {
+            Some(ms) => slowest = Some(slowest.unwrap_or(0.0).max(ms / 1000.0)),
+            None => {
+                rest.push_str(line);
+                rest.push('\n');
+            }
+        }
+    }
+    (rest, slowest)
+}
+
+/// The `--timeout` a run's queries had (the last one given; 10 s default).
+fn timeout_of(args: &[String]) -> f64 {
+    let mut t = 10.0;
+    for (i, a) in args.iter().enumerate() {
+        let v = match a.strip_prefix("--timeout=") {
+            Some(v) => Some(v),
+            None if a == "--timeout" => args.get(i + 1).map(String::as_str),
+            None => None,
+        };
+        if let Some(v) = v.and_then(|v| v.parse::<f64>().ok()) {
+            t = v;
+        }
+    }
+    t
 }
 
 #[derive(Default)]
@@ -1408,6 +1462,11 @@ struct Figures {
     nonsense: usize,
     worst: Duration,
     worst_what: String,
+    /// Runs with at least one solver query, and the worst overshoot of the
+    /// per-query limit among them (seconds past `--timeout`).
+    queried: usize,
+    overshoot: Option<f64>,
+    overshoot_what: String,
 }
 
 struct Report {
@@ -1501,6 +1560,13 @@ fn fuzz(seed: u64, runs: usize, threads: usize) -> Report {
             f.worst = run.wall;
             f.worst_what = describe(i, seed, case);
         }
+        if let Some(o) = run.overshoot {
+            f.queried += 1;
+            if f.overshoot.is_none_or(|w| o > w) {
+                f.overshoot = Some(o);
+                f.overshoot_what = describe(i, seed, case);
+            }
+        }
         if let Some(why) = run.nonsense {
             f.nonsense += 1;
             rep.nonsense.push(format!(
@@ -1525,7 +1591,7 @@ fn print(rep: &Report) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "{:<9} {:>6} {:>7} {:>6} {:>6} {:>6} {:>7} {:>5} {:>5} {:>8} {:>8}",
+        "{:<9} {:>6} {:>7} {:>6} {:>6} {:>6} {:>7} {:>5} {:>5} {:>8} {:>8} {:>7} {:>9}",
         "command",
         "tried",
         "clean2",
@@ -1536,13 +1602,15 @@ fn print(rep: &Report) -> String {
         "hang",
         "other",
         "nonsense",
-        "worst"
+        "worst",
+        "queried",
+        "overshoot"
     );
     let mut all = Figures::default();
     for (cmd, f) in &rep.per_cmd {
         let _ = writeln!(
             s,
-            "{:<9} {:>6} {:>7} {:>6} {:>6} {:>6} {:>7} {:>5} {:>5} {:>8} {:>7.2}s",
+            "{:<9} {:>6} {:>7} {:>6} {:>6} {:>6} {:>7} {:>5} {:>5} {:>8} {:>7.2}s {:>7} {:>9}",
             cmd,
             f.tried,
             f.clean2,
@@ -1553,7 +1621,9 @@ fn print(rep: &Report) -> String {
             f.hangs,
             f.other,
             f.nonsense,
-            f.worst.as_secs_f64()
+            f.worst.as_secs_f64(),
+            f.queried,
+            seconds(f.overshoot)
         );
         all.tried += f.tried;
         all.clean2 += f.clean2;
@@ -1565,10 +1635,15 @@ fn print(rep: &Report) -> String {
         all.other += f.other;
         all.nonsense += f.nonsense;
         all.worst = all.worst.max(f.worst);
+        all.queried += f.queried;
+        all.overshoot = match (all.overshoot, f.overshoot) {
+            (Some(a), Some(b)) => Some(a.max(b)),
+            (a, b) => a.or(b),
+        };
     }
     let _ = writeln!(
         s,
-        "{:<9} {:>6} {:>7} {:>6} {:>6} {:>6} {:>7} {:>5} {:>5} {:>8} {:>7.2}s  (total {:.1}s)",
+        "{:<9} {:>6} {:>7} {:>6} {:>6} {:>6} {:>7} {:>5} {:>5} {:>8} {:>7.2}s {:>7} {:>9}  (total {:.1}s)",
         "all",
         all.tried,
         all.clean2,
@@ -1580,6 +1655,8 @@ fn print(rep: &Report) -> String {
         all.other,
         all.nonsense,
         all.worst.as_secs_f64(),
+        all.queried,
+        seconds(all.overshoot),
         rep.total.as_secs_f64()
     );
     for (cmd, f) in &rep.per_cmd {
@@ -1589,6 +1666,14 @@ fn print(rep: &Report) -> String {
             f.worst.as_secs_f64(),
             f.worst_what
         );
+        if f.overshoot.is_some() {
+            let _ = writeln!(
+                s,
+                "worst overshoot {cmd}: {} {}",
+                seconds(f.overshoot),
+                f.overshoot_what
+            );
+        }
     }
     for n in &rep.nonsense {
         let _ = writeln!(s, "NONSENSE {n}");
@@ -1597,6 +1682,10 @@ fn print(rep: &Report) -> String {
         let _ = writeln!(s, "BUG {b}");
     }
     s
+}
+
+fn seconds(x: Option<f64>) -> String {
+    x.map_or("-".into(), |x| format!("{x:+.2}s"))
 }
 
 fn threads() -> usize {
