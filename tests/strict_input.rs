@@ -168,6 +168,50 @@ fn duplicate_keys_in_the_states_file() {
     );
 }
 
+/// JSON lines and CSV states files too. Found by the issue-12 audit: in
+/// JSON lines the first key was placed on line 1 whatever its line.
+#[test]
+fn duplicate_keys_in_json_lines_and_csv_states() {
+    let dir = tempfile::tempdir().unwrap();
+    let thermostat = spec("thermostat.json");
+    let eval = |name: &str, text: &str, needles: &[&str]| {
+        let path = dir.path().join(name);
+        std::fs::write(&path, text).unwrap();
+        refused_with(
+            &[
+                "eval",
+                thermostat.to_str().unwrap(),
+                "--states",
+                path.to_str().unwrap(),
+            ],
+            needles,
+        );
+    };
+    eval(
+        "states.jsonl",
+        "{\"x\": 1}\n{\"y\": 2, \"x\": 3, \"x\": 4}\n",
+        &[
+            "states.jsonl:2:18",
+            "duplicate key \"x\" at the top level (first at line 2:10); remove one",
+        ],
+    );
+    eval(
+        "states.csv",
+        "x,x\n1,2\n",
+        &["states.csv:1:3", "column `x` is given twice"],
+    );
+    eval(
+        "trailing.jsonl",
+        "{\"x\": 1}\n{\"x\": 2} junk\n",
+        &["trailing.jsonl:2:10", "unexpected content after the end"],
+    );
+    eval(
+        "trailing.json",
+        "[{\"x\": 1}] [{\"x\": 2}]",
+        &["trailing.json:1:12", "unexpected content after the end"],
+    );
+}
+
 #[test]
 fn trailing_content_is_refused() {
     let text = minimal("\"a\"", OK_LEAVES) + "\n\n  {\"more\": 1}\n";

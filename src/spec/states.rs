@@ -204,7 +204,12 @@ impl<R: BufRead> StateReader<R> {
                 .help
                 .as_ref()
                 .map_or(String::new(), |h| format!("\n   = help: {h}"));
-            return Err(format!("{}: {}{help}", self.at(e.pos.column), e.message));
+            // The record is scanned alone: its line 1 is this line.
+            let message = e.message.replace(
+                "(first at line 1:",
+                &format!("(first at line {}:", self.line_no),
+            );
+            return Err(format!("{}: {message}{help}", self.at(e.pos.column)));
         }
         let value: serde_json::Value = serde_json::from_str(text).map_err(|e| {
             format!(
