@@ -226,6 +226,11 @@ impl<R: BufRead> StateReader<R> {
             let mut e = super::scan_errors(errors, &self.file);
             for d in &mut e.diagnostics {
                 d.pos = on_this_line(d.pos);
+                // The record is scanned alone: its line 1 is this line.
+                d.message = d.message.replace(
+                    "(first at line 1:",
+                    &format!("(first at line {}:", self.line_no),
+                );
                 d.path = line_path(&d.path);
             }
             e
