@@ -84,9 +84,10 @@ pub mod internals {
     pub mod checks {
         pub use crate::checks::upward::{decimal_ge, is_its_decimal};
     }
-    /// Bounds printed short for reading, rounded outward.
-    pub mod report {
-        pub use crate::report::numbers::{lower_short, upper_short, SHORT_DIGITS};
+    /// Numbers for reading: bounds short and rounded outward, points in
+    /// their shortest round-trip form.
+    pub mod decimal {
+        pub use crate::expr::decimal::{lower_short, shortest, upper_short, SHORT_DIGITS};
     }
     /// Atoms, modes and surfaces of the abstraction.
     pub mod dynamics {

@@ -414,7 +414,13 @@ fn a_contradicted_assumption_fails_the_gate_as_unknown() {
     assert_eq!(leaf["leaf"], "go");
     assert!(leaf["runs"].as_u64().unwrap() > 0);
     assert_eq!(leaf["initial"]["x"].as_f64().unwrap(), x0);
-    assert!(detail.contains(&leaf["observed"].as_f64().unwrap().to_string()));
+    // The observed stay, printed short and rounded down (it lasted at least that).
+    let observed = leaf["observed"].as_f64().unwrap();
+    let stayed = format!(
+        "stayed {} in",
+        ctbt::internals::decimal::lower_short(observed)
+    );
+    assert!(detail.contains(&stayed), "{detail}");
     assert_eq!(r["bounds"]["t_prime"], Value::Null);
     assert_eq!(r["bounds"]["t_prime_verdict"], "unknown");
     assert_eq!(r["bounds"]["tau"]["go"]["value"], Value::Null);

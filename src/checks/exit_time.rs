@@ -9,6 +9,9 @@ use crate::design::Design;
 use crate::dynamics::abstraction::Abstraction;
 use crate::dynamics::lie::lie;
 use crate::dynamics::solve::{Answer, Query, Solver, SolverSettings};
+use crate::expr::decimal::{
+    lower_of_literal, lower_short, shortest, upper_of_literal, upper_short,
+};
 use crate::expr::{ExprId, Op2};
 use crate::spec::{Certificate, ExitTime};
 
@@ -46,7 +49,7 @@ pub(super) fn exit_time(
         Some(ExitTime::Decay(c)) => ctx.certificate(region, abs, leaf, &c, true),
         Some(ExitTime::Assume(t)) => match ctx.equilibrium(set, leaf) {
             Some(w) => (Verdict::Refuted, None, Some(w.clone()), equilibrium_detail(ctx.design, &name, &w, Some(t))),
-            None => (Verdict::Assumed, Some(t), None, format!("τ = {t} assumed by the spec (no equilibrium of `{name}`'s field was found in Ω_{name} \\ S_0)")),
+            None => (Verdict::Assumed, Some(t), None, format!("τ = {} assumed by the spec (no equilibrium of `{name}`'s field was found in Ω_{name} \\ S_0)", shortest(t))),
         },
         None => match ctx.equilibrium(set, leaf) {
             Some(w) => (Verdict::Refuted, None, Some(w.clone()), equilibrium_detail(ctx.design, &name, &w, None)),
@@ -75,7 +78,7 @@ pub(super) fn exit_time(
 
 fn equilibrium_detail(design: &Design, name: &str, w: &[f64], assumed: Option<f64>) -> String {
     let what = match assumed {
-        Some(t) => format!("the assumed τ = {t} cannot hold"),
+        Some(t) => format!("the assumed τ = {} cannot hold", shortest(t)),
         None => "no finite exit time exists".into(),
     };
     format!("at {} (or within a certified box around it) the field of `{name}` vanishes: an equilibrium inside Ω_{name} \\ S_0, so {what}", format_state(design, w))
@@ -163,9 +166,9 @@ impl Ctx<'_> {
             );
         }
         let rate_text = if decay {
-            format!("-{}·V", c.rate)
+            format!("-{}·V", shortest(c.rate))
         } else {
-            format!("-{}", c.rate)
+            format!("-{}", shortest(c.rate))
         };
         for (_, mode, smooth) in &field.modes {
             let states = self.design.model.states.clone();
@@ -184,7 +187,7 @@ impl Ctx<'_> {
                 Answer::No => {}
                 Answer::Yes(w) => {
                     let got = self.value(vdot, &w);
-                    let detail = format!("at {}: d/dt V = {got:.4} > {rate_text} (V = {v_text}), so the certificate fails on cl(Ω \\ S_0)", format_state(self.design, &w));
+                    let detail = format!("at {}: d/dt V = {} > {rate_text} (V = {v_text}), so the certificate fails on cl(Ω \\ S_0)", format_state(self.design, &w), shortest(got));
                     return (Verdict::Refuted, None, Some(w), detail);
                 }
                 Answer::Maybe(why) => {
@@ -213,27 +216,31 @@ impl Ctx<'_> {
             (false, true) => next_up(x),
             (false, false) => next_down(x),
         };
+        // What the solver proved, for the message: V ∈ [lo, hi] as decimals.
+        let range = format!("[{}, {}]", lower_of_literal(lo), upper_of_literal(hi));
         let (lo, hi, rate) = (widen(lo, false), widen(hi, true), widen(c.rate, false));
         let tau = if decay {
             if lo <= 0.0 {
-                return (Verdict::Unknown, None, None, format!("V is not bounded away from 0 on cl(Ω \\ S_0) (inf ≤ {lo}); a decay certificate needs V ≥ V_lo > 0"));
+                return (Verdict::Unknown, None, None, format!("V is not bounded away from 0 on cl(Ω \\ S_0) (the best lower bound found is {}); a decay certificate needs V ≥ V_lo > 0: give \"bounds\" with V_lo > 0 if they hold, or use \"progress\"", lower_short(lo)));
             }
             super::upward::decay_tau(lo, hi, rate)
         } else {
             super::upward::progress_tau(lo, hi, rate)
         };
         let kind = if decay {
-            format!("decay: d/dt V ≤ -{}·V", c.rate)
+            format!("decay: d/dt V ≤ -{}·V", shortest(c.rate))
         } else {
-            format!("progress: d/dt V ≤ -{}", c.rate)
+            format!("progress: d/dt V ≤ -{}", shortest(c.rate))
         };
+        // V's range and τ printed short, each on its safe side: the
+        // interval only grows and τ only rises.
         (
             Verdict::Proved,
             Some(tau),
             None,
             format!(
-                "{kind} on cl(Ω \\ S_0) with V ∈ [{lo}, {hi}] there, so τ ≤ {}",
-                super::upward::upper_decimal(tau)
+                "{kind} on cl(Ω \\ S_0) with V ∈ {range} there, so τ ≤ {}",
+                upper_short(tau)
             ),
         )
     }
@@ -359,8 +366,10 @@ impl Ctx<'_> {
             return match self.ask(Query::from(q)) {
                 Answer::No => Ok((lo, hi)),
                 Answer::Yes(w) => Err(format!(
-                    "the given bounds [{lo}, {hi}] do not hold: V = {} at {}",
-                    self.value(c.v, &w),
+                    "the given bounds [{}, {}] do not hold: V = {} at {}",
+                    shortest(lo),
+                    shortest(hi),
+                    shortest(self.value(c.v, &w)),
                     format_state(self.design, &w)
                 )),
                 Answer::Maybe(why) => Err(format!("could not check the given bounds: {why}")),

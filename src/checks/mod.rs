@@ -497,7 +497,7 @@ fn finite_tau(check: &mut Check, value: Option<f64>) -> Option<f64> {
             check.witness = None;
             check.detail += &format!(
                 "; but τ = {} is not a finite number, so no exit time is known (a rate too small or bounds too wide for f64)",
-                value.map_or("none".to_string(), |t| t.to_string())
+                value.map_or("none".to_string(), crate::expr::decimal::shortest)
             );
             None
         }
@@ -617,14 +617,9 @@ fn holds(pool: &ExprPool, design: &Design, e: ExprId, state: &[f64]) -> bool {
     Program::compile(pool, &[e]).eval(&vars)[0] != 0.0
 }
 
-/// `x = 1, y = 2` for a state.
+/// `x = 1, y = 2` for a state, each coordinate in its shortest round-trip
+/// form (`-3.5762786843029915e-8`, not 26 characters of zeros).
 pub fn format_state(design: &Design, state: &[f64]) -> String {
-    design
-        .model
-        .state_names()
-        .iter()
-        .zip(state)
-        .map(|(n, x)| format!("{n} = {x}"))
-        .collect::<Vec<_>>()
-        .join(", ")
+    let names = design.model.state_names();
+    crate::expr::decimal::point(names.into_iter().zip(state.iter().copied()))
 }

@@ -139,10 +139,10 @@ pub fn apply_evidence(design: &Design, analysis: &mut Analysis, evidence: &Evide
         check.engine = Engine::Simulation;
         check.detail = format!(
             "τ = {} assumed by the spec, but the simulated run {} from {} stayed {} in Ω_{} \\ S_0{still} (simulation evidence: {} of {} runs exceeded τ, seed {}); the assumption is not trusted — give a certificate, or a larger τ",
-            c.assumed_tau,
+            crate::expr::decimal::shortest(c.assumed_tau),
             c.run,
             super::format_state(design, &witness),
-            c.observed,
+            crate::expr::decimal::lower_short(c.observed),
             c.leaf,
             c.runs,
             evidence.runs,

@@ -104,10 +104,7 @@ fn controller_surfaces(design: &mut Design, abs: &Abstraction) -> Vec<Surface> {
             let name = design.model.leaves[leaf].name.clone();
 
             out.push(Surface {
-                subject: vec![
-                    name,
-                    format!("switch {} = 0", design.model.pool.display(switch.g)),
-                ],
+                subject: vec![name, format!("switch {} = 0", design.model.show(switch.g))],
                 context: region,
                 toward_d2: true,
                 fields,

@@ -429,7 +429,7 @@ pub(super) fn crossing_rate(design: &Design, leaf: usize, m: &Move, w: &[f64]) -
     let l1 = crate::dynamics::lie::lie(&mut d.model.pool, m.crossed.g, &field, &states);
     let vars = crate::dynamics::abstraction::state_vars(&d, w);
     let rate = crate::expr::Program::compile(&d.model.pool, &[l1]).eval(&vars)[0];
-    let g = d.model.pool.display(m.crossed.g);
+    let g = design.model.show(m.crossed.g);
     let cmp = if rate > 0.0 {
         ">"
     } else if rate < 0.0 {
@@ -437,7 +437,12 @@ pub(super) fn crossing_rate(design: &Design, leaf: usize, m: &Move, w: &[f64]) -
     } else {
         "="
     };
-    format!("d/dt ({g}) = {rate:.4} {cmp} 0")
+    // The f64 value in its shortest form: rounding it to a few digits
+    // could print `0.0000 > 0` for a small rate.
+    format!(
+        "d/dt ({g}) = {} {cmp} 0",
+        crate::expr::decimal::shortest(rate)
+    )
 }
 
 /// Theorem 4's bounds over L = P.

@@ -1,12 +1,15 @@
 //! Upper bounds in floating point: τ and t′ are claims "the real exit time
 //! is at most this", so every f64 operation that computes them is followed
 //! by a step to the next float up (outward rounding), and every printed
-//! bound is a decimal at least as large as the float (never truncated).
+//! bound is a decimal at least as large as the float (never truncated;
+//! messages print them short through `expr::decimal`).
 //!
 //! Invariant: for finite, non-negative inputs each `upper_*` result is ≥ the
 //! exact real result of the operation on those inputs. A NaN input gives
 //! NaN (never a number), an infinite result stays infinite; callers treat
 //! both as unknown (see [`finite`]).
+
+pub use crate::expr::decimal::decimal_ge;
 
 /// The least f64 greater than `x` (`f64::next_up`, which needs Rust 1.86;
 /// the crate's MSRV is 1.85). NaN and +∞ are returned unchanged.
@@ -112,15 +115,6 @@ pub fn printable_upper(x: f64) -> f64 {
     }
 }
 
-/// The shortest decimal ≥ x that identifies it (to within one float):
-/// the text of an upper bound. Non-finite values print as `unknown`.
-pub fn upper_decimal(x: f64) -> String {
-    if !x.is_finite() {
-        return "unknown".into();
-    }
-    format!("{}", printable_upper(x))
-}
-
 /// A short upper bound for pictures and labels: `x` rounded up to `sig`
 /// significant digits (at least one), in fixed notation (`2.572` for
 /// 2.5714…, `9.000` for 9). Non-finite values print as `unknown`.
@@ -188,39 +182,6 @@ fn step_down(s: &str) -> String {
     String::from_utf8(digits).unwrap_or_default()
 }
 
-/// Exactly: is the decimal `s` (as `{}` prints an f64: no exponent) ≥ x?
-pub fn decimal_ge(s: &str, x: f64) -> bool {
-    // `{:.1100}` prints the exact binary value (Rust's float formatting is
-    // exact at any precision; 1074 fraction digits suffice for any f64).
-    let exact = format!("{x:.1100}");
-    match (s.starts_with('-'), exact.starts_with('-')) {
-        (false, true) => true,
-        (true, false) => false,
-        (false, false) => cmp_magnitude(s, &exact) != std::cmp::Ordering::Less,
-        (true, true) => cmp_magnitude(&s[1..], &exact[1..]) != std::cmp::Ordering::Greater,
-    }
-}
-
-/// Compares two unsigned fixed-point decimals `123.45`.
-fn cmp_magnitude(a: &str, b: &str) -> std::cmp::Ordering {
-    let split = |s: &str| {
-        let (i, f) = s.split_once('.').unwrap_or((s, ""));
-        let i = i.trim_start_matches('0').to_string();
-        let f = f.trim_end_matches('0').to_string();
-        (i, f)
-    };
-    let (ai, af) = split(a);
-    let (bi, bf) = split(b);
-    ai.len()
-        .cmp(&bi.len())
-        .then_with(|| ai.cmp(&bi))
-        .then_with(|| {
-            let n = af.len().max(bf.len());
-            let pad = |f: &str| format!("{f:0<n$}");
-            pad(&af).cmp(&pad(&bf))
-        })
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -272,10 +233,11 @@ mod tests {
     fn printed_bounds_are_never_below_the_value() {
         // 0.1 prints as "0.1", which is below the float 0.1000…055.
         assert!(!decimal_ge("0.1", 0.1));
+        let upper_decimal = |x: f64| format!("{}", printable_upper(x));
         assert!(upper_decimal(0.1).parse::<f64>().unwrap() > 0.1);
         assert_eq!(upper_decimal(9.0), "9");
         assert_eq!(upper_decimal(0.5), "0.5");
-        assert_eq!(upper_decimal(f64::INFINITY), "unknown");
+        assert!(printable_upper(f64::INFINITY).is_infinite());
         assert_eq!(upper_decimal_digits(2.5714285714, 4), "2.572");
         assert_eq!(upper_decimal_digits(9.0, 4), "9.000");
         assert_eq!(upper_decimal_digits(9.99999, 3), "10.00");

@@ -849,7 +849,8 @@ impl Abstraction {
                         Answer::Yes(w.clone())
                     } else {
                         Answer::Maybe(Reason::Uncertain(format!(
-                            "a crossing state was found near {w:?} but the crossing could not be certified on a box around it"
+                            "a crossing state was found near {} but the crossing could not be certified on a box around it",
+                            crate::expr::decimal::tuple(&w)
                         )))
                     };
                     self.push_move(
@@ -877,7 +878,8 @@ impl Abstraction {
                 Answer::Yes(w) => match c.transition {
                     Transition::Arrive { .. } => Answer::Maybe(Reason::Tangency(w)),
                     Transition::Leave { .. } => Answer::Maybe(Reason::Uncertain(format!(
-                        "the state may leave the surface after moving along it near {w:?}"
+                        "the state may leave the surface after moving along it near {}",
+                        crate::expr::decimal::tuple(&w)
                     ))),
                 },
                 other => other,
@@ -1319,7 +1321,8 @@ impl Abstraction {
                         Answer::Yes(w)
                     } else {
                         Answer::Maybe(Reason::Uncertain(format!(
-                            "an exit state was found near {w:?} but the exit could not be certified on a box around it"
+                            "an exit state was found near {} but the exit could not be certified on a box around it",
+                            crate::expr::decimal::tuple(&w)
                         )))
                     }
                 }
@@ -1527,7 +1530,8 @@ impl Abstraction {
             let answer = match s.answer {
                 Answer::No => continue,
                 Answer::Yes(w) => Answer::Maybe(Reason::Uncertain(format!(
-                    "the state may wrap around near {w:?}"
+                    "the state may wrap around near {}",
+                    crate::expr::decimal::tuple(&w)
                 ))),
                 other => other,
             };

@@ -59,7 +59,8 @@ impl std::fmt::Display for Reason {
             Reason::Query(u) => write!(f, "{u}"),
             Reason::Tangency(w) => write!(
                 f,
-                "only a tangency (higher-order or truncated Lie derivatives) allows the crossing near {w:?}"
+                "only a tangency (higher-order or truncated Lie derivatives) allows the crossing near {}",
+                crate::expr::decimal::tuple(w)
             ),
             Reason::Uncertain(why) => f.write_str(why),
         }

@@ -17,6 +17,7 @@
 //! Nothing here knows JSON, the tree or z3.
 
 mod compile;
+pub(crate) mod decimal;
 mod diff;
 mod parse;
 mod print;
@@ -677,6 +678,12 @@ impl ExprPool {
     /// the same term.
     pub fn display(&self, e: ExprId) -> String {
         print::to_string(self, e)
+    }
+
+    /// As [`ExprPool::display`], with each subterm that `name` names (by an
+    /// identifier) printed as that name.
+    pub fn display_named<'a>(&self, e: ExprId, name: &dyn Fn(ExprId) -> Option<&'a str>) -> String {
+        print::to_string_named(self, e, name)
     }
 }
 

@@ -31,6 +31,17 @@ enum Task {
 }
 
 pub(super) fn to_string(pool: &ExprPool, e: ExprId) -> String {
+    to_string_named(pool, e, &|_| None)
+}
+
+/// As [`to_string`], but a subterm that `name` names prints as that name
+/// (a `define`'s, so messages keep what the user wrote). A name must be an
+/// identifier: it binds tightest and needs no parentheses.
+pub(super) fn to_string_named<'a>(
+    pool: &ExprPool,
+    e: ExprId,
+    name: &dyn Fn(ExprId) -> Option<&'a str>,
+) -> String {
     let mut out = String::new();
     let mut stack = vec![Task::Term(e, 0)];
     while let Some(task) = stack.pop() {
@@ -40,6 +51,9 @@ pub(super) fn to_string(pool: &ExprPool, e: ExprId) -> String {
         }
         match task {
             Task::Text(s) => out.push_str(s),
+            Task::Term(t, _) if name(t).is_some_and(is_identifier) => {
+                out.push_str(name(t).unwrap_or_default());
+            }
             Task::Term(t, need) => {
                 if power(pool, t) < need {
                     out.push('(');
@@ -50,6 +64,13 @@ pub(super) fn to_string(pool: &ExprPool, e: ExprId) -> String {
         }
     }
     out
+}
+
+/// `need`, `x_1`: a name that prints as an atom.
+fn is_identifier(s: &str) -> bool {
+    let mut chars = s.chars();
+    chars.next().is_some_and(|c| c.is_alphabetic() || c == '_')
+        && chars.all(|c| c.is_alphanumeric() || c == '_')
 }
 
 /// Truncates `out` to [`MAX_PRINTED`] bytes at a character boundary.

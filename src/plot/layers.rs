@@ -410,7 +410,7 @@ pub fn legend(out: &mut String, drawn: &Drawn, leaf_names: &[String]) {
 pub fn surface_attrs(design: &Design, term: ExprId) -> String {
     format!(
         "class=\"surface\" data-atom=\"{}\" stroke=\"{SURFACE_COLOUR}\" stroke-width=\"1.2\" stroke-dasharray=\"5 3\"",
-        esc(&design.model.pool.display(term))
+        esc(&design.model.show(term))
     )
 }
 
@@ -419,7 +419,7 @@ pub fn discontinuity_attrs(design: &Design, leaf: usize, g: ExprId) -> String {
     format!(
         "class=\"discontinuity\" data-leaf=\"{}\" data-term=\"{} = 0\" stroke=\"{DISCONTINUITY_COLOUR}\" stroke-width=\"1.4\" stroke-dasharray=\"2 2\"",
         esc(&design.model.leaves[leaf].name),
-        esc(&design.model.pool.display(g))
+        esc(&design.model.show(g))
     )
 }
 

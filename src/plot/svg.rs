@@ -29,9 +29,10 @@ pub fn num(v: f64) -> String {
     }
 }
 
-/// A state value for people: the shortest decimal that reads back to it.
+/// A state value for people: the shortest decimal that reads back to it
+/// (`1e-9`, not `0.000000001`).
 pub fn short(v: f64) -> String {
-    format!("{v}")
+    crate::expr::decimal::shortest(v)
 }
 
 /// `points="x,y x,y ..."` of a polyline.

@@ -212,7 +212,10 @@ fn checks_table(out: &mut String, report: &Report) {
     out.push_str("</p>\n<table class=\"checks\"><thead><tr><th>check</th><th>subject</th><th>verdict</th><th>severity</th><th>detail</th><th>ms</th></tr></thead><tbody>\n");
     for c in &report.checks {
         let witness = c.witness.as_ref().map_or(String::new(), |w| {
-            let values: Vec<String> = w.iter().map(|(n, v)| format!("{n} = {v}")).collect();
+            let values: Vec<String> = w
+                .iter()
+                .map(|(n, &v)| format!("{n} = {}", crate::expr::decimal::shortest(v)))
+                .collect();
             format!(
                 "<div class=\"witness\">witness: {}</div>",
                 esc(&values.join(", "))
@@ -237,7 +240,7 @@ fn bounds(out: &mut String, report: &Report) {
     // Upper bounds: printed upward (short, never below the bound).
     let t_prime = b
         .t_prime
-        .map_or("unknown".to_string(), super::numbers::upper_short);
+        .map_or("unknown".to_string(), crate::expr::decimal::upper_short);
     let _ = writeln!(
         out,
         "<h3>bounds (Theorem 4)</h3>\n<p class=\"bounds\">N = {}, t′ = {} ({})</p>\n<table class=\"tau\"><thead><tr><th>leaf</th><th>τ</th><th>source</th></tr></thead><tbody>",
@@ -248,7 +251,7 @@ fn bounds(out: &mut String, report: &Report) {
     for (leaf, tau) in &b.tau {
         let value = tau
             .value
-            .map_or("unknown".to_string(), super::numbers::upper_short);
+            .map_or("unknown".to_string(), crate::expr::decimal::upper_short);
         let _ = writeln!(
             out,
             "<tr><td>{}</td><td>{}</td><td>{}</td></tr>",

@@ -7,7 +7,6 @@ pub(crate) mod evidence;
 mod graph;
 mod graph_svg;
 mod html;
-pub(crate) mod numbers;
 mod points;
 mod regions;
 pub(crate) mod rows;

@@ -2,6 +2,8 @@
 
 use super::{CheckVerdict, Report};
 use crate::checks::Severity;
+use crate::expr::decimal::{lower_short, point, shortest};
+use indexmap::IndexMap;
 use std::fmt::Write;
 
 const GREEN: &str = "\x1b[32m";
@@ -9,6 +11,12 @@ const RED: &str = "\x1b[1;31m";
 const YELLOW: &str = "\x1b[33m";
 const BOLD: &str = "\x1b[1m";
 const RESET: &str = "\x1b[0m";
+
+/// `x = 1, y = 0.5` for a state of the report, each coordinate in its
+/// shortest round-trip form.
+fn at(state: &IndexMap<String, f64>) -> String {
+    point(state.iter().map(|(k, &v)| (k.as_str(), v)))
+}
 
 /// `text` wrapped in the ANSI `code` when `colour` is on.
 fn paint(colour: bool, code: &str, text: &str) -> String {
@@ -75,8 +83,7 @@ pub fn render_text_coloured(report: &Report, colour: bool) -> String {
             c.detail
         );
         if let Some(w) = &c.witness {
-            let state: Vec<String> = w.iter().map(|(k, v)| format!("{k} = {v}")).collect();
-            let _ = writeln!(out, "          witness: {}", state.join(", "));
+            let _ = writeln!(out, "          witness: {}", at(w));
         }
     }
     if let Some(p) = &report.prepares {
@@ -102,7 +109,7 @@ pub fn render_text_coloured(report: &Report, colour: bool) -> String {
         // An upper bound: printed upward (short, never below the bound).
         let t = b
             .t_prime
-            .map_or("unknown".to_string(), super::numbers::upper_short);
+            .map_or("unknown".to_string(), crate::expr::decimal::upper_short);
         let _ = writeln!(
             out,
             "  bounds: N = {}, t′ = {t} ({})",
@@ -110,28 +117,31 @@ pub fn render_text_coloured(report: &Report, colour: bool) -> String {
         );
     }
     if let Some(e) = &report.evidence {
-        let _ = writeln!(out, "  evidence (simulation, not proof): {} runs (seed {}, horizon {}): {:.1}% reached S_0, at most {} transition{}, longest time to S_0 {}", e.runs, e.seed, e.horizon, 100.0 * e.fraction_reached, e.max_transitions, if e.max_transitions == 1 { "" } else { "s" }, e.max_time_to_success.map_or("-".into(), |t| format!("{t:.3}")));
+        // Observed durations print rounded down: a run took at least that.
+        let _ = writeln!(out, "  evidence (simulation, not proof): {} runs (seed {}, horizon {}): {:.1}% reached S_0, at most {} transition{}, longest time to S_0 {}", e.runs, e.seed, shortest(e.horizon), 100.0 * e.fraction_reached, e.max_transitions, if e.max_transitions == 1 { "" } else { "s" }, e.max_time_to_success.map_or("-".into(), lower_short));
         for x in &e.exit_times {
             if let Some(t) = x.max_exit_time {
                 let _ = writeln!(
                     out,
-                    "    observed exit time of {}: max {t:.3} over {} exits",
-                    x.leaf, x.exits
+                    "    observed exit time of {}: max {} over {} exits",
+                    x.leaf,
+                    lower_short(t),
+                    x.exits
                 );
             }
         }
         for u in &e.unexpected_transitions {
-            let _ = writeln!(out, "  {}  run {} switched {} → {} at t = {:.4}, which the prepares graph excludes (from {:?}); please report it", paint(colour, RED, "SOUNDNESS BUG"), u.run, u.from, u.to, u.t, u.initial);
+            let _ = writeln!(out, "  {}  run {} switched {} → {} at t = {}, which the prepares graph excludes (from {}); please report it", paint(colour, RED, "SOUNDNESS BUG"), u.run, u.from, u.to, shortest(u.t), at(&u.initial));
         }
         for c in &e.contradicted_assumptions {
             let _ = writeln!(
                 out,
-                "  {}  {}: assumed τ = {} but a run stayed {:.3} (from {:?})",
+                "  {}  {}: assumed τ = {} but a run stayed {} (from {})",
                 paint(colour, RED, "ASSUMPTION CONTRADICTED"),
                 c.leaf,
-                c.assumed_tau,
-                c.observed,
-                c.initial
+                shortest(c.assumed_tau),
+                lower_short(c.observed),
+                at(&c.initial)
             );
         }
     }

@@ -7,6 +7,7 @@ use super::record::{Recorder, Run};
 use super::rk::Dopri5;
 use super::sliding::{classify, place_on_side, project, Decision, Scratch, SurfaceRef};
 use super::Settings;
+use crate::expr::decimal::shortest;
 
 /// Whether the run goes on after an event.
 enum Flow {
@@ -82,7 +83,8 @@ impl Driver<'_> {
             ) {
                 Ok(s) => s,
                 Err(super::rk::StepError::StepTooSmall { t }) => {
-                    self.rec.stop(format!("step size underflow at t = {t}"));
+                    self.rec
+                        .stop(format!("step size underflow at t = {}", shortest(t)));
                     return;
                 }
             };
@@ -116,13 +118,15 @@ impl Driver<'_> {
         if self.rk.accepted >= self.settings.max_steps {
             return Some(format!(
                 "step limit ({}) at t = {}",
-                self.settings.max_steps, self.t
+                self.settings.max_steps,
+                shortest(self.t)
             ));
         }
         if self.rec.events() >= self.settings.max_events {
             return Some(format!(
                 "event limit ({}) at t = {}: chattering or Zeno behaviour?",
-                self.settings.max_events, self.t
+                self.settings.max_events,
+                shortest(self.t)
             ));
         }
         None

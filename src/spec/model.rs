@@ -161,6 +161,9 @@ impl Model {
                 };
             }
         }
-        self.pool.display(e)
+        // A derived term (a surface, a Lie derivative): its subterms that
+        // are defines keep their names.
+        self.pool
+            .display_named(e, &|t| self.written.get(&t).map(String::as_str))
     }
 }
