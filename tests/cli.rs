@@ -480,3 +480,111 @@ fn engines_say_where_each_verdict_came_from() {
         .iter()
         .any(|(c, v, e)| c == "theorem4.exit_time" && v == "proved" && e == "z3"));
 }
+
+// ---- Issue 10: the messages a new user met ------------------------------
+
+/// stdout and stderr of `ctbt ARGS SPEC` for a spec written to a file.
+fn run_on(text: &str, args: &[&str]) -> (Option<i32>, String, String) {
+    let (_d, path) = temp_spec(text);
+    let out = ctbt().args(args).arg(&path).output().unwrap();
+    let text = |b: Vec<u8>| String::from_utf8(b).unwrap();
+    (out.status.code(), text(out.stdout), text(out.stderr))
+}
+
+#[test]
+fn the_spec_argument_has_help_in_every_command() {
+    for command in [
+        &["check"][..],
+        &["regions"],
+        &["graph"],
+        &["simulate"],
+        &["eval"],
+        &["plot"],
+        &["export", "bt-cpp"],
+    ] {
+        let out = ctbt().args(command).arg("--help").output().unwrap();
+        let help = String::from_utf8(out.stdout).unwrap();
+        let arguments = help
+            .split("Arguments:\n")
+            .nth(1)
+            .unwrap_or_else(|| panic!("no arguments in {command:?}:\n{help}"));
+        let spec = arguments.split("\n\n").next().unwrap();
+        assert!(spec.contains("<SPEC>"), "{command:?}: {spec}");
+        assert!(
+            spec.contains("docs/spec-format.md"),
+            "{command:?}: the SPEC argument has no help:\n{spec}"
+        );
+    }
+}
+
+#[test]
+fn a_control_of_a_non_input_says_an_input() {
+    let spec = minimal(
+        "\"a\"",
+        r#"{"a": {"control": {"w": "1"}, "success": "x > 0"}}"#,
+    );
+    let (code, _, err) = run_on(&spec, &["check"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("`w` is not an input"), "{err}");
+    assert!(
+        err.contains("spec.json:1:") && err.contains("at leaves.a.control.w"),
+        "{err}"
+    );
+}
+
+/// "did you mean `vx`?" for a predicate, where inputs are refused, would
+/// send the user from one error to the next.
+#[test]
+fn no_input_is_suggested_where_inputs_are_not_allowed() {
+    let spec = r#"{"ctbt": 1, "name": "t", "state": ["x"], "input": ["vx"], "dynamics": {"x": "vx"},
+ "domain": {"x": [-10, 10]}, "tree": "a", "leaves": {"a": {"control": {"vx": "1"}, "success": "vz > 0"}}}"#;
+    let (code, _, err) = run_on(spec, &["check"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("unknown name `vz`"), "{err}");
+    assert!(!err.contains("`vx`"), "an input is suggested: {err}");
+    // In dynamics, where inputs belong, it still is.
+    let spec = spec.replace(r#""dynamics": {"x": "vx"}"#, r#""dynamics": {"x": "vz"}"#);
+    let (_, _, err) = run_on(&spec, &["check"]);
+    assert!(err.contains("did you mean `vx`?"), "{err}");
+}
+
+#[test]
+fn broken_json_names_its_line_and_column_and_path() {
+    let (code, _, err) = run_on("{\"ctbt\": 1,\n \"name\": }\n", &["check"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("spec.json:2:10 at name"), "{err}");
+    assert!(!err.contains(":2:0") && !err.contains("at ?"), "{err}");
+}
+
+/// One edge, one transition: no `(1 edges)` or `at most 1 transitions`.
+#[test]
+fn counts_of_one_are_singular() {
+    let spec = minimal(
+        r#"{"fallback": ["done", "go"]}"#,
+        r#"{"done": {"condition": "x >= 1"}, "go": {"control": {"u": "1"}, "success": "x >= 1", "exit_time": {"progress": {"V": "1 - x", "rate": 1}}}}"#,
+    );
+    let (code, out, err) = run_on(&spec, &["check", "--simulate", "20"]);
+    assert_eq!(code, Some(0), "{out}{err}");
+    assert!(out.contains("acyclic (1 edge)"), "{out}");
+    assert!(out.contains("at most 1 transition,"), "{out}");
+    assert!(
+        !out.contains("1 edges") && !out.contains("1 transitions"),
+        "{out}"
+    );
+}
+
+/// A surface `omega >= -4` is the term `omega - -4`: messages print it as
+/// `omega + 4`, and a controller's switch `omega > -2` as `omega + 2`.
+#[test]
+fn surfaces_with_negative_constants_read_as_sums() {
+    let spec = r#"{"ctbt": 1, "name": "om", "state": ["omega"], "input": ["u"], "dynamics": {"omega": "u"},
+ "domain": {"omega": [-10, 10]}, "tree": {"fallback": [{"sequence": ["too_hot", "cool"]}, "heat"]},
+ "leaves": {"too_hot": {"condition": "omega >= -4"},
+  "cool": {"control": {"u": "if(omega > -2, -2, -1)"}, "success": "omega <= -4"},
+  "heat": {"control": {"u": "1"}, "success": "omega >= -4"}}}"#;
+    let (code, out, _) = run_on(spec, &["check"]);
+    assert_eq!(code, Some(1), "{out}");
+    assert!(out.contains("d/dt (omega + 4) = 1 > 0"), "{out}");
+    assert!(out.contains("switch omega + 2 = 0"), "{out}");
+    assert!(!out.contains("- -"), "{out}");
+}

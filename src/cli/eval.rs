@@ -17,6 +17,8 @@ use std::path::PathBuf;
     after_help = "Examples:\n  echo '[{\"x\": 25}]' | ctbt eval specs/thermostat.json --states -\n  ctbt eval specs/kitchen.json --states states.csv --format csv --only active -o active.csv\n\nStates: a JSON array of objects {state: value}, JSON lines (one such object per line) or CSV with a header line of state names, told apart by the first character (`[`, `{`, anything else). JSON lines and CSV are read and written as they are evaluated. Exit codes: 0 evaluated, 2 bad input or usage."
 )]
 pub struct EvalArgs {
+    /// The spec file (docs/spec-format.md); `-` reads it from standard input
+    /// (then --states must name a file).
     #[arg(value_name = "SPEC")]
     pub spec: PathBuf,
     /// The states (JSON array, JSON lines or CSV); `-` reads standard input.

@@ -73,6 +73,7 @@ pub struct ImportArgs {
 
 #[derive(clap::Args, Debug)]
 pub struct ExportArgs {
+    /// The spec file (docs/spec-format.md); `-` reads it from standard input.
     #[arg(value_name = "SPEC")]
     pub spec: PathBuf,
     /// Write the XML to FILE instead of standard output.

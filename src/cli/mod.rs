@@ -116,6 +116,8 @@ pub struct Common {
 pub enum Command {
     /// Run every analysis on each spec; the CI gate.
     Check {
+        /// Spec files (docs/spec-format.md); `-` reads one from standard
+        /// input.
         #[arg(required = true, value_name = "SPEC")]
         specs: Vec<PathBuf>,
         /// Output format.
@@ -145,6 +147,7 @@ pub enum Command {
     },
     /// Print pathways, influence and operating regions of every node.
     Regions {
+        /// The spec file (docs/spec-format.md); `-` reads it from standard input.
         #[arg(value_name = "SPEC")]
         spec: PathBuf,
         /// Output format (text: for reading).
@@ -155,6 +158,7 @@ pub enum Command {
     },
     /// The tree or the derived prepares graph, as Graphviz DOT (or JSON).
     Graph {
+        /// The spec file (docs/spec-format.md); `-` reads it from standard input.
         #[arg(value_name = "SPEC")]
         spec: PathBuf,
         /// Which graph.

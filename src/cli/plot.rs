@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
     after_help = "A design with one state is drawn over time, its regions as bands.\n\nExamples:\n  ctbt plot specs/pendulum-repaired.json --x theta --y omega --from theta=3,omega=0 -o portrait.svg\n  ctbt plot specs/pendulum-repaired.json --x theta --y omega --samples 8 --seed 1 -o portrait.png\n  ctbt plot specs/thermostat.json -o thermostat.svg\n\nExit codes: 0 written, 2 bad input or usage."
 )]
 pub struct PlotArgs {
+    /// The spec file (docs/spec-format.md); `-` reads it from standard input.
     #[arg(value_name = "SPEC")]
     pub spec: PathBuf,
     /// The state variable on the horizontal axis (a one-state design: that

@@ -21,6 +21,7 @@ use std::path::PathBuf;
     after_help = "Examples:\n  ctbt simulate specs/thermostat.json --from x=10\n  ctbt simulate specs/pendulum-published.json --samples 1000 --seed 7 --format json\n\nSimulation is evidence, never proof. Exit codes: 0 ran, 1 a transition the derived prepares graph excludes (with --check-transitions; a soundness bug), 2 bad input or usage."
 )]
 pub struct SimulateArgs {
+    /// The spec file (docs/spec-format.md); `-` reads it from standard input.
     #[arg(value_name = "SPEC")]
     pub spec: PathBuf,
     /// One run from this state: `name=value,...` naming every state variable.

@@ -680,8 +680,9 @@ impl ExprPool {
         print::to_string(self, e)
     }
 
-    /// As [`ExprPool::display`], with each subterm that `name` names (by an
-    /// identifier) printed as that name.
+    /// For messages: as [`ExprPool::display`], with each subterm that
+    /// `name` names (by an identifier) printed as that name, and `x - -4`
+    /// as `x + 4` (equal over the reals, not always the same term).
     pub fn display_named<'a>(&self, e: ExprId, name: &dyn Fn(ExprId) -> Option<&'a str>) -> String {
         print::to_string_named(self, e, name)
     }

@@ -28,19 +28,32 @@ const ATOM: u8 = 9;
 enum Task {
     Term(ExprId, u8),
     Text(&'static str),
+    /// A literal that is not a term of the pool (see [`signed_literal`]).
+    Number(f64),
 }
 
 pub(super) fn to_string(pool: &ExprPool, e: ExprId) -> String {
-    to_string_named(pool, e, &|_| None)
+    write(pool, e, &|_| None, false)
 }
 
-/// As [`to_string`], but a subterm that `name` names prints as that name
-/// (a `define`'s, so messages keep what the user wrote). A name must be an
-/// identifier: it binds tightest and needs no parentheses.
+/// For reading: as [`to_string`], but a subterm that `name` names prints as
+/// that name (a `define`'s, so messages keep what the user wrote; a name
+/// must be an identifier: it binds tightest and needs no parentheses), and
+/// `x - -4` prints `x + 4` (see [`signed_literal`]). The text reads back
+/// to a term equal over the reals, not always to the same term.
 pub(super) fn to_string_named<'a>(
     pool: &ExprPool,
     e: ExprId,
     name: &dyn Fn(ExprId) -> Option<&'a str>,
+) -> String {
+    write(pool, e, name, true)
+}
+
+fn write<'a>(
+    pool: &ExprPool,
+    e: ExprId,
+    name: &dyn Fn(ExprId) -> Option<&'a str>,
+    reading: bool,
 ) -> String {
     let mut out = String::new();
     let mut stack = vec![Task::Term(e, 0)];
@@ -51,6 +64,7 @@ pub(super) fn to_string_named<'a>(
         }
         match task {
             Task::Text(s) => out.push_str(s),
+            Task::Number(v) => out.push_str(&number(v)),
             Task::Term(t, _) if name(t).is_some_and(is_identifier) => {
                 out.push_str(name(t).unwrap_or_default());
             }
@@ -59,11 +73,34 @@ pub(super) fn to_string_named<'a>(
                     out.push('(');
                     stack.push(Task::Text(")"));
                 }
-                emit(pool, t, &mut out, &mut stack);
+                match signed_literal(pool, t).filter(|_| reading) {
+                    Some((a, sym, v)) => {
+                        let (left, _) = needs(Op2::Sub);
+                        stack.extend([Task::Number(v), Task::Text(sym), Task::Term(a, left)]);
+                    }
+                    None => emit(pool, t, &mut out, &mut stack),
+                }
             }
         }
     }
     out
+}
+
+/// `a - n` or `a + n` with a negative literal n (`omega - -4`, which a
+/// surface `omega >= -4` becomes): the left operand, the operator that
+/// reads better and |n| (`omega + 4`). Same power (a sum), same value.
+fn signed_literal(pool: &ExprPool, t: ExprId) -> Option<(ExprId, &'static str, f64)> {
+    let Node::Binary(op @ (Op2::Add | Op2::Sub), a, b) = pool.node(t) else {
+        return None;
+    };
+    let Node::Num(n) = pool.node(*b) else {
+        return None;
+    };
+    if n.0.is_nan() || n.0 >= 0.0 {
+        return None;
+    }
+    let sym = if *op == Op2::Sub { " + " } else { " - " };
+    Some((*a, sym, -n.0))
 }
 
 /// `need`, `x_1`: a name that prints as an atom.

@@ -60,8 +60,14 @@ impl Resolve for Names<'_> {
     }
 
     fn candidates(&self) -> Vec<String> {
+        // Only names allowed here: an input is no fix where inputs are refused.
+        let allowed = |n: &&String| {
+            self.scope != Scope::State
+                || !matches!(self.kinds.get(n.as_str()), Some(VarKind::Input))
+        };
         self.vars
             .keys()
+            .filter(allowed)
             .chain(self.defines.keys())
             .cloned()
             .collect()
