@@ -126,3 +126,68 @@ fn verdicts_and_check_ids_are_enums_of_every_name() {
         "an unknown check id validates"
     );
 }
+
+/// Every property of both schemas, and every definition, has a
+/// description, so an editor can explain each field as it is typed.
+#[test]
+fn every_schema_field_has_a_description() {
+    fn walk(node: &serde_json::Value, path: &str, missing: &mut Vec<String>) {
+        match node {
+            serde_json::Value::Object(o) => {
+                if let Some(props) = o.get("properties").and_then(|p| p.as_object()) {
+                    for (key, prop) in props {
+                        if prop.get("description").is_none() {
+                            missing.push(format!("{path}/properties/{key}"));
+                        }
+                    }
+                }
+                for (key, child) in o {
+                    walk(child, &format!("{path}/{key}"), missing);
+                }
+            }
+            serde_json::Value::Array(items) => {
+                for (i, child) in items.iter().enumerate() {
+                    walk(child, &format!("{path}/{i}"), missing);
+                }
+            }
+            _ => {}
+        }
+    }
+    for which in ["spec", "report"] {
+        let schema = schema(which);
+        let mut missing = Vec::new();
+        walk(&schema, "", &mut missing);
+        let defs = schema["$defs"].as_object().unwrap();
+        assert!(defs.len() >= 3, "{which}");
+        for (name, def) in defs {
+            if def.get("description").is_none() {
+                missing.push(format!("$defs/{name}"));
+            }
+        }
+        assert!(
+            missing.is_empty(),
+            "{which} schema: no description at {missing:?}"
+        );
+    }
+}
+
+/// `ctbt check A B --format json` writes an array: the schema describes it.
+#[test]
+fn the_report_of_several_specs_validates() {
+    let validator = jsonschema::validator_for(&schema("report")).unwrap();
+    let out = ctbt()
+        .args(["check", "--format", "json"])
+        .arg(spec("kitchen.json"))
+        .arg(spec("thermostat.json"))
+        .output()
+        .unwrap();
+    let reports: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(reports.as_array().map(Vec::len), Some(2));
+    let errors: Vec<String> = validator
+        .iter_errors(&reports)
+        .map(|e| format!("{} at {}", e, e.instance_path))
+        .collect();
+    assert!(errors.is_empty(), "{errors:?}");
+    // An array of something else does not.
+    assert!(!validator.is_valid(&serde_json::json!([{"spec": "x"}])));
+}

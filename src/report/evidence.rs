@@ -11,35 +11,49 @@ use serde::Serialize;
 /// Exit times seen for one leaf: durations of maximal stays in Ω_i \ S_0.
 #[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
 pub struct LeafExitTimes {
+    /// The leaf i.
     pub leaf: String,
     /// Stays that ended by leaving Ω_i \ S_0.
     pub exits: usize,
+    /// The longest of those stays, in seconds (null without exits).
     pub max_exit_time: Option<f64>,
+    /// Their mean, in seconds (null without exits).
     pub mean_exit_time: Option<f64>,
     /// Stays cut off by the end of a run (a lower bound on the exit time).
     pub censored: usize,
+    /// The longest censored stay, in seconds (null without any).
     pub max_censored: Option<f64>,
 }
 
 /// A transition the derived prepares graph says cannot happen.
 #[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
 pub struct UnexpectedTransition {
+    /// The run's index (0-based; the same seed gives the same runs).
     pub run: usize,
+    /// The simulated time of the switch, in seconds.
     pub t: f64,
+    /// The leaf active before the switch.
     pub from: String,
+    /// The leaf active after it.
     pub to: String,
+    /// The run's start state, by state variable.
     pub initial: IndexMap<String, f64>,
 }
 
 /// A stay in Ω_i \ S_0 longer than the τ_i the spec assumes.
 #[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
 pub struct ContradictedAssumption {
+    /// The leaf whose assumed τ was exceeded.
     pub leaf: String,
+    /// The τ the spec assumes, in seconds.
     pub assumed_tau: f64,
+    /// How long the stay in Ω_i \ S_0 lasted, in seconds.
     pub observed: f64,
     /// False when the run ended still inside (the stay is even longer).
     pub exited: bool,
+    /// The run's index.
     pub run: usize,
+    /// The run's start state, by state variable.
     pub initial: IndexMap<String, f64>,
 }
 
@@ -47,7 +61,9 @@ pub struct ContradictedAssumption {
 /// longest such stay (the witness a refutation cites).
 #[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
 pub struct ContradictedLeaf {
+    /// The leaf whose assumed τ some run exceeded.
     pub leaf: String,
+    /// The τ the spec assumes, in seconds.
     pub assumed_tau: f64,
     /// Runs with a stay in Ω_i \ S_0 longer than τ.
     pub runs: usize,
@@ -55,31 +71,47 @@ pub struct ContradictedLeaf {
     pub observed: f64,
     /// False when that run ended still inside.
     pub exited: bool,
+    /// The run of the longest stay.
     pub run: usize,
+    /// Its start state, by state variable.
     pub initial: IndexMap<String, f64>,
 }
 
 /// What a Monte Carlo sample of the design shows.
 #[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
 pub struct Evidence {
+    /// How many runs (`--simulate N`).
     pub runs: usize,
+    /// The seed of the start states (`--seed`).
     pub seed: u64,
+    /// The simulated time per run, in seconds (`--horizon`).
     pub horizon: f64,
+    /// Runs that reached S_0, the root's success region.
     pub reached_success: usize,
+    /// `reached_success / runs`.
     pub fraction_reached: f64,
+    /// The most switches of active leaf seen in one run.
     pub max_transitions: usize,
+    /// The longest time to S_0 seen, in seconds (null if no run reached it).
     pub max_time_to_success: Option<f64>,
+    /// Runs that left the analysed space.
     pub left_domain: usize,
     /// Runs that met a repulsive surface point.
     pub repulsive: usize,
     /// Runs stopped by a step or event limit.
     pub stopped: usize,
+    /// Per leaf: the stays seen in Ω_i \ S_0.
     pub exit_times: Vec<LeafExitTimes>,
     /// Whether a prepares graph was given to check transitions against.
     pub transitions_checked: bool,
+    /// Switches of active leaf the derived prepares graph excludes: must be
+    /// 0 (anything else is a bug in ctbt, and the gate fails).
     pub unexpected_transition_count: usize,
+    /// Those switches (at most 100 listed; the count is complete).
     pub unexpected_transitions: Vec<UnexpectedTransition>,
+    /// Stays longer than an assumed τ.
     pub contradicted_assumption_count: usize,
+    /// Those stays (at most 100 listed; the count is complete).
     pub contradicted_assumptions: Vec<ContradictedAssumption>,
     /// One entry per contradicted leaf, complete (extension): the runs
     /// that contradict it and its longest stay.

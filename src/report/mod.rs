@@ -323,7 +323,7 @@ named!(OverallVerdict, CheckVerdict, BoundSource);
 /// `name()`, and its schema is the `enum` of every name (one list, in
 /// `checks`).
 macro_rules! string_enum {
-    ($t:ty, $schema:literal) => {
+    ($t:ty, $schema:literal, $description:literal) => {
         impl Serialize for $t {
             fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
                 s.serialize_str(self.name())
@@ -335,14 +335,26 @@ macro_rules! string_enum {
             }
             fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
                 let names: Vec<&str> = <$t>::ALL.iter().map(|k| k.name()).collect();
-                schemars::json_schema!({ "type": "string", "enum": names })
+                schemars::json_schema!({ "description": $description, "type": "string", "enum": names })
             }
         }
     };
 }
-string_enum!(CheckKind, "CheckKind");
-string_enum!(Engine, "Engine");
-string_enum!(Severity, "Severity");
+string_enum!(
+    CheckKind,
+    "CheckKind",
+    "The proof obligation's id (docs/verdicts.md lists what each decides)."
+);
+string_enum!(
+    Engine,
+    "Engine",
+    "What decided the verdict: `z3` (the solver), `intervals` (ctbt's interval arithmetic), `graph` (the prepares graph), `syntax` (the terms alone), `spec` (taken from the spec) or `simulation` (evidence refuting an assumption)."
+);
+string_enum!(
+    Severity,
+    "Severity",
+    "`error` fails the gate when not proved; `warning` only with `--strict`."
+);
 
 /// How the gate treats unknowns and warnings.
 #[derive(Clone, Copy, Debug, Default)]
@@ -562,12 +574,72 @@ pub fn reports_json(reports: &[Report]) -> Result<String, JsonError> {
 
 /// The JSON Schema of the spec format (`ctbt schema spec`).
 pub fn spec_schema() -> Result<String, JsonError> {
-    pretty(&schemars::schema_for!(crate::spec::raw::RawSpec))
+    let mut schema = schemars::schema_for!(crate::spec::raw::RawSpec);
+    describe_variant_keys(&mut schema);
+    pretty(&schema)
 }
 
-/// The JSON Schema of `ctbt check --format json` (`ctbt schema report`).
+/// An exit time is `{"assume": τ}`, `{"progress": …}` or `{"decay": …}`:
+/// schemars puts each variant's doc on the one-key object, so an editor
+/// hovering the key shows nothing. The key gets the variant's description.
+fn describe_variant_keys(schema: &mut schemars::Schema) {
+    let variants = schema
+        .pointer_mut("/$defs/RawExitTime/oneOf")
+        .and_then(|v| v.as_array_mut());
+    for variant in variants.into_iter().flatten() {
+        let Some(description) = variant.get("description").cloned() else {
+            continue;
+        };
+        let keys = variant
+            .get_mut("properties")
+            .and_then(|p| p.as_object_mut());
+        for key in keys.into_iter().flat_map(|k| k.values_mut()) {
+            if let Some(key) = key.as_object_mut() {
+                key.entry("description")
+                    .or_insert_with(|| description.clone());
+            }
+        }
+    }
+}
+
+/// The JSON Schema of `ctbt check --format json` (`ctbt schema report`):
+/// one report object for one spec, an array of them for several (so the
+/// root is a `oneOf`, with the object under `$defs/Report`).
 pub fn report_schema() -> Result<String, JsonError> {
-    pretty(&schemars::schema_for!(Report))
+    use serde_json::{json, Map, Value};
+    let mut report = match schemars::schema_for!(Report).to_value() {
+        Value::Object(o) => o,
+        _ => Map::new(),
+    };
+    let mut defs = match report.remove("$defs") {
+        Some(Value::Object(d)) => d,
+        _ => Map::new(),
+    };
+    let dialect = report.remove("$schema");
+    report.remove("title");
+    defs.insert("Report".into(), Value::Object(report));
+    let mut root = Map::new();
+    if let Some(dialect) = dialect {
+        root.insert("$schema".into(), dialect);
+    }
+    root.insert("title".into(), json!("Report"));
+    root.insert(
+        "description".into(),
+        json!("The report of `ctbt check --format json` (docs/report-format.md): one object for one spec, an array of them, in the order given, for several."),
+    );
+    root.insert(
+        "oneOf".into(),
+        json!([
+            {"$ref": "#/$defs/Report"},
+            {
+                "description": "Several specs (`ctbt check A B --format json`): one report per spec that could be read, in the order given.",
+                "type": "array",
+                "items": {"$ref": "#/$defs/Report"}
+            }
+        ]),
+    );
+    root.insert("$defs".into(), Value::Object(defs));
+    pretty(&schemars::Schema::from(root))
 }
 
 /// A document that could not be serialised: the CLI says so and exits 2
