@@ -588,3 +588,23 @@ fn surfaces_with_negative_constants_read_as_sums() {
     assert!(out.contains("switch omega + 2 = 0"), "{out}");
     assert!(!out.contains("- -"), "{out}");
 }
+
+/// A certificate whose V cannot be bounded says what to give.
+#[test]
+fn an_unbounded_certificate_suggests_a_domain_or_bounds() {
+    let spec = r#"{"ctbt": 1, "name": "t", "state": ["x"], "input": ["u"], "dynamics": {"x": "u"},
+ "tree": {"fallback": ["done", "go"]},
+ "leaves": {"done": {"condition": "x >= 1"},
+  "go": {"control": {"u": "1"}, "success": "x >= 1", "exit_time": {"progress": {"V": "1 - x", "rate": 1}}}}}"#;
+    let (code, out, err) = run_on(spec, &["check"]);
+    assert_eq!(code, Some(1), "{out}{err}");
+    let line = out
+        .lines()
+        .find(|l| l.contains("theorem4.exit_time   go:"))
+        .unwrap_or_else(|| panic!("{out}"));
+    assert!(line.contains("V is unbounded above"), "{line}");
+    assert!(
+        line.contains("`domain`") && line.contains("\"bounds\""),
+        "{line}"
+    );
+}

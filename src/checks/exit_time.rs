@@ -416,7 +416,7 @@ impl Ctx<'_> {
             tries += 1;
             if tries > 60 {
                 return Err(format!(
-                    "V is unbounded {} on cl(Ω \\ S_0)",
+                    "V is unbounded {} on cl(Ω \\ S_0): give the states a `domain`, or the certificate \"bounds\" if V is bounded where the leaf runs",
                     if upper { "above" } else { "below" }
                 ));
             }
@@ -450,7 +450,9 @@ impl Ctx<'_> {
             // Not proved is enough to move on to a larger bound; only a
             // timeout stops the search (it would time out again).
             a @ Answer::Maybe(_) if !a.is_timeout() => Ok(false),
-            Answer::Maybe(why) => Err(format!("could not bound V: {why}")),
+            Answer::Maybe(why) => Err(format!(
+                "could not bound V: {why}; give the certificate \"bounds\": [V_lo, V_hi] (docs/certificates.md), which ctbt only has to check"
+            )),
         }
     }
 

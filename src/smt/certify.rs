@@ -515,7 +515,13 @@ fn show(problem: &Problem, x: &[f64]) -> String {
         .iter()
         .zip(x)
         .take(8)
-        .map(|(v, value)| format!("{} = {value:?}", problem.pool.var(*v).name))
+        .map(|(v, &value)| {
+            format!(
+                "{} = {}",
+                problem.pool.var(*v).name,
+                crate::expr::decimal::shortest(value)
+            )
+        })
         .collect();
     format!("({})", parts.join(", "))
 }
