@@ -850,7 +850,7 @@ impl Abstraction {
                     } else {
                         Answer::Maybe(Reason::Uncertain(format!(
                             "a crossing state was found near {} but the crossing could not be certified on a box around it",
-                            crate::expr::decimal::tuple(&w)
+                            crate::expr::decimal::tuple(w)
                         )))
                     };
                     self.push_move(
