@@ -17,6 +17,7 @@
 //! Nothing here knows JSON, the tree or z3.
 
 mod compile;
+pub(crate) mod decimal;
 mod diff;
 mod parse;
 mod print;
@@ -677,6 +678,13 @@ impl ExprPool {
     /// the same term.
     pub fn display(&self, e: ExprId) -> String {
         print::to_string(self, e)
+    }
+
+    /// For messages: as [`ExprPool::display`], with each subterm that
+    /// `name` names (by an identifier) printed as that name, and `x - -4`
+    /// as `x + 4` (equal over the reals, not always the same term).
+    pub fn display_named<'a>(&self, e: ExprId, name: &dyn Fn(ExprId) -> Option<&'a str>) -> String {
+        print::to_string_named(self, e, name)
     }
 }
 
