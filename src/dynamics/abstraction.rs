@@ -774,7 +774,6 @@ impl Abstraction {
             to: usize,
             surface: usize,
             transition: Transition,
-            target: ExprId,
             first_order: Option<ExprId>,
             full: ExprId,
         }
@@ -785,20 +784,19 @@ impl Abstraction {
             let here =
                 Self::solver(design, settings_for_certificates(), closure).enclosing_box(e.source);
             let Some(here) = here else { continue };
+            let mut near = Near::new(design, &here);
             for q in 0..self.parts.len() {
                 if q == e.part || !boxes_meet(&here, self.boxes[q].as_deref()) {
                     continue;
                 }
-                let _to_leaf = self.parts[q].leaf;
+                let q_near = near.formula(self, design, q);
                 let pool = &mut design.model.pool;
                 let target: Vec<ExprId> = e
                     .transition
                     .after()
                     .into_iter()
                     .map(|a| {
-                        let f = self
-                            .surfaces
-                            .at_sign(pool, self.parts[q].formula, e.surface, a);
+                        let f = self.at_sign(pool, q_near, e.surface, a);
                         self.closed(pool, f)
                     })
                     .collect();
@@ -817,7 +815,8 @@ impl Abstraction {
                         (None, self.weak(design, self.parts[q].leaf, g, up))
                     }
                 };
-                let corners = self.corners(design, e, q, meet, closure);
+                let ends = (near.formula(self, design, e.part), q_near);
+                let corners = self.corners(design, e, q, ends, meet, closure);
                 let pool = &mut design.model.pool;
                 let meet = pool.and([meet, corners]);
                 if pool.as_bool(meet) == Some(false) {
@@ -830,7 +829,6 @@ impl Abstraction {
                     to: q,
                     surface: e.surface,
                     transition: e.transition,
-                    target,
                     first_order,
                     full,
                 });
@@ -867,7 +865,6 @@ impl Abstraction {
                         Target::Part(c.to),
                         c.surface,
                         answer,
-                        c.target,
                         c.transition,
                     );
                     if let (true, Some(m)) = (own, self.moves.last_mut()) {
@@ -898,7 +895,6 @@ impl Abstraction {
                 Target::Part(c.to),
                 c.surface,
                 answer,
-                c.target,
                 c.transition,
             );
         }
@@ -917,6 +913,7 @@ impl Abstraction {
         design: &mut Design,
         e: &Exit,
         q: usize,
+        (p_near, q_near): (ExprId, ExprId),
         meet: ExprId,
         closure: Option<ExprId>,
     ) -> ExprId {
@@ -947,7 +944,7 @@ impl Abstraction {
             return design.model.pool.bool(true);
         }
         if vanishing.len() <= JOINT_CORNERS {
-            return self.joint_corners(design, e, q, &vanishing);
+            return self.joint_corners(design, e, q, (p_near, q_near), &vanishing);
         }
         let (from_leaf, _to_leaf) = (self.parts[p].leaf, self.parts[q].leaf);
         let mut each = Vec::new();
@@ -958,7 +955,7 @@ impl Abstraction {
             for before in Sign::ALL {
                 for after in Sign::ALL {
                     let pool = &mut design.model.pool;
-                    let src = self.at_sign(pool, self.parts[p].formula, s, e.transition.before());
+                    let src = self.at_sign(pool, p_near, s, e.transition.before());
                     let src = self.at_sign(pool, src, r, before);
                     let src = self.closed(pool, src);
                     if pool.as_bool(src) == Some(false) {
@@ -969,7 +966,7 @@ impl Abstraction {
                         .after()
                         .into_iter()
                         .map(|a| {
-                            let f = self.at_sign(pool, self.parts[q].formula, s, a);
+                            let f = self.at_sign(pool, q_near, s, a);
                             let f = self.at_sign(pool, f, r, after);
                             self.closed(pool, f)
                         })
@@ -1010,6 +1007,7 @@ impl Abstraction {
         design: &mut Design,
         e: &Exit,
         q: usize,
+        (p_near, q_near): (ExprId, ExprId),
         vanishing: &[usize],
     ) -> ExprId {
         let (p, s) = (e.part, e.surface);
@@ -1019,9 +1017,7 @@ impl Abstraction {
         let mut afters = Vec::new();
         for v in &vectors {
             let pool = &mut design.model.pool;
-            let mut src =
-                self.surfaces
-                    .at_sign(pool, self.parts[p].formula, s, e.transition.before());
+            let mut src = self.at_sign(pool, p_near, s, e.transition.before());
             for (&r, &sign) in vanishing.iter().zip(v) {
                 src = self.at_sign(pool, src, r, sign);
             }
@@ -1034,7 +1030,7 @@ impl Abstraction {
                 .after()
                 .into_iter()
                 .map(|a| {
-                    let mut f = self.at_sign(pool, self.parts[q].formula, s, a);
+                    let mut f = self.at_sign(pool, q_near, s, a);
                     for (&r, &sign) in vanishing.iter().zip(v) {
                         f = self.at_sign(pool, f, r, sign);
                     }
@@ -1163,7 +1159,6 @@ impl Abstraction {
         target: Target,
         surface: usize,
         answer: Answer,
-        target_formula: ExprId,
         t: Transition,
     ) {
         let sf = &self.surfaces.surfaces[surface];
@@ -1184,7 +1179,18 @@ impl Abstraction {
                     self.surfaces
                         .at_sign(pool, self.parts[from].formula, surface, t.before());
                 let src = self.closed(pool, src);
-                let context = pool.and([src, target_formula]);
+                // The whole target part, not the exit's neighbourhood of it:
+                // the context must cover every place the two leaves meet.
+                let whole: Vec<ExprId> = t
+                    .after()
+                    .into_iter()
+                    .map(|a| {
+                        let f = self.at_sign(pool, self.parts[q].formula, surface, a);
+                        self.closed(pool, f)
+                    })
+                    .collect();
+                let whole = pool.or(whole);
+                let context = pool.and([src, whole]);
                 self.adjacencies.push(Adjacency {
                     from_leaf: i,
                     to_leaf: j,
@@ -1653,6 +1659,59 @@ impl LocalBox {
             }
         }
         out
+    }
+}
+
+/// The parts' formulas near one exit. Each is folded on a neighbourhood W
+/// of the exit's outer box (every surface with one strict sign on W
+/// becomes a literal) and conjoined with W's bounds, as `localise_parts`
+/// does per part: equal to the part on W, empty outside. Every query of
+/// the exit is conjoined with its source, whose states lie in the outer
+/// box, and the boxes certification puts around a witness stay in W
+/// (`LOCAL_MARGIN`), so no answer changes; but a part of a large tree
+/// mentions many surfaces that cross nowhere near this exit, and the
+/// corner conditions rebuild its formula once per sign choice.
+struct Near {
+    local: LocalBox,
+    signs: HashMap<usize, Option<Sign>>,
+    formulas: FxHashMap<usize, ExprId>,
+}
+
+impl Near {
+    fn new(design: &Design, here: &[(f64, f64)]) -> Near {
+        Near {
+            local: local_box(design, here),
+            signs: HashMap::new(),
+            formulas: FxHashMap::default(),
+        }
+    }
+
+    /// Part q's formula near the exit (memoised).
+    fn formula(&mut self, abs: &Abstraction, design: &mut Design, q: usize) -> ExprId {
+        if let Some(&f) = self.formulas.get(&q) {
+            return f;
+        }
+        let solver = Solver::new(&design.model, settings_for_certificates());
+        let mut fixed = HashMap::new();
+        for &r in &abs.parts[q].surfaces {
+            let sign = *self.signs.entry(r).or_insert_with(|| {
+                solver.sign_on(&self.local.signs_on, abs.surfaces.surfaces[r].g)
+            });
+            if let Some(sign) = sign {
+                fixed.insert(r, sign);
+            }
+        }
+        let pool = &mut design.model.pool;
+        let folded = abs.surfaces.at_signs(pool, abs.parts[q].formula, &fixed);
+        let f = if fixed.is_empty() {
+            folded
+        } else {
+            let mut conjuncts = vec![folded];
+            conjuncts.extend(self.local.bounds(pool, &design.model.states));
+            pool.and(conjuncts)
+        };
+        self.formulas.insert(q, f);
+        f
     }
 }
 
