@@ -516,11 +516,12 @@ impl Abstraction {
             .model
             .constraint
             .map(|c| super::closure::closure(&mut design.model.pool, c));
-        // 1. Which (part, surface, transition) can be left at all.
+        // 1. Which (part, surface, transition) can be left at all: only
+        // across surfaces that touch the part's closure.
         let mut exits = Vec::new();
         let mut queries = Vec::new();
-        for p in 0..self.parts.len() {
-            for &s in &self.parts[p].surfaces.clone() {
+        for (p, s) in self.touching(design, quick, closure) {
+            {
                 for t in Transition::ALL {
                     let (exit, query) = self.exit_query(design, p, s, t);
                     exits.push(exit);
@@ -555,6 +556,37 @@ impl Abstraction {
         self.part_moves(design, &open, settings, closure);
         self.space_exits(design, settings, closure);
         self.wrap_moves(design, settings, closure);
+    }
+
+    /// The (part, surface) pairs where the surface may meet the part's
+    /// closure: g_s = 0 ∧ relax(p) is satisfiable. A move out of p across
+    /// s happens at a state x* of cl(p) with g_s(x*) = 0 (module docs), and
+    /// relax over-approximates the closure, so the others have no exits.
+    fn touching(
+        &mut self,
+        design: &mut Design,
+        settings: SolverSettings,
+        closure: Option<ExprId>,
+    ) -> Vec<(usize, usize)> {
+        let mut pairs = Vec::new();
+        let mut queries = Vec::new();
+        for p in 0..self.parts.len() {
+            let pool = &mut design.model.pool;
+            let relaxed = self.closed(pool, self.parts[p].formula);
+            for &s in &self.parts[p].surfaces {
+                let g = self.surfaces.surfaces[s].g;
+                pairs.push((p, s));
+                queries.push(surface_query(pool, g, &[relaxed]));
+            }
+        }
+        let solved = Self::solver(design, settings, closure).ask_all(&queries);
+        self.note(&solved);
+        pairs
+            .into_iter()
+            .zip(&solved)
+            .filter(|(_, s)| s.answer.possible())
+            .map(|(pair, _)| pair)
+            .collect()
     }
 
     /// g_s = 0 ∧ relax(p[s := before]) ∧ relax(¬p[s := after]) ∧ cross.
