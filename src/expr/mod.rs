@@ -13,6 +13,9 @@
 //!   literal 0 or 1 (`ExprPool::identity`: x·0 = 0, x + 0 = x, ...) are
 //!   exact over the reals, the SMT semantics; in f64 they differ only for
 //!   infinities, NaN and the sign of zero (`0·log(-1)` evaluates to 0).
+//! - The pool is append-only: interning takes `&self` and never changes
+//!   what an existing id means, so analysis shares one pool (`&Design`)
+//!   and nothing copies it; only adding variables takes `&mut self`.
 //!
 //! Nothing here knows JSON, the tree or z3.
 
@@ -23,6 +26,7 @@ mod print;
 pub(crate) mod scalar;
 
 use rustc_hash::FxHashMap as HashMap;
+use std::sync::{Mutex, MutexGuard, PoisonError};
 
 pub use compile::Program;
 pub(crate) use compile::{Binding, Operation};
@@ -233,12 +237,35 @@ impl std::fmt::Display for Type {
 /// block, which only leaves formulas larger, never different.
 const FLATTEN_LIMIT: usize = 64;
 
+/// One term and its sort, stored together so `node` and `ty` read one entry.
+#[derive(Clone, Debug)]
+struct Entry {
+    node: Node,
+    ty: Type,
+}
+
 /// The arena that owns every term and the symbol table.
+///
+/// Building and analysing are separated by what they may change: the
+/// symbol table only grows while the model is built ([`ExprPool::add_var`]
+/// takes `&mut self`), while terms are interned through `&self`, since
+/// adding a term never changes what an existing [`ExprId`] means (the pool
+/// is append-only, like rustc's type interner). So every analysis reads
+/// the design through a shared reference and still builds the
+/// conjunctions, substitutions and derivatives it asks about.
+///
+/// The pool is `Sync`: the solver's worker threads read it through one
+/// shared reference. Ids are handed out in the order terms are first
+/// interned, so a stage whose output must not depend on scheduling builds
+/// its terms on one thread (today every parallel stage only reads).
 #[derive(Debug)]
 pub struct ExprPool {
-    nodes: Vec<Node>,
-    types: Vec<Type>,
-    interned: HashMap<Node, ExprId>,
+    /// Append-only with stable addresses, so `node` returns a reference
+    /// that stays valid while other terms are interned.
+    terms: boxcar::Vec<Entry>,
+    /// The hash-consing map. Terms are pushed to `terms` only while this
+    /// lock is held, so ids are consecutive and every id is in the map.
+    interned: Mutex<HashMap<Node, ExprId>>,
     vars: Vec<VarInfo>,
     /// Unique per pool and per clone (see [`ExprPool::lineage`]).
     lineage: u64,
@@ -253,9 +280,8 @@ fn next_lineage() -> u64 {
 impl Default for ExprPool {
     fn default() -> Self {
         ExprPool {
-            nodes: Vec::new(),
-            types: Vec::new(),
-            interned: HashMap::default(),
+            terms: boxcar::Vec::new(),
+            interned: Mutex::new(HashMap::default()),
             vars: Vec::new(),
             lineage: next_lineage(),
         }
@@ -266,10 +292,11 @@ impl Clone for ExprPool {
     /// A clone means what the original means today, but each may grow
     /// differently afterwards, so it gets its own lineage.
     fn clone(&self) -> Self {
+        // Under the lock, so the copied map names exactly the copied terms.
+        let interned = self.interned_map();
         ExprPool {
-            nodes: self.nodes.clone(),
-            types: self.types.clone(),
-            interned: self.interned.clone(),
+            terms: self.terms.clone(),
+            interned: Mutex::new(interned.clone()),
             vars: self.vars.clone(),
             lineage: next_lineage(),
         }
@@ -283,8 +310,9 @@ impl ExprPool {
 
     /// Identifies this pool among all pools of the process: a term id means
     /// the same term for as long as the pool lives, since terms are never
-    /// changed or removed (only added), and no other pool or clone shares
-    /// the number. Caches keyed by (lineage, term) are therefore sound.
+    /// changed or removed (only added, and adding leaves every existing id
+    /// as it was), and no other pool or clone shares the number. Caches
+    /// keyed by (lineage, term) are therefore sound.
     pub fn lineage(&self) -> u64 {
         self.lineage
     }
@@ -308,42 +336,52 @@ impl ExprPool {
     }
 
     pub fn node(&self, e: ExprId) -> &Node {
-        &self.nodes[e.index()]
+        &self.terms[e.index()].node
     }
 
     pub fn ty(&self, e: ExprId) -> Type {
-        self.types[e.index()]
+        self.terms[e.index()].ty
     }
 
     /// Number of distinct terms (the DAG size).
     pub fn len(&self) -> usize {
-        self.nodes.len()
+        self.terms.count()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.nodes.is_empty()
+        self.terms.is_empty()
     }
 
-    fn intern(&mut self, node: Node, ty: Type) -> ExprId {
-        if let Some(&id) = self.interned.get(&node) {
+    /// The hash-consing map, locked. A panic while it was held (only an
+    /// allocation failure can cause one) leaves it consistent: a term is
+    /// pushed before it is entered, so at worst a term is stored twice.
+    fn interned_map(&self) -> MutexGuard<'_, HashMap<Node, ExprId>> {
+        self.interned.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    fn intern(&self, node: Node, ty: Type) -> ExprId {
+        let mut interned = self.interned_map();
+        if let Some(&id) = interned.get(&node) {
             return id;
         }
-        let id = ExprId(self.nodes.len() as u32);
-        self.nodes.push(node.clone());
-        self.types.push(ty);
-        self.interned.insert(node, id);
+        let index = self.terms.push(Entry {
+            node: node.clone(),
+            ty,
+        });
+        let id = ExprId(index as u32);
+        interned.insert(node, id);
         id
     }
 
-    pub fn num(&mut self, v: f64) -> ExprId {
+    pub fn num(&self, v: f64) -> ExprId {
         self.intern(Node::Num(Num(v)), Type::Number)
     }
 
-    pub fn bool(&mut self, b: bool) -> ExprId {
+    pub fn bool(&self, b: bool) -> ExprId {
         self.intern(Node::Bool(b), Type::Boolean)
     }
 
-    pub fn var_ref(&mut self, v: VarId) -> ExprId {
+    pub fn var_ref(&self, v: VarId) -> ExprId {
         let ty = if self.var(v).kind == VarKind::Flag {
             Type::Boolean
         } else {
@@ -366,7 +404,7 @@ impl ExprPool {
         }
     }
 
-    pub fn unary(&mut self, op: Op1, a: ExprId) -> ExprId {
+    pub fn unary(&self, op: Op1, a: ExprId) -> ExprId {
         match (op, self.node(a)) {
             (Op1::Not, Node::Bool(b)) => return self.bool(!*b),
             (Op1::Not, Node::Unary(Op1::Not, inner)) => return *inner,
@@ -382,7 +420,7 @@ impl ExprPool {
         self.intern(Node::Unary(op, a), ty)
     }
 
-    pub fn binary(&mut self, op: Op2, a: ExprId, b: ExprId) -> ExprId {
+    pub fn binary(&self, op: Op2, a: ExprId, b: ExprId) -> ExprId {
         if let (Some(x), Some(y)) = (self.as_num(a), self.as_num(b)) {
             if let Some(v) = fold_binary(op, x, y) {
                 return v.into_expr(self);
@@ -403,7 +441,7 @@ impl ExprPool {
     /// x + 0 = x, x − 0 = x, x/1 = x, x^1 = x). They keep closed-loop fields
     /// and Lie derivatives small, and make a conserved quantity's derivative
     /// literally 0.
-    fn identity(&mut self, op: Op2, a: ExprId, b: ExprId) -> Option<ExprId> {
+    fn identity(&self, op: Op2, a: ExprId, b: ExprId) -> Option<ExprId> {
         let (x, y) = (self.as_num(a), self.as_num(b));
         match op {
             Op2::Mul if x == Some(0.0) || y == Some(0.0) => Some(self.num(0.0)),
@@ -415,7 +453,7 @@ impl ExprPool {
         }
     }
 
-    pub fn ternary(&mut self, op: Op3, a: ExprId, b: ExprId, c: ExprId) -> ExprId {
+    pub fn ternary(&self, op: Op3, a: ExprId, b: ExprId, c: ExprId) -> ExprId {
         if op == Op3::If {
             match self.as_bool(a) {
                 Some(true) => return b,
@@ -432,21 +470,21 @@ impl ExprPool {
         self.intern(Node::Ternary(op, a, b, c), ty)
     }
 
-    pub fn not(&mut self, a: ExprId) -> ExprId {
+    pub fn not(&self, a: ExprId) -> ExprId {
         self.unary(Op1::Not, a)
     }
 
     /// Conjunction; flattens nested conjunctions and absorbs `true`/`false`.
-    pub fn and(&mut self, terms: impl IntoIterator<Item = ExprId>) -> ExprId {
+    pub fn and(&self, terms: impl IntoIterator<Item = ExprId>) -> ExprId {
         self.junction(terms, true)
     }
 
     /// Disjunction; flattens nested disjunctions and absorbs `true`/`false`.
-    pub fn or(&mut self, terms: impl IntoIterator<Item = ExprId>) -> ExprId {
+    pub fn or(&self, terms: impl IntoIterator<Item = ExprId>) -> ExprId {
         self.junction(terms, false)
     }
 
-    fn junction(&mut self, terms: impl IntoIterator<Item = ExprId>, is_and: bool) -> ExprId {
+    fn junction(&self, terms: impl IntoIterator<Item = ExprId>, is_and: bool) -> ExprId {
         let unit = is_and; // true for and, false for or
         let mut out: Vec<ExprId> = Vec::new();
         for t in terms {
@@ -618,13 +656,13 @@ impl ExprPool {
 
     /// Rebuilds `e` bottom-up, replacing each variable by `subst(var)` where
     /// it returns a term. Sharing is preserved.
-    pub fn substitute(&mut self, e: ExprId, subst: &dyn Fn(VarId) -> Option<ExprId>) -> ExprId {
+    pub fn substitute(&self, e: ExprId, subst: &dyn Fn(VarId) -> Option<ExprId>) -> ExprId {
         self.substitute_all(&[e], subst)[0]
     }
 
     /// [`ExprPool::substitute`] for several terms in one pass.
     pub fn substitute_all(
-        &mut self,
+        &self,
         roots: &[ExprId],
         subst: &dyn Fn(VarId) -> Option<ExprId>,
     ) -> Vec<ExprId> {
@@ -632,17 +670,17 @@ impl ExprPool {
         let mut map: HashMap<ExprId, ExprId> = HashMap::default();
         for t in order {
             let m = |x: &ExprId| map[x];
-            let new = match self.node(t).clone() {
+            let new = match *self.node(t) {
                 Node::Var(v) => subst(v).unwrap_or(t),
                 Node::Num(_) | Node::Bool(_) => t,
                 Node::Unary(op, a) => self.unary(op, m(&a)),
                 Node::Binary(op, a, b) => self.binary(op, m(&a), m(&b)),
                 Node::Ternary(op, a, b, c) => self.ternary(op, m(&a), m(&b), m(&c)),
-                Node::And(ts) => {
+                Node::And(ref ts) => {
                     let ts: Vec<_> = ts.iter().map(m).collect();
                     self.and(ts)
                 }
-                Node::Or(ts) => {
+                Node::Or(ref ts) => {
                     let ts: Vec<_> = ts.iter().map(m).collect();
                     self.or(ts)
                 }
@@ -669,7 +707,7 @@ impl ExprPool {
 
     /// Symbolic partial derivative ∂e/∂v (see `diff.rs` for the rules at
     /// non-smooth points).
-    pub fn derivative(&mut self, e: ExprId, v: VarId) -> ExprId {
+    pub fn derivative(&self, e: ExprId, v: VarId) -> ExprId {
         diff::derivative(self, e, v)
     }
 
@@ -687,7 +725,7 @@ enum Folded {
 }
 
 impl Folded {
-    fn into_expr(self, pool: &mut ExprPool) -> ExprId {
+    fn into_expr(self, pool: &ExprPool) -> ExprId {
         match self {
             Folded::Num(v) => pool.num(v),
             Folded::Bool(b) => pool.bool(b),
