@@ -42,10 +42,10 @@ fn check_scaling(c: &mut Criterion) {
         .measurement_time(Duration::from_secs(5));
     for k in [4usize, 8, 16, 32] {
         let design = sequence_of(k);
-        let queries = ctbt::checks::analyse_theorem2(&mut design.clone(), &settings).queries;
+        let queries = ctbt::checks::analyse_theorem2(&design.clone(), &settings).queries;
         assert_eq!(queries, 2 * k + 1, "query count for K = {k}");
         group.bench_with_input(BenchmarkId::from_parameter(k), &design, |b, d| {
-            b.iter(|| analyse(&mut d.clone(), &settings).checks.len())
+            b.iter(|| analyse(&d.clone(), &settings).checks.len())
         });
     }
     group.finish();
@@ -91,7 +91,7 @@ fn check_chain(c: &mut Criterion) {
         .measurement_time(Duration::from_secs(30));
     for k in [100usize, 1000] {
         let design = waypoints(k);
-        let a = analyse(&mut design.clone(), &settings);
+        let a = analyse(&design.clone(), &settings);
         assert!(
             a.checks
                 .iter()
@@ -100,7 +100,7 @@ fn check_chain(c: &mut Criterion) {
         );
         eprintln!("chain K = {k}: {} queries per leaf", a.queries / k);
         group.bench_with_input(BenchmarkId::from_parameter(k), &design, |b, d| {
-            b.iter(|| analyse(&mut d.clone(), &settings).checks.len())
+            b.iter(|| analyse(&d.clone(), &settings).checks.len())
         });
     }
     group.finish();
@@ -124,7 +124,7 @@ fn check_jobs(c: &mut Criterion) {
                 jobs,
             };
             group.bench_with_input(BenchmarkId::new(spec, jobs), &design, |b, d| {
-                b.iter(|| analyse(&mut d.clone(), &settings).queries)
+                b.iter(|| analyse(&d.clone(), &settings).queries)
             });
         }
     }
@@ -151,7 +151,7 @@ fn check_trees(c: &mut Criterion) {
         ("busy_random_20", parse(&trees::busy_random(1, 20))),
     ];
     for (name, design) in cases {
-        let a = analyse(&mut design.clone(), &settings);
+        let a = analyse(&design.clone(), &settings);
         eprintln!(
             "{name}: {} active leaves, {} queries, incomplete: {:?}",
             a.active_leaves.len(),
@@ -159,7 +159,7 @@ fn check_trees(c: &mut Criterion) {
             a.abstraction_incomplete
         );
         group.bench_with_input(BenchmarkId::from_parameter(name), &design, |b, d| {
-            b.iter(|| analyse(&mut d.clone(), &settings).checks.len())
+            b.iter(|| analyse(&d.clone(), &settings).checks.len())
         });
     }
     group.finish();

@@ -102,12 +102,12 @@ fn statuses_only(evaluator: &mut PointEvaluator, point: &mut Point, states: &[[f
 }
 
 fn eval_throughput(c: &mut Criterion) {
-    let mut design = design();
+    let design = design();
     let states = states();
     let mut group = c.benchmark_group("eval_100_leaves");
     group.throughput(Throughput::Elements(STATES as u64));
 
-    let mut evaluator = PointEvaluator::new(&mut design);
+    let mut evaluator = PointEvaluator::new(&design);
     let mut point = Point::new(&design);
     group.bench_function("statuses_active_and_omega", |b| {
         b.iter(|| full(&mut evaluator, &mut point, &states))
@@ -125,9 +125,9 @@ fn eval_throughput(c: &mut Criterion) {
 /// Best-of-N throughput of each, interleaved with the baseline, and the
 /// ratios.
 fn ratios() {
-    let mut design = design();
+    let design = design();
     let states = states();
-    let mut evaluator = PointEvaluator::new(&mut design);
+    let mut evaluator = PointEvaluator::new(&design);
     let mut point = Point::new(&design);
     let mut baseline = Baseline::new(&design);
     let mut best = [f64::INFINITY; 3];
@@ -177,7 +177,7 @@ fn csv_input() -> String {
 const STREAMED: usize = 100_000;
 
 /// CSV in, statuses evaluated, the active leaf out as CSV.
-fn stream_active(design: &mut Design, input: &[u8], out: &mut impl std::io::Write) -> u64 {
+fn stream_active(design: &Design, input: &[u8], out: &mut impl std::io::Write) -> u64 {
     let names = design.model.state_names();
     let mut states = StateReader::new(input, "bench.csv", &names).expect("valid CSV");
     let rows = RowWriter::new(design, RowFormat::Csv, &[Column::Active]);
@@ -185,19 +185,19 @@ fn stream_active(design: &mut Design, input: &[u8], out: &mut impl std::io::Writ
 }
 
 fn stream_throughput(c: &mut Criterion) {
-    let mut design = design();
+    let design = design();
     let input = csv_input();
     let mut group = c.benchmark_group("eval_stream_100_leaves");
     group.throughput(Throughput::Elements(STREAMED as u64));
     group.sample_size(10);
     group.bench_function("stream_csv_active", |b| {
-        b.iter(|| stream_active(&mut design, input.as_bytes(), &mut std::io::sink()))
+        b.iter(|| stream_active(&design, input.as_bytes(), &mut std::io::sink()))
     });
     group.finish();
     // The rows are the active leaves of the same evaluation, one a line.
     let mut out = Vec::new();
     assert_eq!(
-        stream_active(&mut design, input.as_bytes(), &mut out),
+        stream_active(&design, input.as_bytes(), &mut out),
         STREAMED as u64
     );
     assert_eq!(out.iter().filter(|&&b| b == b'\n').count(), STREAMED + 1);

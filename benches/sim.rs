@@ -58,9 +58,9 @@ fn states() -> Vec<[f64; 2]> {
 }
 
 fn rhs(c: &mut Criterion) {
-    let mut design = load("pendulum-published.json");
+    let design = load("pendulum-published.json");
     let swing_up = design.model.leaf_index("swing_up").expect("leaf");
-    let sys = System::new(&mut design);
+    let sys = System::new(&design);
     let xs = states();
     let mut group = c.benchmark_group("pendulum_rhs");
     group.throughput(Throughput::Elements(xs.len() as u64));
@@ -147,8 +147,8 @@ fn monte_carlo_throughput(c: &mut Criterion) {
         .measurement_time(Duration::from_secs(8));
     group.throughput(Throughput::Elements(RUNS as u64));
     for spec in ["pendulum-repaired.json", "pendulum-published.json"] {
-        let mut design = load(spec);
-        let sys = System::new(&mut design);
+        let design = load(spec);
+        let sys = System::new(&design);
         let settings = Settings::default();
         for jobs in [1usize, 2] {
             let id = BenchmarkId::new(spec.trim_end_matches(".json"), format!("{jobs}_threads"));

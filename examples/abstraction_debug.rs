@@ -10,9 +10,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = std::env::args()
         .nth(1)
         .ok_or("usage: abstraction_debug SPEC")?;
-    let mut design = ctbt::Design::new(ctbt::load(std::path::Path::new(&path))?);
+    let design = ctbt::Design::new(ctbt::load(std::path::Path::new(&path))?);
     let abs = Abstraction::build(
-        &mut design,
+        &design,
         SolverSettings {
             timeout: Duration::from_secs(10),
             jobs: 2,

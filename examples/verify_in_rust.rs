@@ -27,8 +27,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     });
     let model = ctbt::spec::parse_str(&spec.to_string(), "park-or-stop.json")?;
-    let mut design = Design::new(model);
-    let analysis = analyse(&mut design, &Settings::default());
+    let design = Design::new(model);
+    let analysis = analyse(&design, &Settings::default());
     for check in &analysis.checks {
         println!(
             "{:8} {:22} {}",

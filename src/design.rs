@@ -27,15 +27,15 @@ impl Design {
     }
 
     /// Ω of every model leaf as a state-space predicate, in leaf order.
-    pub fn leaf_operating_predicates(&mut self) -> Vec<ExprId> {
+    pub fn leaf_operating_predicates(&self) -> Vec<ExprId> {
         let omegas: Vec<ExprId> = (0..self.tree.leaf_count())
             .map(|k| self.regions.operating[self.tree.leaf_node(k)])
             .collect();
-        self.regions.lower_all(&mut self.model.pool, &omegas)
+        self.regions.lower_all(&self.model.pool, &omegas)
     }
 
     /// The closed-loop field X_k(x) = f(x, u_k(x)) of leaf `k`, one term per state.
-    pub fn closed_loop(&mut self, k: usize) -> Vec<ExprId> {
+    pub fn closed_loop(&self, k: usize) -> Vec<ExprId> {
         let control = self.model.leaves[k].control.clone();
         let inputs = self.model.inputs.clone();
         let subst = |v: crate::expr::VarId| inputs.iter().position(|&i| i == v).map(|j| control[j]);

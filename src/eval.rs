@@ -58,7 +58,7 @@ impl Point {
 }
 
 impl PointEvaluator {
-    pub fn new(design: &mut Design) -> PointEvaluator {
+    pub fn new(design: &Design) -> PointEvaluator {
         let omegas = design.leaf_operating_predicates();
         let mut roots: Vec<ExprId> = design.model.leaf_predicates();
         let leaves = design.model.leaves.len();
@@ -334,7 +334,7 @@ pub struct FieldEvaluator {
 }
 
 impl FieldEvaluator {
-    pub fn new(design: &mut Design) -> FieldEvaluator {
+    pub fn new(design: &Design) -> FieldEvaluator {
         let programs = (0..design.model.leaves.len())
             .map(|k| {
                 let mut roots = design.model.leaves[k].control.clone();

@@ -15,8 +15,8 @@
 //!   "leaves": {"too_cold": {"condition": "x <= T"},
 //!              "heat": {"control": {"u": "1"}, "success": "x >= T"},
 //!              "cool": {"control": {"u": "-1"}, "success": "x <= T"}}}"#;
-//! let mut design = Design::new(ctbt::spec::parse_str(spec, "thermostat.json").unwrap());
-//! let analysis = analyse(&mut design, &Settings::default());
+//! let design = Design::new(ctbt::spec::parse_str(spec, "thermostat.json").unwrap());
+//! let analysis = analyse(&design, &Settings::default());
 //! let p: Vec<&str> = analysis.active_leaves.iter().map(|&k| design.model.leaves[k].name.as_str()).collect();
 //! assert_eq!(p, ["heat", "cool"]);
 //! let verdict = |name: &str| analysis.checks.iter().find(|c| c.name == name).unwrap().verdict;

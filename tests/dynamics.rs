@@ -34,7 +34,7 @@ fn find<'a>(a: &'a Analysis, name: &str, subject: &str) -> &'a Check {
 }
 
 /// Evaluates a numeric expression of the spec's language at a state.
-fn value_at(d: &mut Design, text: &str, state: &[f64]) -> f64 {
+fn value_at(d: &Design, text: &str, state: &[f64]) -> f64 {
     struct Names<'a>(&'a ctbt::expr::ExprPool);
     impl ctbt::expr::Resolve for Names<'_> {
         fn resolve(&self, name: &str) -> ctbt::expr::Resolved {
@@ -50,7 +50,7 @@ fn value_at(d: &mut Design, text: &str, state: &[f64]) -> f64 {
     let snapshot = d.model.pool.clone();
     let e = ctbt::expr::parse(
         text,
-        &mut d.model.pool,
+        &d.model.pool,
         &Names(&snapshot),
         ctbt::expr::Type::Number,
     )
@@ -64,8 +64,8 @@ fn value_at(d: &mut Design, text: &str, state: &[f64]) -> f64 {
 
 #[test]
 fn kitchen_prepares_graph_is_fig_3_and_converges() {
-    let mut d = shipped("kitchen.json");
-    let a = checks::analyse(&mut d, &settings());
+    let d = shipped("kitchen.json");
+    let a = checks::analyse(&d, &settings());
     let p = a.prepares.as_ref().unwrap();
     let edges: Vec<(&str, &str)> = p
         .graph
@@ -105,8 +105,8 @@ fn kitchen_prepares_graph_is_fig_3_and_converges() {
 
 #[test]
 fn thermostat_surface_is_attractive_sliding() {
-    let mut d = shipped("thermostat.json");
-    let a = checks::analyse(&mut d, &settings());
+    let d = shipped("thermostat.json");
+    let a = checks::analyse(&d, &settings());
     let surface = a
         .checks
         .iter()
@@ -133,27 +133,23 @@ fn thermostat_surface_is_attractive_sliding() {
 
 #[test]
 fn published_pendulum_balance_region_is_not_invariant() {
-    let mut d = shipped("pendulum-published.json");
-    let a = checks::analyse(&mut d, &settings());
+    let d = shipped("pendulum-published.json");
+    let a = checks::analyse(&d, &settings());
     let h1 = find(&a, "theorem4.invariance", "balance");
     assert_eq!(h1.verdict, Verdict::Refuted, "{h1:#?}");
     let w = h1.witness.clone().unwrap();
     // On the boundary δ = ε_a, the balance loop increases δ².
-    let delta = value_at(
-        &mut d,
-        "sqrt(l_theta*(cos(theta) - 1)^2 + l_omega*omega^2)",
-        &w,
-    );
+    let delta = value_at(&d, "sqrt(l_theta*(cos(theta) - 1)^2 + l_omega*omega^2)", &w);
     assert!((delta - 0.4).abs() < 1e-6, "δ = {delta} at {w:?}");
-    let d_delta2 = value_at(&mut d, "2*(cos(theta) - 1)*(-sin(theta))*omega + 2*omega*(sin(theta) - (k_theta*sin(theta) + k_omega*omega)*cos(theta))", &w);
+    let d_delta2 = value_at(&d, "2*(cos(theta) - 1)*(-sin(theta))*omega + 2*omega*(sin(theta) - (k_theta*sin(theta) + k_omega*omega)*cos(theta))", &w);
     assert!(d_delta2 > 0.0, "d/dt δ² = {d_delta2} at {w:?}");
     assert!(h1.detail.contains("balance"));
 }
 
 #[test]
 fn published_pendulum_swing_up_has_the_downward_equilibrium() {
-    let mut d = shipped("pendulum-published.json");
-    let a = checks::analyse(&mut d, &settings());
+    let d = shipped("pendulum-published.json");
+    let a = checks::analyse(&d, &settings());
     let h2 = find(&a, "theorem4.exit_time", "swing_up");
     assert_eq!(h2.verdict, Verdict::Refuted, "{h2:#?}");
     let w = h2.witness.clone().unwrap();
@@ -174,9 +170,9 @@ fn published_pendulum_swing_up_has_the_downward_equilibrium() {
 
 #[test]
 fn repaired_pendulum_converges_with_an_assumed_swing_up_time() {
-    let mut d = shipped("pendulum-repaired.json");
+    let d = shipped("pendulum-repaired.json");
     let a = checks::analyse(
-        &mut d,
+        &d,
         &Settings {
             timeout: Duration::from_secs(30),
             jobs: 2,
@@ -228,8 +224,8 @@ fn flipping_a_controller_sign_flips_the_verdict() {
     let text = std::fs::read_to_string(common::spec("kitchen.json"))
         .unwrap()
         .replace("\"v\": \"10 - pos\"", "\"v\": \"pos - 10\"");
-    let mut d = from_text(&text);
-    let a = checks::analyse(&mut d, &settings());
+    let d = from_text(&text);
+    let a = checks::analyse(&d, &settings());
     assert_eq!(
         find(&a, "theorem4.exit_time", "go_to_kitchen").verdict,
         Verdict::Refuted
@@ -248,8 +244,8 @@ fn flipping_a_controller_sign_flips_the_verdict() {
             "k_theta*sin(theta) + k_omega*omega",
             "-(k_theta*sin(theta) + k_omega*omega)",
         );
-    let mut d = from_text(&text);
-    let a = checks::analyse(&mut d, &settings());
+    let d = from_text(&text);
+    let a = checks::analyse(&d, &settings());
     assert_eq!(
         find(&a, "theorem4.exit_time", "balance").verdict,
         Verdict::Refuted
@@ -265,8 +261,8 @@ fn flipping_a_controller_sign_flips_the_verdict() {
 #[test]
 fn witnesses_lie_in_the_domain() {
     for spec in ["thermostat.json", "pendulum-published.json"] {
-        let mut d = shipped(spec);
-        let a = checks::analyse(&mut d, &settings());
+        let d = shipped(spec);
+        let a = checks::analyse(&d, &settings());
         for c in a.checks.iter().filter(|c| c.verdict == Verdict::Refuted) {
             let Some(w) = &c.witness else { continue };
             for (x, b) in w.iter().zip(&d.model.domain) {
@@ -337,7 +333,7 @@ fn random_linear(g: &mut common::random::Gen, dims: usize) -> Design {
 
 /// Fixed-step RK4 on the active leaf's closed loop; returns the observed
 /// leaf changes.
-fn simulate(d: &mut Design, start: &[f64], steps: usize, dt: f64) -> Vec<(usize, usize)> {
+fn simulate(d: &Design, start: &[f64], steps: usize, dt: f64) -> Vec<(usize, usize)> {
     let fields: Vec<Program> = (0..d.model.leaves.len())
         .map(|k| {
             let f = d.closed_loop(k);
@@ -388,9 +384,9 @@ fn every_simulated_transition_is_an_edge() {
     let mut seen = 0;
     for case in 0..24 {
         let dims = 1 + case % 2;
-        let mut d = random_linear(&mut g, dims);
+        let d = random_linear(&mut g, dims);
         let abs = Abstraction::build(
-            &mut d,
+            &d,
             SolverSettings {
                 timeout: Duration::from_secs(20),
                 jobs: 2,
@@ -403,7 +399,7 @@ fn every_simulated_transition_is_an_edge() {
             let start: Vec<f64> = (0..dims)
                 .map(|_| (g.below(3601) as f64 - 1800.0) / 1000.0)
                 .collect();
-            for (from, to) in simulate(&mut d, &start, 2000, 2e-3) {
+            for (from, to) in simulate(&d, &start, 2000, 2e-3) {
                 seen += 1;
                 assert!(
                     graph.edges.iter().any(|e| e.from == from && e.to == to),

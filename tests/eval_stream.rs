@@ -37,7 +37,7 @@ fn states(design: &ctbt::Design, n: usize) -> Vec<Vec<f64>> {
 
 /// The per-state objects as the report serialises them, one per line:
 /// what `ctbt eval --format json` printed before it streamed.
-fn report_lines(design: &mut ctbt::Design, states: &[Vec<f64>]) -> String {
+fn report_lines(design: &ctbt::Design, states: &[Vec<f64>]) -> String {
     let mut evaluator = PointEvaluator::new(design);
     let fields = FieldEvaluator::new(design);
     let mut point = Point::new(design);
@@ -98,9 +98,9 @@ fn eval(spec_path: &std::path::Path, input: &str, args: &[&str]) -> String {
 #[test]
 fn streamed_output_equals_the_report_objects_for_every_input_format() {
     for name in ["kitchen.json", "pendulum-published.json"] {
-        let mut design = ctbt::Design::new(ctbt::spec::load(&spec(name)).unwrap());
+        let design = ctbt::Design::new(ctbt::spec::load(&spec(name)).unwrap());
         let xs = states(&design, 300);
-        let want = report_lines(&mut design, &xs);
+        let want = report_lines(&design, &xs);
         let names = design.model.state_names();
         for input in [
             as_json_array(&names, &xs),
@@ -122,9 +122,9 @@ fn streamed_output_equals_the_report_objects_for_every_input_format() {
 
 #[test]
 fn chosen_columns_in_csv_and_json_lines_agree_with_the_full_objects() {
-    let mut design = ctbt::Design::new(ctbt::spec::load(&spec("kitchen.json")).unwrap());
+    let design = ctbt::Design::new(ctbt::spec::load(&spec("kitchen.json")).unwrap());
     let xs = states(&design, 200);
-    let full: Vec<serde_json::Value> = report_lines(&mut design, &xs)
+    let full: Vec<serde_json::Value> = report_lines(&design, &xs)
         .lines()
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();

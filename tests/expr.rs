@@ -75,8 +75,8 @@ fn env() -> Env {
         input,
         allow_input: true,
     };
-    let e = parse("x * y + 1", &mut pool, &names, Type::Number).unwrap();
-    let near = parse("x < 1", &mut pool, &names, Type::Boolean).unwrap();
+    let e = parse("x * y + 1", &pool, &names, Type::Number).unwrap();
+    let near = parse("x < 1", &pool, &names, Type::Boolean).unwrap();
     names.terms.insert("E".into(), e);
     names.terms.insert("near".into(), near);
     Env { pool, names }
@@ -84,7 +84,7 @@ fn env() -> Env {
 
 impl Env {
     fn parse(&mut self, src: &str) -> Result<(ExprId, Type), ParseError> {
-        parse_typed(src, &mut self.pool, &self.names)
+        parse_typed(src, &self.pool, &self.names)
     }
 
     fn ok(&mut self, src: &str) -> ExprId {
@@ -1011,13 +1011,13 @@ fn errors_name_the_column_and_the_fix() {
     assert_error(e, "1e999", 1, "too large", None);
     assert_error(e, "x + 1e-999", 5, "too small", None);
     // A type the caller expects, with the whole expression underlined.
-    let err = parse("  x + 1 ", &mut e.pool, &e.names, Type::Boolean).unwrap_err();
+    let err = parse("  x + 1 ", &e.pool, &e.names, Type::Boolean).unwrap_err();
     assert_eq!((err.column, err.width), (3, 5), "{err:?}");
     assert!(
         err.message.contains("expected a boolean, found a number"),
         "{err:?}"
     );
-    let err = parse("x < 1", &mut e.pool, &e.names, Type::Number).unwrap_err();
+    let err = parse("x < 1", &e.pool, &e.names, Type::Number).unwrap_err();
     assert!(
         err.message.contains("expected a number, found a boolean"),
         "{err:?}"

@@ -19,8 +19,8 @@ fn settings() -> Settings {
 }
 
 /// Proves a ≡ b over the design's domain (unsat of a xor b).
-fn equivalent(d: &mut Design, a: ExprId, b: ExprId) -> bool {
-    let pool = &mut d.model.pool;
+fn equivalent(d: &Design, a: ExprId, b: ExprId) -> bool {
+    let pool = &d.model.pool;
     let (na, nb) = (pool.not(a), pool.not(b));
     let only_a = pool.and([a, nb]);
     let only_b = pool.and([na, b]);
@@ -45,7 +45,7 @@ fn equivalent(d: &mut Design, a: ExprId, b: ExprId) -> bool {
     )
 }
 
-fn parse(d: &mut Design, text: &str) -> ExprId {
+fn parse(d: &Design, text: &str) -> ExprId {
     struct Names<'a>(&'a ctbt::expr::ExprPool);
     impl ctbt::expr::Resolve for Names<'_> {
         fn resolve(&self, name: &str) -> ctbt::expr::Resolved {
@@ -61,7 +61,7 @@ fn parse(d: &mut Design, text: &str) -> ExprId {
     let snapshot = d.model.pool.clone();
     ctbt::expr::parse(
         text,
-        &mut d.model.pool,
+        &d.model.pool,
         &Names(&snapshot),
         ctbt::expr::Type::Boolean,
     )
@@ -70,16 +70,16 @@ fn parse(d: &mut Design, text: &str) -> ExprId {
 
 #[test]
 fn thermostat_operating_regions_and_p() {
-    let mut d = shipped("thermostat.json");
-    let omega = |d: &mut Design, node: usize| {
+    let d = shipped("thermostat.json");
+    let omega = |d: &Design, node: usize| {
         let e = d.regions.operating[node];
-        d.regions.lower(&mut d.model.pool, e)
+        d.regions.lower(&d.model.pool, e)
     };
-    let (o3, o4) = (omega(&mut d, 3), omega(&mut d, 4));
-    let (cold, warm) = (parse(&mut d, "x <= T"), parse(&mut d, "x > T"));
-    assert!(equivalent(&mut d, o3, cold), "Ω_3 = {{x <= T}}");
-    assert!(equivalent(&mut d, o4, warm), "Ω_4 = {{x > T}}");
-    let analysis = checks::analyse_theorem2(&mut d, &settings());
+    let (o3, o4) = (omega(&d, 3), omega(&d, 4));
+    let (cold, warm) = (parse(&d, "x <= T"), parse(&d, "x > T"));
+    assert!(equivalent(&d, o3, cold), "Ω_3 = {{x <= T}}");
+    assert!(equivalent(&d, o4, warm), "Ω_4 = {{x > T}}");
+    let analysis = checks::analyse_theorem2(&d, &settings());
     let p: Vec<usize> = analysis
         .active_leaves
         .iter()
@@ -132,18 +132,18 @@ fn kitchen_pathways_influence_and_operating_regions() {
 
 #[test]
 fn pendulum_operating_regions_are_eq_24() {
-    let mut d = shipped("pendulum-published.json");
+    let d = shipped("pendulum-published.json");
     assert_eq!(d.model.pool.display(d.regions.operating[1]), "R(swing_up)");
     let o2 = d.regions.operating[2];
-    let o2 = d.regions.lower(&mut d.model.pool, o2);
+    let o2 = d.regions.lower(&d.model.pool, o2);
     // Eq. 24: Ω_2 = S_1 ∩ (R_2 ∪ S_2).
     let m1 = d.regions.metadata[1];
     let m2 = d.regions.metadata[2];
     let r2_or_s2 = d.model.pool.or([m2.running, m2.success]);
     let eq24 = d.model.pool.and([m1.success, r2_or_s2]);
-    let eq24 = d.regions.lower(&mut d.model.pool, eq24);
-    assert!(equivalent(&mut d, o2, eq24));
-    let analysis = checks::analyse_theorem2(&mut d, &settings());
+    let eq24 = d.regions.lower(&d.model.pool, eq24);
+    assert!(equivalent(&d, o2, eq24));
+    let analysis = checks::analyse_theorem2(&d, &settings());
     assert_eq!(analysis.active_leaves, vec![0, 1]);
     for c in &analysis.checks {
         assert_eq!(c.verdict, Verdict::Proved, "{c:?}");

@@ -339,8 +339,8 @@ fn compare_with_btcpp(opts: &Options) -> usize {
         let got = bt_cpp_with(&one, "preconditions.xml", &leaves, opts)
             .unwrap_or_else(|e| panic!("{id}: {e}"));
         let model = ctbt::spec::parse_str(&got.spec, id).unwrap();
-        let mut design = ctbt::Design::new(model);
-        let mut eval = PointEvaluator::new(&mut design);
+        let design = ctbt::Design::new(model);
+        let mut eval = PointEvaluator::new(&design);
         let mut point = Point::new(&design);
         let mut statuses = vec![Status::Running; design.tree.len()];
         let root = tree.children().find(|c| c.is_element()).unwrap();

@@ -105,7 +105,7 @@ proptest! {
 
 #[test]
 fn subsumption_keeps_the_deciding_bound() {
-    let mut b = bounds();
+    let b = bounds();
     let x = b.terms[0];
     let lits: Vec<ExprId> = [1.0, 3.0, 2.0].iter().map(|&c| b.pool.num(c)).collect();
     let ge: Vec<ExprId> = lits.iter().map(|&l| b.pool.binary(Op2::Ge, x, l)).collect();
@@ -146,7 +146,7 @@ fn settings() -> SolverSettings {
 }
 
 /// States where `outside_success` and direct execution disagree.
-fn disagreements(design: &mut Design, samples: &[Vec<f64>]) -> Vec<String> {
+fn disagreements(design: &Design, samples: &[Vec<f64>]) -> Vec<String> {
     let abs = Abstraction::build(design, settings());
     let leaves = design.model.leaves.len();
     let sets: Vec<Option<ExprId>> = (0..leaves)
@@ -295,7 +295,7 @@ fn shipped_specs_parts_match_direct_execution() {
         "tests/fixtures/soundness/door.json",
         "tests/fixtures/locality/fold-outside-box.json",
     ] {
-        let mut d = load(spec);
+        let d = load(spec);
         let per_axis = match d.model.states.len() {
             1 => 400,
             2 => 60,
@@ -303,7 +303,7 @@ fn shipped_specs_parts_match_direct_execution() {
             _ => 6,
         };
         let s = samples(&d, per_axis);
-        let bad = disagreements(&mut d, &s);
+        let bad = disagreements(&d, &s);
         assert!(
             bad.is_empty(),
             "{spec}: {} disagreements, e.g. {:?}",
@@ -316,9 +316,9 @@ fn shipped_specs_parts_match_direct_execution() {
 #[test]
 fn random_trees_parts_match_direct_execution() {
     for seed in 0..4 {
-        let mut d = common::random::design_with_leaves(seed, 8);
+        let d = common::random::design_with_leaves(seed, 8);
         let s = samples(&d, 40);
-        let bad = disagreements(&mut d, &s);
+        let bad = disagreements(&d, &s);
         assert!(
             bad.is_empty(),
             "seed {seed}: {} disagreements, e.g. {:?}",
@@ -349,8 +349,8 @@ fn chain_parts_stay_small() {
         names.join(", "),
         leaves.join(", ")
     );
-    let mut d = Design::new(ctbt::spec::parse_str(&text, "chain.json").expect("valid spec"));
-    let abs = Abstraction::build(&mut d, settings());
+    let d = Design::new(ctbt::spec::parse_str(&text, "chain.json").expect("valid spec"));
+    let abs = Abstraction::build(&d, settings());
     for p in &abs.parts {
         let size = d.model.pool.topological(&[p.formula]).len();
         assert!(size <= 16, "part of leaf {} has {size} terms", p.leaf);
@@ -362,5 +362,5 @@ fn chain_parts_stay_small() {
         );
     }
     let s = samples(&d, 600);
-    assert!(disagreements(&mut d, &s).is_empty());
+    assert!(disagreements(&d, &s).is_empty());
 }

@@ -360,13 +360,13 @@ fn only_svg_and_png_output_is_written() {
 #[test]
 fn library_errors_name_no_cli_flags() {
     let model = ctbt::spec::load(std::path::Path::new(&spec("pendulum-repaired.json"))).unwrap();
-    let mut design = ctbt::Design::new(model);
+    let design = ctbt::Design::new(model);
     let settings = ctbt::plot::PlotSettings {
         x: "thta".into(),
         y: "omega".into(),
         ..Default::default()
     };
-    let e = ctbt::plot::phase_portrait(&mut design, &settings).unwrap_err();
+    let e = ctbt::plot::phase_portrait(&design, &settings).unwrap_err();
     assert_eq!(
         e,
         ctbt::plot::PlotError::UnknownState {
@@ -383,7 +383,7 @@ fn library_errors_name_no_cli_flags() {
 #[test]
 fn the_library_entry_point_returns_the_svg() {
     let model = ctbt::spec::load(std::path::Path::new(&spec("pendulum-repaired.json"))).unwrap();
-    let mut design = ctbt::Design::new(model);
+    let design = ctbt::Design::new(model);
     let settings = ctbt::plot::PlotSettings {
         x: "omega".into(),
         y: "theta".into(),
@@ -391,6 +391,6 @@ fn the_library_entry_point_returns_the_svg() {
         arrows: 5,
         ..Default::default()
     };
-    let svg = ctbt::plot::phase_portrait(&mut design, &settings).unwrap();
+    let svg = ctbt::plot::phase_portrait(&design, &settings).unwrap();
     roxmltree::Document::parse(&svg).unwrap();
 }

@@ -13,8 +13,8 @@ proptest! {
     /// Theorem 2 pointwise: exactly one Ω holds, and it is the active leaf.
     #[test]
     fn operating_regions_match_direct_execution(seed in any::<u64>(), budget in 1u64..40) {
-        let mut design = random_design(seed, budget);
-        let mut eval = PointEvaluator::new(&mut design);
+        let design = random_design(seed, budget);
+        let mut eval = PointEvaluator::new(&design);
         let mut point = Point::new(&design);
         let mut g = Gen(seed ^ 0x9e37_79b9);
         for _ in 0..200 {
@@ -32,14 +32,14 @@ proptest! {
     /// sampled counterexample, and a leaf seen active is never called dead.
     #[test]
     fn solver_verdicts_agree_with_sampling(seed in any::<u64>(), budget in 1u64..12) {
-        let mut design = random_design(seed, budget);
-        let analysis = checks::analyse_theorem2(&mut design, &Settings { timeout: std::time::Duration::from_secs(20), jobs: 2 });
+        let design = random_design(seed, budget);
+        let analysis = checks::analyse_theorem2(&design, &Settings { timeout: std::time::Duration::from_secs(20), jobs: 2 });
         for c in &analysis.checks {
             if c.name.starts_with("operating.") && c.name != "operating.nonempty" {
                 prop_assert_eq!(c.verdict, Verdict::Proved, "{:?}", c);
             }
         }
-        let mut eval = PointEvaluator::new(&mut design);
+        let mut eval = PointEvaluator::new(&design);
         let mut point = Point::new(&design);
         let mut g = Gen(seed);
         for _ in 0..2000 {

@@ -47,7 +47,7 @@ impl Space {
     }
 
     fn f(&mut self, src: &str) -> ExprId {
-        parse(src, &mut self.pool, &Names(&self.names), Type::Boolean)
+        parse(src, &self.pool, &Names(&self.names), Type::Boolean)
             .unwrap_or_else(|e| panic!("`{src}`: {e}"))
     }
 

@@ -23,9 +23,9 @@ fn design(text: &str) -> Design {
 #[test]
 fn staircase_binary_tree_is_proved() {
     // 64 leaves, 127 nodes (the bench runs 512 leaves, 1 023 nodes).
-    let mut d = design(&common::trees::staircase(6));
+    let d = design(&common::trees::staircase(6));
     let t = std::time::Instant::now();
-    let a = analyse(&mut d, &settings());
+    let a = analyse(&d, &settings());
     eprintln!("staircase 64: {:?}, {} queries", t.elapsed(), a.queries);
     assert_eq!(a.active_leaves.len(), 64, "every leaf runs");
     assert!(a.abstraction_incomplete.is_none());

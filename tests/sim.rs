@@ -281,8 +281,8 @@ fn fast_oscillating_surface_is_not_skipped() {
 
 #[test]
 fn thermostat_slides_at_the_setpoint_without_chattering() {
-    let mut design = shipped("thermostat.json");
-    let sys = System::new(&mut design);
+    let design = shipped("thermostat.json");
+    let sys = System::new(&design);
     let run = simulate(&sys, &[10.0], &Settings::default());
     let t_arrive = run.time_to_success.expect("reaches S_0 at x = T");
     assert!((t_arrive - 10.0).abs() < 1e-9, "arrives at {t_arrive}");
@@ -429,8 +429,8 @@ fn sliding_agrees_with_a_fine_euler_reference() {
     // A published-pendulum run that slides on δ = ε_a (seen in Monte Carlo):
     // the event-driven Filippov solution against forward Euler on the raw,
     // chattering closed loop with a tiny step.
-    let mut design = shipped("pendulum-published.json");
-    let sys = System::new(&mut design);
+    let design = shipped("pendulum-published.json");
+    let sys = System::new(&design);
     let x0 = [2.6543930734703656, 0.9449526582630732];
     let horizon = 4.0;
     let run = simulate(
@@ -442,8 +442,8 @@ fn sliding_agrees_with_a_fine_euler_reference() {
         },
     );
     assert!(!run.sliding.is_empty(), "this start slides: {run:?}");
-    let mut evaluator = PointEvaluator::new(&mut design);
-    let fields = ctbt::eval::FieldEvaluator::new(&mut design);
+    let mut evaluator = PointEvaluator::new(&design);
+    let fields = ctbt::eval::FieldEvaluator::new(&design);
     let mut point = Point::new(&design);
     let (mut x, dt) = (x0.to_vec(), 2e-5);
     for _ in 0..(horizon / dt).round() as usize {
@@ -545,7 +545,7 @@ fn approaching_a_closed_face_is_not_leaving() {
 
 /// Every formula the simulator compiles, on a shipped spec: predicates,
 /// constraint, closed loops, their switching surfaces and mode fields.
-fn formulas(design: &mut ctbt::Design) -> Vec<ctbt::expr::ExprId> {
+fn formulas(design: &ctbt::Design) -> Vec<ctbt::expr::ExprId> {
     let mut roots: Vec<_> = design
         .model
         .leaves
@@ -561,7 +561,7 @@ fn formulas(design: &mut ctbt::Design) -> Vec<ctbt::expr::ExprId> {
             let mut mode = mode;
             mode.resize(switches.len(), 1);
             roots.extend(ctbt::internals::dynamics::specialise(
-                &mut design.model.pool,
+                &design.model.pool,
                 &field,
                 &switches,
                 &mode,
@@ -579,8 +579,8 @@ fn kernels_are_bit_identical_to_programs() {
         "pendulum-published.json",
         "pendulum-repaired.json",
     ] {
-        let mut design = shipped(name);
-        let roots = formulas(&mut design);
+        let design = shipped(name);
+        let roots = formulas(&design);
         let program = ctbt::expr::Program::compile(&design.model.pool, &roots);
         let kernel =
             ctbt::internals::sim::Kernel::compile(&design.model.pool, &roots, &design.model.states);
@@ -622,9 +622,9 @@ fn kernels_are_bit_identical_to_programs() {
 
 #[test]
 fn tree_state_agrees_with_the_point_evaluator() {
-    let mut design = shipped("kitchen.json");
-    let sys = System::new(&mut design);
-    let mut evaluator = PointEvaluator::new(&mut design);
+    let design = shipped("kitchen.json");
+    let sys = System::new(&design);
+    let mut evaluator = PointEvaluator::new(&design);
     let mut point = Point::new(&design);
     let mut r = sys.registers();
     let mut rng = ctbt::sim::SplitMix64::new(5);
@@ -648,9 +648,9 @@ fn tree_state_agrees_with_the_point_evaluator() {
 #[test]
 fn tree_state_agrees_with_the_point_evaluator_on_random_trees() {
     for seed in 0..40 {
-        let mut design = common::random::random_design(seed, 8);
-        let sys = System::new(&mut design);
-        let mut evaluator = PointEvaluator::new(&mut design);
+        let design = common::random::random_design(seed, 8);
+        let sys = System::new(&design);
+        let mut evaluator = PointEvaluator::new(&design);
         let mut point = Point::new(&design);
         let mut r = sys.registers();
         let mut g = common::random::Gen(seed + 1000);
@@ -676,12 +676,12 @@ fn evidence_flags_contradicted_assumptions_and_unexpected_transitions() {
         "tree": {"fallback": ["near", "approach"]},
         "leaves": {"near": {"condition": "x <= 1"},
                    "approach": {"control": {"u": "-1"}, "success": "x <= 1", "exit_time": {"assume": 2}}}}"#;
-    let mut design = design_of(spec);
+    let design = design_of(spec);
     let approach = design.model.leaf_index("approach").unwrap();
     let mut tau = vec![None; design.model.leaves.len()];
     tau[approach] = Some(2.0);
     let none = HashSet::new();
-    let ev = ctbt::sim::evidence(&mut design, 200, 3, 12.0, 2, Some(&none), &tau).unwrap();
+    let ev = ctbt::sim::evidence(&design, 200, 3, 12.0, 2, Some(&none), &tau).unwrap();
     assert_eq!(ev.runs, 200);
     assert_eq!(ev.reached_success, 200);
     assert!((ev.fraction_reached - 1.0).abs() < 1e-12);
@@ -710,8 +710,8 @@ fn evidence_flags_contradicted_assumptions_and_unexpected_transitions() {
 
 #[test]
 fn monte_carlo_is_deterministic_across_thread_counts() {
-    let mut design = shipped("pendulum-repaired.json");
-    let sys = System::new(&mut design);
+    let design = shipped("pendulum-repaired.json");
+    let sys = System::new(&design);
     let settings = Settings {
         horizon: 10.0,
         ..Settings::default()
@@ -747,7 +747,7 @@ fn sampling_needs_a_box_for_every_state() {
 }
 
 /// The derived prepares graph's leaf edges (the abstraction must be complete).
-fn prepares_edges(design: &mut ctbt::Design) -> HashSet<(usize, usize)> {
+fn prepares_edges(design: &ctbt::Design) -> HashSet<(usize, usize)> {
     let solver = ctbt::SolverSettings {
         timeout: std::time::Duration::from_secs(20),
         jobs: 2,
@@ -768,9 +768,9 @@ fn monte_carlo_shows_no_transition_the_prepares_graph_rules_out() {
     // The repaired pendulum's abstraction takes the SMT layer ~40 s; its
     // Monte Carlo is checked in `repaired_pendulum_runs_stay_within_the_chain`.
     for name in ["thermostat.json", "kitchen.json", "pendulum-published.json"] {
-        let mut design = shipped(name);
-        let allowed = prepares_edges(&mut design);
-        let sys = System::new(&mut design);
+        let design = shipped(name);
+        let allowed = prepares_edges(&design);
+        let sys = System::new(&design);
         let runs = monte_carlo(&sys, &Settings::default(), 300, 1, 2, None).unwrap();
         let summary = summarise(&runs, Some(&allowed));
         assert!(summary.checked);
@@ -789,9 +789,9 @@ fn monte_carlo_shows_no_transition_the_prepares_graph_rules_out() {
 
 #[test]
 fn repaired_pendulum_runs_stay_within_the_chain() {
-    let mut design = shipped("pendulum-repaired.json");
-    let allowed = prepares_edges(&mut design);
-    let sys = System::new(&mut design);
+    let design = shipped("pendulum-repaired.json");
+    let allowed = prepares_edges(&design);
+    let sys = System::new(&design);
     let runs = monte_carlo(&sys, &Settings::default(), 300, 2, 2, None).unwrap();
     let summary = summarise(&runs, Some(&allowed));
     assert!(

@@ -15,7 +15,7 @@ fn run_from(y0: f64, equilibrium: f64) -> Run {
             "leaves": {{"go": {{"control": {{"u": "{equilibrium} - y"}}, "success": "y < 5"}}}}}}"#
     );
     let model = ctbt::spec::parse_str(&spec, "strict.json").expect("test spec is valid");
-    let sys = System::new(&mut ctbt::Design::new(model));
+    let sys = System::new(&ctbt::Design::new(model));
     simulate(&sys, &[y0], &Settings::default())
 }
 

@@ -69,7 +69,7 @@ impl Space {
     }
 
     fn f(&mut self, src: &str) -> ExprId {
-        parse(src, &mut self.pool, &Names(&self.names), Type::Boolean)
+        parse(src, &self.pool, &Names(&self.names), Type::Boolean)
             .unwrap_or_else(|e| panic!("`{src}`: {e}"))
     }
 
@@ -526,7 +526,7 @@ fn region_placeholders_are_refused_with_a_reason() {
 
 #[test]
 fn odd_state_names_reach_z3_safely() {
-    let mut s = Space::new()
+    let s = Space::new()
         .state("a\u{0}b ∂", Some((0.0, 1.0)))
         .angle("\u{0}", 0.0, 1.0);
     let (x, t) = (s.pool.var_ref(s.states[0]), s.pool.var_ref(s.states[1]));
@@ -564,7 +564,7 @@ fn malformed_problems_are_unknown_not_panics() {
 
 #[test]
 fn deep_terms_do_not_overflow_the_stack() {
-    let mut s = x_in(0.0, 1.0);
+    let s = x_in(0.0, 1.0);
     let x = s.pool.var_ref(s.states[0]);
     let mut sum = x;
     for _ in 0..5000 {

@@ -59,7 +59,7 @@ struct Sys {
 }
 
 impl Sys {
-    fn new(d: &mut Design) -> Sys {
+    fn new(d: &Design) -> Sys {
         let fields = (0..d.model.leaves.len())
             .map(|k| {
                 let f = d.closed_loop(k);
@@ -673,10 +673,10 @@ fn check_convergence(d: &Design, a: &Analysis, run: &Run, start: &[f64], dt: f64
 /// graph, and convergence when proved.
 fn check_one_d(seed: u64, periodic: bool, dt: f64, random_starts: usize, tally: &mut Tally) {
     let s = one_d(seed, periodic);
-    let mut d = from_text(&s.text);
-    let a = checks::analyse(&mut d, &settings());
+    let d = from_text(&s.text);
+    let a = checks::analyse(&d, &settings());
     tally.designs += 1;
-    let mut sys = Sys::new(&mut d);
+    let mut sys = Sys::new(&d);
     let geom = Geom::new(&mut sys, &s);
     let (mut zero, mut instant) = (Edges::new(), Edges::new());
     let oracle = geom.oracle(&mut sys, &mut zero, &mut instant);
@@ -971,10 +971,10 @@ fn sim_2d(
 
 fn check_two_d(seed: u64, dt: f64, starts: usize, tally: &mut Tally) {
     let s = two_d(seed);
-    let mut d = from_text(&s.text);
-    let a = checks::analyse(&mut d, &settings());
+    let d = from_text(&s.text);
+    let a = checks::analyse(&d, &settings());
     tally.designs += 1;
-    let mut sys = Sys::new(&mut d);
+    let mut sys = Sys::new(&d);
     let Some(edges) = graph_of(&a) else {
         tally.skipped += 1;
         return;
@@ -1107,8 +1107,8 @@ fn fixture(name: &str) -> (Design, Analysis) {
     let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("tests/fixtures/soundness")
         .join(name);
-    let mut d = Design::new(ctbt::spec::load(&path).unwrap_or_else(|e| panic!("{e}")));
-    let a = checks::analyse(&mut d, &settings());
+    let d = Design::new(ctbt::spec::load(&path).unwrap_or_else(|e| panic!("{e}")));
+    let a = checks::analyse(&d, &settings());
     (d, a)
 }
 
@@ -1171,8 +1171,8 @@ fn regression_departure_from_owner_equilibrium() {
       "tree": {"fallback": ["hold", "down"]},
       "leaves": {"hold": {"control": {"u": "0"}, "success": "false", "failure": "x < 5", "exit_time": {"assume": 1}},
                  "down": {"control": {"u": "-1"}, "success": "false", "failure": "false", "exit_time": {"assume": 1}}}}"#;
-    let mut d = from_text(text);
-    let a = checks::analyse(&mut d, &settings());
+    let d = from_text(text);
+    let a = checks::analyse(&d, &settings());
     let edges = edge_set(&a.prepares.as_ref().unwrap().graph);
     assert!(
         edges.contains(&(0, 1)),
@@ -1197,10 +1197,10 @@ fn regression_stalled_handover_is_not_proved() {
                  "l1": {"control": {"u": "1"}, "success": "1 >= x", "failure": "-x < -1", "exit_time": {"progress": {"V": "-x", "rate": 1}}},
                  "l2": {"control": {"u": "0"}, "success": "-x > -4.5", "failure": "5 <= x", "exit_time": {"assume": 1}},
                  "l3": {"control": {"u": "0"}, "success": "x - 0.5 >= 0", "failure": "false", "exit_time": {"assume": 1}}}}"#;
-    let mut d = from_text(text);
-    let a = checks::analyse(&mut d, &settings());
+    let d = from_text(text);
+    let a = checks::analyse(&d, &settings());
     // The exact execution: at x = 1 the root fails and the state stalls.
-    let mut sys = Sys::new(&mut d);
+    let mut sys = Sys::new(&d);
     assert_eq!(sys.at(&[1.0]), 1, "l1 owns x = 1");
     assert!(!sys.root_succeeded(), "x = 1 is outside S_0");
     assert_eq!(

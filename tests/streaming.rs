@@ -26,8 +26,8 @@ fn short() -> Settings {
 
 #[test]
 fn runs_are_handed_on_before_the_last_is_made() {
-    let mut design = shipped("thermostat.json");
-    let sys = System::new(&mut design);
+    let design = shipped("thermostat.json");
+    let sys = System::new(&design);
     let made = AtomicUsize::new(0);
     let tick = || {
         made.fetch_add(1, Ordering::Relaxed);
@@ -63,8 +63,8 @@ fn runs_are_handed_on_before_the_last_is_made() {
 
 #[test]
 fn streamed_runs_are_the_same_at_any_jobs_across_chunks() {
-    let mut design = shipped("pendulum-repaired.json");
-    let sys = System::new(&mut design);
+    let design = shipped("pendulum-repaired.json");
+    let sys = System::new(&design);
     // More runs than one chunk at 1 thread, fewer than two at 3.
     let one = monte_carlo(&sys, &short(), 150, 4, 1, None).unwrap();
     let three = monte_carlo(&sys, &short(), 150, 4, 3, None).unwrap();
@@ -87,8 +87,8 @@ fn json_streamed(sys: &System, runs: &[Run], allowed: Option<&HashSet<(usize, us
 
 #[test]
 fn streamed_json_is_the_whole_report_byte_for_byte() {
-    let mut design = shipped("kitchen.json");
-    let sys = System::new(&mut design);
+    let design = shipped("kitchen.json");
+    let sys = System::new(&design);
     let runs = monte_carlo(&sys, &short(), 12, 1, 2, None).unwrap();
     // One made-up allowed edge so unexpected transitions are listed too.
     let allowed: HashSet<(usize, usize)> = [(0, 1)].into_iter().collect();
@@ -110,14 +110,14 @@ fn max(ds: impl Iterator<Item = f64>) -> Option<f64> {
 
 #[test]
 fn streamed_evidence_equals_a_recount_over_all_runs() {
-    let mut design = shipped("pendulum-published.json");
+    let design = shipped("pendulum-published.json");
     let (samples, seed, horizon) = (150, 8, 8.0);
     let leaves = design.model.leaves.len();
     // A short τ for every leaf, so stays contradict it.
     let tau = vec![Some(0.5); leaves];
     let allowed: HashSet<(usize, usize)> = HashSet::new();
-    let streamed = evidence(&mut design, samples, seed, horizon, 2, Some(&allowed), &tau).unwrap();
-    let sys = System::new(&mut design);
+    let streamed = evidence(&design, samples, seed, horizon, 2, Some(&allowed), &tau).unwrap();
+    let sys = System::new(&design);
     let settings = Settings {
         horizon,
         ..Settings::default()

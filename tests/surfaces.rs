@@ -53,10 +53,10 @@ fn every_written_form_of_x_against_t_is_one_surface() {
         names.join(", "),
         leaves.join(", ")
     );
-    let mut d = design(&text);
+    let d = design(&text);
     let roots = d.model.leaf_predicates();
     let mut table = SurfaceTable::default();
-    table.extend(&mut d.model.pool, &roots);
+    table.extend(&d.model.pool, &roots);
     assert_eq!(
         table.surfaces.len(),
         1,
@@ -66,10 +66,10 @@ fn every_written_form_of_x_against_t_is_one_surface() {
     );
     // A genuinely different surface stays different.
     let text = text.replace("\"x - 20 > 0\"", "\"x - 20.5 > 0\"");
-    let mut d = design(&text);
+    let d = design(&text);
     let roots = d.model.leaf_predicates();
     let mut table = SurfaceTable::default();
-    table.extend(&mut d.model.pool, &roots);
+    table.extend(&d.model.pool, &roots);
     assert_eq!(table.surfaces.len(), 2);
 }
 
@@ -84,8 +84,8 @@ fn the_thermostat_answers_the_same_for_every_form() {
                            "heat": {{"control": {{"u": "1"}}, "success": "x >= T", "exit_time": {{"assume": 20}}}},
                            "cool": {{"control": {{"u": "-1"}}, "success": "{too_cold}", "exit_time": {{"assume": 20}}}}}}}}"#
         );
-        let mut d = design(&text);
-        let a = checks::analyse(&mut d, &settings());
+        let d = design(&text);
+        let a = checks::analyse(&d, &settings());
         let edges: Vec<(usize, usize)> = a
             .prepares
             .as_ref()

@@ -455,17 +455,17 @@ fn without_simulation_a_wrong_assumption_is_only_assumed() {
 #[test]
 fn apply_evidence_works_through_the_library_too() {
     let model = ctbt::spec::load(&fixture("assumed-wrong.json")).unwrap();
-    let mut design = ctbt::Design::new(model);
+    let design = ctbt::Design::new(model);
     let settings = ctbt::Settings {
         timeout: std::time::Duration::from_secs(10),
         jobs: 1,
     };
-    let mut analysis = ctbt::checks::analyse_checked(&mut design, &settings).unwrap();
+    let mut analysis = ctbt::checks::analyse_checked(&design, &settings).unwrap();
     let go = design.model.leaf_index("go").unwrap();
     assert_eq!(analysis.tau[go], (Some(1.0), ctbt::Verdict::Assumed));
     let mut tau = vec![None; design.model.leaves.len()];
     tau[go] = Some(1.0);
-    let ev = ctbt::sim::evidence(&mut design, 50, 3, 10.0, 1, None, &tau).unwrap();
+    let ev = ctbt::sim::evidence(&design, 50, 3, 10.0, 1, None, &tau).unwrap();
     assert!(ev.contradicted_assumption_count > 0);
     // One complete entry per contradicted leaf, the longest stay.
     assert_eq!(ev.contradicted_leaves.len(), 1);

@@ -19,11 +19,7 @@ use crate::spec::ExitTime;
 
 /// One check per leaf of P (its field, its predicates, its certificate),
 /// and one for the constraint and the other leaves' predicates.
-pub(super) fn analyse(
-    design: &mut Design,
-    active: &[usize],
-    settings: SolverSettings,
-) -> Vec<Check> {
+pub(super) fn analyse(design: &Design, active: &[usize], settings: SolverSettings) -> Vec<Check> {
     let mut groups: Vec<(Vec<String>, String, Vec<(ExprId, String)>)> = Vec::new();
     for &k in active {
         let leaf = design.model.leaves[k].clone();
@@ -65,7 +61,7 @@ pub(super) fn analyse(
 }
 
 fn check_group(
-    design: &mut Design,
+    design: &Design,
     subject: Vec<String>,
     path: String,
     terms: &[(ExprId, String)],
@@ -73,7 +69,7 @@ fn check_group(
 ) -> Check {
     let mut conditions: Vec<(ExprId, String)> = Vec::new();
     for (t, what) in terms {
-        let pool = &mut design.model.pool;
+        let pool = &design.model.pool;
         let truth = pool.bool(true);
         let mut found = Vec::new();
         undefined_where(pool, *t, truth, &mut found);
@@ -133,7 +129,7 @@ fn check_group(
 /// Pushes (guard ∧ "the operation is undefined", the operation's name) for
 /// every partial operation inside `e`, evaluated where `guard` holds.
 fn undefined_where(
-    pool: &mut ExprPool,
+    pool: &ExprPool,
     e: ExprId,
     guard: ExprId,
     out: &mut Vec<(ExprId, &'static str)>,
@@ -190,7 +186,7 @@ fn undefined_where(
 }
 
 fn power_condition(
-    pool: &mut ExprPool,
+    pool: &ExprPool,
     x: ExprId,
     p: ExprId,
     zero: ExprId,

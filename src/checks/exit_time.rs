@@ -17,7 +17,7 @@ const BISECTIONS: usize = 24;
 
 /// τ_i with its verdict, and the check.
 pub(super) fn exit_time(
-    design: &mut Design,
+    design: &Design,
     abs: &Abstraction,
     leaf: usize,
     settings: SolverSettings,
@@ -82,7 +82,7 @@ fn equilibrium_detail(design: &Design, name: &str, w: &[f64], assumed: Option<f6
 }
 
 /// Ω_i \ S_0 as a state predicate.
-fn outside_success(design: &mut Design, leaf: usize) -> ExprId {
+fn outside_success(design: &Design, leaf: usize) -> ExprId {
     let node = design.tree.leaf_node(leaf);
     let (omega, root_success) = (
         design.regions.operating[node],
@@ -90,13 +90,13 @@ fn outside_success(design: &mut Design, leaf: usize) -> ExprId {
     );
     let lowered = design
         .regions
-        .lower_all(&mut design.model.pool, &[omega, root_success]);
+        .lower_all(&design.model.pool, &[omega, root_success]);
     let not_success = design.model.pool.not(lowered[1]);
     design.model.pool.and([lowered[0], not_success])
 }
 
 struct Ctx<'a> {
-    design: &'a mut Design,
+    design: &'a Design,
     settings: SolverSettings,
     queries: usize,
     millis: u64,
@@ -114,7 +114,7 @@ impl Ctx<'_> {
     /// the reals (at the point, or by Miranda's theorem on a box around it).
     fn equilibrium(&mut self, set: ExprId, leaf: usize) -> Option<Vec<f64>> {
         let field = self.design.closed_loop(leaf);
-        let pool = &mut self.design.model.pool;
+        let pool = &self.design.model.pool;
         let zero = pool.num(0.0);
         let exact: Vec<ExprId> = field
             .iter()
@@ -169,7 +169,7 @@ impl Ctx<'_> {
         };
         for (_, mode, smooth) in &field.modes {
             let states = self.design.model.states.clone();
-            let pool = &mut self.design.model.pool;
+            let pool = &self.design.model.pool;
             let vdot = lie(pool, c.v, smooth, &states);
             let rate = pool.num(c.rate);
             let bound = if decay {
@@ -267,7 +267,7 @@ impl Ctx<'_> {
             seen.push((q, m.crossed.g));
             let g = m.crossed.g;
             let states = self.design.model.states.clone();
-            let pool = &mut self.design.model.pool;
+            let pool = &self.design.model.pool;
             let zero = pool.num(0.0);
             let rate = pool.num(c.rate);
             let k = if decay {
@@ -350,7 +350,7 @@ impl Ctx<'_> {
     /// [V_lo, V_hi] on the region: the given bounds (verified) or computed.
     fn v_bounds(&mut self, region: ExprId, c: &Certificate) -> Result<(f64, f64), String> {
         if let Some((lo, hi)) = c.bounds {
-            let pool = &mut self.design.model.pool;
+            let pool = &self.design.model.pool;
             let (l, h) = (pool.num(lo), pool.num(hi));
             let below = pool.binary(Op2::Lt, c.v, l);
             let above = pool.binary(Op2::Gt, c.v, h);
@@ -431,7 +431,7 @@ impl Ctx<'_> {
         c: f64,
         upper: bool,
     ) -> Result<bool, String> {
-        let pool = &mut self.design.model.pool;
+        let pool = &self.design.model.pool;
         let k = pool.num(c);
         let beyond = pool.binary(if upper { Op2::Gt } else { Op2::Lt }, v, k);
         let q = pool.and([region, beyond]);

@@ -384,7 +384,7 @@ const PARTITION: [CheckKind; 3] = [
 /// refuted `domain.nonempty`: nothing proved about an empty space counts;
 /// the CLI refuses such specs with exit code 2 before, see
 /// [`analyse_checked`].)
-pub fn analyse(design: &mut Design, settings: &Settings) -> Analysis {
+pub fn analyse(design: &Design, settings: &Settings) -> Analysis {
     let mut analysis = theorem2::analyse(design, settings);
     if let Some((reason, check)) = premise_failure(design, &analysis) {
         analysis.checks.extend(check);
@@ -542,12 +542,12 @@ fn timeout_hints(analysis: &mut Analysis, settings: &Settings) {
 }
 
 /// Only the Theorem 2 obligations (partitions, P, Lemma 3 per node).
-pub fn analyse_theorem2(design: &mut Design, settings: &Settings) -> Analysis {
+pub fn analyse_theorem2(design: &Design, settings: &Settings) -> Analysis {
     theorem2::analyse(design, settings)
 }
 
 /// P of Theorem 2 alone: the leaves whose Ω is not shown empty.
-pub fn active_leaves(design: &mut Design, settings: &Settings) -> Vec<usize> {
+pub fn active_leaves(design: &Design, settings: &Settings) -> Vec<usize> {
     let omegas = design.leaf_operating_predicates();
     let answers = solve_all(design, &omegas, settings);
     (0..omegas.len())

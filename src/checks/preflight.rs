@@ -21,13 +21,13 @@ use crate::spec::source::index_path;
 use crate::spec::{Diagnostic, SpecError};
 
 /// The claimed order is acyclic and the analysed space is non-empty.
-pub fn preflight(design: &mut Design, settings: &Settings) -> Result<(), SpecError> {
+pub fn preflight(design: &Design, settings: &Settings) -> Result<(), SpecError> {
     claimed_order(design)?;
     analysed_space(design, settings)
 }
 
 /// [`preflight`], [`super::analyse`], and an empty P refused as bad input.
-pub fn analyse_checked(design: &mut Design, settings: &Settings) -> Result<Analysis, SpecError> {
+pub fn analyse_checked(design: &Design, settings: &Settings) -> Result<Analysis, SpecError> {
     preflight(design, settings)?;
     let analysis = super::analyse(design, settings);
     if analysis.active_leaves.is_empty() {
@@ -94,7 +94,7 @@ fn empty_space(design: &Design, why: &str) -> SpecError {
 }
 
 /// One solver query: is domain box ∩ constraint non-empty?
-fn analysed_space(design: &mut Design, settings: &Settings) -> Result<(), SpecError> {
+fn analysed_space(design: &Design, settings: &Settings) -> Result<(), SpecError> {
     let everything = design.model.pool.bool(true);
     let answer = solve_all(design, &[everything], settings);
     match answer.first().map(|a| &a.answer) {

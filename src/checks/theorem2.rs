@@ -40,7 +40,7 @@ struct Obligation {
     queries: Vec<usize>,
 }
 
-pub(super) fn analyse(design: &mut Design, settings: &Settings) -> Analysis {
+pub(super) fn analyse(design: &Design, settings: &Settings) -> Analysis {
     let (obligations, formulas) = build(design);
     let answers = solve_all(design, &formulas, settings);
     let mut checks = Vec::new();
@@ -75,7 +75,7 @@ pub(super) fn analyse(design: &mut Design, settings: &Settings) -> Analysis {
     }
 }
 
-fn build(design: &mut Design) -> (Vec<Obligation>, Vec<ExprId>) {
+fn build(design: &Design) -> (Vec<Obligation>, Vec<ExprId>) {
     let mut formulas = Vec::new();
     let mut obligations = Vec::new();
     let ask = |formulas: &mut Vec<ExprId>, f: ExprId| {
@@ -83,7 +83,7 @@ fn build(design: &mut Design) -> (Vec<Obligation>, Vec<ExprId>) {
         formulas.len() - 1
     };
     let leaves = design.model.leaves.clone();
-    let pool = &mut design.model.pool;
+    let pool = &design.model.pool;
     for (k, leaf) in leaves.iter().enumerate() {
         if leaf.kind == LeafKind::Condition {
             continue;
@@ -107,16 +107,14 @@ fn build(design: &mut Design) -> (Vec<Obligation>, Vec<ExprId>) {
         });
     }
     let node_omegas: Vec<ExprId> = design.regions.operating.clone();
-    let omega = design
-        .regions
-        .lower_all(&mut design.model.pool, &node_omegas);
+    let omega = design.regions.lower_all(&design.model.pool, &node_omegas);
     // Outer boxes of every node's Ω (interval propagation over the
     // relaxed formula): children whose boxes do not meet cannot overlap, so
     // each disjointness query only names the earlier siblings that might.
     let boxes: Vec<Option<Vec<(f64, f64)>>> = {
         let relaxed: Vec<ExprId> = omega
             .iter()
-            .map(|&o| crate::dynamics::closure::closure(&mut design.model.pool, o))
+            .map(|&o| crate::dynamics::closure::closure(&design.model.pool, o))
             .collect();
         let solver = crate::dynamics::solve::Solver::new(
             &design.model,
@@ -131,7 +129,7 @@ fn build(design: &mut Design) -> (Vec<Obligation>, Vec<ExprId>) {
         (Some(x), Some(y)) => x.iter().zip(y).all(|(p, q)| p.0 <= q.1 && q.0 <= p.1),
         _ => false,
     };
-    let pool = &mut design.model.pool;
+    let pool = &design.model.pool;
     for k in 0..design.tree.leaf_count() {
         let q = ask(&mut formulas, omega[design.tree.leaf_node(k)]);
         obligations.push(Obligation {
@@ -183,7 +181,7 @@ fn build(design: &mut Design) -> (Vec<Obligation>, Vec<ExprId>) {
 }
 
 /// Exactly one of three predicates holds.
-fn exactly_one(pool: &mut crate::expr::ExprPool, [a, b, c]: [ExprId; 3]) -> ExprId {
+fn exactly_one(pool: &crate::expr::ExprPool, [a, b, c]: [ExprId; 3]) -> ExprId {
     let (na, nb, nc) = (pool.not(a), pool.not(b), pool.not(c));
     let only_a = pool.and([a, nb, nc]);
     let only_b = pool.and([na, b, nc]);
@@ -192,7 +190,7 @@ fn exactly_one(pool: &mut crate::expr::ExprPool, [a, b, c]: [ExprId; 3]) -> Expr
 }
 
 fn report(
-    design: &mut Design,
+    design: &Design,
     ob: &Obligation,
     verdict: Verdict,
     witness: Option<Vec<f64>>,
@@ -247,12 +245,7 @@ fn children_names(design: &Design, node: usize) -> Vec<String> {
         .collect()
 }
 
-fn describe(
-    design: &mut Design,
-    ob: &Obligation,
-    verdict: Verdict,
-    state: Option<&[f64]>,
-) -> String {
+fn describe(design: &Design, ob: &Obligation, verdict: Verdict, state: Option<&[f64]>) -> String {
     let at = |d: &Design| state.map(|s| format_state(d, s)).unwrap_or_default();
     let refuted = verdict == Verdict::Refuted;
     match ob.kind {
@@ -267,14 +260,14 @@ fn describe(
                 return what.to_string();
             }
             let s = state.unwrap_or(&[]);
-            let pool = design.model.pool.clone();
+            let pool = &design.model.pool;
             let mut hold: Vec<&str> = Vec::new();
             for (name, e) in [
                 ("running", running),
                 ("success", Some(l.success)),
                 ("failure", Some(l.failure)),
             ] {
-                if e.is_some_and(|e| holds(&pool, design, e, s)) {
+                if e.is_some_and(|e| holds(pool, design, e, s)) {
                     hold.push(name);
                 }
             }
@@ -329,18 +322,18 @@ fn describe(
     }
 }
 
-fn children_holding(design: &mut Design, node: usize, state: &[f64]) -> Vec<String> {
+fn children_holding(design: &Design, node: usize, state: &[f64]) -> Vec<String> {
     let children = design.tree.node(node).children.clone();
     let omegas: Vec<ExprId> = children
         .iter()
         .map(|&c| design.regions.operating[c])
         .collect();
-    let lowered = design.regions.lower_all(&mut design.model.pool, &omegas);
-    let pool = design.model.pool.clone();
+    let lowered = design.regions.lower_all(&design.model.pool, &omegas);
+    let pool = &design.model.pool;
     children
         .iter()
         .zip(lowered)
-        .filter(|(_, e)| holds(&pool, design, *e, state))
+        .filter(|(_, e)| holds(pool, design, *e, state))
         .map(|(&c, _)| format!("`{}`", design.tree.node(c).name))
         .collect()
 }

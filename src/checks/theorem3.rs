@@ -28,7 +28,7 @@ struct Surface {
 }
 
 pub(super) fn analyse(
-    design: &mut Design,
+    design: &Design,
     abs: &Abstraction,
     settings: SolverSettings,
 ) -> (Vec<Check>, usize) {
@@ -45,7 +45,7 @@ pub(super) fn analyse(
     (checks, queries)
 }
 
-fn region_surfaces(design: &mut Design, abs: &Abstraction) -> Vec<Surface> {
+fn region_surfaces(design: &Design, abs: &Abstraction) -> Vec<Surface> {
     let mut out = Vec::new();
     for a in &abs.adjacencies {
         let (i, j) = (a.from_leaf, a.to_leaf);
@@ -69,15 +69,15 @@ fn region_surfaces(design: &mut Design, abs: &Abstraction) -> Vec<Surface> {
 
 /// Surfaces inside a controller: neighbouring modes of one leaf's field,
 /// inside that leaf's operating region.
-fn controller_surfaces(design: &mut Design, abs: &Abstraction) -> Vec<Surface> {
+fn controller_surfaces(design: &Design, abs: &Abstraction) -> Vec<Surface> {
     let mut out = Vec::new();
     for (leaf, lf) in abs.fields.iter().enumerate() {
         if !design.tree.is_empty() && abs.parts_of(leaf).next().is_none() {
             continue;
         }
         let omega = design.regions.operating[design.tree.leaf_node(leaf)];
-        let omega = design.regions.lower(&mut design.model.pool, omega);
-        let region = crate::dynamics::closure::closure(&mut design.model.pool, omega);
+        let omega = design.regions.lower(&design.model.pool, omega);
+        let region = crate::dynamics::closure::closure(&design.model.pool, omega);
         for (s, switch) in lf.switches.iter().enumerate() {
             let mut fields = Vec::new();
             for (mode, _, _) in lf.modes.iter().filter(|(m, _, _)| m[s] < 0) {
@@ -86,7 +86,7 @@ fn controller_surfaces(design: &mut Design, abs: &Abstraction) -> Vec<Surface> {
                 if !lf.modes.iter().any(|(m, _, _)| *m == other) {
                     continue;
                 }
-                let pool = &mut design.model.pool;
+                let pool = &design.model.pool;
                 let closures = [
                     mode_closure(pool, &lf.switches, mode),
                     mode_closure(pool, &lf.switches, &other),
@@ -118,11 +118,11 @@ fn controller_surfaces(design: &mut Design, abs: &Abstraction) -> Vec<Surface> {
     out
 }
 
-fn manifold(design: &mut Design, s: &Surface, settings: SolverSettings) -> (Check, usize) {
+fn manifold(design: &Design, s: &Surface, settings: SolverSettings) -> (Check, usize) {
     let states = design.model.states.clone();
     let mut queries = Vec::new();
     for (g, _, _) in &s.fields {
-        let pool = &mut design.model.pool;
+        let pool = &design.model.pool;
         let grad = gradient(pool, *g, &states);
         let zero = pool.num(0.0);
         let flat: Vec<ExprId> = grad
@@ -167,11 +167,11 @@ fn manifold(design: &mut Design, s: &Surface, settings: SolverSettings) -> (Chec
 }
 
 /// Repulsive points: X_1 does not point into D2 and X_2 does not point into D1.
-fn repulsion(design: &mut Design, s: &Surface, settings: SolverSettings) -> (Check, usize) {
+fn repulsion(design: &Design, s: &Surface, settings: SolverSettings) -> (Check, usize) {
     let states = design.model.states.clone();
     let mut queries = Vec::new();
     for (g, closures, fields) in &s.fields {
-        let pool = &mut design.model.pool;
+        let pool = &design.model.pool;
         let l1 = lie(pool, *g, &fields[0], &states);
         let l2 = lie(pool, *g, &fields[1], &states);
         let zero = pool.num(0.0);

@@ -34,7 +34,7 @@ pub struct PreparesResult {
 }
 
 pub(super) fn graph_checks(
-    design: &mut Design,
+    design: &Design,
     abs: &Abstraction,
     active: &[usize],
     settings: SolverSettings,
@@ -238,7 +238,7 @@ pub fn claimed_cycle(model: &crate::spec::Model) -> Option<Vec<usize>> {
 /// space): trajectories in them stay there forever, never reaching S_0.
 /// A part whose region is empty is no sink (the solver shows it empty).
 fn sinks(
-    design: &mut Design,
+    design: &Design,
     abs: &Abstraction,
     active: &[usize],
     settings: SolverSettings,
@@ -423,13 +423,12 @@ fn invariance(
 /// "d/dt g = 0.072 > 0" at a witness, for the crossed surface g under the
 /// leaf's actual field.
 pub(super) fn crossing_rate(design: &Design, leaf: usize, m: &Move, w: &[f64]) -> String {
-    let mut d = design.clone();
-    let field = d.closed_loop(leaf);
-    let states = d.model.states.clone();
-    let l1 = crate::dynamics::lie::lie(&mut d.model.pool, m.crossed.g, &field, &states);
-    let vars = crate::dynamics::abstraction::state_vars(&d, w);
-    let rate = crate::expr::Program::compile(&d.model.pool, &[l1]).eval(&vars)[0];
-    let g = d.model.pool.display(m.crossed.g);
+    let field = design.closed_loop(leaf);
+    let pool = &design.model.pool;
+    let l1 = crate::dynamics::lie::lie(pool, m.crossed.g, &field, &design.model.states);
+    let vars = crate::dynamics::abstraction::state_vars(design, w);
+    let rate = crate::expr::Program::compile(pool, &[l1]).eval(&vars)[0];
+    let g = pool.display(m.crossed.g);
     let cmp = if rate > 0.0 {
         ">"
     } else if rate < 0.0 {

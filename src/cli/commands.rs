@@ -235,11 +235,11 @@ fn check(
     let mut bad_input = false;
     for path in specs {
         match load(path) {
-            Ok(mut design) => {
+            Ok(design) => {
                 let name = design.model.name.clone();
                 // An empty analysed space or P is bad input (exit 2).
                 let analysis = match with_progress(common, &name, || {
-                    checks::analyse_checked(&mut design, &settings)
+                    checks::analyse_checked(&design, &settings)
                 }) {
                     Ok(a) => a,
                     Err(e) => {
@@ -253,7 +253,7 @@ fn check(
                 // Evidence wins over assumptions: a contradicted assumed τ
                 // is refuted before the report and its verdict are made.
                 let sim = if evidence.runs > 0 {
-                    let sim = simulate_evidence(&mut design, &analysis, &evidence, settings.jobs)?;
+                    let sim = simulate_evidence(&design, &analysis, &evidence, settings.jobs)?;
                     checks::apply_evidence(&design, &mut analysis, &sim);
                     Some(sim)
                 } else {
@@ -263,7 +263,7 @@ fn check(
                     sarif.add(&design, &analysis);
                 }
                 if format == CheckFormat::Html {
-                    pictures.push(ctbt::report::html_pictures(&mut design, &analysis));
+                    pictures.push(ctbt::report::html_pictures(&design, &analysis));
                 }
                 reports.push(Report::new(&design, &analysis, gate).with_evidence(sim.as_ref()));
             }
@@ -359,7 +359,7 @@ fn with_progress<T>(common: &Common, name: &str, work: impl FnOnce() -> T) -> T 
 /// Monte Carlo evidence checked against the derived prepares graph and the
 /// assumed exit times.
 fn simulate_evidence(
-    design: &mut Design,
+    design: &Design,
     analysis: &checks::Analysis,
     e: &Evidence,
     jobs: usize,
@@ -410,11 +410,11 @@ fn simulate_evidence(
 
 fn graph(spec: &Path, what: GraphKind, format: Format, common: &Common) -> Result<i32, CliError> {
     let settings = settings(common)?;
-    let mut design = load(spec)?;
+    let design = load(spec)?;
     let graph = match what {
         GraphKind::Tree => ctbt::report::tree_graph(&design),
         GraphKind::Prepares => {
-            let analysis = checks::analyse_checked(&mut design, &settings)?;
+            let analysis = checks::analyse_checked(&design, &settings)?;
             ctbt::report::prepares_graph(&design, &analysis)
         }
     };
@@ -435,10 +435,10 @@ fn graph(spec: &Path, what: GraphKind, format: Format, common: &Common) -> Resul
 
 fn regions(spec: &Path, format: Format, common: &Common) -> Result<i32, CliError> {
     let settings = settings(common)?;
-    let mut design = load(spec)?;
+    let design = load(spec)?;
     RegionsReport::check_size(&design).map_err(CliError::Usage)?;
-    checks::preflight(&mut design, &settings)?;
-    let active = checks::active_leaves(&mut design, &settings);
+    checks::preflight(&design, &settings)?;
+    let active = checks::active_leaves(&design, &settings);
     let report = RegionsReport::new(&design, &active);
     let out = match format {
         Format::Text => report.to_text(),

@@ -102,7 +102,7 @@ impl EvalColumn {
 
 pub fn run(args: &EvalArgs) -> Result<i32, CliError> {
     let rows = check_flags(args)?;
-    let mut design = load(&args.spec)?;
+    let design = load(&args.spec)?;
     let (input, file): (Box<dyn BufRead>, String) = if args.states.as_os_str() == "-" {
         (Box::new(std::io::stdin().lock()), "<stdin>".into())
     } else {
@@ -121,9 +121,9 @@ pub fn run(args: &EvalArgs) -> Result<i32, CliError> {
     let result = match rows {
         Some((format, columns)) => {
             let rows = RowWriter::new(&design, format, &columns);
-            stream(&mut design, &mut states, &rows, &mut sink).map(drop)
+            stream(&design, &mut states, &rows, &mut sink).map(drop)
         }
-        None => text(&mut design, &mut states, &mut sink),
+        None => text(&design, &mut states, &mut sink),
     };
     match result {
         Ok(()) => sink.finish()?,
@@ -164,7 +164,7 @@ fn check_flags(args: &EvalArgs) -> Result<Option<(RowFormat, Vec<Column>)>, CliE
 
 /// The text lines of `ctbt eval` (the report's), one per state.
 fn text<R: BufRead>(
-    design: &mut Design,
+    design: &Design,
     states: &mut StateReader<R>,
     out: &mut impl Write,
 ) -> Result<(), StreamError> {

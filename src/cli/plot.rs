@@ -93,8 +93,8 @@ pub fn run(args: &PlotArgs) -> Result<i32, CliError> {
             w.message, w.file, w.pos.line, w.pos.column, w.path
         );
     }
-    let mut design = Design::new(model);
-    let (svg, notes) = phase_portrait_with_notes(&mut design, &settings)
+    let design = Design::new(model);
+    let (svg, notes) = phase_portrait_with_notes(&design, &settings)
         .map_err(|e| CliError::Usage(format!("error: {}", message(&e))))?;
     for note in notes {
         eprintln!("warning: {note}");

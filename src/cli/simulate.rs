@@ -96,7 +96,7 @@ pub fn run(args: &SimulateArgs) -> Result<i32, CliError> {
             )));
         }
     }
-    let mut design = load(&args.spec)?;
+    let design = load(&args.spec)?;
     let start = match (&args.from, args.samples) {
         (Some(from), _) => Start::From(parse_from(from, &design)?),
         (None, Some(n)) => Start::Samples(n),
@@ -111,7 +111,7 @@ pub fn run(args: &SimulateArgs) -> Result<i32, CliError> {
     // incomplete) the summary says `unexpected_transitions_checked: false`.
     let allowed = if args.check_transitions {
         prepares_edges(
-            &mut design,
+            &design,
             SolverSettings {
                 timeout: solver.timeout,
                 jobs,
@@ -120,7 +120,7 @@ pub fn run(args: &SimulateArgs) -> Result<i32, CliError> {
     } else {
         None
     };
-    let sys = System::new(&mut design);
+    let sys = System::new(&design);
     let mut outputs = Outputs::open(args, &sys)?;
     let mut summariser = Summariser::new(allowed.as_ref());
     let mut failed = None;
@@ -319,7 +319,7 @@ fn same_file(a: &std::path::Path, b: &std::path::Path) -> bool {
 
 /// The leaf edges of the derived prepares graph, or None (with a warning)
 /// when the abstraction may be missing moves.
-fn prepares_edges(design: &mut Design, solver: SolverSettings) -> Option<HashSet<(usize, usize)>> {
+fn prepares_edges(design: &Design, solver: SolverSettings) -> Option<HashSet<(usize, usize)>> {
     let abs = Abstraction::build(design, solver);
     if let Some(why) = &abs.incomplete {
         eprintln!("warning: transitions not checked: the abstraction is incomplete ({why})");

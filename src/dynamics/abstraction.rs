@@ -245,17 +245,13 @@ struct Exit {
 
 impl Abstraction {
     /// The abstraction over every leaf of the model.
-    pub fn build(design: &mut Design, settings: SolverSettings) -> Abstraction {
+    pub fn build(design: &Design, settings: SolverSettings) -> Abstraction {
         let all: Vec<usize> = (0..design.model.leaves.len()).collect();
         Abstraction::build_for(design, &all, settings)
     }
 
     /// The abstraction over the parts of `leaves` (P of Theorem 2).
-    pub fn build_for(
-        design: &mut Design,
-        leaves: &[usize],
-        settings: SolverSettings,
-    ) -> Abstraction {
+    pub fn build_for(design: &Design, leaves: &[usize], settings: SolverSettings) -> Abstraction {
         let mut abs = Abstraction {
             surfaces: SurfaceTable::default(),
             parts: vec![],
@@ -289,7 +285,7 @@ impl Abstraction {
     }
 
     /// `SurfaceTable::at_sign`, memoised.
-    fn at_sign(&self, pool: &mut ExprPool, e: ExprId, s: usize, sign: Sign) -> ExprId {
+    fn at_sign(&self, pool: &ExprPool, e: ExprId, s: usize, sign: Sign) -> ExprId {
         let key = (e, s, sign);
         if let Some(&r) = self.memo.at_sign.borrow().get(&key) {
             return r;
@@ -300,7 +296,7 @@ impl Abstraction {
     }
 
     /// `closure::closure`, memoised.
-    fn closed(&self, pool: &mut ExprPool, e: ExprId) -> ExprId {
+    fn closed(&self, pool: &ExprPool, e: ExprId) -> ExprId {
         if let Some(&r) = self.memo.closure.borrow().get(&e) {
             return r;
         }
@@ -313,7 +309,7 @@ impl Abstraction {
         self.incomplete.get_or_insert(why);
     }
 
-    fn make_parts(&mut self, design: &mut Design, leaves: &[usize]) {
+    fn make_parts(&mut self, design: &Design, leaves: &[usize]) {
         let meta = design.regions.metadata[0];
         let nodes: Vec<ExprId> = leaves
             .iter()
@@ -321,9 +317,9 @@ impl Abstraction {
             .collect();
         let mut roots = vec![meta.success, meta.failure];
         roots.extend(nodes);
-        let lowered = design.regions.lower_all(&mut design.model.pool, &roots);
+        let lowered = design.regions.lower_all(&design.model.pool, &roots);
         let (s0, f0) = (lowered[0], lowered[1]);
-        let pool = &mut design.model.pool;
+        let pool = &design.model.pool;
         let (not_s0, not_f0) = (pool.not(s0), pool.not(f0));
         for (&leaf, &omega) in leaves.iter().zip(&lowered[2..]) {
             let classes = [
@@ -378,7 +374,7 @@ impl Abstraction {
     /// comparisons have the truth they replaced. The i-th leaf of a
     /// K-sequence mentions i surfaces, of which two can vanish on it, so
     /// every later query is small and the analysis linear in K.
-    fn localise_parts(&mut self, design: &mut Design, settings: SolverSettings) {
+    fn localise_parts(&mut self, design: &Design, settings: SolverSettings) {
         let quick = SolverSettings {
             timeout: settings.timeout / QUICK_DIVISOR,
             ..settings
@@ -386,9 +382,9 @@ impl Abstraction {
         let closure = design
             .model
             .constraint
-            .map(|c| super::closure::closure(&mut design.model.pool, c));
+            .map(|c| super::closure::closure(&design.model.pool, c));
         let relaxed: Vec<ExprId> = (0..self.parts.len())
-            .map(|p| super::closure::closure(&mut design.model.pool, self.parts[p].formula))
+            .map(|p| super::closure::closure(&design.model.pool, self.parts[p].formula))
             .collect();
         self.boxes = {
             let solver = Self::solver(design, quick, closure);
@@ -413,7 +409,7 @@ impl Abstraction {
                     })
                     .collect()
             };
-            let pool = &mut design.model.pool;
+            let pool = &design.model.pool;
             let folded = self.surfaces.at_signs(pool, self.parts[p].formula, &signs);
             let mut conjuncts = vec![folded];
             conjuncts.extend(local.bounds(pool, &design.model.states));
@@ -425,13 +421,13 @@ impl Abstraction {
 
     fn leaf_field(
         &mut self,
-        design: &mut Design,
+        design: &Design,
         k: usize,
         used: bool,
         settings: SolverSettings,
     ) -> LeafField {
         let (field, switches) = super::field_switches(design, k);
-        let single = |design: &mut Design, field: Vec<ExprId>| LeafField {
+        let single = |design: &Design, field: Vec<ExprId>| LeafField {
             field: field.clone(),
             switches: vec![],
             modes: vec![(vec![], design.model.pool.bool(true), field)],
@@ -449,7 +445,7 @@ impl Abstraction {
             ));
             return single(design, field);
         }
-        let pool = &mut design.model.pool;
+        let pool = &design.model.pool;
         let candidates: Vec<(Mode, ExprId, Vec<ExprId>)> = all_modes(switches.len())
             .into_iter()
             .map(|m| {
@@ -469,7 +465,7 @@ impl Abstraction {
             .collect();
         let open = modes
             .iter()
-            .map(|(m, _, _)| super::modes::mode_open(&mut design.model.pool, &switches, m))
+            .map(|(m, _, _)| super::modes::mode_open(&design.model.pool, &switches, m))
             .collect();
         let sliding = sliding_region(design, &switches, &modes);
         LeafField {
@@ -499,7 +495,7 @@ impl Abstraction {
         Solver::over(&design.model, settings, closure)
     }
 
-    fn find_moves(&mut self, design: &mut Design, settings: SolverSettings) {
+    fn find_moves(&mut self, design: &Design, settings: SolverSettings) {
         let quick = SolverSettings {
             timeout: settings.timeout / QUICK_DIVISOR,
             ..settings
@@ -507,7 +503,7 @@ impl Abstraction {
         let closure = design
             .model
             .constraint
-            .map(|c| super::closure::closure(&mut design.model.pool, c));
+            .map(|c| super::closure::closure(&design.model.pool, c));
         // 1. Which (part, surface, transition) can be left at all.
         let mut exits = Vec::new();
         let mut queries = Vec::new();
@@ -550,10 +546,10 @@ impl Abstraction {
     }
 
     /// g_s = 0 ∧ relax(p[s := before]) ∧ relax(¬p[s := after]) ∧ cross.
-    fn exit_query(&self, design: &mut Design, p: usize, s: usize, t: Transition) -> (Exit, Query) {
+    fn exit_query(&self, design: &Design, p: usize, s: usize, t: Transition) -> (Exit, Query) {
         let part = &self.parts[p];
         let g = self.surfaces.surfaces[s].g;
-        let pool = &mut design.model.pool;
+        let pool = &design.model.pool;
         let src = self.at_sign(pool, part.formula, s, t.before());
         let src = self.closed(pool, src);
         let source = surface_query(pool, g, &[src]).exact;
@@ -589,7 +585,7 @@ impl Abstraction {
 
     /// The necessary condition for leaf `leaf`'s field to bring g to 0 from
     /// below (`up`) or above, at a point of g = 0.
-    fn arrival(&self, design: &mut Design, leaf: usize, g: ExprId, up: bool) -> ExprId {
+    fn arrival(&self, design: &Design, leaf: usize, g: ExprId, up: bool) -> ExprId {
         self.field_condition(design, leaf, g, up, arrive_series)
     }
 
@@ -599,7 +595,7 @@ impl Abstraction {
     /// first-order L_1 g ≷ 0 of some mode.
     fn field_condition(
         &self,
-        design: &mut Design,
+        design: &Design,
         leaf: usize,
         g: ExprId,
         up: bool,
@@ -607,7 +603,7 @@ impl Abstraction {
     ) -> ExprId {
         let states = design.model.states.clone();
         let lf = &self.fields[leaf];
-        let pool = &mut design.model.pool;
+        let pool = &design.model.pool;
         let options: Vec<ExprId> = lf
             .modes
             .iter()
@@ -628,14 +624,7 @@ impl Abstraction {
     /// along s inside part p: right after, the state is in q's region on
     /// that side, under q's field, so q's field does not push it back
     /// (first order, weakly). See also [`Self::stayed_on`].
-    fn leave_condition(
-        &self,
-        design: &mut Design,
-        p: usize,
-        q: usize,
-        s: usize,
-        up: bool,
-    ) -> ExprId {
+    fn leave_condition(&self, design: &Design, p: usize, q: usize, s: usize, up: bool) -> ExprId {
         let g = self.surfaces.surfaces[s].g;
         let into_q = self.weak(design, self.parts[q].leaf, g, up);
         let stayed = self.stayed_on(design, p, s);
@@ -647,10 +636,10 @@ impl Abstraction {
     /// must not push the state strictly into p's interior (it could not
     /// have stayed on s). Independent of the target, so exits are pruned
     /// by it before any target is tried.
-    fn stayed_on(&self, design: &mut Design, p: usize, s: usize) -> ExprId {
+    fn stayed_on(&self, design: &Design, p: usize, s: usize) -> ExprId {
         let g = self.surfaces.surfaces[s].g;
         let formula = self.parts[p].formula;
-        let pool = &mut design.model.pool;
+        let pool = &design.model.pool;
         let on_pos = self.at_sign(pool, formula, s, Sign::Pos);
         let on_neg = self.at_sign(pool, formula, s, Sign::Neg);
         let side = match (
@@ -673,14 +662,14 @@ impl Abstraction {
 
     /// Some mode of `leaf` has L_1 g ≥ 0 (`up`) or ≤ 0 at the point,
     /// conserved modes (L_1 g ≡ 0) included: "does not push the other way".
-    fn not_pushing(&self, design: &mut Design, leaf: usize, g: ExprId, up: bool) -> ExprId {
+    fn not_pushing(&self, design: &Design, leaf: usize, g: ExprId, up: bool) -> ExprId {
         let op = if up { Op2::Ge } else { Op2::Le };
         self.first_order(design, leaf, g, op, false)
     }
 
     /// Some mode of `leaf` has L_1 g ≥ 0 (`up`) or ≤ 0 at the point; modes
     /// that conserve g (L_1 g ≡ 0) never cross it and are left out.
-    fn weak(&self, design: &mut Design, leaf: usize, g: ExprId, up: bool) -> ExprId {
+    fn weak(&self, design: &Design, leaf: usize, g: ExprId, up: bool) -> ExprId {
         let op = if up { Op2::Ge } else { Op2::Le };
         self.first_order(design, leaf, g, op, true)
     }
@@ -689,14 +678,14 @@ impl Abstraction {
     /// without the modes where L_1 g is literally 0 when `skip_conserved`.
     fn first_order(
         &self,
-        design: &mut Design,
+        design: &Design,
         leaf: usize,
         g: ExprId,
         op: Op2,
         skip_conserved: bool,
     ) -> ExprId {
         let states = design.model.states.clone();
-        let pool = &mut design.model.pool;
+        let pool = &design.model.pool;
         let options: Vec<ExprId> = self.fields[leaf]
             .modes
             .iter()
@@ -718,14 +707,14 @@ impl Abstraction {
     /// the arrival impossible: while on the source side, h(t) ≥ h(0)·e^(−Kt),
     /// so h never reaches 0. Convex combinations of the leaf's modes obey
     /// the same inequality, so sliding among them is covered.
-    fn barrier_query(&self, design: &mut Design, e: &Exit, rate: f64) -> Query {
+    fn barrier_query(&self, design: &Design, e: &Exit, rate: f64) -> Query {
         let Transition::Arrive { up } = e.transition else {
             return Query::from(design.model.pool.bool(true));
         };
         let part = &self.parts[e.part];
         let g = self.surfaces.surfaces[e.surface].g;
         let states = design.model.states.clone();
-        let pool = &mut design.model.pool;
+        let pool = &design.model.pool;
         let h = if up { pool.unary(Op1::Neg, g) } else { g };
         let src = self
             .surfaces
@@ -756,7 +745,7 @@ impl Abstraction {
     /// Moves from each open exit to every other part it may enter.
     fn part_moves(
         &mut self,
-        design: &mut Design,
+        design: &Design,
         open: &[Exit],
         settings: SolverSettings,
         closure: Option<ExprId>,
@@ -782,7 +771,7 @@ impl Abstraction {
                     continue;
                 }
                 let _to_leaf = self.parts[q].leaf;
-                let pool = &mut design.model.pool;
+                let pool = &design.model.pool;
                 let target: Vec<ExprId> = e
                     .transition
                     .after()
@@ -810,7 +799,7 @@ impl Abstraction {
                     }
                 };
                 let corners = self.corners(design, e, q, meet, closure);
-                let pool = &mut design.model.pool;
+                let pool = &design.model.pool;
                 let meet = pool.and([meet, corners]);
                 if pool.as_bool(meet) == Some(false) {
                     continue;
@@ -904,7 +893,7 @@ impl Abstraction {
     /// conjunct (the closure argument of the module docs, per surface).
     fn corners(
         &self,
-        design: &mut Design,
+        design: &Design,
         e: &Exit,
         q: usize,
         meet: ExprId,
@@ -947,7 +936,7 @@ impl Abstraction {
             let mut sides = Vec::new();
             for before in Sign::ALL {
                 for after in Sign::ALL {
-                    let pool = &mut design.model.pool;
+                    let pool = &design.model.pool;
                     let src = self.at_sign(pool, self.parts[p].formula, s, e.transition.before());
                     let src = self.at_sign(pool, src, r, before);
                     let src = self.closed(pool, src);
@@ -980,7 +969,7 @@ impl Abstraction {
                     sides.push(design.model.pool.and([src, tgt, cross]));
                 }
             }
-            let pool = &mut design.model.pool;
+            let pool = &design.model.pool;
             let off = pool.binary(Op2::Ne, g, zero);
             let on = pool.binary(Op2::Eq, g, zero);
             let sides = pool.or(sides);
@@ -995,20 +984,14 @@ impl Abstraction {
     /// (consistent with q) such that every surface whose sign differs is
     /// zero at x* and crossed by a field. Exact where the per-surface
     /// conjunction is not (two surfaces that must not both be relaxed).
-    fn joint_corners(
-        &self,
-        design: &mut Design,
-        e: &Exit,
-        q: usize,
-        vanishing: &[usize],
-    ) -> ExprId {
+    fn joint_corners(&self, design: &Design, e: &Exit, q: usize, vanishing: &[usize]) -> ExprId {
         let (p, s) = (e.part, e.surface);
         let (from_leaf, _to_leaf) = (self.parts[p].leaf, self.parts[q].leaf);
         let vectors = sign_vectors(vanishing.len());
         let mut befores = Vec::new();
         let mut afters = Vec::new();
         for v in &vectors {
-            let pool = &mut design.model.pool;
+            let pool = &design.model.pool;
             let mut src =
                 self.surfaces
                     .at_sign(pool, self.parts[p].formula, s, e.transition.before());
@@ -1069,7 +1052,7 @@ impl Abstraction {
     }
 
     /// Some mode of `leaf` strictly crosses (L_1 g > 0 for `up`) at the point.
-    fn strict_first_order(&self, design: &mut Design, leaf: usize, g: ExprId, up: bool) -> ExprId {
+    fn strict_first_order(&self, design: &Design, leaf: usize, g: ExprId, up: bool) -> ExprId {
         let op = if up { Op2::Gt } else { Op2::Lt };
         self.first_order(design, leaf, g, op, false)
     }
@@ -1078,7 +1061,7 @@ impl Abstraction {
     /// certainly happens (see the module docs).
     fn certify_move(
         &self,
-        design: &mut Design,
+        design: &Design,
         p: usize,
         q: usize,
         s: usize,
@@ -1093,9 +1076,9 @@ impl Abstraction {
         let states = design.model.states.clone();
         // Per mode: (the open mode, its field crosses s strictly). On a box
         // inside one open mode the field is that smooth field.
-        let strict = |design: &mut Design, leaf: usize| -> Vec<[ExprId; 2]> {
+        let strict = |design: &Design, leaf: usize| -> Vec<[ExprId; 2]> {
             let lf = &self.fields[leaf];
-            let pool = &mut design.model.pool;
+            let pool = &design.model.pool;
             lf.modes
                 .iter()
                 .zip(&lf.open)
@@ -1111,7 +1094,7 @@ impl Abstraction {
         };
         let from_modes = strict(design, from_leaf);
         let to_modes = strict(design, to_leaf);
-        let pool = &mut design.model.pool;
+        let pool = &design.model.pool;
         let before = self
             .surfaces
             .at_sign(pool, self.parts[p].formula, s, t.before());
@@ -1148,7 +1131,7 @@ impl Abstraction {
     #[allow(clippy::too_many_arguments)]
     fn push_move(
         &mut self,
-        design: &mut Design,
+        design: &Design,
         from: usize,
         target: Target,
         surface: usize,
@@ -1169,7 +1152,7 @@ impl Abstraction {
                     && a.from_leaf.max(a.to_leaf) == i.max(j)
             });
             if i != j && !known && matches!(t, Transition::Arrive { .. }) {
-                let pool = &mut design.model.pool;
+                let pool = &design.model.pool;
                 let src =
                     self.surfaces
                         .at_sign(pool, self.parts[from].formula, surface, t.before());
@@ -1198,12 +1181,7 @@ impl Abstraction {
     }
 
     /// Exits through box faces and the constraint's surfaces.
-    fn space_exits(
-        &mut self,
-        design: &mut Design,
-        settings: SolverSettings,
-        closure: Option<ExprId>,
-    ) {
+    fn space_exits(&mut self, design: &Design, settings: SolverSettings, closure: Option<ExprId>) {
         struct Candidate {
             from: usize,
             target: Target,
@@ -1215,20 +1193,20 @@ impl Abstraction {
         let mut candidates = Vec::new();
         for p in 0..self.parts.len() {
             let leaf = self.parts[p].leaf;
-            let region = super::closure::closure(&mut design.model.pool, self.parts[p].formula);
+            let region = super::closure::closure(&design.model.pool, self.parts[p].formula);
             // Box faces of non-periodic states: g = x − lo (or hi − x) ≥ 0 inside.
             for (j, bounds) in design.model.domain.clone().into_iter().enumerate() {
                 let (Some((lo, hi)), false) = (bounds, design.model.periodic[j]) else {
                     continue;
                 };
-                let pool = &mut design.model.pool;
+                let pool = &design.model.pool;
                 let x = pool.var_ref(states[j]);
                 let (lo_e, hi_e) = (pool.num(lo), pool.num(hi));
                 let above_lo = pool.binary(Op2::Sub, x, lo_e);
                 let below_hi = pool.binary(Op2::Sub, hi_e, x);
                 for (g, upper, bound) in [(above_lo, false, lo_e), (below_hi, true, hi_e)] {
                     let cross = self.leaving(design, leaf, g);
-                    let pool = &mut design.model.pool;
+                    let pool = &design.model.pool;
                     let query = surface_query(pool, g, &[region, cross]).exact;
                     let term = pool.binary(if upper { Op2::Le } else { Op2::Ge }, x, bound);
                     candidates.push(Candidate {
@@ -1242,12 +1220,12 @@ impl Abstraction {
             }
             // The constraint's surfaces: from inside (closure) to outside.
             if let Some(c) = design.model.constraint {
-                let pool = &mut design.model.pool;
+                let pool = &design.model.pool;
                 for s in self.surfaces.surfaces_of(pool, c) {
                     let g = self.surfaces.surfaces[s].g;
                     for up in [true, false] {
                         let before = if up { Sign::Neg } else { Sign::Pos };
-                        let pool = &mut design.model.pool;
+                        let pool = &design.model.pool;
                         let inside = self.at_sign(pool, c, s, before);
                         let inside = self.closed(pool, inside);
                         let outs: Vec<ExprId> =
@@ -1274,7 +1252,7 @@ impl Abstraction {
                         } else {
                             self.arrival(design, leaf, g, up)
                         };
-                        let pool = &mut design.model.pool;
+                        let pool = &design.model.pool;
                         let query = surface_query(pool, g, &[src, inside, out, cross]).exact;
                         let term = self.surfaces.surfaces[s].term;
                         candidates.push(Candidate {
@@ -1345,7 +1323,7 @@ impl Abstraction {
     /// both orientations are tried, so this only prunes when both hold).
     fn exit_barrier(
         &self,
-        design: &mut Design,
+        design: &Design,
         p: usize,
         target: Target,
         g: ExprId,
@@ -1353,7 +1331,7 @@ impl Abstraction {
     ) -> Query {
         let part = &self.parts[p];
         let states = design.model.states.clone();
-        let pool = &mut design.model.pool;
+        let pool = &design.model.pool;
         let hs: Vec<ExprId> = match target {
             Target::Face(..) => vec![g],
             _ => return Query::from(pool.bool(true)),
@@ -1382,14 +1360,14 @@ impl Abstraction {
 
     /// Leaving through g = 0 into g < 0 (a box face): the first
     /// non-vanishing Lie derivative is negative.
-    fn leaving(&self, design: &mut Design, leaf: usize, g: ExprId) -> ExprId {
+    fn leaving(&self, design: &Design, leaf: usize, g: ExprId) -> ExprId {
         self.crossing(design, leaf, g, false)
     }
 
     /// Crossing g = 0 from one open side to the other under `leaf`'s field
     /// ([`cross_series`] per mode), or first order on the leaf's own
     /// sliding set (convex combinations of its modes).
-    fn crossing(&self, design: &mut Design, leaf: usize, g: ExprId, up: bool) -> ExprId {
+    fn crossing(&self, design: &Design, leaf: usize, g: ExprId, up: bool) -> ExprId {
         self.field_condition(design, leaf, g, up, cross_series)
     }
 
@@ -1401,7 +1379,7 @@ impl Abstraction {
     /// outside beyond, and a strict crossing on all of it.
     fn certify_exit(
         &self,
-        design: &mut Design,
+        design: &Design,
         p: usize,
         target: Target,
         g: ExprId,
@@ -1414,7 +1392,7 @@ impl Abstraction {
         };
         let field = field.clone();
         let states = design.model.states.clone();
-        let pool = &mut design.model.pool;
+        let pool = &design.model.pool;
         let l1 = lie(pool, g, &field, &states);
         let zero = pool.num(0.0);
         let part = self.parts[p].formula;
@@ -1452,7 +1430,7 @@ impl Abstraction {
                     [(true, Sign::Neg, Sign::Pos), (false, Sign::Pos, Sign::Neg)]
                         .into_iter()
                         .map(|(up, before, far)| {
-                            let pool = &mut design.model.pool;
+                            let pool = &design.model.pool;
                             let src = self.at_sign(pool, part, s, before);
                             let inside = self.at_sign(pool, c, s, before);
                             let beyond = self.at_sign(pool, c, s, far);
@@ -1475,12 +1453,7 @@ impl Abstraction {
 
     /// Moves through the wrap of a periodic state that some part mentions
     /// outside sin/cos (elsewhere the wrap changes nothing).
-    fn wrap_moves(
-        &mut self,
-        design: &mut Design,
-        settings: SolverSettings,
-        closure: Option<ExprId>,
-    ) {
+    fn wrap_moves(&mut self, design: &Design, settings: SolverSettings, closure: Option<ExprId>) {
         let periodic: Vec<(usize, VarId)> = periodic_states(design).collect();
         let mut candidates = Vec::new();
         for (j, v) in periodic {
@@ -1497,7 +1470,7 @@ impl Abstraction {
             for p in 0..self.parts.len() {
                 let leaf = self.parts[p].leaf;
                 for (at, to, up) in [(hi, lo, true), (lo, hi, false)] {
-                    let pool = &mut design.model.pool;
+                    let pool = &design.model.pool;
                     let x = pool.var_ref(v);
                     let at_e = pool.num(at);
                     let to_e = pool.num(to);
@@ -1508,7 +1481,7 @@ impl Abstraction {
                         if q == p {
                             continue;
                         }
-                        let pool = &mut design.model.pool;
+                        let pool = &design.model.pool;
                         let moved = pool.substitute_all(&[self.parts[q].formula], &|w| {
                             (w == v).then_some(to_e)
                         })[0];
@@ -1544,7 +1517,7 @@ impl Abstraction {
     /// Ω_i \\ S_0 of leaf `leaf` as the union of its non-success parts
     /// (the same set, in their small local formulas); `None` when the
     /// abstraction was not built for that leaf.
-    pub fn outside_success(&self, design: &mut Design, leaf: usize) -> Option<ExprId> {
+    pub fn outside_success(&self, design: &Design, leaf: usize) -> Option<ExprId> {
         if !self.built_for.get(leaf).copied().unwrap_or(false) {
             return None;
         }
@@ -1574,12 +1547,12 @@ impl Abstraction {
 /// realisable modes that differ only there, both smooth fields point toward
 /// the surface (L g ≤ 0 on its + side, ≥ 0 on its − side).
 fn sliding_region(
-    design: &mut Design,
+    design: &Design,
     switches: &[super::atoms::Switch],
     modes: &[(Mode, ExprId, Vec<ExprId>)],
 ) -> ExprId {
     let states = design.model.states.clone();
-    let pool = &mut design.model.pool;
+    let pool = &design.model.pool;
     let zero = pool.num(0.0);
     let mut options = Vec::new();
     for (k, sw) in switches.iter().enumerate() {
@@ -1627,7 +1600,7 @@ struct LocalBox {
 }
 
 impl LocalBox {
-    fn bounds(&self, pool: &mut ExprPool, states: &[VarId]) -> Vec<ExprId> {
+    fn bounds(&self, pool: &ExprPool, states: &[VarId]) -> Vec<ExprId> {
         let mut out = Vec::new();
         for (&(lo, hi), &v) in self.bounds.iter().zip(states) {
             let x = pool.var_ref(v);
@@ -1706,7 +1679,7 @@ fn periodic_states(design: &Design) -> impl Iterator<Item = (usize, VarId)> + '_
 }
 
 /// A Lie-series condition at a point of g = 0 for one smooth field.
-type Series = fn(&mut ExprPool, ExprId, &[ExprId], &[VarId], bool) -> ExprId;
+type Series = fn(&ExprPool, ExprId, &[ExprId], &[VarId], bool) -> ExprId;
 
 /// At a point of g = 0, the field can bring g to 0 from below (`up`) or
 /// above: with g(t* − τ) ≈ L_k (−τ)^k / k! for the first non-zero Lie
@@ -1714,7 +1687,7 @@ type Series = fn(&mut ExprPool, ExprId, &[ExprId], &[VarId], bool) -> ExprId;
 /// k the opposite. When L_1..L_3 vanish at a point that is not an
 /// equilibrium the arrival is kept.
 fn arrive_series(
-    pool: &mut ExprPool,
+    pool: &ExprPool,
     g: ExprId,
     field: &[ExprId],
     states: &[VarId],
@@ -1727,7 +1700,7 @@ fn arrive_series(
 /// other: the first non-zero Lie derivative has odd order and that sign
 /// (an even order only touches the surface and turns back).
 fn cross_series(
-    pool: &mut ExprPool,
+    pool: &ExprPool,
     g: ExprId,
     field: &[ExprId],
     states: &[VarId],
@@ -1739,7 +1712,7 @@ fn cross_series(
 /// "The first non-vanishing L_k is positive iff `positive(k)`", over
 /// L_1..L_LIE_ORDER, or all vanish while the state moves.
 fn series(
-    pool: &mut ExprPool,
+    pool: &ExprPool,
     g: ExprId,
     field: &[ExprId],
     states: &[VarId],

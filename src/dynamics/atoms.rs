@@ -25,7 +25,7 @@ pub struct Atom {
 }
 
 /// Normalises a comparison term; `None` for anything else.
-pub fn normalise(pool: &mut ExprPool, term: ExprId) -> Option<Atom> {
+pub fn normalise(pool: &ExprPool, term: ExprId) -> Option<Atom> {
     let Node::Binary(op, a, b) = *pool.node(term) else {
         return None;
     };
@@ -49,8 +49,8 @@ pub fn normalise(pool: &mut ExprPool, term: ExprId) -> Option<Atom> {
 /// sqrt(e) ⋈ c is e ⋈ c² when e ≥ 0 everywhere and c ≥ 0 is a constant:
 /// the same set, with a polynomial surface whose Lie derivatives the
 /// solver handles far better (δ of the pendulum, eq. 20).
-fn without_sqrt(pool: &mut ExprPool, lhs: ExprId, rhs: ExprId) -> (ExprId, ExprId) {
-    let square = |pool: &mut ExprPool, c: ExprId| pool.binary(Op2::Mul, c, c);
+fn without_sqrt(pool: &ExprPool, lhs: ExprId, rhs: ExprId) -> (ExprId, ExprId) {
+    let square = |pool: &ExprPool, c: ExprId| pool.binary(Op2::Mul, c, c);
     match (pool.node(lhs).clone(), pool.node(rhs).clone()) {
         (Node::Unary(Op1::Sqrt, e), _)
             if nonnegative(pool, e) && constant_nonnegative(pool, rhs) =>
@@ -96,7 +96,7 @@ pub fn nonnegative(pool: &ExprPool, e: ExprId) -> bool {
 /// gives its `==` atom. Comparisons that only select a branch inside a
 /// numeric term (`if` conditions) are not region atoms; see
 /// [`switch_surfaces`].
-pub fn region_atoms(pool: &mut ExprPool, roots: &[ExprId]) -> Vec<Atom> {
+pub fn region_atoms(pool: &ExprPool, roots: &[ExprId]) -> Vec<Atom> {
     AtomTable::new(pool, roots).atoms
 }
 
@@ -112,10 +112,10 @@ pub struct Switch {
 
 /// The switching surfaces of numeric terms (controllers, closed-loop
 /// fields), children before parents, deduplicated by surface.
-pub fn switch_surfaces(pool: &mut ExprPool, roots: &[ExprId]) -> Vec<Switch> {
+pub fn switch_surfaces(pool: &ExprPool, roots: &[ExprId]) -> Vec<Switch> {
     let mut out: Vec<Switch> = Vec::new();
     for e in pool.topological(roots) {
-        let mut push = |pool: &mut ExprPool, a: ExprId, b: Option<ExprId>| {
+        let mut push = |pool: &ExprPool, a: ExprId, b: Option<ExprId>| {
             let g = match b {
                 Some(b) => pool.binary(Op2::Sub, a, b),
                 None => a,
@@ -156,7 +156,7 @@ pub struct AtomTable {
 }
 
 impl AtomTable {
-    pub fn new(pool: &mut ExprPool, roots: &[ExprId]) -> AtomTable {
+    pub fn new(pool: &ExprPool, roots: &[ExprId]) -> AtomTable {
         let mut table = AtomTable {
             atoms: Vec::new(),
             terms: Default::default(),
@@ -166,7 +166,7 @@ impl AtomTable {
     }
 
     /// Adds the atoms of more boolean terms.
-    pub fn extend(&mut self, pool: &mut ExprPool, roots: &[ExprId]) {
+    pub fn extend(&mut self, pool: &ExprPool, roots: &[ExprId]) {
         for e in comparisons(pool, roots) {
             let Some(atom) = normalise(pool, e) else {
                 continue;

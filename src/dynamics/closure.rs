@@ -7,12 +7,12 @@
 use crate::expr::{ExprId, ExprPool, Node, Op1, Op2, Op3, Type};
 
 /// A term whose set contains the closure of `e`'s set.
-pub fn closure(pool: &mut ExprPool, e: ExprId) -> ExprId {
+pub fn closure(pool: &ExprPool, e: ExprId) -> ExprId {
     relax(pool, e, true)
 }
 
 /// `positive`: relax `e` itself; otherwise relax `not e`.
-fn relax(pool: &mut ExprPool, e: ExprId, positive: bool) -> ExprId {
+fn relax(pool: &ExprPool, e: ExprId, positive: bool) -> ExprId {
     match pool.node(e).clone() {
         Node::Bool(b) => pool.bool(b == positive),
         Node::Unary(Op1::Not, a) => relax(pool, a, !positive),

@@ -4,7 +4,7 @@
 use crate::expr::{ExprId, ExprPool, Op2, VarId};
 
 /// L_X g for the field `field` over `states` (same order).
-pub fn lie(pool: &mut ExprPool, g: ExprId, field: &[ExprId], states: &[VarId]) -> ExprId {
+pub fn lie(pool: &ExprPool, g: ExprId, field: &[ExprId], states: &[VarId]) -> ExprId {
     let mut terms = Vec::new();
     for (&x, &f) in states.iter().zip(field) {
         let d = pool.derivative(g, x);
@@ -27,7 +27,7 @@ pub fn lie(pool: &mut ExprPool, g: ExprId, field: &[ExprId], states: &[VarId]) -
 
 /// [L_X g, L_X² g, …] up to `order`; stops early once a derivative is 0.
 pub fn lie_series(
-    pool: &mut ExprPool,
+    pool: &ExprPool,
     g: ExprId,
     field: &[ExprId],
     states: &[VarId],
@@ -46,6 +46,6 @@ pub fn lie_series(
 }
 
 /// The gradient ∇g over `states`.
-pub fn gradient(pool: &mut ExprPool, g: ExprId, states: &[VarId]) -> Vec<ExprId> {
+pub fn gradient(pool: &ExprPool, g: ExprId, states: &[VarId]) -> Vec<ExprId> {
     states.iter().map(|&x| pool.derivative(g, x)).collect()
 }

@@ -20,15 +20,15 @@ use crate::expr::ExprId;
 use atoms::{region_atoms, switch_surfaces, Atom, Switch};
 
 /// The region atoms of a design: every comparison in its leaf predicates.
-pub fn design_atoms(design: &mut Design) -> Vec<Atom> {
+pub fn design_atoms(design: &Design) -> Vec<Atom> {
     let roots: Vec<ExprId> = design.model.leaf_predicates();
-    region_atoms(&mut design.model.pool, &roots)
+    region_atoms(&design.model.pool, &roots)
 }
 
 /// The switching surfaces of leaf `k`'s closed-loop field.
-pub fn field_switches(design: &mut Design, k: usize) -> (Vec<ExprId>, Vec<Switch>) {
+pub fn field_switches(design: &Design, k: usize) -> (Vec<ExprId>, Vec<Switch>) {
     let field = design.closed_loop(k);
-    let switches = switch_surfaces(&mut design.model.pool, &field);
+    let switches = switch_surfaces(&design.model.pool, &field);
     (field, switches)
 }
 

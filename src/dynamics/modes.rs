@@ -13,12 +13,12 @@ pub type Mode = Vec<i8>;
 /// Replaces every non-smooth node of `roots` by its branch in `mode`.
 /// Surfaces not in `switches` leave their node as it is.
 pub fn specialise(
-    pool: &mut ExprPool,
+    pool: &ExprPool,
     roots: &[ExprId],
     switches: &[Switch],
     mode: &[i8],
 ) -> Vec<ExprId> {
-    let sign_of = |pool: &mut ExprPool, a: ExprId, b: Option<ExprId>| -> Option<i8> {
+    let sign_of = |pool: &ExprPool, a: ExprId, b: Option<ExprId>| -> Option<i8> {
         let g = match b {
             Some(b) => pool.binary(Op2::Sub, a, b),
             None => a,
@@ -78,12 +78,7 @@ pub fn specialise(
 
 /// The truth of an `if` condition in an open mode, when every one of its
 /// comparisons is a known surface.
-fn condition_value(
-    pool: &mut ExprPool,
-    c: ExprId,
-    switches: &[Switch],
-    mode: &[i8],
-) -> Option<bool> {
+fn condition_value(pool: &ExprPool, c: ExprId, switches: &[Switch], mode: &[i8]) -> Option<bool> {
     let atoms = region_atoms(pool, &[c]);
     let mut known = HashMap::default();
     for a in &atoms {
@@ -99,7 +94,7 @@ fn condition_value(
 }
 
 /// Rebuilds `e` with some subterms replaced.
-pub fn replace_terms(pool: &mut ExprPool, e: ExprId, with: &HashMap<ExprId, ExprId>) -> ExprId {
+pub fn replace_terms(pool: &ExprPool, e: ExprId, with: &HashMap<ExprId, ExprId>) -> ExprId {
     let mut map: HashMap<ExprId, ExprId> = HashMap::default();
     for t in pool.topological(&[e]) {
         let new = match with.get(&t) {
@@ -115,7 +110,7 @@ pub fn replace_terms(pool: &mut ExprPool, e: ExprId, with: &HashMap<ExprId, Expr
 }
 
 /// `node` with its children mapped; `None` for leaves of the DAG.
-fn rebuild(pool: &mut ExprPool, node: &Node, map: &HashMap<ExprId, ExprId>) -> Option<ExprId> {
+fn rebuild(pool: &ExprPool, node: &Node, map: &HashMap<ExprId, ExprId>) -> Option<ExprId> {
     let m = |x: &ExprId| map[x];
     Some(match node {
         Node::Num(_) | Node::Bool(_) | Node::Var(_) => return None,
@@ -135,18 +130,18 @@ fn rebuild(pool: &mut ExprPool, node: &Node, map: &HashMap<ExprId, ExprId>) -> O
 
 /// The closure of an open mode: spec(g_k) ≥ 0 or ≤ 0 for every surface,
 /// with each surface itself specialised to the mode.
-pub fn mode_closure(pool: &mut ExprPool, switches: &[Switch], mode: &[i8]) -> ExprId {
+pub fn mode_closure(pool: &ExprPool, switches: &[Switch], mode: &[i8]) -> ExprId {
     mode_sides(pool, switches, mode, false)
 }
 
 /// The open mode itself: spec(g_k) > 0 or < 0 for every surface (where the
 /// smooth field is the leaf's actual field).
-pub fn mode_open(pool: &mut ExprPool, switches: &[Switch], mode: &[i8]) -> ExprId {
+pub fn mode_open(pool: &ExprPool, switches: &[Switch], mode: &[i8]) -> ExprId {
     mode_sides(pool, switches, mode, true)
 }
 
 /// Every specialised surface on the mode's side, strictly or not.
-fn mode_sides(pool: &mut ExprPool, switches: &[Switch], mode: &[i8], strict: bool) -> ExprId {
+fn mode_sides(pool: &ExprPool, switches: &[Switch], mode: &[i8], strict: bool) -> ExprId {
     let gs: Vec<ExprId> = switches.iter().map(|s| s.g).collect();
     let spec = specialise(pool, &gs, switches, mode);
     let zero = pool.num(0.0);

@@ -100,7 +100,7 @@ pub struct Solved {
 }
 
 /// `g = 0 ∧ rest`.
-pub fn surface_query(pool: &mut ExprPool, g: ExprId, rest: &[ExprId]) -> Query {
+pub fn surface_query(pool: &ExprPool, g: ExprId, rest: &[ExprId]) -> Query {
     let zero = pool.num(0.0);
     let on = pool.binary(Op2::Eq, g, zero);
     Query {

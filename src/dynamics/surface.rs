@@ -80,7 +80,7 @@ enum Key {
 
 impl SurfaceTable {
     /// Adds the comparisons reachable through the boolean structure of `roots`.
-    pub fn extend(&mut self, pool: &mut ExprPool, roots: &[ExprId]) {
+    pub fn extend(&mut self, pool: &ExprPool, roots: &[ExprId]) {
         for e in comparisons(pool, roots) {
             if self.comparisons.contains_key(&e) {
                 continue;
@@ -144,7 +144,7 @@ impl SurfaceTable {
 
     /// `e` with every comparison on a surface of `signs` replaced by its
     /// truth at that sign (one pass).
-    pub fn at_signs(&self, pool: &mut ExprPool, e: ExprId, signs: &HashMap<usize, Sign>) -> ExprId {
+    pub fn at_signs(&self, pool: &ExprPool, e: ExprId, signs: &HashMap<usize, Sign>) -> ExprId {
         if signs.is_empty() {
             return e;
         }
@@ -165,7 +165,7 @@ impl SurfaceTable {
 
     /// `e` with every comparison on surface `k` replaced by its truth when
     /// g_k has sign `s`.
-    pub fn at_sign(&self, pool: &mut ExprPool, e: ExprId, k: usize, s: Sign) -> ExprId {
+    pub fn at_sign(&self, pool: &ExprPool, e: ExprId, k: usize, s: Sign) -> ExprId {
         let mut with = FxHashMap::default();
         for c in comparisons(pool, &[e]) {
             if let Some(&(surface, truth)) = self.comparisons.get(&c) {

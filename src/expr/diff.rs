@@ -9,7 +9,7 @@
 use super::{ExprId, ExprPool, Node, Op1, Op2, Op3};
 use std::collections::HashMap;
 
-pub(super) fn derivative(pool: &mut ExprPool, e: ExprId, v: super::VarId) -> ExprId {
+pub(super) fn derivative(pool: &ExprPool, e: ExprId, v: super::VarId) -> ExprId {
     let zero = pool.num(0.0);
     let mut d: HashMap<ExprId, ExprId> = HashMap::new();
     for t in pool.topological(&[e]) {
@@ -34,7 +34,7 @@ pub(super) fn derivative(pool: &mut ExprPool, e: ExprId, v: super::VarId) -> Exp
     d[&e]
 }
 
-fn add(p: &mut ExprPool, a: ExprId, b: ExprId) -> ExprId {
+fn add(p: &ExprPool, a: ExprId, b: ExprId) -> ExprId {
     match (p.as_num(a), p.as_num(b)) {
         (Some(x), _) if x == 0.0 => b,
         (_, Some(y)) if y == 0.0 => a,
@@ -42,7 +42,7 @@ fn add(p: &mut ExprPool, a: ExprId, b: ExprId) -> ExprId {
     }
 }
 
-fn sub(p: &mut ExprPool, a: ExprId, b: ExprId) -> ExprId {
+fn sub(p: &ExprPool, a: ExprId, b: ExprId) -> ExprId {
     match (p.as_num(a), p.as_num(b)) {
         (_, Some(y)) if y == 0.0 => a,
         (Some(x), _) if x == 0.0 => p.unary(Op1::Neg, b),
@@ -50,7 +50,7 @@ fn sub(p: &mut ExprPool, a: ExprId, b: ExprId) -> ExprId {
     }
 }
 
-fn mul(p: &mut ExprPool, a: ExprId, b: ExprId) -> ExprId {
+fn mul(p: &ExprPool, a: ExprId, b: ExprId) -> ExprId {
     match (p.as_num(a), p.as_num(b)) {
         (Some(x), _) | (_, Some(x)) if x == 0.0 => p.num(0.0),
         (Some(x), _) if x == 1.0 => b,
@@ -61,7 +61,7 @@ fn mul(p: &mut ExprPool, a: ExprId, b: ExprId) -> ExprId {
     }
 }
 
-fn div(p: &mut ExprPool, a: ExprId, b: ExprId) -> ExprId {
+fn div(p: &ExprPool, a: ExprId, b: ExprId) -> ExprId {
     match p.as_num(a) {
         Some(x) if x == 0.0 => a,
         _ => p.binary(Op2::Div, a, b),
@@ -72,7 +72,7 @@ fn is_zero(p: &ExprPool, e: ExprId) -> bool {
     p.as_num(e) == Some(0.0)
 }
 
-fn unary(p: &mut ExprPool, op: Op1, a: ExprId, da: ExprId) -> ExprId {
+fn unary(p: &ExprPool, op: Op1, a: ExprId, da: ExprId) -> ExprId {
     if is_zero(p, da) {
         return da;
     }
@@ -104,7 +104,7 @@ fn unary(p: &mut ExprPool, op: Op1, a: ExprId, da: ExprId) -> ExprId {
     mul(p, factor, da)
 }
 
-fn binary(p: &mut ExprPool, op: Op2, a: ExprId, b: ExprId, da: ExprId, db: ExprId) -> ExprId {
+fn binary(p: &ExprPool, op: Op2, a: ExprId, b: ExprId, da: ExprId, db: ExprId) -> ExprId {
     match op {
         Op2::Add => add(p, da, db),
         Op2::Sub => sub(p, da, db),
@@ -148,7 +148,7 @@ fn binary(p: &mut ExprPool, op: Op2, a: ExprId, b: ExprId, da: ExprId, db: ExprI
     }
 }
 
-fn pow(p: &mut ExprPool, a: ExprId, b: ExprId, da: ExprId, db: ExprId) -> ExprId {
+fn pow(p: &ExprPool, a: ExprId, b: ExprId, da: ExprId, db: ExprId) -> ExprId {
     if is_zero(p, db) {
         // b constant in v: b·a^(b−1)·da
         if is_zero(p, da) || p.as_num(b) == Some(0.0) {
@@ -178,7 +178,7 @@ fn pow(p: &mut ExprPool, a: ExprId, b: ExprId, da: ExprId, db: ExprId) -> ExprId
 /// the value is hi whatever x is, so that case joins the `x > hi` branch
 /// (for literal bounds `lo > hi` folds away).
 fn clamp(
-    p: &mut ExprPool,
+    p: &ExprPool,
     x: ExprId,
     lo: ExprId,
     hi: ExprId,

@@ -223,7 +223,7 @@ fn err(at: usize, width: usize, message: String, help: Option<String>) -> ParseE
 /// the result has type `expect`.
 pub fn parse(
     src: &str,
-    pool: &mut ExprPool,
+    pool: &ExprPool,
     names: &dyn Resolve,
     expect: Type,
 ) -> Result<ExprId, ParseError> {
@@ -236,7 +236,7 @@ pub fn parse(
 /// (see [`parse_value`]). The spec layer parses every expression this way.
 pub fn parse_strict(
     src: &str,
-    pool: &mut ExprPool,
+    pool: &ExprPool,
     names: &dyn Resolve,
     expect: Type,
 ) -> Result<ExprId, ParseError> {
@@ -269,7 +269,7 @@ fn check_type(src: &str, ty: Type, expect: Type) -> Result<(), ParseError> {
 /// [`parse_value`] or [`parse_strict`] to refuse them.
 pub fn parse_typed(
     src: &str,
-    pool: &mut ExprPool,
+    pool: &ExprPool,
     names: &dyn Resolve,
 ) -> Result<(ExprId, Type), ParseError> {
     parse_operand(src, pool, names).map(|o| (o.e, o.ty))
@@ -285,7 +285,7 @@ pub fn parse_typed(
 /// exempt (`if(k > 0, 1/k, 0)` with `k = 0` is fine).
 pub fn parse_value(
     src: &str,
-    pool: &mut ExprPool,
+    pool: &ExprPool,
     names: &dyn Resolve,
 ) -> Result<(ExprId, Type, Option<f64>), ParseError> {
     let done = parse_operand(src, pool, names)?;
@@ -302,11 +302,7 @@ pub fn parse_value(
     Ok((done.e, done.ty, done.value))
 }
 
-fn parse_operand(
-    src: &str,
-    pool: &mut ExprPool,
-    names: &dyn Resolve,
-) -> Result<Operand, ParseError> {
+fn parse_operand(src: &str, pool: &ExprPool, names: &dyn Resolve) -> Result<Operand, ParseError> {
     if src.len() > MAX_LENGTH {
         return Err(err(
             0,
@@ -346,7 +342,7 @@ struct Parser<'a> {
     frames: Vec<Frame>,
     /// Open nesting levels (see [`MAX_NESTING`]).
     depth: usize,
-    pool: &'a mut ExprPool,
+    pool: &'a ExprPool,
     names: &'a dyn Resolve,
 }
 

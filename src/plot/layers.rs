@@ -426,7 +426,7 @@ pub fn discontinuity_attrs(design: &Design, leaf: usize, g: ExprId) -> String {
 /// Per leaf that `shown` accepts, the switching surfaces g = 0 of its
 /// closed-loop field that are not already region boundaries (`atom_gs`).
 pub fn controller_switches(
-    design: &mut Design,
+    design: &Design,
     atom_gs: &[ExprId],
     shown: &dyn Fn(usize) -> bool,
 ) -> Vec<(usize, Vec<ExprId>)> {

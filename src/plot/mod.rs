@@ -174,14 +174,14 @@ pub(crate) const BOTTOM: f64 = 60.0;
 pub(crate) const LEGEND: f64 = 260.0;
 
 /// The SVG text of the phase portrait of `design`.
-pub fn phase_portrait(design: &mut Design, settings: &PlotSettings) -> Result<String, PlotError> {
+pub fn phase_portrait(design: &Design, settings: &PlotSettings) -> Result<String, PlotError> {
     phase_portrait_with_notes(design, settings).map(|(svg, _)| svg)
 }
 
 /// As [`phase_portrait`], with notes for the user (e.g. a trajectory that
 /// starts outside the domain box ∩ constraint and so ends at once).
 pub fn phase_portrait_with_notes(
-    design: &mut Design,
+    design: &Design,
     settings: &PlotSettings,
 ) -> Result<(String, Vec<String>), PlotError> {
     check_settings(settings)?;

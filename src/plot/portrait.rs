@@ -56,7 +56,7 @@ impl Cells {
 }
 
 pub(super) fn draw(
-    design: &mut Design,
+    design: &Design,
     sys: &System,
     slice: &Slice,
     settings: &PlotSettings,
@@ -211,13 +211,7 @@ fn contour_group(out: &mut String, values: &[f64], n: usize, attrs: &str) -> boo
 }
 
 /// The region atoms' zero sets: where leaf predicates change truth value.
-fn surfaces(
-    out: &mut String,
-    design: &mut Design,
-    slice: &Slice,
-    cells: &Cells,
-    drawn: &mut Drawn,
-) {
+fn surfaces(out: &mut String, design: &Design, slice: &Slice, cells: &Cells, drawn: &mut Drawn) {
     let atoms = design_atoms(design);
     let gs: Vec<ExprId> = atoms.iter().map(|a| a.g).collect();
     let values = node_values(design, slice, cells.n, &gs);
@@ -237,7 +231,7 @@ fn surfaces(
 /// cells where that leaf is active (elsewhere the switch changes nothing).
 fn discontinuities(
     out: &mut String,
-    design: &mut Design,
+    design: &Design,
     slice: &Slice,
     cells: &Cells,
     drawn: &mut Drawn,
@@ -290,7 +284,7 @@ fn success_outline(out: &mut String, cells: &Cells, drawn: &mut Drawn) {
 /// The closed-loop field of the active leaf, as unit arrows on an m × m grid.
 fn field(
     out: &mut String,
-    design: &mut Design,
+    design: &Design,
     sys: &System,
     slice: &Slice,
     m: usize,

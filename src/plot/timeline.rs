@@ -52,7 +52,7 @@ impl Bands {
 }
 
 pub(super) fn draw(
-    design: &mut Design,
+    design: &Design,
     sys: &System,
     slice: &Slice,
     settings: &PlotSettings,
@@ -202,7 +202,7 @@ fn node_values(design: &Design, slice: &Slice, bands: &Bands, terms: &[ExprId]) 
 /// discontinuities.
 fn boundaries(
     out: &mut String,
-    design: &mut Design,
+    design: &Design,
     slice: &Slice,
     frame: &Frame,
     bands: &Bands,

@@ -104,12 +104,12 @@ impl Regions {
     }
 
     /// The state-space predicate of a region formula.
-    pub fn lower(&self, pool: &mut ExprPool, e: ExprId) -> ExprId {
+    pub fn lower(&self, pool: &ExprPool, e: ExprId) -> ExprId {
         self.lower_all(pool, &[e])[0]
     }
 
     /// Lowers several formulas sharing one substitution pass.
-    pub fn lower_all(&self, pool: &mut ExprPool, es: &[ExprId]) -> Vec<ExprId> {
+    pub fn lower_all(&self, pool: &ExprPool, es: &[ExprId]) -> Vec<ExprId> {
         pool.substitute_all(es, &|v| self.lowering.get(&v).copied())
     }
 }
@@ -122,7 +122,7 @@ fn operating_region(
     influence: ExprId,
     m: Metadata,
     t: crate::tree::Terminal,
-    pool: &mut ExprPool,
+    pool: &ExprPool,
 ) -> ExprId {
     let withheld_nonempty = Status::ALL
         .iter()
@@ -182,7 +182,7 @@ fn leaf_metadata(
     }
 }
 
-fn decorate(d: DecoratorKind, c: Metadata, pool: &mut ExprPool) -> Metadata {
+fn decorate(d: DecoratorKind, c: Metadata, pool: &ExprPool) -> Metadata {
     match d {
         DecoratorKind::Not => Metadata {
             running: c.running,
@@ -203,7 +203,7 @@ fn decorate(d: DecoratorKind, c: Metadata, pool: &mut ExprPool) -> Metadata {
 }
 
 /// Lemma 1 (Sequence, eq. 7) and Lemma 2 (Fallback, eq. 8).
-fn compose(kind: CompositeKind, kids: &[Metadata], pool: &mut ExprPool) -> Metadata {
+fn compose(kind: CompositeKind, kids: &[Metadata], pool: &ExprPool) -> Metadata {
     let mut prefix = pool.bool(true);
     let (mut running, mut stop) = (Vec::new(), Vec::new());
     for k in kids {

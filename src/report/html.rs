@@ -35,7 +35,7 @@ const PORTRAIT_SAMPLES: usize = 4;
 
 /// The pictures of `design`: the prepares graph and, with two or more
 /// states, a portrait over the first two (the others at their box middles).
-pub fn html_pictures(design: &mut Design, analysis: &Analysis) -> HtmlPictures {
+pub fn html_pictures(design: &Design, analysis: &Analysis) -> HtmlPictures {
     let mut pictures = HtmlPictures::default();
     if analysis.prepares.is_some() {
         let graph = prepares_graph(design, analysis);

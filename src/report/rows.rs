@@ -270,7 +270,7 @@ pub enum StreamError {
 /// (after the header); returns the number of states. Memory does not grow
 /// with the number of states (beyond a JSON array input's own).
 pub fn stream<R: BufRead>(
-    design: &mut Design,
+    design: &Design,
     states: &mut StateReader<R>,
     rows: &RowWriter,
     out: &mut impl Write,

@@ -100,7 +100,7 @@ pub struct Evidence {
 /// `allowed_transitions` are the (from, to) leaf pairs of the derived
 /// prepares graph; `assumed_tau[k]` the τ assumed for leaf k, if any.
 pub fn evidence(
-    design: &mut Design,
+    design: &Design,
     samples: usize,
     seed: u64,
     horizon: f64,

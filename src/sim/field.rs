@@ -98,7 +98,7 @@ pub struct Registers {
 
 impl System {
     /// Compiles `design` (adds specialised terms to its pool).
-    pub fn new(design: &mut Design) -> System {
+    pub fn new(design: &Design) -> System {
         let states = design.model.states.clone();
         let state_names: Vec<String> = design
             .model
@@ -313,7 +313,7 @@ impl System {
     }
 }
 
-fn compile_status(design: &mut Design) -> (Kernel, bool) {
+fn compile_status(design: &Design) -> (Kernel, bool) {
     let mut roots: Vec<ExprId> = design.model.leaf_predicates();
     let constraint = design.model.constraint;
     roots.extend(constraint);
@@ -325,9 +325,9 @@ fn compile_status(design: &mut Design) -> (Kernel, bool) {
 
 /// Region atoms of the leaf predicates, then constraint atoms not already
 /// among them; one event surface per distinct g.
-fn compile_surfaces(design: &mut Design, states: &[VarId]) -> (Vec<Surface>, Kernel, Vec<Kernel>) {
+fn compile_surfaces(design: &Design, states: &[VarId]) -> (Vec<Surface>, Kernel, Vec<Kernel>) {
     let region = crate::dynamics::design_atoms(design);
-    let pool = &mut design.model.pool;
+    let pool = &design.model.pool;
     let constraint = match design.model.constraint {
         Some(c) => region_atoms(pool, &[c]),
         None => Vec::new(),
@@ -364,9 +364,9 @@ fn compile_surfaces(design: &mut Design, states: &[VarId]) -> (Vec<Surface>, Ker
     (surfaces, Kernel::compile(pool, &gs, states), grads)
 }
 
-fn compile_leaf(design: &mut Design, k: usize, states: &[VarId]) -> LeafFields {
+fn compile_leaf(design: &Design, k: usize, states: &[VarId]) -> LeafFields {
     let (field, switches) = crate::dynamics::field_switches(design, k);
-    let pool = &mut design.model.pool;
+    let pool = &design.model.pool;
     let raw_gs: Vec<ExprId> = switches.iter().map(|s| s.g).collect();
     let specialised = switches.len() <= MAX_SPECIALISED_SWITCHES;
     let modes = if specialised {
@@ -385,7 +385,7 @@ fn compile_leaf(design: &mut Design, k: usize, states: &[VarId]) -> LeafFields {
 }
 
 fn compile_mode(
-    pool: &mut crate::expr::ExprPool,
+    pool: &crate::expr::ExprPool,
     field: &[ExprId],
     switches: &[Switch],
     mode: usize,
@@ -401,7 +401,7 @@ fn compile_mode(
 }
 
 fn mode_fields(
-    pool: &mut crate::expr::ExprPool,
+    pool: &crate::expr::ExprPool,
     field: &[ExprId],
     gs: &[ExprId],
     states: &[VarId],

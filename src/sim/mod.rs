@@ -25,8 +25,8 @@
 //!   "leaves": {"too_cold": {"condition": "x <= T"},
 //!              "heat": {"control": {"u": "1"}, "success": "x >= T"},
 //!              "cool": {"control": {"u": "-1"}, "success": "x <= T"}}}"#;
-//! let mut design = ctbt::Design::new(ctbt::spec::parse_str(spec, "t.json").unwrap());
-//! let sys = System::new(&mut design);
+//! let design = ctbt::Design::new(ctbt::spec::parse_str(spec, "t.json").unwrap());
+//! let sys = System::new(&design);
 //! let run = simulate(&sys, &[10.0], &Settings::default());
 //! assert!((run.time_to_success.unwrap() - 10.0).abs() < 1e-9);
 //! assert_eq!(run.sliding.len(), 1); // on x = 20 from t = 10 to the horizon

@@ -633,7 +633,7 @@ mod tests {
     /// keeps the query (x > 1 on [0, 2] is satisfiable, x > 2 is not).
     #[test]
     fn answers_come_back_from_the_solver_thread() {
-        let (mut pool, f) = query();
+        let (pool, f) = query();
         let (x, two) = (pool.var_ref(VarId(0)), pool.num(2.0));
         let g = pool.binary(Op2::Gt, x, two);
         let limits = super::super::Limits {
@@ -648,7 +648,7 @@ mod tests {
 
     #[test]
     fn the_copy_has_the_same_terms() {
-        let (mut pool, f) = query();
+        let (pool, f) = query();
         let x = pool.var_ref(VarId(0));
         let s = pool.unary(crate::expr::Op1::Sin, x);
         let half = pool.num(0.5);

@@ -285,7 +285,7 @@ impl Validator<'_> {
                 later: &later,
                 scope: Scope::State,
             };
-            match expr::parse_value(text, &mut self.pool, &names) {
+            match expr::parse_value(text, &self.pool, &names) {
                 Ok((e, _, value)) => {
                     // A term stands for its define's name in messages, unless
                     // it is a constant or a bare name (an alias).
@@ -324,7 +324,7 @@ impl Validator<'_> {
             later: &none,
             scope,
         };
-        match expr::parse_strict(text, &mut self.pool, &names, ty) {
+        match expr::parse_strict(text, &self.pool, &names, ty) {
             Ok(e) => {
                 self.written
                     .entry(e)
