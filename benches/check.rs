@@ -99,6 +99,8 @@ fn check_chain(c: &mut Criterion) {
             "chain K = {k} is fully proved"
         );
         eprintln!("chain K = {k}: {} queries per leaf", a.queries / k);
+        // A clone has a pool of its own lineage, so no iteration is answered
+        // by the process-wide cache of an earlier one.
         group.bench_with_input(BenchmarkId::from_parameter(k), &design, |b, d| {
             b.iter(|| analyse(&d.clone(), &settings).checks.len())
         });

@@ -1290,3 +1290,64 @@ fn every_pool_and_clone_has_its_own_lineage() {
     assert_ne!(a.lineage(), c.lineage());
     assert_ne!(b.lineage(), c.lineage());
 }
+
+/// The pool is append-only: growing it keeps its lineage and what every
+/// existing id means, and a reference to a node stays valid while terms are
+/// interned through a shared reference (this test compiles only because
+/// interning takes `&self`).
+#[test]
+fn growing_a_pool_keeps_its_lineage_and_every_id() {
+    let mut pool = ExprPool::new();
+    let x = pool.add_var("x", VarKind::State);
+    let pool = pool; // from here on only shared references
+    let xr = pool.var_ref(x);
+    let one = pool.num(1.0);
+    let sum = pool.binary(Op2::Add, xr, one);
+    let lineage = pool.lineage();
+    let node: &Node = pool.node(sum);
+    let grown: Vec<ExprId> = (0..5_000)
+        .map(|i| {
+            let c = pool.num(i as f64 + 0.5);
+            pool.binary(Op2::Lt, sum, c)
+        })
+        .collect();
+    assert_eq!(node, &Node::Binary(Op2::Add, xr, one));
+    assert_eq!(pool.node(sum), node);
+    assert_eq!(pool.lineage(), lineage);
+    assert_eq!(pool.len(), 3 + 2 * 5_000);
+    assert_eq!(pool.display(grown[4_999]), "x + 1 < 4999.5");
+}
+
+/// Interning from several threads at once still hash-conses: every thread
+/// gets the same id for the same term, and ids name one term each.
+#[test]
+fn concurrent_interning_gives_one_id_per_term() {
+    let mut pool = ExprPool::new();
+    let x = pool.add_var("x", VarKind::State);
+    let pool = pool;
+    let xr = pool.var_ref(x);
+    let build = |pool: &ExprPool| -> Vec<ExprId> {
+        (0..2_000)
+            .map(|i| {
+                let c = pool.num(i as f64);
+                let sum = pool.binary(Op2::Add, xr, c);
+                pool.binary(Op2::Ge, sum, c)
+            })
+            .collect()
+    };
+    let per_thread: Vec<Vec<ExprId>> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..4).map(|_| s.spawn(|| build(&pool))).collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for ids in &per_thread[1..] {
+        assert_eq!(ids, &per_thread[0]);
+    }
+    // x, and per i: the literal (i = 0 folds x + 0 to x), the sum, the bound.
+    assert_eq!(pool.len(), 1 + 2_000 + 1_999 + 2_000);
+    assert_eq!(
+        build(&pool),
+        per_thread[0],
+        "a sequential rebuild adds nothing"
+    );
+    assert_eq!(pool.len(), 1 + 2_000 + 1_999 + 2_000);
+}
