@@ -36,10 +36,9 @@ impl Design {
 
     /// The closed-loop field X_k(x) = f(x, u_k(x)) of leaf `k`, one term per state.
     pub fn closed_loop(&self, k: usize) -> Vec<ExprId> {
-        let control = self.model.leaves[k].control.clone();
-        let inputs = self.model.inputs.clone();
+        let control = &self.model.leaves[k].control;
+        let inputs = &self.model.inputs;
         let subst = |v: crate::expr::VarId| inputs.iter().position(|&i| i == v).map(|j| control[j]);
-        let dynamics = self.model.dynamics.clone();
-        self.model.pool.substitute_all(&dynamics, &subst)
+        self.model.pool.substitute_all(&self.model.dynamics, &subst)
     }
 }

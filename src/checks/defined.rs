@@ -22,7 +22,7 @@ use crate::spec::ExitTime;
 pub(super) fn analyse(design: &Design, active: &[usize], settings: SolverSettings) -> Vec<Check> {
     let mut groups: Vec<(Vec<String>, String, Vec<(ExprId, String)>)> = Vec::new();
     for &k in active {
-        let leaf = design.model.leaves[k].clone();
+        let leaf = &design.model.leaves[k];
         let field = design.closed_loop(k);
         let mut terms: Vec<(ExprId, String)> = field
             .iter()

@@ -82,7 +82,7 @@ fn build(design: &Design) -> (Vec<Obligation>, Vec<ExprId>) {
         formulas.push(f);
         formulas.len() - 1
     };
-    let leaves = design.model.leaves.clone();
+    let leaves = &design.model.leaves;
     let pool = &design.model.pool;
     for (k, leaf) in leaves.iter().enumerate() {
         if leaf.kind == LeafKind::Condition {
@@ -106,8 +106,9 @@ fn build(design: &Design) -> (Vec<Obligation>, Vec<ExprId>) {
             queries: vec![q],
         });
     }
-    let node_omegas: Vec<ExprId> = design.regions.operating.clone();
-    let omega = design.regions.lower_all(&design.model.pool, &node_omegas);
+    let omega = design
+        .regions
+        .lower_all(&design.model.pool, &design.regions.operating);
     // Outer boxes of every node's Ω (interval propagation over the
     // relaxed formula): children whose boxes do not meet cannot overlap, so
     // each disjointness query only names the earlier siblings that might.
@@ -139,7 +140,7 @@ fn build(design: &Design) -> (Vec<Obligation>, Vec<ExprId>) {
         });
     }
     for node in 0..design.tree.len() {
-        let children = design.tree.node(node).children.clone();
+        let children = &design.tree.node(node).children;
         if children.is_empty() {
             continue;
         }
@@ -250,7 +251,7 @@ fn describe(design: &Design, ob: &Obligation, verdict: Verdict, state: Option<&[
     let refuted = verdict == Verdict::Refuted;
     match ob.kind {
         Kind::Partition { leaf, running } => {
-            let l = design.model.leaves[leaf].clone();
+            let l = &design.model.leaves[leaf];
             let what = if running.is_some() {
                 "running, success and failure partition the domain"
             } else {
@@ -323,7 +324,7 @@ fn describe(design: &Design, ob: &Obligation, verdict: Verdict, state: Option<&[
 }
 
 fn children_holding(design: &Design, node: usize, state: &[f64]) -> Vec<String> {
-    let children = design.tree.node(node).children.clone();
+    let children = &design.tree.node(node).children;
     let omegas: Vec<ExprId> = children
         .iter()
         .map(|&c| design.regions.operating[c])

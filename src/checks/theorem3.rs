@@ -119,7 +119,7 @@ fn controller_surfaces(design: &Design, abs: &Abstraction) -> Vec<Surface> {
 }
 
 fn manifold(design: &Design, s: &Surface, settings: SolverSettings) -> (Check, usize) {
-    let states = design.model.states.clone();
+    let states = &design.model.states;
     let mut queries = Vec::new();
     for (g, _, _) in &s.fields {
         let pool = &design.model.pool;
@@ -168,7 +168,7 @@ fn manifold(design: &Design, s: &Surface, settings: SolverSettings) -> (Check, u
 
 /// Repulsive points: X_1 does not point into D2 and X_2 does not point into D1.
 fn repulsion(design: &Design, s: &Surface, settings: SolverSettings) -> (Check, usize) {
-    let states = design.model.states.clone();
+    let states = &design.model.states;
     let mut queries = Vec::new();
     for (g, closures, fields) in &s.fields {
         let pool = &design.model.pool;
