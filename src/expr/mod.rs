@@ -26,7 +26,7 @@ mod print;
 pub(crate) mod scalar;
 
 use rustc_hash::FxHashMap as HashMap;
-use std::sync::{Mutex, MutexGuard, PoisonError};
+use std::sync::{Mutex, MutexGuard, OnceLock, PoisonError};
 
 pub use compile::Program;
 pub(crate) use compile::{Binding, Operation};
@@ -266,6 +266,9 @@ pub struct ExprPool {
     /// The hash-consing map. Terms are pushed to `terms` only while this
     /// lock is held, so ids are consecutive and every id is in the map.
     interned: Mutex<HashMap<Node, ExprId>>,
+    /// `false`, `true` and `0`, the terms the constructors ask for most,
+    /// once interned: their hits then take no lock.
+    literals: [OnceLock<ExprId>; 3],
     vars: Vec<VarInfo>,
     /// Unique per pool and per clone (see [`ExprPool::lineage`]).
     lineage: u64,
@@ -282,6 +285,7 @@ impl Default for ExprPool {
         ExprPool {
             terms: boxcar::Vec::new(),
             interned: Mutex::new(HashMap::default()),
+            literals: Default::default(),
             vars: Vec::new(),
             lineage: next_lineage(),
         }
@@ -297,6 +301,7 @@ impl Clone for ExprPool {
         ExprPool {
             terms: self.terms.clone(),
             interned: Mutex::new(interned.clone()),
+            literals: self.literals.clone(),
             vars: self.vars.clone(),
             lineage: next_lineage(),
         }
@@ -374,11 +379,14 @@ impl ExprPool {
     }
 
     pub fn num(&self, v: f64) -> ExprId {
+        if v.to_bits() == 0 {
+            return *self.literals[2].get_or_init(|| self.intern(Node::Num(Num(v)), Type::Number));
+        }
         self.intern(Node::Num(Num(v)), Type::Number)
     }
 
     pub fn bool(&self, b: bool) -> ExprId {
-        self.intern(Node::Bool(b), Type::Boolean)
+        *self.literals[b as usize].get_or_init(|| self.intern(Node::Bool(b), Type::Boolean))
     }
 
     pub fn var_ref(&self, v: VarId) -> ExprId {
