@@ -20,14 +20,10 @@ use rustc_hash::FxHashSet as HashSet;
 
 /// One check per leaf of P (its field, its predicates, its certificate),
 /// and one for the constraint and the other leaves' predicates.
-pub(super) fn analyse(
-    design: &mut Design,
-    active: &[usize],
-    settings: SolverSettings,
-) -> Vec<Check> {
+pub(super) fn analyse(design: &Design, active: &[usize], settings: SolverSettings) -> Vec<Check> {
     let mut groups: Vec<(Vec<String>, String, Vec<(ExprId, String)>)> = Vec::new();
     for &k in active {
-        let leaf = design.model.leaves[k].clone();
+        let leaf = &design.model.leaves[k];
         let field = design.closed_loop(k);
         let mut terms: Vec<(ExprId, String)> = field
             .iter()
@@ -66,7 +62,7 @@ pub(super) fn analyse(
 }
 
 fn check_group(
-    design: &mut Design,
+    design: &Design,
     subject: Vec<String>,
     path: String,
     terms: &[(ExprId, String)],
@@ -74,7 +70,7 @@ fn check_group(
 ) -> Check {
     let mut conditions: Vec<(ExprId, String)> = Vec::new();
     for (t, what) in terms {
-        let pool = &mut design.model.pool;
+        let pool = &design.model.pool;
         let truth = pool.bool(true);
         let mut found = Vec::new();
         undefined_where(pool, *t, truth, &mut found);
@@ -150,7 +146,7 @@ enum Task {
 /// otherwise be visited 2^k times); terms are built in the order the plain
 /// recursion builds them, so ids and queries are unchanged.
 fn undefined_where(
-    pool: &mut ExprPool,
+    pool: &ExprPool,
     e: ExprId,
     guard: ExprId,
     out: &mut Vec<(ExprId, &'static str)>,
@@ -222,7 +218,7 @@ fn visit(pool: &ExprPool, e: ExprId, guard: ExprId, stack: &mut Vec<Task>) {
 }
 
 /// The condition under which the operation at the top of `e` is undefined.
-fn own_condition(pool: &mut ExprPool, e: ExprId, zero: ExprId) -> Option<(ExprId, &'static str)> {
+fn own_condition(pool: &ExprPool, e: ExprId, zero: ExprId) -> Option<(ExprId, &'static str)> {
     match pool.node(e).clone() {
         Node::Unary(Op1::Sqrt, a) => {
             Some((pool.binary(Op2::Lt, a, zero), "sqrt of a negative number"))
@@ -242,7 +238,7 @@ fn own_condition(pool: &mut ExprPool, e: ExprId, zero: ExprId) -> Option<(ExprId
 }
 
 fn power_condition(
-    pool: &mut ExprPool,
+    pool: &ExprPool,
     x: ExprId,
     p: ExprId,
     zero: ExprId,

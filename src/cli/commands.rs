@@ -312,7 +312,7 @@ fn with_progress<T>(common: &Common, name: &str, work: impl FnOnce() -> T) -> T 
 /// Monte Carlo evidence checked against the derived prepares graph and the
 /// assumed exit times.
 fn simulate_evidence(
-    design: &mut Design,
+    design: &Design,
     analysis: &checks::Analysis,
     e: &Evidence,
     jobs: usize,
@@ -363,11 +363,11 @@ fn simulate_evidence(
 
 fn graph(spec: &Path, what: GraphKind, format: Format, common: &Common) -> Result<i32, CliError> {
     let settings = settings(common)?;
-    let mut design = load(spec)?;
+    let design = load(spec)?;
     let graph = match what {
         GraphKind::Tree => ctbt::report::tree_graph(&design),
         GraphKind::Prepares => {
-            let analysis = checks::analyse_checked(&mut design, &settings)?;
+            let analysis = checks::analyse_checked(&design, &settings)?;
             ctbt::report::prepares_graph(&design, &analysis)
         }
     };
@@ -388,10 +388,10 @@ fn graph(spec: &Path, what: GraphKind, format: Format, common: &Common) -> Resul
 
 fn regions(spec: &Path, format: Format, common: &Common) -> Result<i32, CliError> {
     let settings = settings(common)?;
-    let mut design = load(spec)?;
+    let design = load(spec)?;
     RegionsReport::check_size(&design).map_err(CliError::Usage)?;
-    checks::preflight(&mut design, &settings)?;
-    let active = checks::active_leaves(&mut design, &settings);
+    checks::preflight(&design, &settings)?;
+    let active = checks::active_leaves(&design, &settings);
     let report = RegionsReport::new(&design, &active);
     let out = match format {
         Format::Text => report.to_text(),

@@ -310,7 +310,7 @@ impl<'a> Validator<'a> {
                 later: &later,
                 scope: Scope::State,
             };
-            match expr::parse_value(text, &mut self.pool, &names) {
+            match expr::parse_value(text, &self.pool, &names) {
                 Ok((e, _, value)) => {
                     // A term stands for its define's name in messages, unless
                     // it is a constant or a bare name (an alias).
@@ -349,7 +349,7 @@ impl<'a> Validator<'a> {
             later: &none,
             scope,
         };
-        match expr::parse_strict(text, &mut self.pool, &names, ty) {
+        match expr::parse_strict(text, &self.pool, &names, ty) {
             Ok(e) => {
                 self.written
                     .entry(e)
