@@ -766,3 +766,104 @@ fn states_listed_out_of_pool_order() {
     assert_eq!(decide_by_sweep(&p, g), Some(SatOutcome::Unsat));
     assert_eq!(check_sat_by_solver(&p, g, &limits(10)), SatOutcome::Unsat);
 }
+
+/// A coefficient of varied magnitude: thousandths, units, thousands.
+fn wide_coef(g: &mut Gen) -> f64 {
+    let base = g.below(41) as f64 - 20.0;
+    [0.001, 0.1, 1.0, 1000.0][g.below(4) as usize] * base
+}
+
+fn wide_affine(g: &mut Gen, vars: &[&str]) -> String {
+    let mut terms = Vec::new();
+    for v in vars {
+        if g.below(4) == 0 {
+            continue;
+        }
+        terms.push(match g.below(3) {
+            0 => format!("{} * {v}", wide_coef(g)),
+            1 => format!("{v} / {}", (g.below(7) + 1) as f64 * 0.5),
+            _ => format!("-({v} - {})", wide_coef(g)),
+        });
+    }
+    terms.push(format!("{}", wide_coef(g)));
+    terms.join(" + ")
+}
+
+/// Random queries over one to three states, some unbounded, with an
+/// equality carrier, a constraint and coefficients of varied magnitude:
+/// the sweep, when it decides, never contradicts z3.
+fn wide_differential(cases: u64, seed: u64) -> (usize, usize, usize) {
+    let mut g = Gen(seed);
+    let (mut sat, mut unsat, mut declined) = (0, 0, 0);
+    let ops = ["<", "<=", ">", ">=", "==", "!="];
+    for case in 0..cases {
+        let n = 1 + (case % 3) as usize;
+        let names = ["x", "y", "z"];
+        let mut s = Space::new();
+        for v in &names[..n] {
+            let dom = (g.below(3) > 0).then(|| {
+                let lo = wide_coef(&mut g).min(0.0);
+                (lo, lo + 1.0 + g.below(5) as f64)
+            });
+            s = s.state(v, dom);
+        }
+        let vars = &names[..n];
+        let cmp = |g: &mut Gen| {
+            let op = ops[g.below(6) as usize];
+            format!("{} {op} {}", wide_affine(g, vars), wide_affine(g, vars))
+        };
+        let eqs: Vec<String> = (0..n - 1)
+            .map(|_| format!("{} == {}", wide_affine(&mut g, vars), wide_coef(&mut g)))
+            .collect();
+        let atoms: Vec<String> = (0..5).map(|_| cmp(&mut g)).collect();
+        let body = shared_formula(&mut g, &atoms, 6);
+        let src = if eqs.is_empty() {
+            body
+        } else {
+            format!("{} and ({body})", eqs.join(" and "))
+        };
+        let constraint =
+            (g.below(2) == 0).then(|| format!("({}) or ({})", cmp(&mut g), cmp(&mut g)));
+        let f = s.f(&src);
+        let c = constraint.as_deref().map(|c| s.f(c));
+        let problem = s.problem(c);
+        let Some(by_sweep) = decide_by_sweep(&problem, f) else {
+            declined += 1;
+            continue;
+        };
+        let by_z3 = check_sat_by_solver(&problem, f, &limits(10));
+        match (&by_sweep, &by_z3) {
+            (SatOutcome::Unsat, SatOutcome::Sat(w)) => {
+                panic!("case {case}: `{src}` / {constraint:?}: sweep unsat, z3 has {w:?}")
+            }
+            (SatOutcome::Sat(w), SatOutcome::Unsat) => {
+                panic!("case {case}: `{src}` / {constraint:?}: z3 unsat, sweep has {w:?}")
+            }
+            (SatOutcome::Sat(w), _) => {
+                assert_eq!(w.certificate, Certificate::Exact);
+                sat += 1
+            }
+            (SatOutcome::Unsat, _) => unsat += 1,
+            (other, _) => panic!("case {case}: the sweep gave {other:?}"),
+        }
+    }
+    (sat, unsat, declined)
+}
+
+#[test]
+fn wide_coefficients_unbounded_states_and_constraints_agree_with_z3() {
+    let (sat, unsat, declined) = wide_differential(150, 55);
+    assert!(
+        sat >= 20 && unsat >= 20,
+        "sat {sat}, unsat {unsat}, declined {declined}"
+    );
+}
+
+#[test]
+#[ignore]
+fn wide_differential_long() {
+    for seed in 0..20 {
+        let r = wide_differential(500, 1000 + seed);
+        eprintln!("seed {seed}: {r:?}");
+    }
+}
