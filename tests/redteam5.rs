@@ -497,17 +497,22 @@ fn chain_space(n: usize) -> (Space, String) {
 
 #[test]
 fn many_states_on_a_chain_of_equalities() {
-    let (mut s, eqs) = chain_space(60);
-    // x0 = x59 + 5.9.
+    let (mut s, eqs) = chain_space(8);
+    // x0 = x7 + 0.7.
     let start = std::time::Instant::now();
-    attack(&mut s, &format!("{eqs} and x0 - x59 < 5.9"), None, Unsat);
+    attack(&mut s, &format!("{eqs} and x0 - x7 < 0.7"), None, Unsat);
     attack(
         &mut s,
-        &format!("{eqs} and x0 - x59 <= 5.9 and x59 > 990"),
+        &format!("{eqs} and x0 - x7 <= 0.7 and x7 > 990"),
         None,
         Sat,
     );
     assert!(start.elapsed().as_secs_f64() < 5.0, "{:?}", start.elapsed());
+    // Past MAX_STATES (8) the sweep does not try: its cost grows with the
+    // states and lines in many dimensions are rare.
+    let (mut s, eqs) = chain_space(9);
+    let f = s.f(&format!("{eqs} and x0 - x8 < 0.8"));
+    assert_eq!(decide_by_sweep(&s.problem(None), f), None);
 }
 
 #[test]

@@ -5,20 +5,55 @@
 //! `if`) become `true`, which is still a superset.
 
 use crate::expr::{ExprId, ExprPool, Node, Op1, Op2, Op3, Type};
+use rustc_hash::FxHashMap;
 
 /// A term whose set contains the closure of `e`'s set.
 pub fn closure(pool: &ExprPool, e: ExprId) -> ExprId {
-    relax(pool, e, true)
+    Relax {
+        pool,
+        done: FxHashMap::default(),
+        jumps: FxHashMap::default(),
+    }
+    .relax(e, true)
+}
+
+/// One closure's work, each shared subterm relaxed once per polarity
+/// (region formulas are DAGs with much sharing: a tree walk repeats it).
+struct Relax<'a> {
+    pool: &'a ExprPool,
+    done: FxHashMap<(ExprId, bool), ExprId>,
+    /// Per numeric term: whether it can jump (`discontinuous`).
+    jumps: FxHashMap<ExprId, bool>,
+}
+
+impl Relax<'_> {
+    fn relax(&mut self, e: ExprId, positive: bool) -> ExprId {
+        if let Some(&r) = self.done.get(&(e, positive)) {
+            return r;
+        }
+        let r = relax(self, e, positive);
+        self.done.insert((e, positive), r);
+        r
+    }
+
+    fn discontinuous(&mut self, e: ExprId) -> bool {
+        let pool = self.pool;
+        *self
+            .jumps
+            .entry(e)
+            .or_insert_with(|| discontinuous(pool, e))
+    }
 }
 
 /// `positive`: relax `e` itself; otherwise relax `not e`.
-fn relax(pool: &ExprPool, e: ExprId, positive: bool) -> ExprId {
+fn relax(r: &mut Relax, e: ExprId, positive: bool) -> ExprId {
+    let pool = r.pool;
     match pool.node(e).clone() {
         Node::Bool(b) => pool.bool(b == positive),
-        Node::Unary(Op1::Not, a) => relax(pool, a, !positive),
+        Node::Unary(Op1::Not, a) => r.relax(a, !positive),
         Node::And(ts) | Node::Or(ts) => {
             let is_and = matches!(pool.node(e), Node::And(_)) == positive;
-            let parts: Vec<ExprId> = ts.iter().map(|&t| relax(pool, t, positive)).collect();
+            let parts: Vec<ExprId> = ts.iter().map(|&t| r.relax(t, positive)).collect();
             if is_and {
                 pool.and(parts)
             } else {
@@ -27,14 +62,14 @@ fn relax(pool: &ExprPool, e: ExprId, positive: bool) -> ExprId {
         }
         Node::Ternary(Op3::If, c, a, b) if pool.ty(e) == Type::Boolean => {
             // if(c, a, b) = (c ∧ a) ∨ (¬c ∧ b); its negation (c ∧ ¬a) ∨ (¬c ∧ ¬b).
-            let (rc, rnc) = (relax(pool, c, true), relax(pool, c, false));
-            let (ra, rb) = (relax(pool, a, positive), relax(pool, b, positive));
+            let (rc, rnc) = (r.relax(c, true), r.relax(c, false));
+            let (ra, rb) = (r.relax(a, positive), r.relax(b, positive));
             let first = pool.and([rc, ra]);
             let second = pool.and([rnc, rb]);
             pool.or([first, second])
         }
         Node::Binary(op, a, b) if op.is_comparison() => {
-            if discontinuous(pool, a) || discontinuous(pool, b) {
+            if r.discontinuous(a) || r.discontinuous(b) {
                 return pool.bool(true);
             }
             let op = if positive { op } else { op.negated() };

@@ -35,7 +35,15 @@ use super::{Certificate, Problem, SatOutcome, Witness};
 use crate::expr::{ExprId, Node, Op1, Op2, VarKind};
 
 /// Largest query (distinct subterms) swept; larger ones go to the solver.
-const MAX_NODES: usize = 50_000;
+/// The sweep runs outside the watchdog, and its worst case grows with the
+/// square of the size (every root passed flipping every gate above it: a
+/// 28 000-node chain of exclusive ors takes about 0.3 s in release).
+const MAX_NODES: usize = 20_000;
+
+/// Most states swept: the affine forms and the elimination grow with the
+/// number of states, and a line or a point in many dimensions is rare
+/// (400 states took 2.6 s before the sweep found it did not apply).
+const MAX_STATES: usize = 8;
 
 /// Exact rationals of machine size: the coefficients are short decimals,
 /// and every operation is checked — an overflow hands the query on to the
@@ -169,6 +177,9 @@ type LineAtom = (Op2, Q, Q);
 /// its equalities leave at most a line; `None` otherwise (or if the
 /// evaluator does not confirm a sample).
 pub(crate) fn decide(problem: &Problem, formula: ExprId) -> Option<SatOutcome> {
+    if problem.states.len() > MAX_STATES {
+        return None;
+    }
     let skeleton = skeleton(problem, formula)?;
     let (x0, d) = match carrier(problem, &skeleton)? {
         Carrier::Empty => return Some(SatOutcome::Unsat),
