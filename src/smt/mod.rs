@@ -269,12 +269,20 @@ fn decide(
                 "the query has more than {MAX_NODES} distinct subterms; simplify the design"
             )))
         }
-        Ok(()) => match (sweep == Sweep::First)
-            .then(|| sweep::decide(problem, formula))
-            .flatten()
-            .inspect(|_| swept = Some(()))
-            .or_else(|| cheap(problem, formula))
-        {
+        Ok(()) => match {
+            let swept_first = sweep == Sweep::First && sweep::first(problem, formula);
+            let mut by_sweep = || {
+                (sweep == Sweep::First)
+                    .then(|| sweep::decide(problem, formula))
+                    .flatten()
+                    .inspect(|_| swept = Some(()))
+            };
+            if swept_first {
+                by_sweep().or_else(|| cheap(problem, formula))
+            } else {
+                cheap(problem, formula).or_else(by_sweep)
+            }
+        } {
             Some(outcome) => outcome,
             None if degree(problem, formula) > MAX_DEGREE => {
                 SatOutcome::Unknown(Unknown::Solver(format!(

@@ -173,6 +173,21 @@ enum Carrier {
 /// A comparison along the line: slope·t + value ⋈ 0.
 type LineAtom = (Op2, Q, Q);
 
+/// Whether to sweep before interval propagation: on a line in the plane
+/// (a top-level equality, two or more states) intervals can neither show
+/// a thin set empty nor certify a point of it, and the sweep decides at
+/// once; elsewhere intervals are cheaper and decide most queries (a
+/// one-state chain's queries take a third of the sweep's time).
+pub(crate) fn first(problem: &Problem, formula: ExprId) -> bool {
+    let pool = problem.pool;
+    let is_equality = |e: &ExprId| matches!(pool.node(*e), Node::Binary(Op2::Eq, ..));
+    problem.states.len() >= 2
+        && match pool.node(formula) {
+            Node::And(ts) => ts.iter().any(is_equality),
+            _ => is_equality(&formula),
+        }
+}
+
 /// Decides `formula` over box ∩ constraint exactly, if it is affine and
 /// its equalities leave at most a line; `None` otherwise (or if the
 /// evaluator does not confirm a sample).
