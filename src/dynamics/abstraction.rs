@@ -238,6 +238,18 @@ impl Transition {
     }
 }
 
+/// A possible move from an exit into a part, before the solver has seen it.
+struct Candidate {
+    from: usize,
+    to: usize,
+    surface: usize,
+    transition: Transition,
+    /// meet ∧ a strict first-order crossing (arrivals only).
+    first_order: Option<ExprId>,
+    /// meet ∧ corners ∧ the full crossing condition.
+    full: ExprId,
+}
+
 /// One (part, surface, transition) whose exit the solver could not rule out.
 struct Exit {
     part: usize,
@@ -782,7 +794,9 @@ impl Abstraction {
         Query::from(pool.and(parts))
     }
 
-    /// Moves from each open exit to every other part it may enter.
+    /// Moves from each open exit to every other part it may enter: a
+    /// strict first-order crossing certified on a box is a certain move;
+    /// what the full crossing condition does not rule out is possible.
     fn part_moves(
         &mut self,
         design: &Design,
@@ -790,18 +804,8 @@ impl Abstraction {
         settings: SolverSettings,
         closure: Option<ExprId>,
     ) {
-        struct Candidate {
-            from: usize,
-            to: usize,
-            surface: usize,
-            transition: Transition,
-            first_order: Option<ExprId>,
-            full: ExprId,
-        }
         let mut candidates = Vec::new();
         for e in open {
-            let g = self.surfaces.surfaces[e.surface].g;
-            let from_leaf = self.parts[e.part].leaf;
             let here =
                 Self::solver(design, settings_for_certificates(), closure).enclosing_box(e.source);
             let Some(here) = here else { continue };
@@ -810,52 +814,74 @@ impl Abstraction {
                 if q == e.part || !boxes_meet(&here, self.boxes[q].as_deref()) {
                     continue;
                 }
-                let q_near = near.formula(self, design, q);
-                let pool = &design.model.pool;
-                let target: Vec<ExprId> = e
-                    .transition
-                    .after()
-                    .into_iter()
-                    .map(|a| {
-                        let f = self.at_sign(pool, q_near, e.surface, a);
-                        self.closed(pool, f)
-                    })
-                    .collect();
-                let target = pool.or(target);
-                let meet = pool.and([e.source, target]);
-                if pool.as_bool(meet) == Some(false) {
-                    continue;
-                }
-                let (first_order, cross) = match e.transition {
-                    Transition::Arrive { up } => (
-                        Some(self.strict_first_order(design, from_leaf, g, up)),
-                        self.arrival(design, from_leaf, g, up),
-                    ),
-                    Transition::Leave { up } => {
-                        let g = self.surfaces.surfaces[e.surface].g;
-                        (None, self.weak(design, self.parts[q].leaf, g, up))
-                    }
-                };
-                let ends = (near.formula(self, design, e.part), q_near);
-                let corners = self.corners(design, e, q, ends, meet, closure);
-                let pool = &design.model.pool;
-                let meet = pool.and([meet, corners]);
-                if pool.as_bool(meet) == Some(false) {
-                    continue;
-                }
-                let full = pool.and([meet, cross]);
-                let first_order = first_order.map(|c| pool.and([meet, c]));
-                candidates.push(Candidate {
-                    from: e.part,
-                    to: q,
-                    surface: e.surface,
-                    transition: e.transition,
-                    first_order,
-                    full,
-                });
+                candidates.extend(self.candidate(design, e, q, &mut near, closure));
             }
         }
-        // A strict first-order crossing, certified on a box, is a certain move.
+        let rest = self.first_order_moves(design, candidates, settings, closure);
+        self.possible_moves(design, rest, settings, closure);
+    }
+
+    /// The move from exit e into part q, unless its formulas are literally
+    /// false: the first-order and full crossing conditions at the meeting
+    /// points of the two closures (corners included).
+    fn candidate(
+        &self,
+        design: &Design,
+        e: &Exit,
+        q: usize,
+        near: &mut Near,
+        closure: Option<ExprId>,
+    ) -> Option<Candidate> {
+        let g = self.surfaces.surfaces[e.surface].g;
+        let from_leaf = self.parts[e.part].leaf;
+        let q_near = near.formula(self, design, q);
+        let pool = &design.model.pool;
+        let target: Vec<ExprId> = e
+            .transition
+            .after()
+            .into_iter()
+            .map(|a| {
+                let f = self.at_sign(pool, q_near, e.surface, a);
+                self.closed(pool, f)
+            })
+            .collect();
+        let target = pool.or(target);
+        let meet = pool.and([e.source, target]);
+        if pool.as_bool(meet) == Some(false) {
+            return None;
+        }
+        let (first_order, cross) = match e.transition {
+            Transition::Arrive { up } => (
+                Some(self.strict_first_order(design, from_leaf, g, up)),
+                self.arrival(design, from_leaf, g, up),
+            ),
+            Transition::Leave { up } => (None, self.weak(design, self.parts[q].leaf, g, up)),
+        };
+        let ends = (near.formula(self, design, e.part), q_near);
+        let corners = self.corners(design, e, q, ends, meet, closure);
+        let meet = pool.and([meet, corners]);
+        if pool.as_bool(meet) == Some(false) {
+            return None;
+        }
+        Some(Candidate {
+            from: e.part,
+            to: q,
+            surface: e.surface,
+            transition: e.transition,
+            first_order: first_order.map(|c| pool.and([meet, c])),
+            full: pool.and([meet, cross]),
+        })
+    }
+
+    /// Pushes the candidates whose strict first-order crossing is
+    /// satisfiable (certain where a box certifies it); returns the rest.
+    fn first_order_moves(
+        &mut self,
+        design: &Design,
+        candidates: Vec<Candidate>,
+        settings: SolverSettings,
+        closure: Option<ExprId>,
+    ) -> Vec<Candidate> {
         let quick = SolverSettings {
             timeout: settings.timeout / QUICK_DIVISOR,
             ..settings
@@ -895,6 +921,18 @@ impl Abstraction {
                 _ => rest.push(c),
             }
         }
+        rest
+    }
+
+    /// Pushes every candidate the full crossing condition does not rule
+    /// out, as a possible (never certain) move.
+    fn possible_moves(
+        &mut self,
+        design: &Design,
+        rest: Vec<Candidate>,
+        settings: SolverSettings,
+        closure: Option<ExprId>,
+    ) {
         let fulls: Vec<Query> = rest.iter().map(|c| Query::from(c.full)).collect();
         let solved = Self::solver(design, settings, closure).ask_all(&fulls);
         self.note(&solved);
