@@ -255,9 +255,34 @@ impl<'a> Solver<'a> {
         }
     }
 
-    /// Decides every query, on `jobs` threads.
+    /// Decides every query, on `jobs` threads. A query asked twice in one
+    /// batch is decided once: run in parallel, both copies would miss the
+    /// cache, and the report's query count would depend on scheduling.
     pub fn ask_all(&self, queries: &[Query]) -> Vec<Solved> {
-        parallel_map(self.jobs, queries, |q| self.ask(*q))
+        let mut first: rustc_hash::FxHashMap<ExprId, usize> = Default::default();
+        let mut unique = Vec::new();
+        let slot: Vec<usize> = queries
+            .iter()
+            .map(|q| {
+                *first.entry(q.exact).or_insert_with(|| {
+                    unique.push(*q);
+                    unique.len() - 1
+                })
+            })
+            .collect();
+        let solved = parallel_map(self.jobs, &unique, |q| self.ask(*q));
+        let mut told = vec![false; solved.len()];
+        slot.into_iter()
+            .map(|k| {
+                let mut s = solved[k].clone();
+                if std::mem::replace(&mut told[k], true) {
+                    // The copy costs what a cache hit costs.
+                    s.millis = 0;
+                    s.calls = 0;
+                }
+                s
+            })
+            .collect()
     }
 }
 
