@@ -400,3 +400,35 @@ fn a_query_past_the_subterm_limit_is_refused_before_any_work() {
     // and certification took 6 s in a release build.
     assert!(secs < 2.0, "took {secs} s");
 }
+
+/// Found by the issue-12 audit: the formulas of the abstraction are built
+/// outside any query's limit, and on a huge surface each exit took the
+/// surface's Lie derivative again (a chain of 200 000 divisions ran 28 s
+/// under `--time-limit 20`). Derivatives are now taken once per term, and
+/// building the moves stops at the run's deadline, leaving the checks that
+/// need them unknown with the flag to raise.
+#[test]
+fn the_run_time_limit_also_cuts_building_the_moves() {
+    let chain = format!("x{}", " / x".repeat(20_000));
+    let text = format!(
+        r#"{{"ctbt": 1, "name": "divisions", "state": ["x"], "input": ["u"], "dynamics": {{"x": "u"}},
+            "domain": {{"x": [0.5, 2]}}, "tree": "go",
+            "leaves": {{"go": {{"control": {{"u": "1"}}, "success": "{chain} > 0.5"}}}}}}"#
+    );
+    let (_dir, path) = temp_spec(&text);
+    let start = Instant::now();
+    let out = ctbt()
+        .arg("check")
+        .arg(&path)
+        .args(["--time-limit", "1"])
+        .output()
+        .unwrap();
+    let secs = start.elapsed().as_secs_f64();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{stdout}");
+    assert!(stdout.contains("verdict: unknown"), "{stdout}");
+    assert!(stdout.contains("raise --time-limit"), "{stdout}");
+    // Parsing and the regions of a 20 000-division chain in a debug build
+    // take a few seconds of their own; the moves then stop at once.
+    assert!(secs < 12.0, "took {secs} s");
+}

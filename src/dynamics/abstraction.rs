@@ -73,6 +73,11 @@ pub const BARRIER_RATE: f64 = 1000.0;
 /// their signs chosen jointly (3^k × 3^k sign pairs); more fall back to one
 /// conjunct per surface (sound, coarser).
 pub const JOINT_CORNERS: usize = 3;
+/// Why the moves stop being built when the run's deadline passes (the
+/// queries after it would all be unknown; the formulas for them can take
+/// seconds on huge terms, outside any query's limit).
+const RUN_OVER: &str = "the run's time limit (--time-limit) passed while the moves were being built; raise --time-limit";
+
 /// The quick attempts get this fraction of the per-query time limit.
 pub const QUICK_DIVISOR: u32 = 5;
 
@@ -529,6 +534,10 @@ impl Abstraction {
         let mut exits = Vec::new();
         let mut queries = Vec::new();
         for (p, s) in self.touching(design, quick, closure) {
+            if crate::smt::run_deadline_passed() {
+                self.mark_incomplete(RUN_OVER.into());
+                break;
+            }
             {
                 for t in Transition::ALL {
                     let (exit, query) = self.exit_query(design, p, s, t);
@@ -806,6 +815,10 @@ impl Abstraction {
     ) {
         let mut candidates = Vec::new();
         for e in open {
+            if crate::smt::run_deadline_passed() {
+                self.mark_incomplete(RUN_OVER.into());
+                break;
+            }
             let here =
                 Self::solver(design, settings_for_certificates(), closure).enclosing_box(e.source);
             let Some(here) = here else { continue };

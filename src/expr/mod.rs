@@ -270,6 +270,10 @@ pub struct ExprPool {
     /// `false`, `true` and `0`, the terms the constructors ask for most,
     /// once interned: their hits then take no lock.
     literals: [OnceLock<ExprId>; 3],
+    /// ∂e/∂v already taken: a pure function of terms that never change, and
+    /// on a large term each one interns as many nodes again (the Lie
+    /// derivatives of one surface are asked for at every exit across it).
+    derivatives: Mutex<HashMap<(ExprId, VarId), ExprId>>,
     vars: Vec<VarInfo>,
     /// Unique per pool and per clone (see [`ExprPool::lineage`]).
     lineage: u64,
@@ -287,6 +291,7 @@ impl Default for ExprPool {
             terms: boxcar::Vec::new(),
             interned: Mutex::new(HashMap::default()),
             literals: Default::default(),
+            derivatives: Mutex::new(HashMap::default()),
             vars: Vec::new(),
             lineage: next_lineage(),
         }
@@ -303,6 +308,12 @@ impl Clone for ExprPool {
             terms: self.terms.clone(),
             interned: Mutex::new(interned.clone()),
             literals: self.literals.clone(),
+            derivatives: Mutex::new(
+                self.derivatives
+                    .lock()
+                    .unwrap_or_else(|p| p.into_inner())
+                    .clone(),
+            ),
             vars: self.vars.clone(),
             lineage: next_lineage(),
         }
@@ -717,7 +728,23 @@ impl ExprPool {
     /// Symbolic partial derivative ∂e/∂v (see `diff.rs` for the rules at
     /// non-smooth points).
     pub fn derivative(&self, e: ExprId, v: VarId) -> ExprId {
-        diff::derivative(self, e, v)
+        let known = |pool: &ExprPool| {
+            pool.derivatives
+                .lock()
+                .unwrap_or_else(|p| p.into_inner())
+                .get(&(e, v))
+                .copied()
+        };
+        if let Some(d) = known(self) {
+            return d;
+        }
+        // Not under the lock: differentiating interns terms.
+        let d = diff::derivative(self, e, v);
+        self.derivatives
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .insert((e, v), d);
+        d
     }
 
     /// Prints `e` in the spec's expression syntax; `parse` reads it back to

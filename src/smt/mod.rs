@@ -212,6 +212,12 @@ pub fn set_run_deadline(deadline: Instant) {
     let _ = RUN_DEADLINE.set(deadline);
 }
 
+/// Whether the whole run's deadline has passed: work outside the queries
+/// (building the abstraction's formulas) stops there too.
+pub fn run_deadline_passed() -> bool {
+    RUN_DEADLINE.get().is_some_and(|d| Instant::now() >= *d)
+}
+
 /// Decides whether some state in domain ∩ constraint satisfies `formula`
 /// (a boolean term over states and parameters).
 pub fn check_sat(problem: &Problem, formula: ExprId, limits: &Limits) -> SatOutcome {
@@ -256,7 +262,7 @@ fn decide(
     QUERIES_STARTED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let mut checks = 0;
     let mut swept = None;
-    let run_over = RUN_DEADLINE.get().is_some_and(|d| Instant::now() >= *d);
+    let run_over = run_deadline_passed();
     let outcome = match validate_problem(problem, formula) {
         _ if run_over => SatOutcome::Unknown(Unknown::RunLimit),
         Err(why) => SatOutcome::Unknown(Unknown::Solver(format!("invalid query: {why}"))),
