@@ -255,6 +255,26 @@ fn jobs_above_the_cores_are_capped_with_a_warning() {
         .stderr(predicate::str::contains("--jobs").not());
 }
 
+/// 512 MiB per solver thread: 1 024 threads need 512 GiB, more than any
+/// machine this runs on has available, so the memory cap applies first
+/// (read from /proc/meminfo, hence Linux only), then the core cap.
+#[cfg(target_os = "linux")]
+#[test]
+fn jobs_beyond_the_memory_are_capped_with_a_warning() {
+    let out = ctbt()
+        .arg("check")
+        .arg(fixture("decay-proved.json"))
+        .args(["--jobs", "1024"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("warning: --jobs 1024 needs more memory than is available ("),
+        "{err}"
+    );
+}
+
 // ---- Bounds are upper bounds (9.4, 12.1) ---------------------------------
 
 #[test]
@@ -280,6 +300,29 @@ fn an_infinite_tau_is_never_proved() {
     );
     assert_eq!(r["bounds"]["t_prime"], Value::Null);
     assert_eq!(r["bounds"]["t_prime_verdict"], "unknown");
+}
+
+/// The other way to an infinite τ: bounds of V too wide for f64
+/// (1e308 − (−1e308) overflows) at an ordinary rate.
+#[test]
+fn bounds_too_wide_for_f64_give_no_exit_time() {
+    let (code, r, _) = check_json(&fixture("huge-bounds.json"), &[]);
+    assert_eq!(code, 1);
+    assert_eq!(r["verdict"], "unknown");
+    let exit = check_named(&r, "theorem4.exit_time");
+    assert_eq!(exit[0]["verdict"], "unknown");
+    assert!(
+        exit[0]["detail"]
+            .as_str()
+            .unwrap()
+            .contains("not a finite number"),
+        "{}",
+        exit[0]
+    );
+    assert_eq!(
+        r["bounds"]["tau"]["go"],
+        serde_json::json!({"value": null, "source": "unknown"})
+    );
 }
 
 #[test]
