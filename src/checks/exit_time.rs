@@ -45,17 +45,22 @@ pub(super) fn exit_time(
         swept: 0,
     };
     let never_outside = ctx.ask(Query::from(set)) == Answer::No;
-    let (verdict, tau, witness, detail) = match ctx.design.model.leaves[leaf].exit_time.clone() {
-        _ if never_outside => (Verdict::Proved, Some(0.0), None, format!("Ω_{name} \\ S_0 is empty: `{name}` only runs inside S_0, so τ = 0")),
+    let Finding {
+        verdict,
+        tau,
+        witness,
+        detail,
+    } = match ctx.design.model.leaves[leaf].exit_time.clone() {
+        _ if never_outside => Finding::new(Verdict::Proved, Some(0.0), None, format!("Ω_{name} \\ S_0 is empty: `{name}` only runs inside S_0, so τ = 0")),
         Some(ExitTime::Progress(c)) => ctx.certificate(region, abs, leaf, &c, false),
         Some(ExitTime::Decay(c)) => ctx.certificate(region, abs, leaf, &c, true),
         Some(ExitTime::Assume(t)) => match ctx.equilibrium(set, leaf) {
-            Some(w) => (Verdict::Refuted, None, Some(w.clone()), equilibrium_detail(ctx.design, &name, &w, Some(t))),
-            None => (Verdict::Assumed, Some(t), None, format!("τ = {} assumed by the spec (no equilibrium of `{name}`'s field was found in Ω_{name} \\ S_0)", shortest(t))),
+            Some(w) => Finding::new(Verdict::Refuted, None, Some(w.clone()), equilibrium_detail(ctx.design, &name, &w, Some(t))),
+            None => Finding::new(Verdict::Assumed, Some(t), None, format!("τ = {} assumed by the spec (no equilibrium of `{name}`'s field was found in Ω_{name} \\ S_0)", shortest(t))),
         },
         None => match ctx.equilibrium(set, leaf) {
-            Some(w) => (Verdict::Refuted, None, Some(w.clone()), equilibrium_detail(ctx.design, &name, &w, None)),
-            None => (Verdict::Unknown, None, None, format!("no exit-time certificate or assumption for `{name}`; add \"exit_time\" to the leaf")),
+            Some(w) => Finding::new(Verdict::Refuted, None, Some(w.clone()), equilibrium_detail(ctx.design, &name, &w, None)),
+            None => Finding::new(Verdict::Unknown, None, None, format!("no exit-time certificate or assumption for `{name}`; add \"exit_time\" to the leaf")),
         },
     };
     // An assumed τ is the spec's word (z3 only failed to refute it).
@@ -98,6 +103,31 @@ fn outside_success(design: &Design, leaf: usize) -> ExprId {
         .lower_all(&design.model.pool, &[omega, root_success]);
     let not_success = design.model.pool.not(lowered[1]);
     design.model.pool.and([lowered[0], not_success])
+}
+
+/// What an exit-time argument shows: the verdict, τ when known, a
+/// certified witness when refuted, and the report's detail.
+struct Finding {
+    verdict: Verdict,
+    tau: Option<f64>,
+    witness: Option<Vec<f64>>,
+    detail: String,
+}
+
+impl Finding {
+    fn new(
+        verdict: Verdict,
+        tau: Option<f64>,
+        witness: Option<Vec<f64>>,
+        detail: String,
+    ) -> Finding {
+        Finding {
+            verdict,
+            tau,
+            witness,
+            detail,
+        }
+    }
 }
 
 struct Ctx<'a> {
@@ -144,11 +174,11 @@ impl Ctx<'_> {
         leaf: usize,
         c: &Certificate,
         decay: bool,
-    ) -> (Verdict, Option<f64>, Option<Vec<f64>>, String) {
+    ) -> Finding {
         let field = &abs.fields[leaf];
         let v_text = self.design.model.show(c.v);
         if crate::dynamics::closure::discontinuous(&self.design.model.pool, c.v) {
-            return (
+            return Finding::new(
                 Verdict::Unknown,
                 None,
                 None,
@@ -164,7 +194,7 @@ impl Ctx<'_> {
                 .then_some(v)
         }) {
             let name = &model.pool.var(v).name;
-            return (
+            return Finding::new(
                 Verdict::Unknown,
                 None,
                 None,
@@ -194,10 +224,10 @@ impl Ctx<'_> {
                 Answer::Yes(w) => {
                     let got = self.value(vdot, &w);
                     let detail = format!("at {}: d/dt V = {} > {rate_text} (V = {v_text}), so the certificate fails on cl(Ω \\ S_0)", format_state(self.design, &w), shortest(got));
-                    return (Verdict::Refuted, None, Some(w), detail);
+                    return Finding::new(Verdict::Refuted, None, Some(w), detail);
                 }
                 Answer::Maybe(why) => {
-                    return (
+                    return Finding::new(
                         Verdict::Unknown,
                         None,
                         None,
@@ -211,7 +241,7 @@ impl Ctx<'_> {
         }
         let (lo, hi) = match self.v_bounds(region, c) {
             Ok(b) => b,
-            Err(why) => return (Verdict::Unknown, None, None, why),
+            Err(why) => return Finding::new(Verdict::Unknown, None, None, why),
         };
         // lo, hi and the rate stand for the decimals they are read as,
         // which may lie up to half an ulp beyond the f64: where they are
@@ -227,7 +257,7 @@ impl Ctx<'_> {
         let (lo, hi, rate) = (widen(lo, false), widen(hi, true), widen(c.rate, false));
         let tau = if decay {
             if lo <= 0.0 {
-                return (Verdict::Unknown, None, None, format!("V is not bounded away from 0 on cl(Ω \\ S_0) (the best lower bound found is {}); a decay certificate needs V ≥ V_lo > 0: give \"bounds\" with V_lo > 0 if they hold, or use \"progress\"", lower_short(lo)));
+                return Finding::new(Verdict::Unknown, None, None, format!("V is not bounded away from 0 on cl(Ω \\ S_0) (the best lower bound found is {}); a decay certificate needs V ≥ V_lo > 0: give \"bounds\" with V_lo > 0 if they hold, or use \"progress\"", lower_short(lo)));
             }
             super::upward::decay_tau(lo, hi, rate)
         } else {
@@ -240,7 +270,7 @@ impl Ctx<'_> {
         };
         // V's range and τ printed short, each on its safe side: the
         // interval only grows and τ only rises.
-        (
+        Finding::new(
             Verdict::Proved,
             Some(tau),
             None,
@@ -268,7 +298,7 @@ impl Ctx<'_> {
         decay: bool,
         rate_text: &str,
         v_text: &str,
-    ) -> Option<(Verdict, Option<f64>, Option<Vec<f64>>, String)> {
+    ) -> Option<Finding> {
         use crate::dynamics::abstraction::Target;
         let mut seen: Vec<(usize, ExprId)> = Vec::new();
         for m in &abs.moves {
@@ -340,10 +370,10 @@ impl Ctx<'_> {
                 Answer::No => {}
                 Answer::Yes(w) => {
                     let detail = format!("at {}: the fields of this leaf and of `{name_j}` can hold the state on their shared surface (Filippov sliding), and along the sliding motion d/dt V > {rate_text} (V = {v_text}), so the certificate fails there", format_state(self.design, &w));
-                    return Some((Verdict::Refuted, None, Some(w), detail));
+                    return Some(Finding::new(Verdict::Refuted, None, Some(w), detail));
                 }
                 Answer::Maybe(why) => {
-                    return Some((
+                    return Some(Finding::new(
                         Verdict::Unknown,
                         None,
                         None,
