@@ -277,10 +277,10 @@ fn jobs_beyond_the_memory_are_capped_with_a_warning() {
 
 // ---- Bounds are upper bounds (9.4, 12.1) ---------------------------------
 
-#[test]
-fn an_infinite_tau_is_never_proved() {
-    // progress rate 5e-324: τ = 8 / 5e-324 = ∞.
-    let (code, r, _) = check_json(&fixture("tiny-rate.json"), &[]);
+/// A fixture whose only τ overflows f64: the exit time, τ and t′ are
+/// unknown, never proved.
+fn assert_tau_is_not_finite(name: &str) {
+    let (code, r, _) = check_json(&fixture(name), &[]);
     assert_eq!(code, 1);
     assert_eq!(r["verdict"], "unknown");
     let exit = check_named(&r, "theorem4.exit_time");
@@ -302,27 +302,17 @@ fn an_infinite_tau_is_never_proved() {
     assert_eq!(r["bounds"]["t_prime_verdict"], "unknown");
 }
 
+#[test]
+fn an_infinite_tau_is_never_proved() {
+    // progress rate 5e-324: τ = 8 / 5e-324 = ∞.
+    assert_tau_is_not_finite("tiny-rate.json");
+}
+
 /// The other way to an infinite τ: bounds of V too wide for f64
 /// (1e308 − (−1e308) overflows) at an ordinary rate.
 #[test]
 fn bounds_too_wide_for_f64_give_no_exit_time() {
-    let (code, r, _) = check_json(&fixture("huge-bounds.json"), &[]);
-    assert_eq!(code, 1);
-    assert_eq!(r["verdict"], "unknown");
-    let exit = check_named(&r, "theorem4.exit_time");
-    assert_eq!(exit[0]["verdict"], "unknown");
-    assert!(
-        exit[0]["detail"]
-            .as_str()
-            .unwrap()
-            .contains("not a finite number"),
-        "{}",
-        exit[0]
-    );
-    assert_eq!(
-        r["bounds"]["tau"]["go"],
-        serde_json::json!({"value": null, "source": "unknown"})
-    );
+    assert_tau_is_not_finite("huge-bounds.json");
 }
 
 #[test]
