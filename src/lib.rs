@@ -94,7 +94,7 @@ pub mod internals {
         pub use crate::dynamics::abstraction::state_vars;
         pub use crate::dynamics::field_switches;
         pub use crate::dynamics::modes::{all_modes, specialise};
-        pub use crate::dynamics::surface::SurfaceTable;
+        pub use crate::dynamics::surface::{Sign, SignMemo, SurfaceTable};
     }
     /// The f64 meaning of every operation.
     pub mod scalar {

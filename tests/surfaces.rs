@@ -105,3 +105,72 @@ fn the_thermostat_answers_the_same_for_every_form() {
         assert_ne!(report.verdict, "proved-with-assumptions", "`{too_cold}`");
     }
 }
+
+/// Substituting a surface's sign with one shared memo (the abstraction's
+/// way: one memo for every root) gives exactly the terms a fresh
+/// substitution gives, also chained, and it reaches comparisons inside a
+/// numeric `if`.
+#[test]
+fn a_shared_sign_memo_substitutes_as_a_fresh_one() {
+    use ctbt::internals::dynamics::{Sign, SignMemo};
+    let conditions = [
+        "x < 2",
+        "y > x",
+        "if(x < 2, y, -y) > 1",
+        "(x >= 2 and y < 3) or not (y > x)",
+        "x + y <= 4 and (x < 2 or y == 1)",
+    ];
+    let names: Vec<String> = (0..conditions.len()).map(|k| format!("\"c{k}\"")).collect();
+    let leaves: Vec<String> = conditions
+        .iter()
+        .enumerate()
+        .map(|(k, f)| format!(r#""c{k}": {{"condition": "{f}"}}"#))
+        .collect();
+    let text = format!(
+        r#"{{"ctbt": 1, "name": "signs", "state": ["x", "y"], "input": ["u"],
+            "dynamics": {{"x": "u", "y": "u"}}, "domain": {{"x": [0, 4], "y": [0, 4]}},
+            "tree": {{"fallback": [{}]}}, "leaves": {{{}}}}}"#,
+        names.join(", "),
+        leaves.join(", ")
+    );
+    let d = design(&text);
+    let pool = &d.model.pool;
+    let roots = d.model.leaf_predicates();
+    let mut table = SurfaceTable::default();
+    table.extend(pool, &roots);
+    let surfaces = table.surfaces.len();
+    assert!(surfaces >= 4, "{surfaces} surfaces");
+    let mut memo = SignMemo::default();
+    let signs = [Sign::Neg, Sign::Zero, Sign::Pos];
+    let mut compared = 0;
+    for &root in &roots {
+        for k in 0..surfaces {
+            for s in signs {
+                let once = table.at_sign_with(pool, root, k, s, &mut memo);
+                assert_eq!(once, table.at_sign(pool, root, k, s));
+                for r in 0..surfaces {
+                    for t in signs {
+                        let twice = table.at_sign_with(pool, once, r, t, &mut memo);
+                        assert_eq!(twice, table.at_sign(pool, once, r, t));
+                        compared += 1;
+                    }
+                }
+            }
+        }
+    }
+    assert!(compared > 100);
+    // Where x < 2 is true, it is true inside the numeric `if` too.
+    let (k, below) = (0..surfaces)
+        .flat_map(|k| [(k, Sign::Neg), (k, Sign::Pos)])
+        .find(|&(k, s)| pool.as_bool(table.at_sign(pool, roots[0], k, s)) == Some(true))
+        .expect("the surface of x < 2");
+    let above = if below == Sign::Neg {
+        Sign::Pos
+    } else {
+        Sign::Neg
+    };
+    let inside = table.at_sign(pool, roots[4], k, below);
+    assert_eq!(pool.display(inside), "y > 1");
+    let inside = table.at_sign(pool, roots[4], k, above);
+    assert_eq!(pool.display(inside), "-y > 1");
+}

@@ -50,10 +50,11 @@
 //! its field crosses too (a transversal crossing). Only certain moves may
 //! refute (cycles, H1, domain exits).
 
+use super::closure::Closures;
 use super::lie::{lie, lie_series};
 use super::modes::{all_modes, mode_closure, specialise, Mode};
 use super::solve::{surface_query, Answer, Query, Reason, Solved, Solver, SolverSettings};
-use super::surface::{Sign, SurfaceTable};
+use super::surface::{Sign, SignMemo, SurfaceTable};
 use crate::design::Design;
 use crate::expr::{ExprId, ExprPool, Op1, Op2, VarId};
 use crate::tree::Status;
@@ -186,8 +187,8 @@ pub struct Abstraction {
 /// for every candidate move.
 #[derive(Default)]
 struct Memo {
-    at_sign: RefCell<FxHashMap<(ExprId, usize, Sign), ExprId>>,
-    closure: RefCell<FxHashMap<ExprId, ExprId>>,
+    at_sign: RefCell<SignMemo>,
+    closure: RefCell<Closures>,
 }
 
 impl Clone for Memo {
@@ -311,23 +312,13 @@ impl Abstraction {
 
     /// `SurfaceTable::at_sign`, memoised.
     fn at_sign(&self, pool: &ExprPool, e: ExprId, s: usize, sign: Sign) -> ExprId {
-        let key = (e, s, sign);
-        if let Some(&r) = self.memo.at_sign.borrow().get(&key) {
-            return r;
-        }
-        let r = self.surfaces.at_sign(pool, e, s, sign);
-        self.memo.at_sign.borrow_mut().insert(key, r);
-        r
+        let mut memo = self.memo.at_sign.borrow_mut();
+        self.surfaces.at_sign_with(pool, e, s, sign, &mut memo)
     }
 
     /// `closure::closure`, memoised.
     fn closed(&self, pool: &ExprPool, e: ExprId) -> ExprId {
-        if let Some(&r) = self.memo.closure.borrow().get(&e) {
-            return r;
-        }
-        let r = super::closure::closure(pool, e);
-        self.memo.closure.borrow_mut().insert(e, r);
-        r
+        self.memo.closure.borrow_mut().closure(pool, e)
     }
 
     fn mark_incomplete(&mut self, why: String) {
@@ -777,9 +768,7 @@ impl Abstraction {
         let states = design.model.states.clone();
         let pool = &design.model.pool;
         let h = if up { pool.unary(Op1::Neg, g) } else { g };
-        let src = self
-            .surfaces
-            .at_sign(pool, part.formula, e.surface, e.transition.before());
+        let src = self.at_sign(pool, part.formula, e.surface, e.transition.before());
         let src = self.closed(pool, src);
         let (zero, eps, k) = (pool.num(0.0), pool.num(BARRIER_BAND), pool.num(rate));
         let options: Vec<ExprId> = self.fields[part.leaf]
@@ -1190,13 +1179,9 @@ impl Abstraction {
         let from_modes = strict(design, from_leaf);
         let to_modes = strict(design, to_leaf);
         let pool = &design.model.pool;
-        let before = self
-            .surfaces
-            .at_sign(pool, self.parts[p].formula, s, t.before());
+        let before = self.at_sign(pool, self.parts[p].formula, s, t.before());
         let far = if up { Sign::Pos } else { Sign::Neg };
-        let owns = self
-            .surfaces
-            .at_sign(pool, self.parts[q].formula, s, Sign::Zero);
+        let owns = self.at_sign(pool, self.parts[q].formula, s, Sign::Zero);
         let beyond = self.at_sign(pool, self.parts[q].formula, s, far);
         let solver = Solver::new(&design.model, settings_for_certificates());
         let deltas = [1e-9, 1e-7, 1e-5, 1e-3];
@@ -1247,9 +1232,7 @@ impl Abstraction {
             });
             if i != j && !known && matches!(t, Transition::Arrive { .. }) {
                 let pool = &design.model.pool;
-                let src =
-                    self.surfaces
-                        .at_sign(pool, self.parts[from].formula, surface, t.before());
+                let src = self.at_sign(pool, self.parts[from].formula, surface, t.before());
                 let src = self.closed(pool, src);
                 // The whole target part, not the exit's neighbourhood of it:
                 // the context must cover every place the two leaves meet.
@@ -1343,9 +1326,7 @@ impl Abstraction {
                                 })
                                 .collect();
                         let out = pool.or(outs);
-                        let src = self
-                            .surfaces
-                            .at_sign(pool, self.parts[p].formula, s, before);
+                        let src = self.at_sign(pool, self.parts[p].formula, s, before);
                         let src = self.closed(pool, src);
                         // A closed constraint keeps its surface: leaving
                         // means crossing to the far side, not touching it.

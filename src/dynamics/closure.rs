@@ -9,36 +9,47 @@ use rustc_hash::FxHashMap;
 
 /// A term whose set contains the closure of `e`'s set.
 pub fn closure(pool: &ExprPool, e: ExprId) -> ExprId {
-    Relax {
-        pool,
-        done: FxHashMap::default(),
-        jumps: FxHashMap::default(),
+    Closures::default().closure(pool, e)
+}
+
+/// Closures that share their work: a subterm's relaxation does not depend
+/// on the root, so the closures of a formula and of its substitutions
+/// (which share most subterms) relax each shared subterm once.
+#[derive(Default)]
+pub struct Closures {
+    done: FxHashMap<(ExprId, bool), ExprId>,
+    /// Per numeric term: whether it can jump (`discontinuous`).
+    jumps: FxHashMap<ExprId, bool>,
+}
+
+impl Closures {
+    /// As [`closure`], with the work kept.
+    pub fn closure(&mut self, pool: &ExprPool, e: ExprId) -> ExprId {
+        Relax { pool, memo: self }.relax(e, true)
     }
-    .relax(e, true)
 }
 
 /// One closure's work, each shared subterm relaxed once per polarity
 /// (region formulas are DAGs with much sharing: a tree walk repeats it).
 struct Relax<'a> {
     pool: &'a ExprPool,
-    done: FxHashMap<(ExprId, bool), ExprId>,
-    /// Per numeric term: whether it can jump (`discontinuous`).
-    jumps: FxHashMap<ExprId, bool>,
+    memo: &'a mut Closures,
 }
 
 impl Relax<'_> {
     fn relax(&mut self, e: ExprId, positive: bool) -> ExprId {
-        if let Some(&r) = self.done.get(&(e, positive)) {
+        if let Some(&r) = self.memo.done.get(&(e, positive)) {
             return r;
         }
         let r = relax(self, e, positive);
-        self.done.insert((e, positive), r);
+        self.memo.done.insert((e, positive), r);
         r
     }
 
     fn discontinuous(&mut self, e: ExprId) -> bool {
         let pool = self.pool;
         *self
+            .memo
             .jumps
             .entry(e)
             .or_insert_with(|| discontinuous(pool, e))
@@ -54,6 +65,10 @@ fn relax(r: &mut Relax, e: ExprId, positive: bool) -> ExprId {
         Node::And(ts) | Node::Or(ts) => {
             let is_and = matches!(pool.node(e), Node::And(_)) == positive;
             let parts: Vec<ExprId> = ts.iter().map(|&t| r.relax(t, positive)).collect();
+            // Untouched junctions stay as they are (no re-interning).
+            if positive && parts[..] == ts[..] {
+                return e;
+            }
             if is_and {
                 pool.and(parts)
             } else {
@@ -71,6 +86,9 @@ fn relax(r: &mut Relax, e: ExprId, positive: bool) -> ExprId {
         Node::Binary(op, a, b) if op.is_comparison() => {
             if r.discontinuous(a) || r.discontinuous(b) {
                 return pool.bool(true);
+            }
+            if positive && matches!(op, Op2::Le | Op2::Ge | Op2::Eq) {
+                return e;
             }
             let op = if positive { op } else { op.negated() };
             match op {

@@ -99,14 +99,39 @@ pub fn replace_terms(pool: &ExprPool, e: ExprId, with: &HashMap<ExprId, ExprId>)
     for t in pool.topological(&[e]) {
         let new = match with.get(&t) {
             Some(&r) => r,
-            None => {
-                let node = pool.node(t).clone();
-                rebuild(pool, &node, &map).unwrap_or(t)
-            }
+            // Most of a large formula is untouched by a few replacements:
+            // those terms stay as they are, not re-interned.
+            None => rebuild_mapped(pool, t, |c| map[&c]),
         };
         map.insert(t, new);
     }
     map[&e]
+}
+
+/// `t` with each child c replaced by `map(c)`; `t` itself when no child
+/// changes (no re-interning).
+pub fn rebuild_mapped(pool: &ExprPool, t: ExprId, map: impl Fn(ExprId) -> ExprId) -> ExprId {
+    let node = pool.node(t);
+    let same = |x: &ExprId| map(*x) == *x;
+    let unchanged = match node {
+        Node::Num(_) | Node::Bool(_) | Node::Var(_) => true,
+        Node::Unary(_, a) => same(a),
+        Node::Binary(_, a, b) => same(a) && same(b),
+        Node::Ternary(_, a, b, c) => same(a) && same(b) && same(c),
+        Node::And(ts) | Node::Or(ts) => ts.iter().all(same),
+    };
+    if unchanged {
+        return t;
+    }
+    let m = |x: &ExprId| map(*x);
+    match node {
+        Node::Num(_) | Node::Bool(_) | Node::Var(_) => t,
+        Node::Unary(op, a) => pool.unary(*op, m(a)),
+        Node::Binary(op, a, b) => pool.binary(*op, m(a), m(b)),
+        Node::Ternary(op, a, b, c) => pool.ternary(*op, m(a), m(b), m(c)),
+        Node::And(ts) => pool.and(ts.iter().map(m).collect::<Vec<_>>()),
+        Node::Or(ts) => pool.or(ts.iter().map(m).collect::<Vec<_>>()),
+    }
 }
 
 /// `node` with its children mapped; `None` for leaves of the DAG.

@@ -166,19 +166,90 @@ impl SurfaceTable {
     /// `e` with every comparison on surface `k` replaced by its truth when
     /// g_k has sign `s`.
     pub fn at_sign(&self, pool: &ExprPool, e: ExprId, k: usize, s: Sign) -> ExprId {
-        let mut with = FxHashMap::default();
-        for c in comparisons(pool, &[e]) {
-            if let Some(&(surface, truth)) = self.comparisons.get(&c) {
-                if surface == k {
-                    let b = pool.bool(truth[s.index()]);
-                    with.insert(c, b);
+        self.at_sign_with(pool, e, k, s, &mut SignMemo::default())
+    }
+
+    /// [`SurfaceTable::at_sign`] with its work kept in `memo`: the result
+    /// for a subterm does not depend on the root, so formulas that share
+    /// subterms (a part's formula and its substitutions) share the work,
+    /// and only terms above a replaced comparison are rebuilt.
+    pub fn at_sign_with(
+        &self,
+        pool: &ExprPool,
+        e: ExprId,
+        k: usize,
+        s: Sign,
+        memo: &mut SignMemo,
+    ) -> ExprId {
+        // Explicit stack: region formulas can be deep.
+        let mut stack = vec![(e, false)];
+        while let Some((t, expanded)) = stack.pop() {
+            if memo.done.contains_key(&(t, k, s)) {
+                continue;
+            }
+            if !expanded {
+                if let Some(r) = self.settled(pool, t, k, s, memo) {
+                    memo.done.insert((t, k, s), r);
+                    continue;
+                }
+                stack.push((t, true));
+                for c in pool.children(t) {
+                    if !memo.done.contains_key(&(c, k, s)) {
+                        stack.push((c, false));
+                    }
+                }
+                continue;
+            }
+            let done = &memo.done;
+            let r = super::modes::rebuild_mapped(pool, t, |c| done[&(c, k, s)]);
+            memo.done.insert((t, k, s), r);
+        }
+        memo.done[&(e, k, s)]
+    }
+
+    /// The result for `t` without looking at its children, where there is
+    /// one: a comparison on surface k is its truth; a leaf, or a number
+    /// with no comparison inside, stays.
+    fn settled(
+        &self,
+        pool: &ExprPool,
+        t: ExprId,
+        k: usize,
+        s: Sign,
+        memo: &mut SignMemo,
+    ) -> Option<ExprId> {
+        match pool.node(t) {
+            Node::Num(_) | Node::Bool(_) | Node::Var(_) => return Some(t),
+            Node::Binary(op, _, _) if op.is_comparison() => {
+                if let Some(&(surface, truth)) = self.comparisons.get(&t) {
+                    if surface == k {
+                        return Some(pool.bool(truth[s.index()]));
+                    }
                 }
             }
+            _ => {}
         }
-        if with.is_empty() {
-            return e;
-        }
-        super::modes::replace_terms(pool, e, &with)
+        let number = pool.ty(t) == Type::Number;
+        (number && !memo.holds_comparison(pool, t)).then_some(t)
+    }
+}
+
+/// The work of [`SurfaceTable::at_sign_with`]: results per (term, surface,
+/// sign), and per numeric term whether a comparison occurs inside it (in a
+/// numeric `if`).
+#[derive(Default)]
+pub struct SignMemo {
+    done: FxHashMap<(ExprId, usize, Sign), ExprId>,
+    comparisons_inside: FxHashMap<ExprId, bool>,
+}
+
+impl SignMemo {
+    fn holds_comparison(&mut self, pool: &ExprPool, t: ExprId) -> bool {
+        *self.comparisons_inside.entry(t).or_insert_with(|| {
+            pool.topological(&[t])
+                .into_iter()
+                .any(|u| matches!(pool.node(u), Node::Binary(op, _, _) if op.is_comparison()))
+        })
     }
 }
 
