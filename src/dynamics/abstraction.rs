@@ -994,11 +994,23 @@ impl Abstraction {
                 Some(bx) => bx,
             }
         };
+        // r vanishes at a meeting point only where it meets s = 0 in the
+        // box: on a long diagonal stretch of s, most surfaces that cross
+        // the box miss the stretch itself.
         let vanishing: Vec<usize> = {
             let solver = Self::solver(design, settings_for_certificates(), closure);
+            let pool = &design.model.pool;
+            let zero = pool.num(0.0);
+            let on_s = pool.binary(Op2::Eq, self.surfaces.surfaces[s].g, zero);
             others
                 .into_iter()
-                .filter(|&r| solver.may_vanish(&bx, self.surfaces.surfaces[r].g))
+                .filter(|&r| {
+                    let g = self.surfaces.surfaces[r].g;
+                    solver.may_vanish(&bx, g) && {
+                        let on_r = pool.binary(Op2::Eq, g, zero);
+                        solver.may_hold_on(&bx, pool.and([on_s, on_r]))
+                    }
+                })
                 .collect()
         };
         if vanishing.is_empty() {

@@ -242,6 +242,12 @@ impl<'a> Solver<'a> {
         !(lo > 0.0 || hi < 0.0)
     }
 
+    /// Whether `formula` may hold somewhere on the box (interval
+    /// propagation; `false` is a proof that it holds nowhere there).
+    pub fn may_hold_on(&self, bx: &[(f64, f64)], formula: ExprId) -> bool {
+        smt::may_hold_on(&self.problem, bx, formula)
+    }
+
     /// The sign numeric term `e` keeps on the whole box, if it keeps one
     /// strictly (outward-rounded).
     pub fn sign_on(&self, bx: &[(f64, f64)], e: ExprId) -> Option<super::surface::Sign> {

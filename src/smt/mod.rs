@@ -359,6 +359,16 @@ pub fn enclosing_box(problem: &Problem, formula: ExprId) -> Option<Vec<(f64, f64
     Some(bx.iter().map(|iv| (iv.lo, iv.hi)).collect())
 }
 
+/// Whether interval propagation leaves some point of `bx` where `formula`
+/// may hold (`false` proves that no state of the box satisfies it).
+pub fn may_hold_on(problem: &Problem, bx: &[(f64, f64)], formula: ExprId) -> bool {
+    let bx: Vec<interval::Iv> = bx
+        .iter()
+        .map(|&(lo, hi)| interval::Iv::new(lo, hi))
+        .collect();
+    prune::contract(problem.pool, &problem.states, bx, formula).is_some()
+}
+
 /// An outward-rounded enclosure of the numeric term `e` over a box.
 pub fn enclose_over(problem: &Problem, bx: &[(f64, f64)], e: ExprId) -> (f64, f64) {
     let bx: Vec<interval::Iv> = bx
