@@ -47,6 +47,45 @@ pub fn render_text(report: &Report) -> String {
 /// assumed).
 pub fn render_text_coloured(report: &Report, colour: bool) -> String {
     let mut out = String::new();
+    write_header(&mut out, report);
+    write_checks(&mut out, report, colour);
+    if let Some(p) = &report.prepares {
+        let _ = writeln!(
+            out,
+            "  prepares graph: {} (order ≤_f: {})",
+            prepares_edges(p),
+            p.order
+        );
+    }
+    if let Some(b) = &report.bounds {
+        // An upper bound: printed upward (short, never below the bound).
+        let t = b
+            .t_prime
+            .map_or("unknown".to_string(), crate::expr::decimal::upper_short);
+        let _ = writeln!(
+            out,
+            "  bounds: N = {}, t′ = {t} ({})",
+            b.n, b.t_prime_verdict
+        );
+    }
+    if let Some(e) = &report.evidence {
+        write_evidence(&mut out, e, colour);
+    }
+    for n in &report.not_run {
+        let _ = writeln!(
+            out,
+            "  {}  {}: {}",
+            paint(colour, YELLOW, "NOT RUN"),
+            n.check,
+            n.reason
+        );
+    }
+    write_verdict_line(&mut out, report, colour);
+    out
+}
+
+/// The spec's name and file, its warnings and P.
+fn write_header(out: &mut String, report: &Report) {
     let _ = writeln!(out, "{} ({})", report.spec, report.file);
     for w in &report.spec_warnings {
         let _ = writeln!(out, "  warning: {w}");
@@ -56,6 +95,10 @@ pub fn render_text_coloured(report: &Report, colour: bool) -> String {
         "  active leaves (P): {}",
         report.active_leaves.join(", ")
     );
+}
+
+/// One line per check (its ids aligned), with the witness below it.
+fn write_checks(out: &mut String, report: &Report, colour: bool) {
     let width = report
         .checks
         .iter()
@@ -86,74 +129,62 @@ pub fn render_text_coloured(report: &Report, colour: bool) -> String {
             let _ = writeln!(out, "          witness: {}", at(w));
         }
     }
-    if let Some(p) = &report.prepares {
-        let edges: Vec<String> = p.edges.iter().map(|[a, b]| format!("{a} → {b}")).collect();
-        let graph = if !p.edges_complete {
-            let found = if edges.is_empty() {
-                String::new()
-            } else {
-                format!(": {}", edges.join(", "))
-            };
-            format!(
-                "unknown ({} edges found, some moves undecided){found}",
-                edges.len()
-            )
-        } else if edges.is_empty() {
-            "no edges".into()
+}
+
+/// The prepares graph's edges, or why they may be incomplete.
+fn prepares_edges(p: &super::PreparesReport) -> String {
+    let edges: Vec<String> = p.edges.iter().map(|[a, b]| format!("{a} → {b}")).collect();
+    if !p.edges_complete {
+        let found = if edges.is_empty() {
+            String::new()
         } else {
-            edges.join(", ")
+            format!(": {}", edges.join(", "))
         };
-        let _ = writeln!(out, "  prepares graph: {graph} (order ≤_f: {})", p.order);
+        format!(
+            "unknown ({} edges found, some moves undecided){found}",
+            edges.len()
+        )
+    } else if edges.is_empty() {
+        "no edges".into()
+    } else {
+        edges.join(", ")
     }
-    if let Some(b) = &report.bounds {
-        // An upper bound: printed upward (short, never below the bound).
-        let t = b
-            .t_prime
-            .map_or("unknown".to_string(), crate::expr::decimal::upper_short);
-        let _ = writeln!(
-            out,
-            "  bounds: N = {}, t′ = {t} ({})",
-            b.n, b.t_prime_verdict
-        );
-    }
-    if let Some(e) = &report.evidence {
-        // Observed durations print rounded down: a run took at least that.
-        let _ = writeln!(out, "  evidence (simulation, not proof): {} runs (seed {}, horizon {}): {:.1}% reached S_0, at most {} transition{}, longest time to S_0 {}", e.runs, e.seed, shortest(e.horizon), 100.0 * e.fraction_reached, e.max_transitions, if e.max_transitions == 1 { "" } else { "s" }, e.max_time_to_success.map_or("-".into(), lower_short));
-        for x in &e.exit_times {
-            if let Some(t) = x.max_exit_time {
-                let _ = writeln!(
-                    out,
-                    "    observed exit time of {}: max {} over {} exits",
-                    x.leaf,
-                    lower_short(t),
-                    x.exits
-                );
-            }
-        }
-        for u in &e.unexpected_transitions {
-            let _ = writeln!(out, "  {}  run {} switched {} → {} at t = {}, which the prepares graph excludes (from {}); please report it", paint(colour, RED, "SOUNDNESS BUG"), u.run, u.from, u.to, shortest(u.t), at(&u.initial));
-        }
-        for c in &e.contradicted_assumptions {
+}
+
+/// The simulation evidence: the summary, observed exit times, and what
+/// contradicts the analysis (marked in red).
+fn write_evidence(out: &mut String, e: &super::evidence::Evidence, colour: bool) {
+    // Observed durations print rounded down: a run took at least that.
+    let _ = writeln!(out, "  evidence (simulation, not proof): {} runs (seed {}, horizon {}): {:.1}% reached S_0, at most {} transition{}, longest time to S_0 {}", e.runs, e.seed, shortest(e.horizon), 100.0 * e.fraction_reached, e.max_transitions, if e.max_transitions == 1 { "" } else { "s" }, e.max_time_to_success.map_or("-".into(), lower_short));
+    for x in &e.exit_times {
+        if let Some(t) = x.max_exit_time {
             let _ = writeln!(
                 out,
-                "  {}  {}: assumed τ = {} but a run stayed {} (from {})",
-                paint(colour, RED, "ASSUMPTION CONTRADICTED"),
-                c.leaf,
-                shortest(c.assumed_tau),
-                lower_short(c.observed),
-                at(&c.initial)
+                "    observed exit time of {}: max {} over {} exits",
+                x.leaf,
+                lower_short(t),
+                x.exits
             );
         }
     }
-    for n in &report.not_run {
+    for u in &e.unexpected_transitions {
+        let _ = writeln!(out, "  {}  run {} switched {} → {} at t = {}, which the prepares graph excludes (from {}); please report it", paint(colour, RED, "SOUNDNESS BUG"), u.run, u.from, u.to, shortest(u.t), at(&u.initial));
+    }
+    for c in &e.contradicted_assumptions {
         let _ = writeln!(
             out,
-            "  {}  {}: {}",
-            paint(colour, YELLOW, "NOT RUN"),
-            n.check,
-            n.reason
+            "  {}  {}: assumed τ = {} but a run stayed {} (from {})",
+            paint(colour, RED, "ASSUMPTION CONTRADICTED"),
+            c.leaf,
+            shortest(c.assumed_tau),
+            lower_short(c.observed),
+            at(&c.initial)
         );
     }
+}
+
+/// `verdict: proved (N checks, Q solver queries, T ms solver time)`.
+fn write_verdict_line(out: &mut String, report: &Report, colour: bool) {
     let millis = report.solver_millis;
     let _ = writeln!(
         out,
@@ -167,5 +198,4 @@ pub fn render_text_coloured(report: &Report, colour: bool) -> String {
         report.checks.len(),
         report.queries
     );
-    out
 }
