@@ -146,7 +146,12 @@ impl Contractor<'_> {
             .entry(cmp)
             .or_insert_with(|| Tape::new(pool, a, b).into())
             .clone();
-        revise(pool, self.states, bx, op, a, b, &tape)
+        let revision = Revision {
+            pool,
+            states: self.states,
+            tape: &tape,
+        };
+        revision.revise(bx, op, a, b)
     }
 }
 
@@ -155,99 +160,140 @@ fn meet(a: Iv, b: Iv) -> Option<Iv> {
     (lo <= hi).then_some(Iv { lo, hi })
 }
 
-/// HC4-revise of `a op b`: forward enclosures, then narrowing back down
-/// to the variables.
-fn revise(
-    pool: &ExprPool,
-    states: &[VarId],
-    mut bx: Vec<Iv>,
-    op: Op2,
-    a: ExprId,
-    b: ExprId,
-    tape: &Tape,
-) -> Option<Vec<Iv>> {
-    if op == Op2::Ne {
-        return Some(bx);
-    }
-    let order = &tape.order;
-    if order.iter().any(|&e| pool.ty(e) != Type::Number) {
-        return Some(bx);
-    }
-    let var_iv = |bx: &[Iv], v: VarId| match pool.var(v).kind {
-        VarKind::Param(p) => literal(p),
-        _ => states
-            .iter()
-            .position(|s| *s == v)
-            .map_or(Iv::FULL, |i| bx[i]),
-    };
-    let at = |e: ExprId| tape.position[&e];
-    let mut iv: Vec<Iv> = Vec::with_capacity(order.len());
-    for &e in order {
-        let of = |c: ExprId| tape.position.get(&c).map_or(Iv::FULL, |&i| iv[i]);
-        let v = enclose(pool, e, &of, &|v| var_iv(&bx, v));
-        iv.push(v);
-    }
-    let (ia, ib) = (iv[at(a)], iv[at(b)]);
-    let (na, nb) = match op {
-        Op2::Le | Op2::Lt => (
-            meet(ia, Iv::new(f64::NEG_INFINITY, ib.hi))?,
-            meet(ib, Iv::new(ia.lo, f64::INFINITY))?,
-        ),
-        Op2::Ge | Op2::Gt => (
-            meet(ia, Iv::new(ib.lo, f64::INFINITY))?,
-            meet(ib, Iv::new(f64::NEG_INFINITY, ia.hi))?,
-        ),
-        Op2::Eq => (meet(ia, ib)?, meet(ib, ia)?),
-        _ => return Some(bx),
+/// What a comparison `a op b` leaves of its two sides' enclosures.
+enum Sides {
+    /// No pair of values satisfies it.
+    Empty,
+    /// An operator this contractor does not narrow by.
+    Unchanged,
+    Narrowed(Iv, Iv),
+}
+
+/// The sides' enclosures `ia`, `ib` narrowed by `a op b`.
+fn sides(op: Op2, ia: Iv, ib: Iv) -> Sides {
+    let pair =
+        match op {
+            Op2::Le | Op2::Lt => meet(ia, Iv::new(f64::NEG_INFINITY, ib.hi))
+                .zip(meet(ib, Iv::new(ia.lo, f64::INFINITY))),
+            Op2::Ge | Op2::Gt => meet(ia, Iv::new(ib.lo, f64::INFINITY))
+                .zip(meet(ib, Iv::new(f64::NEG_INFINITY, ia.hi))),
+            Op2::Eq => meet(ia, ib).zip(meet(ib, ia)),
+            _ => return Sides::Unchanged,
+        };
+    let Some((na, nb)) = pair else {
+        return Sides::Empty;
     };
     // Strict comparisons of two equal points are false.
     if matches!(op, Op2::Lt | Op2::Gt) && na.lo == na.hi && nb.lo == nb.hi && na.lo == nb.lo {
-        return None;
+        return Sides::Empty;
     }
-    narrow(&mut iv, at(a), na)?;
-    narrow(&mut iv, at(b), nb)?;
-    for (k, &e) in order.iter().enumerate().rev() {
-        let z = iv[k];
-        match *pool.node(e) {
+    Sides::Narrowed(na, nb)
+}
+
+/// One HC4-revise of a comparison over its tape.
+struct Revision<'a> {
+    pool: &'a ExprPool,
+    states: &'a [VarId],
+    tape: &'a Tape,
+}
+
+impl Revision<'_> {
+    fn at(&self, e: ExprId) -> usize {
+        self.tape.position[&e]
+    }
+
+    /// HC4-revise of `a op b`: forward enclosures, then narrowing back
+    /// down to the variables.
+    fn revise(&self, mut bx: Vec<Iv>, op: Op2, a: ExprId, b: ExprId) -> Option<Vec<Iv>> {
+        if op == Op2::Ne {
+            return Some(bx);
+        }
+        if self
+            .tape
+            .order
+            .iter()
+            .any(|&e| self.pool.ty(e) != Type::Number)
+        {
+            return Some(bx);
+        }
+        let mut iv = self.forward(&bx);
+        let (na, nb) = match sides(op, iv[self.at(a)], iv[self.at(b)]) {
+            Sides::Empty => return None,
+            Sides::Unchanged => return Some(bx),
+            Sides::Narrowed(na, nb) => (na, nb),
+        };
+        narrow(&mut iv, self.at(a), na)?;
+        narrow(&mut iv, self.at(b), nb)?;
+        for (k, &e) in self.tape.order.iter().enumerate().rev() {
+            let z = iv[k];
+            self.backward(&mut iv, &mut bx, e, z)?;
+        }
+        Some(bx)
+    }
+
+    /// The enclosure of every term of the tape over the box, children
+    /// first.
+    fn forward(&self, bx: &[Iv]) -> Vec<Iv> {
+        let (pool, states, tape) = (self.pool, self.states, self.tape);
+        let var_iv = |v: VarId| match pool.var(v).kind {
+            VarKind::Param(p) => literal(p),
+            _ => states
+                .iter()
+                .position(|s| *s == v)
+                .map_or(Iv::FULL, |i| bx[i]),
+        };
+        let mut iv: Vec<Iv> = Vec::with_capacity(tape.order.len());
+        for &e in &tape.order {
+            let of = |c: ExprId| tape.position.get(&c).map_or(Iv::FULL, |&i| iv[i]);
+            let v = enclose(pool, e, &of, &var_iv);
+            iv.push(v);
+        }
+        iv
+    }
+
+    /// Narrows the operands of term `e` (a state: its box side) to what
+    /// its enclosure `z` allows; `None` when one becomes empty.
+    fn backward(&self, iv: &mut [Iv], bx: &mut [Iv], e: ExprId, z: Iv) -> Option<()> {
+        match *self.pool.node(e) {
             Node::Var(v) => {
-                if let Some(i) = states.iter().position(|s| *s == v) {
+                if let Some(i) = self.states.iter().position(|s| *s == v) {
                     bx[i] = meet(bx[i], z)?;
                 }
             }
-            Node::Unary(Op1::Neg, x) => narrow(&mut iv, at(x), z.neg())?,
+            Node::Unary(Op1::Neg, x) => narrow(iv, self.at(x), z.neg())?,
             Node::Binary(Op2::Add, x, y) => {
-                let (px, py) = (at(x), at(y));
+                let (px, py) = (self.at(x), self.at(y));
                 let (vx, vy) = (iv[px], iv[py]);
-                narrow(&mut iv, px, z.add(vy.neg()))?;
-                narrow(&mut iv, py, z.add(vx.neg()))?;
+                narrow(iv, px, z.add(vy.neg()))?;
+                narrow(iv, py, z.add(vx.neg()))?;
             }
             Node::Binary(Op2::Sub, x, y) => {
-                let (px, py) = (at(x), at(y));
+                let (px, py) = (self.at(x), self.at(y));
                 let (vx, vy) = (iv[px], iv[py]);
-                narrow(&mut iv, px, z.add(vy))?;
-                narrow(&mut iv, py, vx.add(z.neg()))?;
+                narrow(iv, px, z.add(vy))?;
+                narrow(iv, py, vx.add(z.neg()))?;
             }
             Node::Binary(Op2::Mul, x, y) => {
-                let (px, py) = (at(x), at(y));
+                let (px, py) = (self.at(x), self.at(y));
                 let (vx, vy) = (iv[px], iv[py]);
                 if let Some(q) = quotient(z, vy) {
-                    narrow(&mut iv, px, q)?;
+                    narrow(iv, px, q)?;
                 }
                 if let Some(q) = quotient(z, vx) {
-                    narrow(&mut iv, py, q)?;
+                    narrow(iv, py, q)?;
                 }
             }
             Node::Binary(Op2::Div, x, y) => {
                 // x = z·y wherever the quotient is defined.
-                let vy = iv[at(y)];
+                let vy = iv[self.at(y)];
                 if vy.lo > 0.0 || vy.hi < 0.0 {
-                    narrow(&mut iv, at(x), z.mul(vy))?;
+                    narrow(iv, self.at(x), z.mul(vy))?;
                 }
             }
             _ => {}
         }
+        Some(())
     }
-    Some(bx)
 }
 
 /// z / y as an enclosure of every x with x·y ∈ z, when y excludes 0.
