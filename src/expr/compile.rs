@@ -242,88 +242,12 @@ impl Program {
             mut reg,
         } = leaf_registers(pool, &order, &index, roots, &values, bind);
         let base = consts.len() + vars.len();
-
-        // Operations; junctions are filled in from their tries below.
-        let mut ops: Vec<Option<Op>> = Vec::with_capacity(order.len());
-        // Per connective (or, and): each junction's operand list.
-        let mut lists: [Vec<(usize, Vec<usize>)>; 2] = [Vec::new(), Vec::new()];
-        for (i, &t) in order.iter().enumerate() {
-            let at = |c: &ExprId| index[c];
-            let op = match pool.node(t) {
-                _ if values[i].is_some() => None,
-                Node::Num(_) | Node::Bool(_) | Node::Var(_) => None,
-                Node::Unary(op, a) => Some(Op::plain(Kind::Un(*op), vec![at(a)])),
-                Node::Binary(Op2::Lt, a, b) => {
-                    Some(Op::plain(Kind::Bin(Op2::Gt), vec![at(b), at(a)]))
-                }
-                Node::Binary(Op2::Le, a, b) => {
-                    Some(Op::plain(Kind::Bin(Op2::Ge), vec![at(b), at(a)]))
-                }
-                Node::Binary(op, a, b) => Some(Op::plain(Kind::Bin(*op), vec![at(a), at(b)])),
-                Node::Ternary(op, a, b, c) => {
-                    Some(Op::plain(Kind::Tern(*op), vec![at(a), at(b), at(c)]))
-                }
-                Node::And(ts) | Node::Or(ts) => {
-                    let is_and = matches!(pool.node(t), Node::And(_));
-                    lists[usize::from(is_and)].push((i, ts.iter().map(at).collect()));
-                    None
-                }
-            };
-            ops.push(op);
-        }
-
-        // Junctions through a prefix trie per connective: every branching
-        // point of the trie becomes an operation of its own, and each
-        // junction is the nearest such prefix above it plus the operands
-        // after it. Operands are first ordered by how many junctions of the
-        // connective share them, most shared first (junctions are
-        // commutative: evaluation has no short circuit), so common operands
-        // form common prefixes whatever order the flattening left them in.
+        let Operations { mut ops, junctions } = operations(pool, &order, &index, &values);
         // The term each term is computed as (itself, except for junctions
         // equal up to order, which become one).
         let mut same: Vec<usize> = (0..order.len()).collect();
-        for (is_and, lists) in [false, true].into_iter().zip(&mut lists) {
-            let mut uses: HashMap<usize, usize> = HashMap::new();
-            for (_, args) in lists.iter() {
-                for &a in args {
-                    *uses.entry(a).or_default() += 1;
-                }
-            }
-            let mut trie = Trie::new();
-            for (i, args) in lists.iter_mut() {
-                args.sort_by_key(|a| (std::cmp::Reverse(uses[a]), *a));
-                same[*i] = trie.insert(args, *i);
-            }
-            // The operation of each materialised trie node: the junction
-            // that ends there, or a new one.
-            let mut node_of: Vec<Option<usize>> = vec![None; trie.nodes.len()];
-            for (n, tn) in trie.nodes.iter().enumerate() {
-                if tn.depth >= 2 && (tn.end.is_some() || tn.children >= 2) {
-                    node_of[n] = Some(tn.end.unwrap_or_else(|| {
-                        ops.push(None);
-                        same.push(ops.len() - 1);
-                        ops.len() - 1
-                    }));
-                }
-            }
-            for n in 0..trie.nodes.len() {
-                let Some(node) = node_of[n] else { continue };
-                let mut args = Vec::new();
-                let mut up = n;
-                loop {
-                    args.push(trie.nodes[up].operand);
-                    up = trie.nodes[up].parent;
-                    if let Some(prefix) = node_of[up] {
-                        args.push(prefix);
-                        break;
-                    }
-                    if up == 0 {
-                        break;
-                    }
-                }
-                args.reverse();
-                ops[node] = Some(Op::junction(is_and, args));
-            }
+        for (is_and, lists) in [false, true].into_iter().zip(junctions) {
+            share_prefixes(is_and, lists, &mut ops, &mut same);
         }
         reg.resize(ops.len(), None);
         for op in ops.iter_mut().flatten() {
@@ -332,7 +256,7 @@ impl Program {
             }
         }
 
-        let (runs, code, slots) = schedule(&ops, &mut reg, base);
+        let Schedule { runs, code, slots } = schedule(&ops, &mut reg, base);
         let outputs = roots
             .iter()
             .map(|r| reg[same[index[r]]].expect("every term has a register"))
@@ -472,6 +396,109 @@ impl Program {
     }
 }
 
+/// A junction's term (its index in the topological order) and its
+/// operand terms.
+type JunctionOperands = (usize, Vec<usize>);
+
+/// Every term's operation before junctions are shared.
+struct Operations {
+    /// Per term: its operation; `None` for constants, variables and
+    /// junctions (filled in by [`share_prefixes`]).
+    ops: Vec<Option<Op>>,
+    /// Per connective (or, and): each junction's operand list.
+    junctions: [Vec<JunctionOperands>; 2],
+}
+
+/// The operation of every term that is neither constant nor a leaf;
+/// junctions only listed, for [`share_prefixes`].
+fn operations(
+    pool: &ExprPool,
+    order: &[ExprId],
+    index: &HashMap<ExprId, usize>,
+    values: &[Option<f64>],
+) -> Operations {
+    let mut ops: Vec<Option<Op>> = Vec::with_capacity(order.len());
+    let mut junctions: [Vec<JunctionOperands>; 2] = [Vec::new(), Vec::new()];
+    for (i, &t) in order.iter().enumerate() {
+        let at = |c: &ExprId| index[c];
+        let op = match pool.node(t) {
+            _ if values[i].is_some() => None,
+            Node::Num(_) | Node::Bool(_) | Node::Var(_) => None,
+            Node::Unary(op, a) => Some(Op::plain(Kind::Un(*op), vec![at(a)])),
+            Node::Binary(Op2::Lt, a, b) => Some(Op::plain(Kind::Bin(Op2::Gt), vec![at(b), at(a)])),
+            Node::Binary(Op2::Le, a, b) => Some(Op::plain(Kind::Bin(Op2::Ge), vec![at(b), at(a)])),
+            Node::Binary(op, a, b) => Some(Op::plain(Kind::Bin(*op), vec![at(a), at(b)])),
+            Node::Ternary(op, a, b, c) => {
+                Some(Op::plain(Kind::Tern(*op), vec![at(a), at(b), at(c)]))
+            }
+            Node::And(ts) | Node::Or(ts) => {
+                let is_and = matches!(pool.node(t), Node::And(_));
+                junctions[usize::from(is_and)].push((i, ts.iter().map(at).collect()));
+                None
+            }
+        };
+        ops.push(op);
+    }
+    Operations { ops, junctions }
+}
+
+/// The junctions of one connective through a prefix trie: every branching
+/// point of the trie becomes an operation of its own, and each junction is
+/// the nearest such prefix above it plus the operands after it. Operands
+/// are first ordered by how many junctions of the connective share them,
+/// most shared first (junctions are commutative: evaluation has no short
+/// circuit), so common operands form common prefixes whatever order the
+/// flattening left them in. Fills in `ops` (new prefix operations
+/// appended) and `same` (junctions equal up to order become one).
+fn share_prefixes(
+    is_and: bool,
+    mut lists: Vec<JunctionOperands>,
+    ops: &mut Vec<Option<Op>>,
+    same: &mut Vec<usize>,
+) {
+    let mut uses: HashMap<usize, usize> = HashMap::new();
+    for (_, args) in lists.iter() {
+        for &a in args {
+            *uses.entry(a).or_default() += 1;
+        }
+    }
+    let mut trie = Trie::new();
+    for (i, args) in lists.iter_mut() {
+        args.sort_by_key(|a| (std::cmp::Reverse(uses[a]), *a));
+        same[*i] = trie.insert(args, *i);
+    }
+    // The operation of each materialised trie node: the junction that
+    // ends there, or a new one.
+    let mut node_of: Vec<Option<usize>> = vec![None; trie.nodes.len()];
+    for (n, tn) in trie.nodes.iter().enumerate() {
+        if tn.depth >= 2 && (tn.end.is_some() || tn.children >= 2) {
+            node_of[n] = Some(tn.end.unwrap_or_else(|| {
+                ops.push(None);
+                same.push(ops.len() - 1);
+                ops.len() - 1
+            }));
+        }
+    }
+    for n in 0..trie.nodes.len() {
+        let Some(node) = node_of[n] else { continue };
+        let mut args = Vec::new();
+        let mut up = n;
+        loop {
+            args.push(trie.nodes[up].operand);
+            up = trie.nodes[up].parent;
+            if let Some(prefix) = node_of[up] {
+                args.push(prefix);
+                break;
+            }
+            if up == 0 {
+                break;
+            }
+        }
+        args.reverse();
+        ops[node] = Some(Op::junction(is_and, args));
+    }
+}
+
 /// The registers of the terms that are not operations.
 struct LeafRegisters {
     consts: Vec<f64>,
@@ -568,16 +595,20 @@ fn constant_values(
     values
 }
 
+/// The scheduled program: what [`Program`] keeps of [`schedule`].
+struct Schedule {
+    runs: Vec<Run>,
+    /// The operand stream the runs consume.
+    code: Vec<u32>,
+    /// Registers in all: constants, inputs and one per operation.
+    slots: usize,
+}
+
 /// List scheduling into runs: repeatedly emit every ready operation of one
 /// kind, preferring a kind all of whose remaining operations are ready (it
 /// cannot gain by waiting), then the kind with the most ready. Assigns the
-/// registers from `base` on; returns the runs, the operand stream and the
-/// register count.
-fn schedule(
-    ops: &[Option<Op>],
-    reg: &mut [Option<u32>],
-    base: usize,
-) -> (Vec<Run>, Vec<u32>, usize) {
+/// registers from `base` on.
+fn schedule(ops: &[Option<Op>], reg: &mut [Option<u32>], base: usize) -> Schedule {
     let mut pending: Vec<usize> = vec![0; ops.len()];
     let mut users: Vec<Vec<usize>> = vec![Vec::new(); ops.len()];
     let mut ready: Vec<(Kind, Vec<usize>)> = Vec::new();
@@ -639,7 +670,11 @@ fn schedule(
             len: batch.len() as u32,
         });
     }
-    (runs, code, next)
+    Schedule {
+        runs,
+        code,
+        slots: next,
+    }
 }
 
 /// `done[a]` without a bounds check.
