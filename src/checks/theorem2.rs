@@ -41,7 +41,10 @@ struct Obligation {
 }
 
 pub(super) fn analyse(design: &Design, settings: &Settings) -> Analysis {
-    let (obligations, formulas) = build(design);
+    let Plan {
+        obligations,
+        formulas,
+    } = build(design);
     let answers = solve_all(design, &formulas, settings);
     let mut checks = Vec::new();
     let mut active = Vec::new();
@@ -75,16 +78,57 @@ pub(super) fn analyse(design: &Design, settings: &Settings) -> Analysis {
     }
 }
 
-fn build(design: &Design) -> (Vec<Obligation>, Vec<ExprId>) {
-    let mut formulas = Vec::new();
-    let mut obligations = Vec::new();
-    let ask = |formulas: &mut Vec<ExprId>, f: ExprId| {
-        formulas.push(f);
-        formulas.len() - 1
-    };
-    let leaves = &design.model.leaves;
+/// The Theorem 2 obligations and the one list of queries they index.
+#[derive(Default)]
+struct Plan {
+    obligations: Vec<Obligation>,
+    formulas: Vec<ExprId>,
+}
+
+impl Plan {
+    /// Adds query `f`; its index in the list.
+    fn ask(&mut self, f: ExprId) -> usize {
+        self.formulas.push(f);
+        self.formulas.len() - 1
+    }
+
+    fn oblige(&mut self, kind: Kind, polarity: Polarity, queries: Vec<usize>) {
+        self.obligations.push(Obligation {
+            kind,
+            polarity,
+            queries,
+        });
+    }
+}
+
+/// Every obligation with its queries, in the order the report lists them:
+/// leaf partitions, non-empty Ω per leaf, then per composite node the
+/// disjointness and cover of its children.
+fn build(design: &Design) -> Plan {
+    let mut plan = Plan::default();
+    partitions(design, &mut plan);
+    let omega = design
+        .regions
+        .lower_all(&design.model.pool, &design.regions.operating);
+    let boxes = outer_boxes(design, &omega);
+    for k in 0..design.tree.leaf_count() {
+        let q = plan.ask(omega[design.tree.leaf_node(k)]);
+        plan.oblige(Kind::Nonempty { leaf: k }, Polarity::SatProves, vec![q]);
+    }
+    for node in 0..design.tree.len() {
+        if !design.tree.node(node).children.is_empty() {
+            children_partition(design, &omega, &boxes, node, &mut plan);
+        }
+    }
+    plan
+}
+
+/// `leaf.partition` of every action (and of a condition that can fail):
+/// exactly one of running, success and failure holds, or success and
+/// failure are disjoint when running is not given.
+fn partitions(design: &Design, plan: &mut Plan) {
     let pool = &design.model.pool;
-    for (k, leaf) in leaves.iter().enumerate() {
+    for (k, leaf) in design.model.leaves.iter().enumerate() {
         if leaf.kind == LeafKind::Condition {
             continue;
         }
@@ -96,89 +140,74 @@ fn build(design: &Design) -> (Vec<Obligation>, Vec<ExprId>) {
             None if pool.as_bool(leaf.failure) == Some(false) => continue,
             None => pool.and([leaf.success, leaf.failure]),
         };
-        let q = ask(&mut formulas, bad);
-        obligations.push(Obligation {
-            kind: Kind::Partition {
-                leaf: k,
-                running: leaf.running,
-            },
-            polarity: Polarity::UnsatProves,
-            queries: vec![q],
-        });
+        let q = plan.ask(bad);
+        let kind = Kind::Partition {
+            leaf: k,
+            running: leaf.running,
+        };
+        plan.oblige(kind, Polarity::UnsatProves, vec![q]);
     }
-    let omega = design
-        .regions
-        .lower_all(&design.model.pool, &design.regions.operating);
-    // Outer boxes of every node's Ω (interval propagation over the
-    // relaxed formula): children whose boxes do not meet cannot overlap, so
-    // each disjointness query only names the earlier siblings that might.
-    let boxes: Vec<Option<Vec<(f64, f64)>>> = {
-        let relaxed: Vec<ExprId> = omega
-            .iter()
-            .map(|&o| crate::dynamics::closure::closure(&design.model.pool, o))
-            .collect();
-        let solver = crate::dynamics::solve::Solver::new(
-            &design.model,
-            crate::dynamics::solve::SolverSettings {
-                timeout: std::time::Duration::from_secs(1),
-                jobs: 1,
-            },
-        );
-        relaxed.iter().map(|&r| solver.enclosing_box(r)).collect()
-    };
+}
+
+/// Outer boxes of every node's Ω (interval propagation over the relaxed
+/// formula): children whose boxes do not meet cannot overlap, so each
+/// disjointness query only names the earlier siblings that might.
+fn outer_boxes(design: &Design, omega: &[ExprId]) -> Vec<Option<Vec<(f64, f64)>>> {
+    let relaxed: Vec<ExprId> = omega
+        .iter()
+        .map(|&o| crate::dynamics::closure::closure(&design.model.pool, o))
+        .collect();
+    let solver = crate::dynamics::solve::Solver::new(
+        &design.model,
+        crate::dynamics::solve::SolverSettings {
+            timeout: std::time::Duration::from_secs(1),
+            jobs: 1,
+        },
+    );
+    relaxed.iter().map(|&r| solver.enclosing_box(r)).collect()
+}
+
+/// Lemma 3 at `node`: each child against the union of the earlier ones
+/// whose boxes meet it (`operating.disjoint`), and the union of the
+/// children equal to Ω(node) (`operating.cover`).
+fn children_partition(
+    design: &Design,
+    omega: &[ExprId],
+    boxes: &[Option<Vec<(f64, f64)>>],
+    node: usize,
+    plan: &mut Plan,
+) {
     let meet = |a: usize, b: usize| match (&boxes[a], &boxes[b]) {
         (Some(x), Some(y)) => x.iter().zip(y).all(|(p, q)| p.0 <= q.1 && q.0 <= p.1),
         _ => false,
     };
     let pool = &design.model.pool;
-    for k in 0..design.tree.leaf_count() {
-        let q = ask(&mut formulas, omega[design.tree.leaf_node(k)]);
-        obligations.push(Obligation {
-            kind: Kind::Nonempty { leaf: k },
-            polarity: Polarity::SatProves,
-            queries: vec![q],
-        });
+    let children = &design.tree.node(node).children;
+    let mut disjoint = Vec::new();
+    let mut earlier = Vec::new();
+    for (k, &c) in children.iter().enumerate() {
+        if k > 0 {
+            let near: Vec<ExprId> = children[..k]
+                .iter()
+                .filter(|&&b| meet(b, c))
+                .map(|&b| omega[b])
+                .collect();
+            let union = pool.or(near);
+            let overlap = pool.and([omega[c], union]);
+            disjoint.push(plan.ask(overlap));
+        }
+        earlier.push(omega[c]);
     }
-    for node in 0..design.tree.len() {
-        let children = &design.tree.node(node).children;
-        if children.is_empty() {
-            continue;
-        }
-        let mut disjoint = Vec::new();
-        let mut earlier = Vec::new();
-        for (k, &c) in children.iter().enumerate() {
-            if k > 0 {
-                let near: Vec<ExprId> = children[..k]
-                    .iter()
-                    .filter(|&&b| meet(b, c))
-                    .map(|&b| omega[b])
-                    .collect();
-                let union = pool.or(near);
-                let overlap = pool.and([omega[c], union]);
-                disjoint.push(ask(&mut formulas, overlap));
-            }
-            earlier.push(omega[c]);
-        }
-        if !disjoint.is_empty() {
-            obligations.push(Obligation {
-                kind: Kind::Disjoint { node },
-                polarity: Polarity::UnsatProves,
-                queries: disjoint,
-            });
-        }
-        let union = pool.or(earlier);
-        let not_union = pool.not(union);
-        let uncovered = pool.and([omega[node], not_union]);
-        let not_parent = pool.not(omega[node]);
-        let outside = pool.and([union, not_parent]);
-        let cover = vec![ask(&mut formulas, uncovered), ask(&mut formulas, outside)];
-        obligations.push(Obligation {
-            kind: Kind::Cover { node },
-            polarity: Polarity::UnsatProves,
-            queries: cover,
-        });
+    if !disjoint.is_empty() {
+        plan.oblige(Kind::Disjoint { node }, Polarity::UnsatProves, disjoint);
     }
-    (obligations, formulas)
+    let union = pool.or(earlier);
+    let not_union = pool.not(union);
+    let uncovered = pool.and([omega[node], not_union]);
+    let not_parent = pool.not(omega[node]);
+    let outside = pool.and([union, not_parent]);
+    let cover = vec![plan.ask(uncovered), plan.ask(outside)];
+    plan.oblige(Kind::Cover { node }, Polarity::UnsatProves, cover);
 }
 
 /// Exactly one of three predicates holds.
