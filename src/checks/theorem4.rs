@@ -326,9 +326,38 @@ fn invariance(
     source: OrderSource,
 ) -> Check {
     let name = design.model.leaves[leaf].name.clone();
+    let order = match source {
+        OrderSource::Claimed => "the claimed `prepares` order",
+        OrderSource::Derived => "the derived order",
+        OrderSource::TreeOrder => "the tree's leaf order (the derived graph has a cycle)",
+    };
+    let path = design.model.leaves[leaf].path.clone();
+    let (verdict, witness, detail) = if let Some(m) = violation(abs, leaf, le) {
+        let shown = shown_violation(design, abs, leaf, m, order);
+        (shown.verdict, shown.witness, shown.detail)
+    } else if let Some(note) = incomplete_note(abs) {
+        (Verdict::Unknown, None, note)
+    } else {
+        let detail =
+            format!("Λ_{name} is invariant under the controller of `{name}` (w.r.t. {order})");
+        (Verdict::Proved, None, detail)
+    };
+    new_check(
+        CheckKind::Theorem4Invariance,
+        vec![name],
+        verdict,
+        witness,
+        detail,
+        path,
+    )
+}
+
+/// The move that best shows `leaf` breaking H1 (one with a certified
+/// escape first): from its part outside F_0 into F_0, or into a leaf not
+/// ≥_f it. Exits from the space are `domain.invariance`'s business.
+fn violation<'a>(abs: &'a Abstraction, leaf: usize, le: &[Vec<bool>]) -> Option<&'a Move> {
     let bad = |m: &Move| match m.target {
         Target::Part(d) => abs.parts[d].root == Status::Failure || !le[leaf][abs.parts[d].leaf],
-        // Exits from the space are `domain.invariance`'s business.
         _ => false,
     };
     let violations: Vec<&Move> = abs
@@ -338,86 +367,72 @@ fn invariance(
             abs.parts[m.from].leaf == leaf && abs.parts[m.from].root != Status::Failure && bad(m)
         })
         .collect();
-    let order = match source {
-        OrderSource::Claimed => "the claimed `prepares` order",
-        OrderSource::Derived => "the derived order",
-        OrderSource::TreeOrder => "the tree's leaf order (the derived graph has a cycle)",
-    };
-    let path = design.model.leaves[leaf].path.clone();
-    if let Some(m) = violations
+    violations
         .iter()
         .find(|m| m.escape.is_some())
         .or(violations.first())
-    {
-        let Target::Part(d) = m.target else {
-            unreachable!("only part targets are violations")
-        };
-        let to = &abs.parts[d];
-        let into = if to.root == Status::Failure {
-            "F_0 (the tree fails there)".to_string()
-        } else {
-            format!(
-                "Ω({}), which is not ≥_f {name} in {order}",
-                design.model.leaves[to.leaf].name
-            )
-        };
-        let surface = design.model.show(m.crossed.term);
-        // H1 is about the leaf's own field f(x, u_i(x)): a certified escape
-        // under it refutes, even where the closed loop would slide.
-        let answer = match &m.escape {
-            Some(w) => Answer::Yes(w.clone()),
-            None => m.answer.clone(),
-        };
-        return match &answer {
-            Answer::Yes(w) => {
-                let rate = crossing_rate(design, leaf, m, w);
-                let detail = format!("at {}: on the surface of `{surface}`, {rate}: the controller of `{name}` drives the state out of Λ_{name} into {into}", format_state(design, w));
-                new_check(
-                    CheckKind::Theorem4Invariance,
-                    vec![name],
-                    Verdict::Refuted,
-                    Some(w.clone()),
-                    detail,
-                    path,
-                )
+        .copied()
+}
+
+/// What a violating move shows: refuted at a crossing state, or unknown
+/// with why the crossing could not be ruled out.
+struct ShownViolation {
+    verdict: Verdict,
+    witness: Option<Vec<f64>>,
+    detail: String,
+}
+
+fn shown_violation(
+    design: &Design,
+    abs: &Abstraction,
+    leaf: usize,
+    m: &Move,
+    order: &str,
+) -> ShownViolation {
+    let name = &design.model.leaves[leaf].name;
+    let Target::Part(d) = m.target else {
+        unreachable!("only part targets are violations")
+    };
+    let to = &abs.parts[d];
+    let into = if to.root == Status::Failure {
+        "F_0 (the tree fails there)".to_string()
+    } else {
+        format!(
+            "Ω({}), which is not ≥_f {name} in {order}",
+            design.model.leaves[to.leaf].name
+        )
+    };
+    let surface = design.model.show(m.crossed.term);
+    // H1 is about the leaf's own field f(x, u_i(x)): a certified escape
+    // under it refutes, even where the closed loop would slide.
+    let answer = match &m.escape {
+        Some(w) => Answer::Yes(w.clone()),
+        None => m.answer.clone(),
+    };
+    match &answer {
+        Answer::Yes(w) => {
+            let rate = crossing_rate(design, leaf, m, w);
+            let detail = format!("at {}: on the surface of `{surface}`, {rate}: the controller of `{name}` drives the state out of Λ_{name} into {into}", format_state(design, w));
+            ShownViolation {
+                verdict: Verdict::Refuted,
+                witness: Some(w.clone()),
+                detail,
             }
-            other => {
-                let why = if let Answer::Maybe(r) = other {
-                    r.to_string()
-                } else {
-                    String::new()
-                };
-                let detail = format!("could not rule out that the controller of `{name}` crosses `{surface}` into {into}: {why}");
-                new_check(
-                    CheckKind::Theorem4Invariance,
-                    vec![name],
-                    Verdict::Unknown,
-                    None,
-                    detail,
-                    path,
-                )
+        }
+        other => {
+            let why = if let Answer::Maybe(r) = other {
+                r.to_string()
+            } else {
+                String::new()
+            };
+            let detail = format!("could not rule out that the controller of `{name}` crosses `{surface}` into {into}: {why}");
+            ShownViolation {
+                verdict: Verdict::Unknown,
+                witness: None,
+                detail,
             }
-        };
+        }
     }
-    if let Some(note) = incomplete_note(abs) {
-        return new_check(
-            CheckKind::Theorem4Invariance,
-            vec![name],
-            Verdict::Unknown,
-            None,
-            note,
-            path,
-        );
-    }
-    let detail = format!("Λ_{name} is invariant under the controller of `{name}` (w.r.t. {order})");
-    new_check(
-        CheckKind::Theorem4Invariance,
-        vec![name],
-        Verdict::Proved,
-        None,
-        detail,
-        path,
-    )
 }
 
 /// "d/dt g = 0.072 > 0" at a witness, for the crossed surface g under the
