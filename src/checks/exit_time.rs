@@ -18,13 +18,21 @@ use crate::spec::{Certificate, ExitTime};
 /// Steps of bisection when a bound of V is computed.
 const BISECTIONS: usize = 24;
 
+/// H2 for one leaf: its check, τ_i and the queries asked.
+pub(super) struct LeafExitTime {
+    pub(super) check: Check,
+    /// τ_i when proved or assumed (not yet checked finite).
+    pub(super) tau: Option<f64>,
+    pub(super) queries: usize,
+}
+
 /// τ_i with its verdict, and the check.
 pub(super) fn exit_time(
     design: &Design,
     abs: &Abstraction,
     leaf: usize,
     settings: SolverSettings,
-) -> (Check, Option<f64>, usize) {
+) -> LeafExitTime {
     let name = design.model.leaves[leaf].name.clone();
     let path = format!("{}.exit_time", design.model.leaves[leaf].path);
     let set = match abs.outside_success(design, leaf) {
@@ -79,8 +87,11 @@ pub(super) fn exit_time(
     .witness(witness)
     .engine(engine)
     .millis(ctx.millis);
-    let queries = ctx.queries;
-    (check, tau, queries)
+    LeafExitTime {
+        check,
+        tau,
+        queries: ctx.queries,
+    }
 }
 
 fn equilibrium_detail(design: &Design, name: &str, w: &[f64], assumed: Option<f64>) -> String {
@@ -130,6 +141,33 @@ impl Finding {
     }
 }
 
+/// A certificate under check, with what each step of the check needs.
+struct CertificateCheck<'c> {
+    /// Ω_i \ S_0, where V must decrease.
+    region: ExprId,
+    abs: &'c Abstraction,
+    leaf: usize,
+    c: &'c Certificate,
+    /// A decay certificate (V̇ ≤ −λV), else progress (V̇ ≤ −c).
+    decay: bool,
+    /// `-c` or `-c·V`, for messages.
+    rate_text: String,
+    /// V as written, for messages.
+    v_text: String,
+}
+
+/// A surface g = 0 where this leaf's part (leaf i) meets a part of leaf j,
+/// with the terms 0 and k (the rate, times V for decay) the sliding
+/// condition is built from.
+#[derive(Clone, Copy)]
+struct SlidingSurface {
+    i: usize,
+    j: usize,
+    g: ExprId,
+    zero: ExprId,
+    k: ExprId,
+}
+
 struct Ctx<'a> {
     design: &'a Design,
     settings: SolverSettings,
@@ -166,7 +204,7 @@ impl Ctx<'_> {
         }
     }
 
-    /// Checks a progress or decay certificate; (verdict, τ, witness, detail).
+    /// Checks a progress or decay certificate.
     fn certificate(
         &mut self,
         region: ExprId,
@@ -175,37 +213,67 @@ impl Ctx<'_> {
         c: &Certificate,
         decay: bool,
     ) -> Finding {
-        let field = &abs.fields[leaf];
         let v_text = self.design.model.show(c.v);
-        if crate::dynamics::closure::discontinuous(&self.design.model.pool, c.v) {
-            return Finding::new(
-                Verdict::Unknown,
-                None,
-                None,
-                format!("V = {v_text} is not continuous; give a smooth certificate"),
-            );
-        }
-        // A periodic state wraps: V must take the same values on both sides
-        // of the wrap. Through sin/cos it does; any other use (V = −θ jumps
-        // by 2π there) voids the decrease argument.
-        let model = &self.design.model;
-        if let Some(v) = model.states.iter().enumerate().find_map(|(j, &v)| {
-            (model.periodic[j] && crate::dynamics::occurs_outside_trig(&model.pool, c.v, v))
-                .then_some(v)
-        }) {
-            let name = &model.pool.var(v).name;
-            return Finding::new(
-                Verdict::Unknown,
-                None,
-                None,
-                format!("V = {v_text} is not continuous across the wrap of the periodic state `{name}` (it uses `{name}` outside sin/cos); write V with sin({name}) and cos({name})"),
-            );
+        if let Some(unusable) = self.discontinuous(c, &v_text) {
+            return unusable;
         }
         let rate_text = if decay {
             format!("-{}·V", shortest(c.rate))
         } else {
             format!("-{}", shortest(c.rate))
         };
+        let cert = CertificateCheck {
+            region,
+            abs,
+            leaf,
+            c,
+            decay,
+            rate_text,
+            v_text,
+        };
+        if let Some(failure) = self.decrease_in_modes(&cert) {
+            return failure;
+        }
+        if let Some(failure) = self.sliding(&cert) {
+            return failure;
+        }
+        self.proved_tau(&cert)
+    }
+
+    /// Unknown when V is not continuous (a jump voids the decrease
+    /// argument), on the space or across the wrap of a periodic state.
+    fn discontinuous(&self, c: &Certificate, v_text: &str) -> Option<Finding> {
+        if crate::dynamics::closure::discontinuous(&self.design.model.pool, c.v) {
+            return Some(Finding::new(
+                Verdict::Unknown,
+                None,
+                None,
+                format!("V = {v_text} is not continuous; give a smooth certificate"),
+            ));
+        }
+        // A periodic state wraps: V must take the same values on both sides
+        // of the wrap. Through sin/cos it does; any other use (V = −θ jumps
+        // by 2π there) voids the decrease argument.
+        let model = &self.design.model;
+        let v = model.states.iter().enumerate().find_map(|(j, &v)| {
+            (model.periodic[j] && crate::dynamics::occurs_outside_trig(&model.pool, c.v, v))
+                .then_some(v)
+        })?;
+        let name = &model.pool.var(v).name;
+        Some(Finding::new(
+            Verdict::Unknown,
+            None,
+            None,
+            format!("V = {v_text} is not continuous across the wrap of the periodic state `{name}` (it uses `{name}` outside sin/cos); write V with sin({name}) and cos({name})"),
+        ))
+    }
+
+    /// d/dt V ≤ −c (or −c·V) along each smooth mode of the leaf's field on
+    /// the region: refuted at a state where it fails, or unknown.
+    fn decrease_in_modes(&mut self, cert: &CertificateCheck) -> Option<Finding> {
+        let (region, c, decay) = (cert.region, cert.c, cert.decay);
+        let (rate_text, v_text) = (&cert.rate_text, &cert.v_text);
+        let field = &cert.abs.fields[cert.leaf];
         for (_, mode, smooth) in &field.modes {
             let states = self.design.model.states.clone();
             let pool = &self.design.model.pool;
@@ -224,22 +292,27 @@ impl Ctx<'_> {
                 Answer::Yes(w) => {
                     let got = self.value(vdot, &w);
                     let detail = format!("at {}: d/dt V = {} > {rate_text} (V = {v_text}), so the certificate fails on cl(Ω \\ S_0)", format_state(self.design, &w), shortest(got));
-                    return Finding::new(Verdict::Refuted, None, Some(w), detail);
+                    return Some(Finding::new(Verdict::Refuted, None, Some(w), detail));
                 }
                 Answer::Maybe(why) => {
-                    return Finding::new(
+                    return Some(Finding::new(
                         Verdict::Unknown,
                         None,
                         None,
                         format!("could not check d/dt V <= {rate_text}: {why}"),
-                    )
+                    ))
                 }
             }
         }
-        if let Some(failure) = self.sliding(region, abs, leaf, c, decay, &rate_text, &v_text) {
-            return failure;
-        }
-        let (lo, hi) = match self.v_bounds(region, c) {
+        None
+    }
+
+    /// τ from V's range on the region and the rate, once the decrease is
+    /// shown (unknown when V cannot be bounded, or a decay certificate's V
+    /// is not bounded away from 0).
+    fn proved_tau(&mut self, cert: &CertificateCheck) -> Finding {
+        let (c, decay) = (cert.c, cert.decay);
+        let (lo, hi) = match self.v_bounds(cert.region, c) {
             Ok(b) => b,
             Err(why) => return Finding::new(Verdict::Unknown, None, None, why),
         };
@@ -288,18 +361,10 @@ impl Ctx<'_> {
     /// along f_s too (with f_j = 0 beyond the surface the state simply
     /// stops there). Checked on the surface points inside Ω_i \ S_0, per
     /// pair of modes, both orientations, and the degenerate L_i = L_j = 0.
-    #[allow(clippy::too_many_arguments)]
-    fn sliding(
-        &mut self,
-        region: ExprId,
-        abs: &Abstraction,
-        leaf: usize,
-        c: &Certificate,
-        decay: bool,
-        rate_text: &str,
-        v_text: &str,
-    ) -> Option<Finding> {
+    fn sliding(&mut self, cert: &CertificateCheck) -> Option<Finding> {
         use crate::dynamics::abstraction::Target;
+        let (abs, leaf, region, c, decay) = (cert.abs, cert.leaf, cert.region, cert.c, cert.decay);
+        let (rate_text, v_text) = (&cert.rate_text, &cert.v_text);
         let mut seen: Vec<(usize, ExprId)> = Vec::new();
         for m in &abs.moves {
             let Target::Part(q) = m.target else { continue };
@@ -309,7 +374,6 @@ impl Ctx<'_> {
             }
             seen.push((q, m.crossed.g));
             let g = m.crossed.g;
-            let states = self.design.model.states.clone();
             let pool = &self.design.model.pool;
             let zero = pool.num(0.0);
             let rate = pool.num(c.rate);
@@ -319,49 +383,9 @@ impl Ctx<'_> {
                 rate
             };
             let on = pool.binary(Op2::Eq, g, zero);
-            let mut options = Vec::new();
-            for (_, mi, fi) in &abs.fields[i].modes {
-                for (_, mj, fj) in &abs.fields[j].modes {
-                    let li = lie(pool, g, fi, &states);
-                    let lj = lie(pool, g, fj, &states);
-                    let vi = lie(pool, c.v, fi, &states);
-                    let vj = lie(pool, c.v, fj, &states);
-                    // ∇V·(L_i f_j − L_j f_i) versus −k·(L_i − L_j).
-                    let a = pool.binary(Op2::Mul, li, vj);
-                    let b = pool.binary(Op2::Mul, lj, vi);
-                    let num = pool.binary(Op2::Sub, a, b);
-                    let d = pool.binary(Op2::Sub, li, lj);
-                    let kd = pool.binary(Op2::Mul, k, d);
-                    let bound = pool.unary(crate::expr::Op1::Neg, kd);
-                    // i pushes up, j back (D ≥ 0): violation num > −k·D.
-                    let up = [
-                        pool.binary(Op2::Ge, li, zero),
-                        pool.binary(Op2::Le, lj, zero),
-                        pool.binary(Op2::Gt, d, zero),
-                        pool.binary(Op2::Gt, num, bound),
-                    ];
-                    // i pushes down, j back (D ≤ 0): violation num < −k·D.
-                    let down = [
-                        pool.binary(Op2::Le, li, zero),
-                        pool.binary(Op2::Ge, lj, zero),
-                        pool.binary(Op2::Lt, d, zero),
-                        pool.binary(Op2::Lt, num, bound),
-                    ];
-                    // Both tangent: any combination, so f_j alone too.
-                    let neg_k = pool.unary(crate::expr::Op1::Neg, k);
-                    let flat = [
-                        pool.binary(Op2::Eq, li, zero),
-                        pool.binary(Op2::Eq, lj, zero),
-                        pool.binary(Op2::Gt, vj, neg_k),
-                    ];
-                    let up = pool.and(up);
-                    let down = pool.and(down);
-                    let flat = pool.and(flat);
-                    let any = pool.or([up, down, flat]);
-                    options.push(pool.and([*mi, *mj, any]));
-                }
-            }
-            let options = pool.or(options);
+            let surface = SlidingSurface { i, j, g, zero, k };
+            let options = self.sliding_violations(cert, &surface);
+            let pool = &self.design.model.pool;
             // Only where the two regions meet.
             let neighbour = crate::dynamics::closure::closure(pool, abs.parts[q].formula);
             let q = pool.and([on, region, neighbour, options]);
@@ -383,6 +407,58 @@ impl Ctx<'_> {
             }
         }
         None
+    }
+
+    /// Where sliding on `surface` breaks the certificate, over every pair
+    /// of modes (of this leaf's field and the neighbour's).
+    fn sliding_violations(&self, cert: &CertificateCheck, surface: &SlidingSurface) -> ExprId {
+        let (abs, c) = (cert.abs, cert.c);
+        let SlidingSurface { i, j, g, zero, k } = *surface;
+        let states = self.design.model.states.clone();
+        let pool = &self.design.model.pool;
+        let mut options = Vec::new();
+        for (_, mi, fi) in &abs.fields[i].modes {
+            for (_, mj, fj) in &abs.fields[j].modes {
+                let li = lie(pool, g, fi, &states);
+                let lj = lie(pool, g, fj, &states);
+                let vi = lie(pool, c.v, fi, &states);
+                let vj = lie(pool, c.v, fj, &states);
+                // ∇V·(L_i f_j − L_j f_i) versus −k·(L_i − L_j).
+                let a = pool.binary(Op2::Mul, li, vj);
+                let b = pool.binary(Op2::Mul, lj, vi);
+                let num = pool.binary(Op2::Sub, a, b);
+                let d = pool.binary(Op2::Sub, li, lj);
+                let kd = pool.binary(Op2::Mul, k, d);
+                let bound = pool.unary(crate::expr::Op1::Neg, kd);
+                // i pushes up, j back (D ≥ 0): violation num > −k·D.
+                let up = [
+                    pool.binary(Op2::Ge, li, zero),
+                    pool.binary(Op2::Le, lj, zero),
+                    pool.binary(Op2::Gt, d, zero),
+                    pool.binary(Op2::Gt, num, bound),
+                ];
+                // i pushes down, j back (D ≤ 0): violation num < −k·D.
+                let down = [
+                    pool.binary(Op2::Le, li, zero),
+                    pool.binary(Op2::Ge, lj, zero),
+                    pool.binary(Op2::Lt, d, zero),
+                    pool.binary(Op2::Lt, num, bound),
+                ];
+                // Both tangent: any combination, so f_j alone too.
+                let neg_k = pool.unary(crate::expr::Op1::Neg, k);
+                let flat = [
+                    pool.binary(Op2::Eq, li, zero),
+                    pool.binary(Op2::Eq, lj, zero),
+                    pool.binary(Op2::Gt, vj, neg_k),
+                ];
+                let up = pool.and(up);
+                let down = pool.and(down);
+                let flat = pool.and(flat);
+                let any = pool.or([up, down, flat]);
+                options.push(pool.and([*mi, *mj, any]));
+            }
+        }
+        pool.or(options)
     }
 
     fn value(&self, e: ExprId, w: &[f64]) -> f64 {

@@ -415,7 +415,11 @@ pub fn analyse(design: &Design, settings: &Settings) -> Analysis {
     }
     let mut tau = vec![(None, Verdict::Unknown); design.model.leaves.len()];
     for &leaf in &active {
-        let (mut check, value, queries) = exit_time::exit_time(design, &abs, leaf, solver);
+        let exit_time::LeafExitTime {
+            mut check,
+            tau: value,
+            queries,
+        } = exit_time::exit_time(design, &abs, leaf, solver);
         let value = finite_tau(&mut check, value);
         tau[leaf] = (value, check.verdict);
         analysis.queries += queries;
