@@ -487,16 +487,10 @@ const MAX_FUNCTION_LINES: usize = 80;
 
 /// Parts of src/ still being split (the issue of long functions is open
 /// for them), each with why; drop an entry once its functions are short.
-const NOT_YET_SHORT: [(&str, &str); 5] = [
-    (
-        "dynamics/",
-        "the abstraction's long builders are being split",
-    ),
-    ("smt/", "the solver layer is being reworked"),
-    ("checks/", "the checks are being reworked"),
-    ("expr/", "compile_bound is being reworked"),
-    ("report/text.rs", "the text report is being reworked"),
-];
+const NOT_YET_SHORT: [(&str, &str); 1] = [(
+    "dynamics/",
+    "the abstraction's long builders are being split",
+)];
 
 /// `text` with every comment, string and character literal blanked out
 /// (line breaks kept), so braces and `fn` are only the code's.
