@@ -23,7 +23,8 @@ use crate::dynamics;
 use crate::expr::{ExprId, ExprPool, Program};
 
 pub use preflight::{analyse_checked, apply_evidence, claimed_order, preflight};
-pub use theorem4::{claimed_cycle, Bounds, OrderSource, PreparesResult};
+pub(crate) use theorem4::Chains;
+pub use theorem4::{claimed_cycle, Bounds, LeafChains, OrderSource, PreparesResult};
 pub use upward::{upper_add, upper_div, upper_ln, upper_sub};
 
 /// Limits for one analysis run: the solver's (per-query timeout, threads).
@@ -619,28 +620,50 @@ fn solve_all(design: &Design, formulas: &[ExprId], settings: &Settings) -> Vec<A
     dynamics::solve::Solver::new(&design.model, *settings).ask_all(&queries)
 }
 
+/// An obligation's verdict from its queries' answers.
+struct Combined {
+    verdict: Verdict,
+    /// A refuting state (a sat query of an unsat-proves obligation), or an
+    /// example of a proved non-emptiness.
+    witness: Option<Vec<f64>>,
+    /// Why the verdict is unknown.
+    unknown: Option<String>,
+}
+
+impl Combined {
+    fn new(verdict: Verdict, witness: Option<Vec<f64>>, unknown: Option<String>) -> Combined {
+        Combined {
+            verdict,
+            witness,
+            unknown,
+        }
+    }
+}
+
 /// Combines the answers of one obligation's queries into a verdict.
-fn combine(polarity: Polarity, answers: &[&Answer]) -> (Verdict, Option<Vec<f64>>, Option<String>) {
+fn combine(polarity: Polarity, answers: &[&Answer]) -> Combined {
     let mut unknown = None;
     use dynamics::solve::Answer as A;
     for a in answers {
         match (&a.answer, polarity) {
-            (A::Yes(w), Polarity::UnsatProves) => return (Verdict::Refuted, Some(w.clone()), None),
-            (A::No, Polarity::SatProves) => return (Verdict::Refuted, None, None),
+            (A::Yes(w), Polarity::UnsatProves) => {
+                return Combined::new(Verdict::Refuted, Some(w.clone()), None)
+            }
+            (A::No, Polarity::SatProves) => return Combined::new(Verdict::Refuted, None, None),
             (A::Maybe(why), _) => unknown = unknown.or(Some(why.clone())),
             _ => {}
         }
     }
     match (unknown, polarity) {
-        (Some(why), _) => (Verdict::Unknown, None, Some(why.to_string())),
+        (Some(why), _) => Combined::new(Verdict::Unknown, None, Some(why.to_string())),
         (None, Polarity::SatProves) => {
             let example = answers.iter().find_map(|a| match &a.answer {
                 A::Yes(w) => Some(w.clone()),
                 _ => None,
             });
-            (Verdict::Proved, example, None)
+            Combined::new(Verdict::Proved, example, None)
         }
-        (None, Polarity::UnsatProves) => (Verdict::Proved, None, None),
+        (None, Polarity::UnsatProves) => Combined::new(Verdict::Proved, None, None),
     }
 }
 

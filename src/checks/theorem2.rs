@@ -10,8 +10,8 @@
 //! 2·|nodes| queries in all, plus one per leaf for non-emptiness.
 
 use super::{
-    combine, engine_of, format_state, holds, solve_all, Analysis, Check, CheckKind, Polarity,
-    Settings, Verdict,
+    combine, engine_of, format_state, holds, solve_all, Analysis, Check, CheckKind, Combined,
+    Polarity, Settings, Verdict,
 };
 use crate::design::Design;
 use crate::expr::ExprId;
@@ -50,7 +50,8 @@ pub(super) fn analyse(design: &Design, settings: &Settings) -> Analysis {
     let mut active = Vec::new();
     for ob in &obligations {
         let mine: Vec<_> = ob.queries.iter().map(|&q| &answers[q]).collect();
-        let (verdict, witness, why) = combine(ob.polarity, &mine);
+        let combined = combine(ob.polarity, &mine);
+        let verdict = combined.verdict;
         let millis = mine.iter().map(|a| a.millis).sum();
         let engine = engine_of(verdict, &mine);
         if let Kind::Nonempty { leaf } = ob.kind {
@@ -63,7 +64,7 @@ pub(super) fn analyse(design: &Design, settings: &Settings) -> Analysis {
                 continue;
             }
         }
-        checks.push(report(design, ob, verdict, witness, why, millis).engine(engine));
+        checks.push(report(design, ob, combined, millis).engine(engine));
     }
     Analysis {
         checks,
@@ -219,14 +220,12 @@ fn exactly_one(pool: &crate::expr::ExprPool, [a, b, c]: [ExprId; 3]) -> ExprId {
     pool.or([only_a, only_b, only_c])
 }
 
-fn report(
-    design: &Design,
-    ob: &Obligation,
-    verdict: Verdict,
-    witness: Option<Vec<f64>>,
-    why: Option<String>,
-    millis: u64,
-) -> Check {
+fn report(design: &Design, ob: &Obligation, combined: Combined, millis: u64) -> Check {
+    let Combined {
+        verdict,
+        witness,
+        unknown: why,
+    } = combined;
     let tree = &design.tree;
     let leaf_name = |k: usize| design.model.leaves[k].name.clone();
     let (kind, subject, path) = match ob.kind {

@@ -43,7 +43,11 @@ pub(super) fn graph_checks(
     let mut checks = Vec::new();
     let (acyclic_check, acyclic) = acyclic(design, abs, &graph, active);
     checks.push(acyclic_check);
-    let (order, order_source, claimed_order_holds) = order(design, &graph, acyclic);
+    let Order {
+        le: order,
+        source: order_source,
+        claimed_order_holds,
+    } = order(design, &graph, acyclic);
     let (sinks_check, sinks_in_success) = sinks(design, abs, active, settings);
     checks.push(sinks_check);
     for &leaf in active {
@@ -172,12 +176,23 @@ fn acyclic(
     )
 }
 
+/// The order ≤_f used for H1.
+struct Order {
+    /// `le[i][j]`: leaf i ≤_f leaf j.
+    le: Vec<Vec<bool>>,
+    source: OrderSource,
+    /// Whether the derived edges follow the claimed order (`None` when no
+    /// claim is made or it cannot be decided).
+    claimed_order_holds: Option<bool>,
+}
+
 /// ≤_f: the claim if given, else derived reachability if acyclic, else the tree order.
-fn order(
-    design: &Design,
-    graph: &Prepares,
-    acyclic: Option<bool>,
-) -> (Vec<Vec<bool>>, OrderSource, Option<bool>) {
+fn order(design: &Design, graph: &Prepares, acyclic: Option<bool>) -> Order {
+    let order = |le, source, claimed_order_holds| Order {
+        le,
+        source,
+        claimed_order_holds,
+    };
     let n = design.model.leaves.len();
     // A cyclic claim is no partial order: the CLI refuses it as bad input
     // (`claimed_cycle`); a library caller gets it reported as not holding
@@ -194,14 +209,14 @@ fn order(
         } else {
             None
         };
-        return (le, OrderSource::Claimed, holds);
+        return order(le, OrderSource::Claimed, holds);
     }
     let holds = Some(false).filter(|_| cyclic_claim);
     if acyclic == Some(true) {
-        return (graph.reachability(n), OrderSource::Derived, holds);
+        return order(graph.reachability(n), OrderSource::Derived, holds);
     }
     let le = (0..n).map(|i| (0..n).map(|j| i <= j).collect()).collect();
-    (le, OrderSource::TreeOrder, holds)
+    order(le, OrderSource::TreeOrder, holds)
 }
 
 /// The spec's claimed `prepares` pairs as a graph over `leaves`.
@@ -467,8 +482,20 @@ pub struct Bounds {
     /// The largest Σ τ over a chain, when every τ is known.
     pub t_prime: Option<f64>,
     pub t_prime_verdict: Verdict,
-    /// Per leaf of P: (leaf, N, t′) for chains starting there.
-    pub per_leaf: Vec<(usize, usize, Option<f64>)>,
+    /// Per leaf of P: N and t′ for chains starting there.
+    pub per_leaf: Vec<LeafChains>,
+}
+
+/// The longest chains of ≤_f from one leaf.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LeafChains {
+    /// The model leaf the chains start at.
+    pub leaf: usize,
+    /// Most leaves on a chain of the strict order starting here.
+    pub n: usize,
+    /// The largest Σ τ over those chains rounded upward; `None` if any
+    /// leaf reachable on a chain has an unknown τ.
+    pub t_prime: Option<f64>,
 }
 
 /// N and t′ from the order and the exit times (`tau[k]`: value and verdict).
@@ -490,11 +517,11 @@ pub(super) fn bounds(
             .and_then(|t| t.0)
             .and_then(super::upward::finite)
     };
-    let chains = chains(order, active, &known_tau);
-    let n = chains.iter().map(|c| c.1).max().unwrap_or(0);
+    let chains = Chains::new(order, active, &known_tau, &|_| 0.0).per_leaf();
+    let n = chains.iter().map(|c| c.n).max().unwrap_or(0);
     let t_prime = chains
         .iter()
-        .map(|c| c.2)
+        .map(|c| c.t_prime)
         .try_fold(0f64, |acc, t| t.map(|t| acc.max(t)))
         .and_then(super::upward::finite);
     let verdicts: Vec<Verdict> = active
@@ -521,45 +548,110 @@ pub(super) fn bounds(
     }
 }
 
-/// Per start leaf in `among`: (leaf, most leaves on a chain of the strict
-/// part of `le` starting there, the largest Σ τ over those chains rounded
-/// upward — `None` if any leaf reachable on a chain has an unknown τ).
-/// `le` is transitive (a reachability relation), so an element's strict
-/// successors are a strict subset of its predecessors' and sorting by their
-/// number is a topological order.
-fn chains(
-    le: &[Vec<bool>],
-    among: &[usize],
-    tau: &dyn Fn(usize) -> Option<f64>,
-) -> Vec<(usize, usize, Option<f64>)> {
-    let n = le.len();
-    let strict = |i: usize, j: usize| i != j && le[i][j] && !le[j][i];
-    let successors = |i: usize| -> Vec<usize> {
-        among
-            .iter()
-            .copied()
-            .filter(|&j| j < n && strict(i, j))
-            .collect()
-    };
-    let mut order: Vec<usize> = among.iter().copied().filter(|&i| i < n).collect();
-    order.sort_by_key(|&i| successors(i).len());
-    let mut count = vec![0usize; n];
-    let mut total: Vec<Option<f64>> = vec![None; n];
-    for &i in &order {
-        let (mut best_c, mut best_t) = (0usize, Some(0f64));
-        for j in successors(i) {
-            best_c = best_c.max(count[j]);
-            best_t = best_t.zip(total[j]).map(|(a, b)| a.max(b));
+/// The chains of the strict part of an order `le` among some leaves: the
+/// one longest-chain computation, read by the bounds (N and t′ per start
+/// leaf) and by the chain the prepares graph draws, so the two cannot
+/// disagree. `le` is transitive (a reachability relation), so an
+/// element's strict successors are a strict subset of its predecessors'
+/// and sorting by their number is a topological order.
+pub(crate) struct Chains {
+    /// The start leaves: those of `among` inside `le`, in `among`'s order.
+    starts: Vec<usize>,
+    /// Per leaf: the most leaves on a chain starting there.
+    count: Vec<usize>,
+    /// Per leaf: the largest Σ τ over those chains rounded upward (`None`
+    /// if any leaf reachable on a chain has an unknown τ).
+    total: Vec<Option<f64>>,
+    /// Per leaf: Σ weight along its drawn chain (most leaves, ties broken
+    /// by the larger Σ weight, then the earlier successor in `among`) and
+    /// the next leaf on it.
+    drawn: Vec<f64>,
+    next: Vec<Option<usize>>,
+}
+
+impl Chains {
+    /// The chains among `among`; `tau` gives the τ that t′ sums (`None`:
+    /// unknown), `weight` what breaks ties between drawn chains (a value
+    /// that is not finite counts 0).
+    pub(crate) fn new(
+        le: &[Vec<bool>],
+        among: &[usize],
+        tau: &dyn Fn(usize) -> Option<f64>,
+        weight: &dyn Fn(usize) -> f64,
+    ) -> Chains {
+        let n = le.len();
+        let strict = |i: usize, j: usize| i != j && le[i][j] && !le[j][i];
+        let successors = |i: usize| -> Vec<usize> {
+            among
+                .iter()
+                .copied()
+                .filter(|&j| j < n && strict(i, j))
+                .collect()
+        };
+        let starts: Vec<usize> = among.iter().copied().filter(|&i| i < n).collect();
+        let mut order = starts.clone();
+        order.sort_by_key(|&i| successors(i).len());
+        let mut chains = Chains {
+            starts,
+            count: vec![0; n],
+            total: vec![None; n],
+            drawn: vec![0.0; n],
+            next: vec![None; n],
+        };
+        for &i in &order {
+            let (mut best_c, mut best_t) = (0usize, Some(0f64));
+            let (mut top_w, mut top_next) = (0.0, None);
+            for j in successors(i) {
+                let c = chains.count[j];
+                if c > best_c || (c == best_c && chains.drawn[j] > top_w) {
+                    (top_w, top_next) = (chains.drawn[j], Some(j));
+                }
+                best_c = best_c.max(c);
+                best_t = best_t.zip(chains.total[j]).map(|(a, b)| a.max(b));
+            }
+            chains.count[i] = best_c + 1;
+            chains.total[i] = best_t
+                .zip(tau(i))
+                .map(|(a, b)| super::upward::upper_add(a, b))
+                .and_then(super::upward::finite);
+            let w = weight(i);
+            chains.drawn[i] = top_w + if w.is_finite() { w } else { 0.0 };
+            chains.next[i] = top_next;
         }
-        count[i] = best_c + 1;
-        total[i] = best_t
-            .zip(tau(i))
-            .map(|(a, b)| super::upward::upper_add(a, b))
-            .and_then(super::upward::finite);
+        chains
     }
-    among
-        .iter()
-        .filter(|&&i| i < n)
-        .map(|&i| (i, count[i], total[i]))
-        .collect()
+
+    /// N and t′ per start leaf.
+    fn per_leaf(&self) -> Vec<LeafChains> {
+        self.starts
+            .iter()
+            .map(|&i| LeafChains {
+                leaf: i,
+                n: self.count[i],
+                t_prime: self.total[i],
+            })
+            .collect()
+    }
+
+    /// A longest chain, first to last: most leaves, ties broken by the
+    /// larger Σ weight, then by the earlier start in `among`.
+    pub(crate) fn longest(&self) -> Vec<usize> {
+        let mut start: Option<usize> = None;
+        for &i in &self.starts {
+            let better = start.is_none_or(|b| {
+                let (c, bc) = (self.count[i], self.count[b]);
+                c > bc || (c == bc && self.drawn[i] > self.drawn[b])
+            });
+            if better {
+                start = Some(i);
+            }
+        }
+        let mut chain = Vec::new();
+        let mut at = start;
+        while let Some(i) = at {
+            chain.push(i);
+            at = self.next[i];
+        }
+        chain
+    }
 }

@@ -95,63 +95,14 @@ pub fn tree_graph(design: &Design) -> GraphReport {
 
 /// The longest chain of the strict part of `le` among `among`: most
 /// elements, ties broken by the larger Σ weight, then by the earlier start
-/// in `among`. Returned first to last (`le[a][b]`: a before b).
+/// in `among`. Returned first to last (`le[a][b]`: a before b). The chains
+/// are the bounds' (`checks::Chains`), so the drawn chain has N leaves.
 pub fn longest_chain(
     le: &[Vec<bool>],
     among: &[usize],
     weight: &dyn Fn(usize) -> f64,
 ) -> Vec<usize> {
-    let strict = |i: usize, j: usize| i != j && le[i][j] && !le[j][i];
-    let w = |i: usize| {
-        let x = weight(i);
-        if x.is_finite() {
-            x
-        } else {
-            0.0
-        }
-    };
-    // best[i] = (count, total, next) for the best chain starting at i.
-    let mut best: Vec<Option<(usize, f64, Option<usize>)>> = vec![None; le.len()];
-    fn visit(
-        i: usize,
-        among: &[usize],
-        strict: &dyn Fn(usize, usize) -> bool,
-        w: &dyn Fn(usize) -> f64,
-        best: &mut Vec<Option<(usize, f64, Option<usize>)>>,
-    ) -> (usize, f64) {
-        if let Some((c, t, _)) = best[i] {
-            return (c, t);
-        }
-        let mut top: (usize, f64, Option<usize>) = (0, 0.0, None);
-        for &j in among {
-            if strict(i, j) {
-                let (c, t) = visit(j, among, strict, w, best);
-                if c > top.0 || (c == top.0 && t > top.1) {
-                    top = (c, t, Some(j));
-                }
-            }
-        }
-        let r = (top.0 + 1, top.1 + w(i), top.2);
-        best[i] = Some(r);
-        (r.0, r.1)
-    }
-    let mut start: Option<(usize, usize, f64)> = None;
-    for &i in among {
-        if i >= le.len() {
-            continue;
-        }
-        let (c, t) = visit(i, among, &strict, &w, &mut best);
-        if start.is_none_or(|(_, bc, bt)| c > bc || (c == bc && t > bt)) {
-            start = Some((i, c, t));
-        }
-    }
-    let mut chain = Vec::new();
-    let mut at = start.map(|s| s.0);
-    while let Some(i) = at {
-        chain.push(i);
-        at = best[i].and_then(|b| b.2);
-    }
-    chain
+    crate::checks::Chains::new(le, among, &|_| None, weight).longest()
 }
 
 /// The derived prepares graph over P, nodes labelled with τ, the longest
@@ -224,16 +175,26 @@ pub fn prepares_graph(design: &Design, analysis: &Analysis) -> GraphReport {
     }
 }
 
+/// How a node of one kind is drawn (Graphviz attribute values).
+#[derive(Clone, Copy)]
+pub(super) struct NodeStyle {
+    pub(super) shape: &'static str,
+    pub(super) style: &'static str,
+    /// The fill colour.
+    pub(super) fill: &'static str,
+}
+
 /// Shape, style and fill colour by node kind.
-pub(super) fn node_style(kind: &str) -> (&'static str, &'static str, &'static str) {
-    match kind {
+pub(super) fn node_style(kind: &str) -> NodeStyle {
+    let (shape, style, fill) = match kind {
         "sequence" => ("box", "filled", "#cfe2ff"),
         "fallback" => ("box", "filled", "#ffe5b4"),
         "not" | "force_success" | "force_failure" => ("diamond", "filled", "#e8d9ff"),
         "condition" => ("ellipse", "filled", "#fff6b3"),
         // actions and prepares-graph leaves
         _ => ("box", "rounded,filled", "#d4f4dd"),
-    }
+    };
+    NodeStyle { shape, style, fill }
 }
 
 impl GraphReport {
@@ -258,7 +219,7 @@ impl GraphReport {
             );
         }
         for n in &self.nodes {
-            let (shape, style, fill) = node_style(&n.kind);
+            let NodeStyle { shape, style, fill } = node_style(&n.kind);
             let label = match &n.detail {
                 Some(d) => quote(&format!("{}\n{}", n.label, d)),
                 None => quote(&n.label),

@@ -541,12 +541,12 @@ fn bounds_report(design: &Design, analysis: &Analysis, b: &crate::checks::Bounds
         per_leaf: b
             .per_leaf
             .iter()
-            .map(|&(k, n, t)| {
+            .map(|c| {
                 (
-                    name(k),
+                    name(c.leaf),
                     LeafBounds {
-                        n,
-                        t_prime: upper(t),
+                        n: c.n,
+                        t_prime: upper(c.t_prime),
                     },
                 )
             })
