@@ -240,17 +240,15 @@ impl Events {
     }
 
     /// The value of function `j` alone at θ of the last step.
-    #[allow(clippy::too_many_arguments)]
-    fn value_at(
-        &mut self,
-        sys: &System,
-        r: &mut Registers,
-        sc: &mut Scratch,
-        seg: &Segment,
-        rk: &Dopri5,
-        j: usize,
-        theta: f64,
-    ) -> f64 {
+    fn value_at(&mut self, p: &mut Probe, j: usize, theta: f64) -> f64 {
+        let Probe {
+            sys,
+            r,
+            sc,
+            seg,
+            rk,
+        } = p;
+        let (sys, seg) = (*sys, *seg);
         rk.dense(theta, &mut self.y);
         let y = &self.y;
         match self.kinds[j] {
@@ -299,12 +297,18 @@ impl Events {
         let h = step.t1 - step.t0;
         let tol_theta = self.tol * step.t1.abs().max(1.0) / h.max(f64::MIN_POSITIVE);
         let mut best: Option<(f64, usize)> = None;
+        let mut probe = Probe {
+            sys,
+            r,
+            sc,
+            seg,
+            rk,
+        };
         for j in 0..nf {
-            let Some((a, fa, b, fb)) = self.bracket(sys, r, sc, seg, rk, j, best.map(|b| b.0))
-            else {
+            let Some(bracket) = self.bracket(&mut probe, j, best.map(|b| b.0)) else {
                 continue;
             };
-            let theta = self.locate(sys, r, sc, seg, rk, j, (a, fa), (b, fb), tol_theta);
+            let theta = self.locate(&mut probe, j, bracket, tol_theta);
             if best.is_none_or(|(t, _)| theta < t) {
                 best = Some((theta, j));
             }
@@ -378,17 +382,7 @@ impl Events {
     /// s·g(a) > 0 ≥ s·g(b), by sign change at a sample or by a hidden pair
     /// of crossings near a sampled local minimum. Brackets starting after
     /// `before` are not looked for (an earlier event ends the step).
-    #[allow(clippy::too_many_arguments)]
-    fn bracket(
-        &mut self,
-        sys: &System,
-        r: &mut Registers,
-        sc: &mut Scratch,
-        seg: &Segment,
-        rk: &Dopri5,
-        j: usize,
-        before: Option<f64>,
-    ) -> Option<(f64, f64, f64, f64)> {
+    fn bracket(&mut self, p: &mut Probe, j: usize, before: Option<f64>) -> Option<Bracket> {
         let nf = self.kinds.len();
         let m = self.samples;
         let v = |k: usize| self.values[k * nf + j];
@@ -405,7 +399,12 @@ impl Events {
                 return None;
             }
             if s * v(k) <= 0.0 {
-                return Some((theta(k - 1), s * v(k - 1), theta(k), s * v(k)));
+                return Some(Bracket {
+                    a: theta(k - 1),
+                    fa: s * v(k - 1),
+                    b: theta(k),
+                    fb: s * v(k),
+                });
             }
         }
         // No sign change: look into dips of s·g towards 0 between samples.
@@ -416,10 +415,13 @@ impl Events {
             let at = |k: usize| s * self.values[k * nf + j];
             let (l, c, rr) = (at(k - 1), at(k), at(k + 1));
             if c < l && c <= rr && !clearly_positive(l, c, rr) {
-                if let Some((x, fx)) =
-                    self.dip(sys, r, sc, seg, rk, j, s, theta(k - 1), theta(k + 1))
-                {
-                    return Some((theta(k - 1), l, x, fx));
+                if let Some((x, fx)) = self.dip(p, j, s, theta(k - 1), theta(k + 1)) {
+                    return Some(Bracket {
+                        a: theta(k - 1),
+                        fa: l,
+                        b: x,
+                        fb: fx,
+                    });
                 }
             }
         }
@@ -427,21 +429,16 @@ impl Events {
     }
 
     /// Golden-section search of s·g on [lo, hi] for a point where it is ≤ 0.
-    #[allow(clippy::too_many_arguments)]
     fn dip(
         &mut self,
-        sys: &System,
-        r: &mut Registers,
-        sc: &mut Scratch,
-        seg: &Segment,
-        rk: &Dopri5,
+        p: &mut Probe,
         j: usize,
         s: f64,
         mut lo: f64,
         mut hi: f64,
     ) -> Option<(f64, f64)> {
         const GR: f64 = 0.618_033_988_749_894_9;
-        let mut f = |x: f64, me: &mut Events| s * me.value_at(sys, r, sc, seg, rk, j, x);
+        let mut f = |x: f64, me: &mut Events| s * me.value_at(p, j, x);
         let mut x1 = hi - GR * (hi - lo);
         let mut x2 = lo + GR * (hi - lo);
         let mut f1 = f(x1, self);
@@ -473,19 +470,13 @@ impl Events {
 
     /// Illinois (modified regula falsi) on s·g over [a, b]; returns a θ on
     /// the far side (s·g ≤ 0) within `tol` of the crossing.
-    #[allow(clippy::too_many_arguments)]
-    fn locate(
-        &mut self,
-        sys: &System,
-        r: &mut Registers,
-        sc: &mut Scratch,
-        seg: &Segment,
-        rk: &Dopri5,
-        j: usize,
-        (mut a, mut fa): (f64, f64),
-        (mut b, mut fb): (f64, f64),
-        tol: f64,
-    ) -> f64 {
+    fn locate(&mut self, p: &mut Probe, j: usize, bracket: Bracket, tol: f64) -> f64 {
+        let Bracket {
+            mut a,
+            mut fa,
+            mut b,
+            mut fb,
+        } = bracket;
         let s = f64::from(self.sign[j]);
         let mut side = 0;
         for it in 0..200 {
@@ -498,7 +489,7 @@ impl Events {
             if !(c > a && c < b) || it % 4 == 3 {
                 c = 0.5 * (a + b);
             }
-            let fc = s * self.value_at(sys, r, sc, seg, rk, j, c);
+            let fc = s * self.value_at(p, j, c);
             if fc <= 0.0 {
                 b = c;
                 fb = fc;
@@ -521,6 +512,27 @@ impl Events {
             b
         }
     }
+}
+
+/// What evaluating one event function inside the step just taken needs:
+/// the system with its registers and sliding scratch, the segment, and
+/// the step's dense output.
+struct Probe<'a> {
+    sys: &'a System,
+    r: &'a mut Registers,
+    sc: &'a mut Scratch,
+    seg: &'a Segment,
+    rk: &'a Dopri5,
+}
+
+/// A crossing of an event function s·g bracketed in θ of the step:
+/// s·g(a) = fa > 0 ≥ fb = s·g(b).
+#[derive(Clone, Copy)]
+struct Bracket {
+    a: f64,
+    fa: f64,
+    b: f64,
+    fb: f64,
 }
 
 /// Whether the parabola through three equally spaced samples of a dip

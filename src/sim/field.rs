@@ -107,7 +107,11 @@ impl System {
             .map(|s| s.to_string())
             .collect();
         let (status, has_constraint) = compile_status(design);
-        let (surfaces, surface_values, surface_grads) = compile_surfaces(design, &states);
+        let CompiledSurfaces {
+            surfaces,
+            values: surface_values,
+            gradients: surface_grads,
+        } = compile_surfaces(design, &states);
         let leaves: Vec<LeafFields> = (0..design.model.leaves.len())
             .map(|k| compile_leaf(design, k, &states))
             .collect();
@@ -323,9 +327,18 @@ fn compile_status(design: &Design) -> (Kernel, bool) {
     )
 }
 
+/// The event surfaces g = 0 of the regions and the constraint, compiled.
+struct CompiledSurfaces {
+    surfaces: Vec<Surface>,
+    /// Every surface's g, output k for surface k.
+    values: Kernel,
+    /// Per surface: ∇g.
+    gradients: Vec<Kernel>,
+}
+
 /// Region atoms of the leaf predicates, then constraint atoms not already
 /// among them; one event surface per distinct g.
-fn compile_surfaces(design: &Design, states: &[VarId]) -> (Vec<Surface>, Kernel, Vec<Kernel>) {
+fn compile_surfaces(design: &Design, states: &[VarId]) -> CompiledSurfaces {
     let region = crate::dynamics::design_atoms(design);
     let pool = &design.model.pool;
     let constraint = match design.model.constraint {
@@ -361,7 +374,11 @@ fn compile_surfaces(design: &Design, states: &[VarId]) -> (Vec<Surface>, Kernel,
             Kernel::compile(pool, &grad, states)
         })
         .collect();
-    (surfaces, Kernel::compile(pool, &gs, states), grads)
+    CompiledSurfaces {
+        surfaces,
+        values: Kernel::compile(pool, &gs, states),
+        gradients: grads,
+    }
 }
 
 fn compile_leaf(design: &Design, k: usize, states: &[VarId]) -> LeafFields {
