@@ -338,9 +338,19 @@ fn sliding(
     }
 }
 
+/// A layer's entry in the legend: its name and line style (SVG attribute
+/// values).
+struct LayerKey {
+    label: &'static str,
+    colour: &'static str,
+    width: &'static str,
+    /// `stroke-dasharray`: `none` for a solid line.
+    dash: &'static str,
+}
+
 /// What each layer class is called in the legend, and its line style.
-fn layer_key(class: &str) -> Option<(&'static str, &'static str, &'static str, &'static str)> {
-    Some(match class {
+fn layer_key(class: &str) -> Option<LayerKey> {
+    let (label, colour, width, dash) = match class {
         "surface" => ("region boundary (atom = 0)", SURFACE_COLOUR, "1.2", "5 3"),
         "discontinuity" => (
             "controller discontinuity",
@@ -354,6 +364,12 @@ fn layer_key(class: &str) -> Option<(&'static str, &'static str, &'static str, &
         "sliding" => ("sliding", SLIDING_COLOUR, "3", "none"),
         "outside" => ("outside the constraint", OUTSIDE_COLOUR, "8", "none"),
         _ => return None,
+    };
+    Some(LayerKey {
+        label,
+        colour,
+        width,
+        dash,
     })
 }
 
@@ -388,7 +404,13 @@ pub fn legend(out: &mut String, drawn: &Drawn, leaf_names: &[String]) {
     }
     ly += 8.0;
     for class in &drawn.layers {
-        let Some((label, colour, width, dash)) = layer_key(class) else {
+        let Some(LayerKey {
+            label,
+            colour,
+            width,
+            dash,
+        }) = layer_key(class)
+        else {
             continue;
         };
         let _ = writeln!(
