@@ -32,8 +32,8 @@ use std::sync::{Mutex, MutexGuard, OnceLock, PoisonError};
 pub use compile::Program;
 pub(crate) use compile::{Binding, Operation};
 pub use parse::{
-    parse, parse_strict, parse_typed, parse_value, suggest, ParseError, Resolve, Resolved,
-    MAX_NESTING,
+    parse, parse_strict, parse_typed, parse_value, suggest, ParseError, ParsedValue, Resolve,
+    Resolved, MAX_NESTING,
 };
 
 /// True if `name` is a function of the expression language.

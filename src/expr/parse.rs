@@ -240,9 +240,9 @@ pub fn parse_strict(
     names: &dyn Resolve,
     expect: Type,
 ) -> Result<ExprId, ParseError> {
-    let (e, ty, _) = parse_value(src, pool, names)?;
+    let ParsedValue { term, ty, .. } = parse_value(src, pool, names)?;
     check_type(src, ty, expect)?;
-    Ok(e)
+    Ok(term)
 }
 
 fn check_type(src: &str, ty: Type, expect: Type) -> Result<(), ParseError> {
@@ -275,6 +275,16 @@ pub fn parse_typed(
     parse_operand(src, pool, names).map(|o| (o.e, o.ty))
 }
 
+/// A parsed expression with its type and, when constant, its value.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ParsedValue {
+    pub term: ExprId,
+    pub ty: Type,
+    /// The value of a constant expression (literals, parameters and
+    /// constant defines only; booleans are 1 or 0).
+    pub value: Option<f64>,
+}
+
 /// [`parse_typed`], also returning the value of the expression when it is
 /// constant (literals, parameters and constant defines only; booleans are
 /// 1 or 0).
@@ -287,7 +297,7 @@ pub fn parse_value(
     src: &str,
     pool: &ExprPool,
     names: &dyn Resolve,
-) -> Result<(ExprId, Type, Option<f64>), ParseError> {
+) -> Result<ParsedValue, ParseError> {
     let done = parse_operand(src, pool, names)?;
     if let Some((span, v)) = done.bad {
         let text: String = src.chars().skip(span.at).take(span.width).collect();
@@ -299,7 +309,11 @@ pub fn parse_value(
             ),
         ));
     }
-    Ok((done.e, done.ty, done.value))
+    Ok(ParsedValue {
+        term: done.e,
+        ty: done.ty,
+        value: done.value,
+    })
 }
 
 fn parse_operand(src: &str, pool: &ExprPool, names: &dyn Resolve) -> Result<Operand, ParseError> {

@@ -74,7 +74,11 @@ fn write<'a>(
                     stack.push(Task::Text(")"));
                 }
                 match signed_literal(pool, t).filter(|_| reading) {
-                    Some((a, sym, v)) => {
+                    Some(SignedLiteral {
+                        left: a,
+                        operator: sym,
+                        magnitude: v,
+                    }) => {
                         let (left, _) = needs(Op2::Sub);
                         stack.extend([Task::Number(v), Task::Text(sym), Task::Term(a, left)]);
                     }
@@ -86,10 +90,19 @@ fn write<'a>(
     out
 }
 
+/// A sum printed with the other sign (see [`signed_literal`]).
+struct SignedLiteral {
+    left: ExprId,
+    /// ` + ` or ` - `.
+    operator: &'static str,
+    /// |n|.
+    magnitude: f64,
+}
+
 /// `a - n` or `a + n` with a negative literal n (`omega - -4`, which a
 /// surface `omega >= -4` becomes): the left operand, the operator that
 /// reads better and |n| (`omega + 4`). Same power (a sum), same value.
-fn signed_literal(pool: &ExprPool, t: ExprId) -> Option<(ExprId, &'static str, f64)> {
+fn signed_literal(pool: &ExprPool, t: ExprId) -> Option<SignedLiteral> {
     let Node::Binary(op @ (Op2::Add | Op2::Sub), a, b) = pool.node(t) else {
         return None;
     };
@@ -100,7 +113,11 @@ fn signed_literal(pool: &ExprPool, t: ExprId) -> Option<(ExprId, &'static str, f
         return None;
     }
     let sym = if *op == Op2::Sub { " + " } else { " - " };
-    Some((*a, sym, -n.0))
+    Some(SignedLiteral {
+        left: *a,
+        operator: sym,
+        magnitude: -n.0,
+    })
 }
 
 /// `need`, `x_1`: a name that prints as an atom.

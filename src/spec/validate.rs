@@ -311,7 +311,7 @@ impl<'a> Validator<'a> {
                 scope: Scope::State,
             };
             match expr::parse_value(text, &self.pool, &names) {
-                Ok((e, _, value)) => {
+                Ok(expr::ParsedValue { term: e, value, .. }) => {
                     // A term stands for its define's name in messages, unless
                     // it is a constant or a bare name (an alias).
                     let alias = matches!(self.pool.node(e), Node::Var(_) | Node::Num(_));
