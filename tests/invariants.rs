@@ -684,6 +684,161 @@ fn functions_are_short_or_say_why() {
     );
 }
 
+// ---------------------------------------------------------------------------
+// Named types: no function returns an anonymous tuple of more than
+// MAX_TUPLE_FIELDS fields (also inside `Option`, `Result`, `Vec`, …): a
+// struct names what each field is.
+
+const MAX_TUPLE_FIELDS: usize = 2;
+
+/// Parts of src/ whose tuple returns are still to be named, each with why;
+/// drop an entry once they are.
+const NOT_YET_NAMED: [(&str, &str); 1] = [(
+    "dynamics/",
+    "the abstraction is being reworked (issue 11 item 4 there is the lead's)",
+)];
+
+/// The return types in `code` (comments and literals blanked): each type
+/// after a `) ->` (a function's, or a `fn(…)`/`Fn(…)` type's; a closure's
+/// `| ->` is not a signature), up to the body, `;`, `where` or the end of
+/// the enclosing bracket, with its 1-based line.
+fn return_types(code: &str) -> Vec<(usize, String)> {
+    let bytes = code.as_bytes();
+    let mut found = Vec::new();
+    for (at, _) in code.match_indices("->") {
+        if code[..at].trim_end().chars().next_back() != Some(')') {
+            continue;
+        }
+        let start = at + 2;
+        let mut depth = 0i32;
+        let mut k = start;
+        while k < bytes.len() {
+            match bytes[k] {
+                b'-' if bytes.get(k + 1) == Some(&b'>') => k += 1,
+                b'(' | b'[' | b'<' => depth += 1,
+                b')' | b']' | b'>' => {
+                    depth -= 1;
+                    if depth < 0 {
+                        break;
+                    }
+                }
+                b'{' | b';' | b',' | b'=' if depth == 0 => break,
+                b'w' if depth == 0 && code[k..].starts_with("where") => break,
+                _ => {}
+            }
+            k += 1;
+        }
+        let line = code[..at].matches('\n').count() + 1;
+        found.push((
+            line,
+            code[start..k]
+                .split_whitespace()
+                .collect::<Vec<_>>()
+                .join(" "),
+        ));
+    }
+    found
+}
+
+/// The number of fields of every tuple type in `ty`; the argument lists of
+/// `fn(…)` and `Fn(…)` types are not tuples.
+fn tuple_widths(ty: &str) -> Vec<usize> {
+    let bytes = ty.as_bytes();
+    let mut widths = Vec::new();
+    for (open, _) in ty.match_indices('(') {
+        let before = ty[..open].trim_end();
+        if ["fn", "Fn", "FnMut", "FnOnce"]
+            .iter()
+            .any(|f| before.ends_with(f))
+        {
+            continue;
+        }
+        let (mut depth, mut commas, mut last) = (0, 0, open);
+        for (k, &b) in bytes.iter().enumerate().skip(open) {
+            match b {
+                b'(' | b'[' | b'<' => depth += 1,
+                b')' | b']' | b'>' if k > 0 && bytes[k - 1] == b'-' => {}
+                b')' | b']' | b'>' => {
+                    depth -= 1;
+                    if depth == 0 {
+                        last = k;
+                        break;
+                    }
+                }
+                b',' if depth == 1 => commas += 1,
+                _ => {}
+            }
+        }
+        let inner = ty[open + 1..last].trim();
+        let fields = if inner.is_empty() {
+            0
+        } else {
+            commas + 1 - usize::from(inner.ends_with(','))
+        };
+        widths.push(fields);
+    }
+    widths
+}
+
+#[test]
+fn functions_return_named_types_not_wide_tuples() {
+    let mut wide = Vec::new();
+    let mut seen = 0;
+    for (relative, text) in sources() {
+        if NOT_YET_NAMED
+            .iter()
+            .any(|(part, _)| relative.starts_with(part))
+        {
+            continue;
+        }
+        for (line, ty) in return_types(&code_only(&text)) {
+            seen += 1;
+            if tuple_widths(&ty).into_iter().any(|w| w > MAX_TUPLE_FIELDS) {
+                wide.push(format!("src/{relative}:{line}: -> {ty}"));
+            }
+        }
+    }
+    assert!(seen > 500, "the scan found only {seen} return types");
+    assert!(
+        wide.is_empty(),
+        "return types with a tuple of more than {MAX_TUPLE_FIELDS} fields: return a struct \
+         whose fields say what each is:\n{}",
+        wide.join("\n")
+    );
+}
+
+#[test]
+fn the_tuple_scan_sees_nested_tuples_but_not_argument_lists_or_closures() {
+    let widths = |code: &str| -> Vec<Vec<usize>> {
+        return_types(code)
+            .into_iter()
+            .map(|(_, ty)| tuple_widths(&ty))
+            .collect()
+    };
+    assert_eq!(widths("fn a() -> (u8, u8, u8) {}"), vec![vec![3]]);
+    assert_eq!(
+        widths("pub(crate) fn b(\n    x: u8,\n) -> Option<Vec<(usize, f64, Option<usize>)>> {"),
+        vec![vec![3]]
+    );
+    assert_eq!(
+        widths("fn c(f: &dyn Fn(u8, u8, u8) -> u8) -> (u8, u8) {}"),
+        vec![vec![], vec![2]]
+    );
+    assert_eq!(
+        widths("fn d() -> Result<(u8, Vec<(u8, u8)>), E>;"),
+        vec![vec![2, 2]]
+    );
+    assert_eq!(
+        widths("fn e() -> Box<dyn Fn(u8) -> (u8, u8, u8,)> where T: X {}"),
+        vec![vec![3], vec![3]]
+    );
+    assert_eq!(
+        widths("let f = |x: u8| -> (u8, u8, u8) { (x, x, x) };"),
+        Vec::<Vec<usize>>::new()
+    );
+    assert_eq!(widths("fn g() -> () {}"), vec![vec![0]]);
+}
+
 /// The files of src/ that may borrow a pool (or a design) mutably, each
 /// with why: building the model, before any analysis runs. Everything else
 /// reads the design through `&Design` and interns through `&ExprPool`.
