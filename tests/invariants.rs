@@ -706,7 +706,7 @@ fn return_types(code: &str) -> Vec<(usize, String)> {
     let bytes = code.as_bytes();
     let mut found = Vec::new();
     for (at, _) in code.match_indices("->") {
-        if code[..at].trim_end().chars().next_back() != Some(')') {
+        if !code[..at].trim_end().ends_with(')') {
             continue;
         }
         let start = at + 2;

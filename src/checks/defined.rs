@@ -18,10 +18,18 @@ use crate::expr::{ExprId, ExprPool, Node, Op1, Op2, Op3, Type};
 use crate::spec::ExitTime;
 use rustc_hash::FxHashSet as HashSet;
 
+/// Terms checked together as one `domain.defined` check: its subject, the
+/// JSON path it names, and each term with what it is (`d/dt x`, `V`).
+struct Group {
+    subject: Vec<String>,
+    path: String,
+    terms: Vec<(ExprId, String)>,
+}
+
 /// One check per leaf of P (its field, its predicates, its certificate),
 /// and one for the constraint and the other leaves' predicates.
 pub(super) fn analyse(design: &Design, active: &[usize], settings: SolverSettings) -> Vec<Check> {
-    let mut groups: Vec<(Vec<String>, String, Vec<(ExprId, String)>)> = Vec::new();
+    let mut groups: Vec<Group> = Vec::new();
     for &k in active {
         let leaf = &design.model.leaves[k];
         let field = design.closed_loop(k);
@@ -35,11 +43,14 @@ pub(super) fn analyse(design: &Design, active: &[usize], settings: SolverSetting
         if let Some(r) = leaf.running {
             terms.push((r, "running".into()));
         }
-        match &leaf.exit_time {
-            Some(ExitTime::Progress(c) | ExitTime::Decay(c)) => terms.push((c.v, "V".into())),
-            _ => {}
+        if let Some(ExitTime::Progress(c) | ExitTime::Decay(c)) = &leaf.exit_time {
+            terms.push((c.v, "V".into()));
         }
-        groups.push((vec![leaf.name.clone()], leaf.path.clone(), terms));
+        groups.push(Group {
+            subject: vec![leaf.name.clone()],
+            path: leaf.path.clone(),
+            terms,
+        });
     }
     let mut rest: Vec<(ExprId, String)> = Vec::new();
     if let Some(c) = design.model.constraint {
@@ -52,10 +63,19 @@ pub(super) fn analyse(design: &Design, active: &[usize], settings: SolverSetting
         }
     }
     if !rest.is_empty() {
-        groups.push((vec![], "constraint".into(), rest));
+        groups.push(Group {
+            subject: vec![],
+            path: "constraint".into(),
+            terms: rest,
+        });
     }
     let mut checks = Vec::new();
-    for (subject, path, terms) in groups {
+    for Group {
+        subject,
+        path,
+        terms,
+    } in groups
+    {
         checks.push(check_group(design, subject, path, &terms, settings));
     }
     checks

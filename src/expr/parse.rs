@@ -547,6 +547,13 @@ impl Frame {
     }
 }
 
+/// The terms of a junction before its last one (see [`Frame::Junction`]).
+struct JunctionTerms {
+    terms: Vec<ExprId>,
+    values: Option<Vec<f64>>,
+    bad: Option<(Span, f64)>,
+}
+
 impl Parser<'_> {
     fn peek(&self) -> &Token {
         &self.tokens[self.pos]
@@ -681,7 +688,10 @@ impl Parser<'_> {
                     first,
                     values,
                     bad,
-                } => self.junction(op, (terms, values, bad), first, operand)?,
+                } => {
+                    let so_far = JunctionTerms { terms, values, bad };
+                    self.junction(op, so_far, first, operand)?
+                }
                 Frame::Prefix { op, at } => self.prefix(op, at, operand)?,
                 Frame::Group { open } => self.close_group(open, operand)?,
                 Frame::Call { name, at, mut args } => {
@@ -766,10 +776,15 @@ impl Parser<'_> {
     fn junction(
         &mut self,
         op: Infix,
-        (mut terms, values, bad): (Vec<ExprId>, Option<Vec<f64>>, Option<(Span, f64)>),
+        so_far: JunctionTerms,
         first: Span,
         last: Operand,
     ) -> Result<Operand, ParseError> {
+        let JunctionTerms {
+            mut terms,
+            values,
+            bad,
+        } = so_far;
         self.want(last, Type::Boolean, "the right side of a logical operator")?;
         terms.push(last.e);
         let value = values.zip(last.value).map(|(vs, v)| {

@@ -59,10 +59,13 @@ const MEMO_LIMIT: usize = 1 << 16;
 struct Contractor<'a> {
     pool: &'a ExprPool,
     states: &'a [VarId],
-    memo: HashMap<(ExprId, bool, Box<[u64]>), Option<Vec<Iv>>>,
+    memo: HashMap<MemoKey, Option<Vec<Iv>>>,
     /// Per comparison: its numeric subterms, children first.
     tapes: HashMap<ExprId, std::rc::Rc<Tape>>,
 }
+
+/// A memoised contraction: the subterm, its polarity and the box (as bits).
+type MemoKey = (ExprId, bool, Box<[u64]>);
 
 /// A comparison's numeric subterms, children first, with each term's
 /// position (so revising it fills a vector instead of a hash map).
