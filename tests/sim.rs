@@ -16,7 +16,7 @@ fn design_of(text: &str) -> ctbt::Design {
 }
 
 fn system_of(text: &str) -> System {
-    System::new(&mut design_of(text))
+    System::new(&design_of(text))
 }
 
 fn shipped(name: &str) -> ctbt::Design {
