@@ -432,3 +432,127 @@ fn the_run_time_limit_also_cuts_building_the_moves() {
     // take a few seconds of their own; the moves then stop at once.
     assert!(secs < 12.0, "took {secs} s");
 }
+
+/// A progress certificate `V = d4` whose defines chain 340 000 products
+/// `x*x*…` (680 KB of text): ∂V/∂x visits 340 000 subterms and builds two
+/// terms for each, past the derivative size limit of 1 000 000.
+fn huge_certificate_spec(products: usize) -> String {
+    let per = products / 4;
+    let mut defines = vec![r#""d0": "x""#.to_string()];
+    defines.extend((1..=4).map(|i| format!("\"d{i}\": \"d{}{}\"", i - 1, "*x".repeat(per))));
+    format!(
+        r#"{{"ctbt": 1, "name": "bigv", "state": ["x"], "input": ["u"], "define": {{{}}},
+            "dynamics": {{"x": "u"}}, "domain": {{"x": [0.5, 1]}}, "tree": "go",
+            "leaves": {{"go": {{"control": {{"u": "-1"}}, "success": "x < 0.6",
+                               "exit_time": {{"progress": {{"V": "d4", "rate": 1}}}}}}}}}}"#,
+        defines.join(", ")
+    )
+}
+
+/// `ctbt check` on `text` with `flags`: (exit code, stdout, seconds).
+fn check_with(text: &str, flags: &[&str]) -> (Option<i32>, String, f64) {
+    let (_dir, path) = temp_spec(text);
+    let start = Instant::now();
+    let out = ctbt()
+        .arg("check")
+        .arg(&path)
+        .args(flags)
+        .timeout(Duration::from_secs(120))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    let stdout = String::from_utf8_lossy(&out.stdout).to_string();
+    (out.status.code(), stdout, start.elapsed().as_secs_f64())
+}
+
+/// Issue 12.2: a derivative past the size limit is not taken; the check
+/// it was for is unknown, naming the limit and what to do (there is no
+/// flag: the query it fed would exceed the solver's subterm limit anyway).
+#[test]
+fn a_derivative_past_the_size_limit_leaves_its_check_unknown() {
+    let (code, stdout, secs) = check_with(&huge_certificate_spec(340_000), &["--time-limit", "60"]);
+    assert_eq!(code, Some(1), "{}", &stdout[..stdout.len().min(3000)]);
+    assert!(stdout.contains("verdict: unknown"), "{stdout}");
+    let line = stdout
+        .lines()
+        .find(|l| l.contains("theorem4.exit_time"))
+        .unwrap_or_else(|| panic!("{stdout}"));
+    assert!(line.contains("UNKNOWN"), "{line}");
+    assert!(
+        line.contains("could not check d/dt V <= -1: a symbolic derivative needs more than 1000000 terms (the derivative size limit, docs/limits.md)"),
+        "{line}"
+    );
+    assert!(line.contains("simplify the design"), "{line}");
+    // Reading 680 KB of expressions in a debug build takes ~4 s; the
+    // derivative stops after a million terms.
+    assert!(secs < 30.0, "took {secs} s");
+}
+
+/// Issue 12.2: a derivative pass looks at the run's deadline (before any
+/// work and every DEADLINE_STRIDE subterms): past it, the check is unknown
+/// naming `--time-limit`, not the query after it ("the run's time limit had
+/// passed").
+#[test]
+fn the_run_time_limit_stops_a_derivative() {
+    let (code, stdout, _) = check_with(&huge_certificate_spec(4_000), &["--time-limit", "0.001"]);
+    assert_eq!(code, Some(1), "{stdout}");
+    let line = stdout
+        .lines()
+        .find(|l| l.contains("theorem4.exit_time"))
+        .unwrap_or_else(|| panic!("{stdout}"));
+    assert!(
+        line.contains("could not check d/dt V <= -1: the run's time limit (--time-limit) passed while a derivative was being taken; raise --time-limit"),
+        "{line}"
+    );
+}
+
+/// The pass itself, in process (the run's deadline is per process, so the
+/// test hands the pass its own): a deadline that passes after the first
+/// look stops the pass at the next one, DEADLINE_STRIDE subterms later; a
+/// deadline stop is not remembered, a too-large one is.
+#[test]
+fn a_derivative_pass_looks_at_the_deadline_as_it_goes() {
+    use ctbt::expr::{
+        DerivativeStop, ExprPool, Op2, VarKind, DEADLINE_STRIDE, MAX_DERIVATIVE_TERMS,
+    };
+    use std::cell::Cell;
+    let mut pool = ExprPool::new();
+    let xv = pool.add_var("x", VarKind::State);
+    let x = pool.var_ref(xv);
+    let mut chain = x;
+    for _ in 0..10 * DEADLINE_STRIDE {
+        chain = pool.binary(Op2::Mul, chain, x);
+    }
+    let looks = Cell::new(0);
+    let passed_after_first_look = || {
+        looks.set(looks.get() + 1);
+        looks.get() > 1
+    };
+    assert_eq!(
+        pool.try_derivative(chain, xv, &passed_after_first_look),
+        Err(DerivativeStop::RunDeadline)
+    );
+    assert_eq!(looks.get(), 2);
+    // Not remembered: without a deadline the same derivative is taken.
+    let d = pool.try_derivative(chain, xv, &|| false);
+    assert!(d.is_ok(), "{d:?}");
+    // Past the size limit (three terms per product): refused, remembered.
+    let mut big = chain;
+    for _ in 0..MAX_DERIVATIVE_TERMS / 3 {
+        big = pool.binary(Op2::Mul, big, x);
+    }
+    let stop = pool.try_derivative(big, xv, &|| false).unwrap_err();
+    assert_eq!(stop, DerivativeStop::TooLarge);
+    assert!(
+        stop.to_string().contains("more than 1000000 terms"),
+        "{stop}"
+    );
+    let asked = Cell::new(false);
+    let again = pool.try_derivative(big, xv, &|| {
+        asked.set(true);
+        false
+    });
+    assert_eq!(again, Err(DerivativeStop::TooLarge));
+    assert!(!asked.get(), "the too-large stop was recomputed");
+}

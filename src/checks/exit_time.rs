@@ -209,7 +209,17 @@ impl Ctx<'_> {
         for (_, mode, smooth) in &field.modes {
             let states = self.design.model.states.clone();
             let pool = &self.design.model.pool;
-            let vdot = lie(pool, c.v, smooth, &states);
+            let vdot = match lie(pool, c.v, smooth, &states) {
+                Ok(vdot) => vdot,
+                Err(stop) => {
+                    return Finding::new(
+                        Verdict::Unknown,
+                        None,
+                        None,
+                        format!("could not check d/dt V <= {rate_text}: {stop}"),
+                    )
+                }
+            };
             let rate = pool.num(c.rate);
             let bound = if decay {
                 pool.binary(Op2::Mul, rate, c.v)
@@ -322,10 +332,23 @@ impl Ctx<'_> {
             let mut options = Vec::new();
             for (_, mi, fi) in &abs.fields[i].modes {
                 for (_, mj, fj) in &abs.fields[j].modes {
-                    let li = lie(pool, g, fi, &states);
-                    let lj = lie(pool, g, fj, &states);
-                    let vi = lie(pool, c.v, fi, &states);
-                    let vj = lie(pool, c.v, fj, &states);
+                    let lies = (
+                        lie(pool, g, fi, &states),
+                        lie(pool, g, fj, &states),
+                        lie(pool, c.v, fi, &states),
+                        lie(pool, c.v, fj, &states),
+                    );
+                    let (li, lj, vi, vj) = match lies {
+                        (Ok(li), Ok(lj), Ok(vi), Ok(vj)) => (li, lj, vi, vj),
+                        (Err(stop), ..)
+                        | (_, Err(stop), ..)
+                        | (_, _, Err(stop), _)
+                        | (.., Err(stop)) => {
+                            let name_j = &self.design.model.leaves[j].name;
+                            let detail = format!("could not check d/dt V <= {rate_text} along sliding on the surface shared with `{name_j}`: {stop}");
+                            return Some(Finding::new(Verdict::Unknown, None, None, detail));
+                        }
+                    };
                     // ∇V·(L_i f_j − L_j f_i) versus −k·(L_i − L_j).
                     let a = pool.binary(Op2::Mul, li, vj);
                     let b = pool.binary(Op2::Mul, lj, vi);

@@ -120,7 +120,19 @@ fn manifold(design: &Design, s: &Surface, settings: SolverSettings) -> (Check, u
     let mut queries = Vec::new();
     for (g, _, _) in &s.fields {
         let pool = &design.model.pool;
-        let grad = gradient(pool, *g, states);
+        let grad = match gradient(pool, *g, states) {
+            Ok(grad) => grad,
+            Err(stop) => {
+                return check(
+                    CheckKind::Theorem3Manifold,
+                    s,
+                    Verdict::Unknown,
+                    None,
+                    format!("could not decide whether ∇g vanishes on the surface: {stop}"),
+                    &[],
+                )
+            }
+        };
         let zero = pool.num(0.0);
         let flat: Vec<ExprId> = grad
             .iter()
@@ -169,8 +181,22 @@ fn repulsion(design: &Design, s: &Surface, settings: SolverSettings) -> (Check, 
     let mut queries = Vec::new();
     for (g, closures, fields) in &s.fields {
         let pool = &design.model.pool;
-        let l1 = lie(pool, *g, &fields[0], states);
-        let l2 = lie(pool, *g, &fields[1], states);
+        let (l1, l2) = match (
+            lie(pool, *g, &fields[0], states),
+            lie(pool, *g, &fields[1], states),
+        ) {
+            (Ok(l1), Ok(l2)) => (l1, l2),
+            (Err(stop), _) | (_, Err(stop)) => {
+                return check(
+                    CheckKind::Theorem3Surface,
+                    s,
+                    Verdict::Unknown,
+                    None,
+                    format!("could not rule out repulsive points: {stop}"),
+                    &[],
+                )
+            }
+        };
         let zero = pool.num(0.0);
         // σ·L_1 ≤ 0 and σ·L_2 ≥ 0, with σ = +1 when D2 is the side g > 0.
         let (not_into_d2, not_into_d1) = if s.toward_d2 {

@@ -425,7 +425,15 @@ fn invariance(
 pub(super) fn crossing_rate(design: &Design, leaf: usize, m: &Move, w: &[f64]) -> String {
     let field = design.closed_loop(leaf);
     let pool = &design.model.pool;
-    let l1 = crate::dynamics::lie::lie(pool, m.crossed.g, &field, &design.model.states);
+    let l1 = match crate::dynamics::lie::lie(pool, m.crossed.g, &field, &design.model.states) {
+        Ok(l1) => l1,
+        Err(stop) => {
+            return format!(
+                "d/dt ({}) not computed: {stop}",
+                design.model.show(m.crossed.g)
+            )
+        }
+    };
     let vars = crate::dynamics::abstraction::state_vars(design, w);
     let rate = crate::expr::Program::compile(pool, &[l1]).eval(&vars)[0];
     let g = design.model.show(m.crossed.g);

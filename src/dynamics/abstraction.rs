@@ -55,7 +55,7 @@ use super::modes::{all_modes, mode_closure, specialise, Mode};
 use super::solve::{surface_query, Answer, Query, Reason, Solved, Solver, SolverSettings};
 use super::surface::{Sign, SurfaceTable};
 use crate::design::Design;
-use crate::expr::{ExprId, ExprPool, Op1, Op2, VarId};
+use crate::expr::{DerivativeStop, ExprId, ExprPool, Op1, Op2, VarId};
 use crate::tree::Status;
 use rustc_hash::FxHashMap;
 use std::cell::RefCell;
@@ -179,6 +179,9 @@ pub struct Abstraction {
     /// Queries the exact line sweep decided.
     pub swept: u64,
     memo: Memo,
+    /// The first derivative that stopped while a formula was built: that
+    /// formula excluded nothing, and the abstraction is incomplete.
+    derivative_stop: std::cell::Cell<Option<DerivativeStop>>,
 }
 
 /// Pure rewrites of part formulas, each done once: the corner conditions
@@ -290,6 +293,7 @@ impl Abstraction {
             z3_checks: 0,
             swept: 0,
             memo: Memo::default(),
+            derivative_stop: Default::default(),
         };
         abs.make_parts(design, leaves);
         abs.localise_parts(design, settings);
@@ -299,7 +303,21 @@ impl Abstraction {
             .collect();
         abs.find_wrap_discontinuities(design, leaves);
         abs.find_moves(design, settings);
+        if let Some(stop) = abs.derivative_stop.take() {
+            abs.mark_incomplete(format!("some moves could not be excluded: {stop}"));
+        }
         abs
+    }
+
+    /// The derivative built, or `None` after recording why it stopped: the
+    /// caller then excludes nothing and certifies nothing with it.
+    fn derived<T>(&self, built: Result<T, DerivativeStop>) -> Option<T> {
+        built
+            .map_err(|stop| {
+                let first = self.derivative_stop.get().unwrap_or(stop);
+                self.derivative_stop.set(Some(first));
+            })
+            .ok()
     }
 
     fn note(&mut self, solved: &[Solved]) {
@@ -492,7 +510,8 @@ impl Abstraction {
             .iter()
             .map(|(m, _, _)| super::modes::mode_open(&design.model.pool, &switches, m))
             .collect();
-        let sliding = sliding_region(design, &switches, &modes);
+        let sliding = self.derived(sliding_region(design, &switches, &modes));
+        let sliding = sliding.unwrap_or_else(|| design.model.pool.bool(true));
         LeafField {
             field,
             switches,
@@ -669,8 +688,12 @@ impl Abstraction {
             .modes
             .iter()
             .map(|(_, closure, field)| {
-                let condition = series(pool, g, field, &states, up);
-                let l1 = lie(pool, g, field, &states);
+                let Some(condition) = self.derived(series(pool, g, field, &states, up)) else {
+                    return pool.bool(true);
+                };
+                let Some(l1) = self.derived(lie(pool, g, field, &states)) else {
+                    return pool.bool(true);
+                };
                 let zero = pool.num(0.0);
                 let weak = pool.binary(if up { Op2::Ge } else { Op2::Le }, l1, zero);
                 let sliding = pool.and([lf.sliding, weak]);
@@ -751,7 +774,9 @@ impl Abstraction {
             .modes
             .iter()
             .filter_map(|(_, closure, field)| {
-                let l1 = lie(pool, g, field, &states);
+                let Some(l1) = self.derived(lie(pool, g, field, &states)) else {
+                    return Some(pool.bool(true));
+                };
                 if skip_conserved && pool.as_num(l1) == Some(0.0) {
                     return None;
                 }
@@ -786,7 +811,9 @@ impl Abstraction {
             .modes
             .iter()
             .map(|(_, closure, field)| {
-                let lh = lie(pool, h, field, &states);
+                let Some(lh) = self.derived(lie(pool, h, field, &states)) else {
+                    return pool.bool(true);
+                };
                 let kh = pool.binary(Op2::Mul, k, h);
                 let growth = pool.binary(Op2::Add, lh, kh);
                 let falls = pool.binary(Op2::Lt, growth, zero);
@@ -1178,7 +1205,9 @@ impl Abstraction {
                 .iter()
                 .zip(&lf.open)
                 .map(|((_, _, field), &open)| {
-                    let l1 = lie(pool, g, field, &states);
+                    let Some(l1) = self.derived(lie(pool, g, field, &states)) else {
+                        return [open, pool.bool(false)];
+                    };
                     let zero = pool.num(0.0);
                     [
                         open,
@@ -1447,7 +1476,9 @@ impl Abstraction {
         let mut options = Vec::new();
         for h in hs {
             for (_, closure, field) in &self.fields[part.leaf].modes {
-                let lh = lie(pool, h, field, &states);
+                let Some(lh) = self.derived(lie(pool, h, field, &states)) else {
+                    return Query::from(pool.bool(true));
+                };
                 let kh = pool.binary(Op2::Mul, k, h);
                 let growth = pool.binary(Op2::Add, lh, kh);
                 let falls = pool.binary(Op2::Lt, growth, zero);
@@ -1499,7 +1530,9 @@ impl Abstraction {
         let field = field.clone();
         let states = design.model.states.clone();
         let pool = &design.model.pool;
-        let l1 = lie(pool, g, &field, &states);
+        let Some(l1) = self.derived(lie(pool, g, &field, &states)) else {
+            return false;
+        };
         let zero = pool.num(0.0);
         let part = self.parts[p].formula;
         match target {
@@ -1657,7 +1690,7 @@ fn sliding_region(
     design: &Design,
     switches: &[super::atoms::Switch],
     modes: &[(Mode, ExprId, Vec<ExprId>)],
-) -> ExprId {
+) -> Result<ExprId, DerivativeStop> {
     let states = design.model.states.clone();
     let pool = &design.model.pool;
     let zero = pool.num(0.0);
@@ -1671,14 +1704,14 @@ fn sliding_region(
             };
             let g = specialise(pool, &[sw.g], switches, m)[0];
             let on = pool.binary(Op2::Eq, g, zero);
-            let l_plus = lie(pool, g, field, &states);
-            let l_minus = lie(pool, g, field2, &states);
+            let l_plus = lie(pool, g, field, &states)?;
+            let l_minus = lie(pool, g, field2, &states)?;
             let toward_from_plus = pool.binary(Op2::Le, l_plus, zero);
             let toward_from_minus = pool.binary(Op2::Ge, l_minus, zero);
             options.push(pool.and([on, *closure, *closure2, toward_from_plus, toward_from_minus]));
         }
     }
-    pool.or(options)
+    Ok(pool.or(options))
 }
 
 /// Whether two outer boxes may intersect (closed intervals; no box: empty).
@@ -1839,7 +1872,7 @@ fn periodic_states(design: &Design) -> impl Iterator<Item = (usize, VarId)> + '_
 }
 
 /// A Lie-series condition at a point of g = 0 for one smooth field.
-type Series = fn(&ExprPool, ExprId, &[ExprId], &[VarId], bool) -> ExprId;
+type Series = fn(&ExprPool, ExprId, &[ExprId], &[VarId], bool) -> Result<ExprId, DerivativeStop>;
 
 /// At a point of g = 0, the field can bring g to 0 from below (`up`) or
 /// above: with g(t* − τ) ≈ L_k (−τ)^k / k! for the first non-zero Lie
@@ -1852,7 +1885,7 @@ fn arrive_series(
     field: &[ExprId],
     states: &[VarId],
     up: bool,
-) -> ExprId {
+) -> Result<ExprId, DerivativeStop> {
     series(pool, g, field, states, |k| (k % 2 == 1) == up, |_| true)
 }
 
@@ -1865,7 +1898,7 @@ fn cross_series(
     field: &[ExprId],
     states: &[VarId],
     up: bool,
-) -> ExprId {
+) -> Result<ExprId, DerivativeStop> {
     series(pool, g, field, states, |_| up, |k| k % 2 == 1)
 }
 
@@ -1878,15 +1911,15 @@ fn series(
     states: &[VarId],
     positive: impl Fn(usize) -> bool,
     allowed: impl Fn(usize) -> bool,
-) -> ExprId {
-    let ls = lie_series(pool, g, field, states, LIE_ORDER);
+) -> Result<ExprId, DerivativeStop> {
+    let ls = lie_series(pool, g, field, states, LIE_ORDER)?;
     let zero = pool.num(0.0);
     let mut options = Vec::new();
     let mut vanished: Vec<ExprId> = Vec::new();
     for (m, &l) in ls.iter().enumerate() {
         if pool.as_num(l) == Some(0.0) {
             // g(t) is a polynomial of degree m along the flow: exact.
-            return pool.or(options);
+            return Ok(pool.or(options));
         }
         let k = m + 1;
         if allowed(k) {
@@ -1902,7 +1935,7 @@ fn series(
         .collect();
     let moving = pool.or(moving);
     options.push(pool.and(vanished.into_iter().chain([moving])));
-    pool.or(options)
+    Ok(pool.or(options))
 }
 
 /// A variable vector (pool order) with parameters and `state` filled in.

@@ -1,13 +1,27 @@
 //! Lie derivatives L_X g = ∇g · X (and their iterates), by symbolic
 //! differentiation.
+//!
+//! Each derivative may stop (too large, or the run's deadline passed:
+//! [`DerivativeStop`]); then so does the whole Lie derivative, and the
+//! caller must treat what it was for as unknown, never as 0.
 
-use crate::expr::{ExprId, ExprPool, Op2, VarId};
+use crate::expr::{DerivativeStop, ExprId, ExprPool, Op2, VarId};
+
+/// ∂g/∂x under the run's deadline (`--time-limit`).
+fn derivative(pool: &ExprPool, g: ExprId, x: VarId) -> Result<ExprId, DerivativeStop> {
+    pool.try_derivative(g, x, &crate::smt::run_deadline_passed)
+}
 
 /// L_X g for the field `field` over `states` (same order).
-pub fn lie(pool: &ExprPool, g: ExprId, field: &[ExprId], states: &[VarId]) -> ExprId {
+pub fn lie(
+    pool: &ExprPool,
+    g: ExprId,
+    field: &[ExprId],
+    states: &[VarId],
+) -> Result<ExprId, DerivativeStop> {
     let mut terms = Vec::new();
     for (&x, &f) in states.iter().zip(field) {
-        let d = pool.derivative(g, x);
+        let d = derivative(pool, g, x)?;
         if pool.as_num(d) == Some(0.0) || pool.as_num(f) == Some(0.0) {
             continue;
         }
@@ -17,12 +31,12 @@ pub fn lie(pool: &ExprPool, g: ExprId, field: &[ExprId], states: &[VarId]) -> Ex
             pool.binary(Op2::Mul, d, f)
         });
     }
-    match terms.split_first() {
+    Ok(match terms.split_first() {
         None => pool.num(0.0),
         Some((&first, rest)) => rest
             .iter()
             .fold(first, |acc, &t| pool.binary(Op2::Add, acc, t)),
-    }
+    })
 }
 
 /// [L_X g, L_X² g, …] up to `order`; stops early once a derivative is 0.
@@ -32,20 +46,24 @@ pub fn lie_series(
     field: &[ExprId],
     states: &[VarId],
     order: usize,
-) -> Vec<ExprId> {
+) -> Result<Vec<ExprId>, DerivativeStop> {
     let mut out = Vec::with_capacity(order);
     let mut current = g;
     for _ in 0..order {
-        current = lie(pool, current, field, states);
+        current = lie(pool, current, field, states)?;
         out.push(current);
         if pool.as_num(current) == Some(0.0) {
             break;
         }
     }
-    out
+    Ok(out)
 }
 
 /// The gradient ∇g over `states`.
-pub fn gradient(pool: &ExprPool, g: ExprId, states: &[VarId]) -> Vec<ExprId> {
-    states.iter().map(|&x| pool.derivative(g, x)).collect()
+pub fn gradient(
+    pool: &ExprPool,
+    g: ExprId,
+    states: &[VarId],
+) -> Result<Vec<ExprId>, DerivativeStop> {
+    states.iter().map(|&x| derivative(pool, g, x)).collect()
 }

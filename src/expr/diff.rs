@@ -5,14 +5,112 @@
 //! d min(a, b) = if(a <= b, da, db), clamp/sat by their active branch. The
 //! points where the branch changes are switching surfaces that the
 //! analysis treats separately.
+//!
+//! One pass is linear in the DAG of e (at most ~10 terms built per subterm
+//! visited), but iterated Lie derivatives and long define chains feed it
+//! terms the input controls, so a pass counts its work as it goes and
+//! stops past [`MAX_DERIVATIVE_TERMS`], and asks every
+//! [`DEADLINE_STRIDE`] subterms whether the run's deadline has passed.
 
 use super::{ExprId, ExprPool, Node, Op1, Op2, Op3};
+use std::cell::Cell;
 use std::collections::HashMap;
 
-pub(super) fn derivative(pool: &ExprPool, e: ExprId, v: super::VarId) -> ExprId {
+/// Most work one derivative pass ∂e/∂v may do: subterms of e visited plus
+/// terms built for the result. Past it the derivative is not taken
+/// ([`DerivativeStop::TooLarge`]). A query of more than
+/// `smt::MAX_NODES` (200 000) distinct subterms is refused anyway, and a
+/// pass this large builds such a term, so the limit only cuts work whose
+/// result could not be decided: there is no flag to raise it.
+pub const MAX_DERIVATIVE_TERMS: usize = 1_000_000;
+
+/// How many subterms a pass visits between two looks at the deadline (one
+/// clock read; a stride takes well under a millisecond).
+pub const DEADLINE_STRIDE: usize = 4096;
+
+/// Why a derivative was not taken. Never a value of the derivative: the
+/// query, check or move it was for is unknown (or kept possible).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum DerivativeStop {
+    /// The pass needed more than [`MAX_DERIVATIVE_TERMS`] terms.
+    TooLarge,
+    /// The run's deadline (`--time-limit`) passed during the pass.
+    RunDeadline,
+}
+
+impl std::fmt::Display for DerivativeStop {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            DerivativeStop::TooLarge => write!(
+                f,
+                "a symbolic derivative needs more than {MAX_DERIVATIVE_TERMS} terms (the derivative size limit, docs/limits.md); it cannot be raised: simplify the design (shorter surfaces, certificates and dynamics, fewer nested defines)"
+            ),
+            DerivativeStop::RunDeadline => f.write_str(
+                "the run's time limit (--time-limit) passed while a derivative was being taken; raise --time-limit",
+            ),
+        }
+    }
+}
+
+impl std::error::Error for DerivativeStop {}
+
+/// The pool as the rules see it: every term they build is counted.
+struct Pass<'a> {
+    pool: &'a ExprPool,
+    built: Cell<usize>,
+}
+
+impl Pass<'_> {
+    fn count(&self) {
+        self.built.set(self.built.get() + 1);
+    }
+    fn num(&self, v: f64) -> ExprId {
+        self.pool.num(v)
+    }
+    fn as_num(&self, e: ExprId) -> Option<f64> {
+        self.pool.as_num(e)
+    }
+    fn unary(&self, op: Op1, a: ExprId) -> ExprId {
+        self.count();
+        self.pool.unary(op, a)
+    }
+    fn binary(&self, op: Op2, a: ExprId, b: ExprId) -> ExprId {
+        self.count();
+        self.pool.binary(op, a, b)
+    }
+    fn ternary(&self, op: Op3, a: ExprId, b: ExprId, c: ExprId) -> ExprId {
+        self.count();
+        self.pool.ternary(op, a, b, c)
+    }
+    fn or<const N: usize>(&self, terms: [ExprId; N]) -> ExprId {
+        self.count();
+        self.pool.or(terms)
+    }
+}
+
+/// ∂e/∂v, or why it was not taken: more than [`MAX_DERIVATIVE_TERMS`]
+/// terms, or `deadline_passed()` at one of its looks (the first before any
+/// work). The count is of calls, not of new terms, so it does not depend on
+/// what the pool already holds.
+pub(super) fn derivative(
+    pool: &ExprPool,
+    e: ExprId,
+    v: super::VarId,
+    deadline_passed: &dyn Fn() -> bool,
+) -> Result<ExprId, DerivativeStop> {
+    let p = &Pass {
+        pool,
+        built: Cell::new(0),
+    };
     let zero = pool.num(0.0);
     let mut d: HashMap<ExprId, ExprId> = HashMap::new();
-    for t in pool.topological(&[e]) {
+    for (visited, t) in pool.topological(&[e]).into_iter().enumerate() {
+        if visited % DEADLINE_STRIDE == 0 && deadline_passed() {
+            return Err(DerivativeStop::RunDeadline);
+        }
+        if visited + p.built.get() > MAX_DERIVATIVE_TERMS {
+            return Err(DerivativeStop::TooLarge);
+        }
         let dt = |c: &ExprId| d.get(c).copied().unwrap_or(zero);
         let node = pool.node(t).clone();
         let result = match node {
@@ -22,19 +120,17 @@ pub(super) fn derivative(pool: &ExprPool, e: ExprId, v: super::VarId) -> ExprId 
             // branch selectors.
             Node::And(_) | Node::Or(_) | Node::Unary(Op1::Not, _) => zero,
             Node::Binary(op, _, _) if op.is_comparison() => zero,
-            Node::Unary(op, a) => unary(pool, op, a, dt(&a)),
-            Node::Binary(op, a, b) => binary(pool, op, a, b, dt(&a), dt(&b)),
-            Node::Ternary(Op3::If, c, a, b) => pool.ternary(Op3::If, c, dt(&a), dt(&b)),
-            Node::Ternary(Op3::Clamp, x, lo, hi) => {
-                clamp(pool, x, lo, hi, dt(&x), dt(&lo), dt(&hi))
-            }
+            Node::Unary(op, a) => unary(p, op, a, dt(&a)),
+            Node::Binary(op, a, b) => binary(p, op, a, b, dt(&a), dt(&b)),
+            Node::Ternary(Op3::If, c, a, b) => p.ternary(Op3::If, c, dt(&a), dt(&b)),
+            Node::Ternary(Op3::Clamp, x, lo, hi) => clamp(p, x, lo, hi, dt(&x), dt(&lo), dt(&hi)),
         };
         d.insert(t, result);
     }
-    d[&e]
+    Ok(d[&e])
 }
 
-fn add(p: &ExprPool, a: ExprId, b: ExprId) -> ExprId {
+fn add(p: &Pass<'_>, a: ExprId, b: ExprId) -> ExprId {
     match (p.as_num(a), p.as_num(b)) {
         (Some(x), _) if x == 0.0 => b,
         (_, Some(y)) if y == 0.0 => a,
@@ -42,7 +138,7 @@ fn add(p: &ExprPool, a: ExprId, b: ExprId) -> ExprId {
     }
 }
 
-fn sub(p: &ExprPool, a: ExprId, b: ExprId) -> ExprId {
+fn sub(p: &Pass<'_>, a: ExprId, b: ExprId) -> ExprId {
     match (p.as_num(a), p.as_num(b)) {
         (_, Some(y)) if y == 0.0 => a,
         (Some(x), _) if x == 0.0 => p.unary(Op1::Neg, b),
@@ -50,7 +146,7 @@ fn sub(p: &ExprPool, a: ExprId, b: ExprId) -> ExprId {
     }
 }
 
-fn mul(p: &ExprPool, a: ExprId, b: ExprId) -> ExprId {
+fn mul(p: &Pass<'_>, a: ExprId, b: ExprId) -> ExprId {
     match (p.as_num(a), p.as_num(b)) {
         (Some(x), _) | (_, Some(x)) if x == 0.0 => p.num(0.0),
         (Some(x), _) if x == 1.0 => b,
@@ -61,18 +157,18 @@ fn mul(p: &ExprPool, a: ExprId, b: ExprId) -> ExprId {
     }
 }
 
-fn div(p: &ExprPool, a: ExprId, b: ExprId) -> ExprId {
+fn div(p: &Pass<'_>, a: ExprId, b: ExprId) -> ExprId {
     match p.as_num(a) {
         Some(x) if x == 0.0 => a,
         _ => p.binary(Op2::Div, a, b),
     }
 }
 
-fn is_zero(p: &ExprPool, e: ExprId) -> bool {
+fn is_zero(p: &Pass<'_>, e: ExprId) -> bool {
     p.as_num(e) == Some(0.0)
 }
 
-fn unary(p: &ExprPool, op: Op1, a: ExprId, da: ExprId) -> ExprId {
+fn unary(p: &Pass<'_>, op: Op1, a: ExprId, da: ExprId) -> ExprId {
     if is_zero(p, da) {
         return da;
     }
@@ -104,7 +200,7 @@ fn unary(p: &ExprPool, op: Op1, a: ExprId, da: ExprId) -> ExprId {
     mul(p, factor, da)
 }
 
-fn binary(p: &ExprPool, op: Op2, a: ExprId, b: ExprId, da: ExprId, db: ExprId) -> ExprId {
+fn binary(p: &Pass<'_>, op: Op2, a: ExprId, b: ExprId, da: ExprId, db: ExprId) -> ExprId {
     match op {
         Op2::Add => add(p, da, db),
         Op2::Sub => sub(p, da, db),
@@ -148,7 +244,7 @@ fn binary(p: &ExprPool, op: Op2, a: ExprId, b: ExprId, da: ExprId, db: ExprId) -
     }
 }
 
-fn pow(p: &ExprPool, a: ExprId, b: ExprId, da: ExprId, db: ExprId) -> ExprId {
+fn pow(p: &Pass<'_>, a: ExprId, b: ExprId, da: ExprId, db: ExprId) -> ExprId {
     if is_zero(p, db) {
         // b constant in v: b·a^(b−1)·da
         if is_zero(p, da) || p.as_num(b) == Some(0.0) {
@@ -178,7 +274,7 @@ fn pow(p: &ExprPool, a: ExprId, b: ExprId, da: ExprId, db: ExprId) -> ExprId {
 /// the value is hi whatever x is, so that case joins the `x > hi` branch
 /// (for literal bounds `lo > hi` folds away).
 fn clamp(
-    p: &ExprPool,
+    p: &Pass<'_>,
     x: ExprId,
     lo: ExprId,
     hi: ExprId,

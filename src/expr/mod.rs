@@ -31,6 +31,7 @@ use std::sync::{Mutex, MutexGuard, OnceLock, PoisonError};
 
 pub use compile::Program;
 pub(crate) use compile::{Binding, Operation};
+pub use diff::{DerivativeStop, DEADLINE_STRIDE, MAX_DERIVATIVE_TERMS};
 pub use parse::{
     parse, parse_strict, parse_typed, parse_value, suggest, ParseError, Resolve, Resolved,
     MAX_NESTING,
@@ -270,10 +271,11 @@ pub struct ExprPool {
     /// `false`, `true` and `0`, the terms the constructors ask for most,
     /// once interned: their hits then take no lock.
     literals: [OnceLock<ExprId>; 3],
-    /// ∂e/∂v already taken: a pure function of terms that never change, and
-    /// on a large term each one interns as many nodes again (the Lie
-    /// derivatives of one surface are asked for at every exit across it).
-    derivatives: Mutex<HashMap<(ExprId, VarId), ExprId>>,
+    /// ∂e/∂v already taken (or found too large): a pure function of terms
+    /// that never change, and on a large term each one interns as many
+    /// nodes again (the Lie derivatives of one surface are asked for at
+    /// every exit across it).
+    derivatives: Mutex<HashMap<(ExprId, VarId), Result<ExprId, DerivativeStop>>>,
     vars: Vec<VarInfo>,
     /// Unique per pool and per clone (see [`ExprPool::lineage`]).
     lineage: u64,
@@ -726,8 +728,26 @@ impl ExprPool {
     }
 
     /// Symbolic partial derivative ∂e/∂v (see `diff.rs` for the rules at
-    /// non-smooth points).
+    /// non-smooth points), with no deadline. For terms known to be small
+    /// (tests, examples): it panics past [`MAX_DERIVATIVE_TERMS`]; the
+    /// analysis uses [`ExprPool::try_derivative`].
     pub fn derivative(&self, e: ExprId, v: VarId) -> ExprId {
+        self.try_derivative(e, v, &|| false)
+            .unwrap_or_else(|stop| panic!("derivative not taken: {stop}"))
+    }
+
+    /// ∂e/∂v, or why it was not taken: the pass needed more than
+    /// [`MAX_DERIVATIVE_TERMS`] terms, or `deadline_passed()` returned
+    /// true at one of its looks (every [`diff::DEADLINE_STRIDE`] subterms).
+    /// Memoised per (e, v), a too-large stop included (it does not depend on
+    /// the pool's history); a deadline stop is not, since it says nothing
+    /// about the term.
+    pub fn try_derivative(
+        &self,
+        e: ExprId,
+        v: VarId,
+        deadline_passed: &dyn Fn() -> bool,
+    ) -> Result<ExprId, DerivativeStop> {
         let known = |pool: &ExprPool| {
             pool.derivatives
                 .lock()
@@ -739,11 +759,13 @@ impl ExprPool {
             return d;
         }
         // Not under the lock: differentiating interns terms.
-        let d = diff::derivative(self, e, v);
-        self.derivatives
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
-            .insert((e, v), d);
+        let d = diff::derivative(self, e, v, deadline_passed);
+        if d != Err(DerivativeStop::RunDeadline) {
+            self.derivatives
+                .lock()
+                .unwrap_or_else(|p| p.into_inner())
+                .insert((e, v), d);
+        }
         d
     }
 

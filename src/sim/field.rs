@@ -13,9 +13,8 @@
 use super::kernel::Kernel;
 use crate::design::Design;
 use crate::dynamics::atoms::{region_atoms, Switch};
-use crate::dynamics::lie::gradient;
 use crate::dynamics::modes::specialise;
-use crate::expr::{ExprId, VarId};
+use crate::expr::{ExprId, ExprPool, Op1, Op2, VarId};
 use crate::tree::{Status, Tree};
 
 /// Above this many switching surfaces a leaf is not specialised per mode
@@ -418,4 +417,41 @@ fn mode_fields(
         switches: Kernel::compile(pool, gs, states),
         switch_grads,
     }
+}
+
+/// ∇g for the event locator and sliding. Symbolic, under the derivative
+/// size limit but not the run's deadline (what a seed gives must not
+/// depend on timing). Past the limit, central differences of g, with one
+/// warning per process: the simulator is evidence, never proof, and an
+/// approximate gradient only shifts the sliding motions it computes.
+fn gradient(pool: &ExprPool, g: ExprId, states: &[VarId]) -> Vec<ExprId> {
+    let symbolic: Result<Vec<ExprId>, _> = states
+        .iter()
+        .map(|&x| pool.try_derivative(g, x, &|| false))
+        .collect();
+    symbolic.unwrap_or_else(|stop| {
+        static WARNED: std::sync::Once = std::sync::Once::new();
+        WARNED.call_once(|| {
+            eprintln!("warning: the simulator approximates a surface's gradient by central differences: {stop}");
+        });
+        states
+            .iter()
+            .map(|&x| central_difference(pool, g, x))
+            .collect()
+    })
+}
+
+/// (g(x + h) − g(x − h)) / 2h with h = 6e-6·(1 + |x|) (about the cube
+/// root of the f64 epsilon, relative), as a term.
+fn central_difference(pool: &ExprPool, g: ExprId, x: VarId) -> ExprId {
+    let xe = pool.var_ref(x);
+    let size = pool.binary(Op2::Add, pool.num(1.0), pool.unary(Op1::Abs, xe));
+    let h = pool.binary(Op2::Mul, pool.num(6e-6), size);
+    let shifted = |sign: Op2| {
+        let moved = pool.binary(sign, xe, h);
+        pool.substitute(g, &|v| (v == x).then_some(moved))
+    };
+    let rise = pool.binary(Op2::Sub, shifted(Op2::Add), shifted(Op2::Sub));
+    let width = pool.binary(Op2::Mul, pool.num(2.0), h);
+    pool.binary(Op2::Div, rise, width)
 }
