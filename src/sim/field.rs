@@ -455,3 +455,39 @@ fn central_difference(pool: &ExprPool, g: ExprId, x: VarId) -> ExprId {
     let width = pool.binary(Op2::Mul, pool.num(2.0), h);
     pool.binary(Op2::Div, rise, width)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::expr::{Program, VarKind};
+
+    /// The fallback gradient is close to the symbolic one on a smooth term
+    /// (relative 1e-6), so the sliding motions computed with it are close.
+    #[test]
+    fn central_differences_approximate_the_gradient() {
+        let mut pool = ExprPool::new();
+        let xv = pool.add_var("x", VarKind::State);
+        let yv = pool.add_var("y", VarKind::State);
+        let (x, y) = (pool.var_ref(xv), pool.var_ref(yv));
+        let x2 = pool.binary(Op2::Mul, x, x);
+        let x3 = pool.binary(Op2::Mul, x2, x);
+        let xy = pool.binary(Op2::Mul, x, y);
+        let wave = pool.unary(Op1::Sin, xy);
+        let grow = pool.unary(Op1::Exp, y);
+        let g = pool.binary(Op2::Sub, x3, wave);
+        let g = pool.binary(Op2::Add, g, grow);
+        let exact = [pool.derivative(g, xv), pool.derivative(g, yv)];
+        let approx = [
+            central_difference(&pool, g, xv),
+            central_difference(&pool, g, yv),
+        ];
+        let program = Program::compile(&pool, &[exact[0], exact[1], approx[0], approx[1]]);
+        for point in [[0.3, -1.2], [2.5, 0.7], [-40.0, 3.0]] {
+            let v = program.eval(&point);
+            for k in 0..2 {
+                let err = (v[k] - v[k + 2]).abs() / v[k].abs().max(1.0);
+                assert!(err < 1e-6, "at {point:?}: {} vs {}", v[k], v[k + 2]);
+            }
+        }
+    }
+}
