@@ -179,9 +179,9 @@ pub struct Abstraction {
     /// Queries the exact line sweep decided.
     pub swept: u64,
     memo: Memo,
-    /// The first derivative that stopped while a formula was built: that
-    /// formula excluded nothing, and the abstraction is incomplete.
-    derivative_stop: std::cell::Cell<Option<DerivativeStop>>,
+    /// Surfaces g across which a derivative stopped while a formula was
+    /// built: that formula excluded nothing (see [`Self::name_stops`]).
+    derivative_stops: RefCell<FxHashMap<ExprId, DerivativeStop>>,
 }
 
 /// Pure rewrites of part formulas, each done once: the corner conditions
@@ -293,7 +293,7 @@ impl Abstraction {
             z3_checks: 0,
             swept: 0,
             memo: Memo::default(),
-            derivative_stop: Default::default(),
+            derivative_stops: Default::default(),
         };
         abs.make_parts(design, leaves);
         abs.localise_parts(design, settings);
@@ -303,21 +303,36 @@ impl Abstraction {
             .collect();
         abs.find_wrap_discontinuities(design, leaves);
         abs.find_moves(design, settings);
-        if let Some(stop) = abs.derivative_stop.take() {
-            abs.mark_incomplete(format!("some moves could not be excluded: {stop}"));
-        }
+        abs.name_stops();
         abs
     }
 
-    /// The derivative built, or `None` after recording why it stopped: the
-    /// caller then excludes nothing and certifies nothing with it.
-    fn derived<T>(&self, built: Result<T, DerivativeStop>) -> Option<T> {
+    /// A derivative across surface g, or `None` after recording why it
+    /// stopped: the caller then excludes nothing and certifies nothing
+    /// with it, so every move across g stays possible.
+    fn derived<T>(&self, g: ExprId, built: Result<T, DerivativeStop>) -> Option<T> {
         built
             .map_err(|stop| {
-                let first = self.derivative_stop.get().unwrap_or(stop);
-                self.derivative_stop.set(Some(first));
+                self.derivative_stops.borrow_mut().entry(g).or_insert(stop);
             })
             .ok()
+    }
+
+    /// The moves across a surface where a derivative stopped were kept
+    /// because of it: their reason says so, naming the limit. A stop at the
+    /// run's deadline makes the abstraction incomplete, as the deadline
+    /// does where it stops building the moves.
+    fn name_stops(&mut self) {
+        let stops = self.derivative_stops.take();
+        if stops.values().any(|&s| s == DerivativeStop::RunDeadline) {
+            self.mark_incomplete(DerivativeStop::RunDeadline.to_string());
+        }
+        for m in &mut self.moves {
+            if let (Answer::Maybe(_), Some(stop)) = (&m.answer, stops.get(&m.crossed.g)) {
+                let why = format!("the move could not be excluded: {stop}");
+                m.answer = Answer::Maybe(Reason::Uncertain(why));
+            }
+        }
     }
 
     fn note(&mut self, solved: &[Solved]) {
@@ -510,8 +525,11 @@ impl Abstraction {
             .iter()
             .map(|(m, _, _)| super::modes::mode_open(&design.model.pool, &switches, m))
             .collect();
-        let sliding = self.derived(sliding_region(design, &switches, &modes));
-        let sliding = sliding.unwrap_or_else(|| design.model.pool.bool(true));
+        let sliding = sliding_region(design, &switches, &modes).unwrap_or_else(|stop| {
+            // Sliding may then be anywhere, for every surface the leaf meets.
+            self.mark_incomplete(format!("some moves could not be excluded: {stop}"));
+            design.model.pool.bool(true)
+        });
         LeafField {
             field,
             switches,
@@ -688,10 +706,10 @@ impl Abstraction {
             .modes
             .iter()
             .map(|(_, closure, field)| {
-                let Some(condition) = self.derived(series(pool, g, field, &states, up)) else {
+                let Some(condition) = self.derived(g, series(pool, g, field, &states, up)) else {
                     return pool.bool(true);
                 };
-                let Some(l1) = self.derived(lie(pool, g, field, &states)) else {
+                let Some(l1) = self.derived(g, lie(pool, g, field, &states)) else {
                     return pool.bool(true);
                 };
                 let zero = pool.num(0.0);
@@ -774,7 +792,7 @@ impl Abstraction {
             .modes
             .iter()
             .filter_map(|(_, closure, field)| {
-                let Some(l1) = self.derived(lie(pool, g, field, &states)) else {
+                let Some(l1) = self.derived(g, lie(pool, g, field, &states)) else {
                     return Some(pool.bool(true));
                 };
                 if skip_conserved && pool.as_num(l1) == Some(0.0) {
@@ -811,7 +829,7 @@ impl Abstraction {
             .modes
             .iter()
             .map(|(_, closure, field)| {
-                let Some(lh) = self.derived(lie(pool, h, field, &states)) else {
+                let Some(lh) = self.derived(g, lie(pool, h, field, &states)) else {
                     return pool.bool(true);
                 };
                 let kh = pool.binary(Op2::Mul, k, h);
@@ -1205,7 +1223,7 @@ impl Abstraction {
                 .iter()
                 .zip(&lf.open)
                 .map(|((_, _, field), &open)| {
-                    let Some(l1) = self.derived(lie(pool, g, field, &states)) else {
+                    let Some(l1) = self.derived(g, lie(pool, g, field, &states)) else {
                         return [open, pool.bool(false)];
                     };
                     let zero = pool.num(0.0);
@@ -1476,7 +1494,7 @@ impl Abstraction {
         let mut options = Vec::new();
         for h in hs {
             for (_, closure, field) in &self.fields[part.leaf].modes {
-                let Some(lh) = self.derived(lie(pool, h, field, &states)) else {
+                let Some(lh) = self.derived(g, lie(pool, h, field, &states)) else {
                     return Query::from(pool.bool(true));
                 };
                 let kh = pool.binary(Op2::Mul, k, h);
@@ -1530,7 +1548,7 @@ impl Abstraction {
         let field = field.clone();
         let states = design.model.states.clone();
         let pool = &design.model.pool;
-        let Some(l1) = self.derived(lie(pool, g, &field, &states)) else {
+        let Some(l1) = self.derived(g, lie(pool, g, &field, &states)) else {
             return false;
         };
         let zero = pool.num(0.0);
