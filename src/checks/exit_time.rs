@@ -12,7 +12,7 @@ use crate::dynamics::solve::{Answer, Query, Solver, SolverSettings};
 use crate::expr::decimal::{
     lower_of_literal, lower_short, shortest, upper_of_literal, upper_short,
 };
-use crate::expr::{ExprId, Op2};
+use crate::expr::{DerivativeStop, ExprId, Op2};
 use crate::spec::{Certificate, ExitTime};
 
 /// Steps of bisection when a bound of V is computed.
@@ -277,7 +277,17 @@ impl Ctx<'_> {
         for (_, mode, smooth) in &field.modes {
             let states = self.design.model.states.clone();
             let pool = &self.design.model.pool;
-            let vdot = lie(pool, c.v, smooth, &states);
+            let vdot = match lie(pool, c.v, smooth, &states) {
+                Ok(vdot) => vdot,
+                Err(stop) => {
+                    return Some(Finding::new(
+                        Verdict::Unknown,
+                        None,
+                        None,
+                        format!("could not check d/dt V <= {rate_text}: {stop}"),
+                    ))
+                }
+            };
             let rate = pool.num(c.rate);
             let bound = if decay {
                 pool.binary(Op2::Mul, rate, c.v)
@@ -384,7 +394,14 @@ impl Ctx<'_> {
             };
             let on = pool.binary(Op2::Eq, g, zero);
             let surface = SlidingSurface { i, j, g, zero, k };
-            let options = self.sliding_violations(cert, &surface);
+            let options = match self.sliding_violations(cert, &surface) {
+                Ok(options) => options,
+                Err(stop) => {
+                    let name_j = &self.design.model.leaves[j].name;
+                    let detail = format!("could not check d/dt V <= {rate_text} along sliding on the surface shared with `{name_j}`: {stop}");
+                    return Some(Finding::new(Verdict::Unknown, None, None, detail));
+                }
+            };
             let pool = &self.design.model.pool;
             // Only where the two regions meet.
             let neighbour = crate::dynamics::closure::closure(pool, abs.parts[q].formula);
@@ -411,7 +428,11 @@ impl Ctx<'_> {
 
     /// Where sliding on `surface` breaks the certificate, over every pair
     /// of modes (of this leaf's field and the neighbour's).
-    fn sliding_violations(&self, cert: &CertificateCheck, surface: &SlidingSurface) -> ExprId {
+    fn sliding_violations(
+        &self,
+        cert: &CertificateCheck,
+        surface: &SlidingSurface,
+    ) -> Result<ExprId, DerivativeStop> {
         let (abs, c) = (cert.abs, cert.c);
         let SlidingSurface { i, j, g, zero, k } = *surface;
         let states = self.design.model.states.clone();
@@ -419,10 +440,10 @@ impl Ctx<'_> {
         let mut options = Vec::new();
         for (_, mi, fi) in &abs.fields[i].modes {
             for (_, mj, fj) in &abs.fields[j].modes {
-                let li = lie(pool, g, fi, &states);
-                let lj = lie(pool, g, fj, &states);
-                let vi = lie(pool, c.v, fi, &states);
-                let vj = lie(pool, c.v, fj, &states);
+                let li = lie(pool, g, fi, &states)?;
+                let lj = lie(pool, g, fj, &states)?;
+                let vi = lie(pool, c.v, fi, &states)?;
+                let vj = lie(pool, c.v, fj, &states)?;
                 // ∇V·(L_i f_j − L_j f_i) versus −k·(L_i − L_j).
                 let a = pool.binary(Op2::Mul, li, vj);
                 let b = pool.binary(Op2::Mul, lj, vi);
@@ -458,7 +479,7 @@ impl Ctx<'_> {
                 options.push(pool.and([*mi, *mj, any]));
             }
         }
-        pool.or(options)
+        Ok(pool.or(options))
     }
 
     fn value(&self, e: ExprId, w: &[f64]) -> f64 {

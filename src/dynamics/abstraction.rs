@@ -56,7 +56,7 @@ use super::modes::{all_modes, mode_closure, specialise, Mode};
 use super::solve::{surface_query, Answer, Query, Reason, Solved, Solver, SolverSettings};
 use super::surface::{Sign, SignMemo, SurfaceTable};
 use crate::design::Design;
-use crate::expr::{ExprId, ExprPool, Op1, Op2, VarId};
+use crate::expr::{DerivativeStop, ExprId, ExprPool, Op1, Op2, VarId};
 use crate::tree::Status;
 use rustc_hash::FxHashMap;
 use std::cell::RefCell;
@@ -180,6 +180,9 @@ pub struct Abstraction {
     /// Queries the exact line sweep decided.
     pub swept: u64,
     memo: Memo,
+    /// Surfaces g across which a derivative stopped while a formula was
+    /// built: that formula excluded nothing (see [`Self::name_stops`]).
+    derivative_stops: RefCell<FxHashMap<ExprId, DerivativeStop>>,
 }
 
 /// Pure rewrites of part formulas, each done once: the corner conditions
@@ -291,6 +294,7 @@ impl Abstraction {
             z3_checks: 0,
             swept: 0,
             memo: Memo::default(),
+            derivative_stops: Default::default(),
         };
         abs.make_parts(design, leaves);
         abs.localise_parts(design, settings);
@@ -300,7 +304,36 @@ impl Abstraction {
             .collect();
         abs.find_wrap_discontinuities(design, leaves);
         abs.find_moves(design, settings);
+        abs.name_stops();
         abs
+    }
+
+    /// A derivative across surface g, or `None` after recording why it
+    /// stopped: the caller then excludes nothing and certifies nothing
+    /// with it, so every move across g stays possible.
+    fn derived<T>(&self, g: ExprId, built: Result<T, DerivativeStop>) -> Option<T> {
+        built
+            .map_err(|stop| {
+                self.derivative_stops.borrow_mut().entry(g).or_insert(stop);
+            })
+            .ok()
+    }
+
+    /// The moves across a surface where a derivative stopped were kept
+    /// because of it: their reason says so, naming the limit. A stop at the
+    /// run's deadline makes the abstraction incomplete, as the deadline
+    /// does where it stops building the moves.
+    fn name_stops(&mut self) {
+        let stops = self.derivative_stops.take();
+        if stops.values().any(|&s| s == DerivativeStop::RunDeadline) {
+            self.mark_incomplete(DerivativeStop::RunDeadline.to_string());
+        }
+        for m in &mut self.moves {
+            if let (Answer::Maybe(_), Some(stop)) = (&m.answer, stops.get(&m.crossed.g)) {
+                let why = format!("the move could not be excluded: {stop}");
+                m.answer = Answer::Maybe(Reason::Uncertain(why));
+            }
+        }
     }
 
     fn note(&mut self, solved: &[Solved]) {
@@ -483,7 +516,11 @@ impl Abstraction {
             .iter()
             .map(|(m, _, _)| super::modes::mode_open(&design.model.pool, &switches, m))
             .collect();
-        let sliding = sliding_region(design, &switches, &modes);
+        let sliding = sliding_region(design, &switches, &modes).unwrap_or_else(|stop| {
+            // Sliding may then be anywhere, for every surface the leaf meets.
+            self.mark_incomplete(format!("some moves could not be excluded: {stop}"));
+            design.model.pool.bool(true)
+        });
         LeafField {
             field,
             switches,
@@ -660,8 +697,12 @@ impl Abstraction {
             .modes
             .iter()
             .map(|(_, closure, field)| {
-                let condition = series(pool, g, field, &states, up);
-                let l1 = lie(pool, g, field, &states);
+                let Some(condition) = self.derived(g, series(pool, g, field, &states, up)) else {
+                    return pool.bool(true);
+                };
+                let Some(l1) = self.derived(g, lie(pool, g, field, &states)) else {
+                    return pool.bool(true);
+                };
                 let zero = pool.num(0.0);
                 let weak = pool.binary(if up { Op2::Ge } else { Op2::Le }, l1, zero);
                 let sliding = pool.and([lf.sliding, weak]);
@@ -742,7 +783,9 @@ impl Abstraction {
             .modes
             .iter()
             .filter_map(|(_, closure, field)| {
-                let l1 = lie(pool, g, field, &states);
+                let Some(l1) = self.derived(g, lie(pool, g, field, &states)) else {
+                    return Some(pool.bool(true));
+                };
                 if skip_conserved && pool.as_num(l1) == Some(0.0) {
                     return None;
                 }
@@ -775,7 +818,9 @@ impl Abstraction {
             .modes
             .iter()
             .map(|(_, closure, field)| {
-                let lh = lie(pool, h, field, &states);
+                let Some(lh) = self.derived(g, lie(pool, h, field, &states)) else {
+                    return pool.bool(true);
+                };
                 let kh = pool.binary(Op2::Mul, k, h);
                 let growth = pool.binary(Op2::Add, lh, kh);
                 let falls = pool.binary(Op2::Lt, growth, zero);
@@ -1179,7 +1224,9 @@ impl Abstraction {
                 .iter()
                 .zip(&lf.open)
                 .map(|((_, _, field), &open)| {
-                    let l1 = lie(pool, g, field, &states);
+                    let Some(l1) = self.derived(g, lie(pool, g, field, &states)) else {
+                        return [open, pool.bool(false)];
+                    };
                     let zero = pool.num(0.0);
                     [
                         open,
@@ -1440,7 +1487,9 @@ impl Abstraction {
         let mut options = Vec::new();
         for h in hs {
             for (_, closure, field) in &self.fields[part.leaf].modes {
-                let lh = lie(pool, h, field, &states);
+                let Some(lh) = self.derived(g, lie(pool, h, field, &states)) else {
+                    return Query::from(pool.bool(true));
+                };
                 let kh = pool.binary(Op2::Mul, k, h);
                 let growth = pool.binary(Op2::Add, lh, kh);
                 let falls = pool.binary(Op2::Lt, growth, zero);
@@ -1492,7 +1541,9 @@ impl Abstraction {
         let field = field.clone();
         let states = design.model.states.clone();
         let pool = &design.model.pool;
-        let l1 = lie(pool, g, &field, &states);
+        let Some(l1) = self.derived(g, lie(pool, g, &field, &states)) else {
+            return false;
+        };
         let zero = pool.num(0.0);
         let part = self.parts[p].formula;
         match target {
@@ -1650,7 +1701,7 @@ fn sliding_region(
     design: &Design,
     switches: &[super::atoms::Switch],
     modes: &[(Mode, ExprId, Vec<ExprId>)],
-) -> ExprId {
+) -> Result<ExprId, DerivativeStop> {
     let states = design.model.states.clone();
     let pool = &design.model.pool;
     let zero = pool.num(0.0);
@@ -1664,14 +1715,14 @@ fn sliding_region(
             };
             let g = specialise(pool, &[sw.g], switches, m)[0];
             let on = pool.binary(Op2::Eq, g, zero);
-            let l_plus = lie(pool, g, field, &states);
-            let l_minus = lie(pool, g, field2, &states);
+            let l_plus = lie(pool, g, field, &states)?;
+            let l_minus = lie(pool, g, field2, &states)?;
             let toward_from_plus = pool.binary(Op2::Le, l_plus, zero);
             let toward_from_minus = pool.binary(Op2::Ge, l_minus, zero);
             options.push(pool.and([on, *closure, *closure2, toward_from_plus, toward_from_minus]));
         }
     }
-    pool.or(options)
+    Ok(pool.or(options))
 }
 
 /// Whether two outer boxes may intersect (closed intervals; no box: empty).
@@ -1832,7 +1883,7 @@ fn periodic_states(design: &Design) -> impl Iterator<Item = (usize, VarId)> + '_
 }
 
 /// A Lie-series condition at a point of g = 0 for one smooth field.
-type Series = fn(&ExprPool, ExprId, &[ExprId], &[VarId], bool) -> ExprId;
+type Series = fn(&ExprPool, ExprId, &[ExprId], &[VarId], bool) -> Result<ExprId, DerivativeStop>;
 
 /// At a point of g = 0, the field can bring g to 0 from below (`up`) or
 /// above: with g(t* − τ) ≈ L_k (−τ)^k / k! for the first non-zero Lie
@@ -1845,7 +1896,7 @@ fn arrive_series(
     field: &[ExprId],
     states: &[VarId],
     up: bool,
-) -> ExprId {
+) -> Result<ExprId, DerivativeStop> {
     series(pool, g, field, states, |k| (k % 2 == 1) == up, |_| true)
 }
 
@@ -1858,7 +1909,7 @@ fn cross_series(
     field: &[ExprId],
     states: &[VarId],
     up: bool,
-) -> ExprId {
+) -> Result<ExprId, DerivativeStop> {
     series(pool, g, field, states, |_| up, |k| k % 2 == 1)
 }
 
@@ -1871,15 +1922,15 @@ fn series(
     states: &[VarId],
     positive: impl Fn(usize) -> bool,
     allowed: impl Fn(usize) -> bool,
-) -> ExprId {
-    let ls = lie_series(pool, g, field, states, LIE_ORDER);
+) -> Result<ExprId, DerivativeStop> {
+    let ls = lie_series(pool, g, field, states, LIE_ORDER)?;
     let zero = pool.num(0.0);
     let mut options = Vec::new();
     let mut vanished: Vec<ExprId> = Vec::new();
     for (m, &l) in ls.iter().enumerate() {
         if pool.as_num(l) == Some(0.0) {
             // g(t) is a polynomial of degree m along the flow: exact.
-            return pool.or(options);
+            return Ok(pool.or(options));
         }
         let k = m + 1;
         if allowed(k) {
@@ -1895,7 +1946,7 @@ fn series(
         .collect();
     let moving = pool.or(moving);
     options.push(pool.and(vanished.into_iter().chain([moving])));
-    pool.or(options)
+    Ok(pool.or(options))
 }
 
 /// A variable vector (pool order) with parameters and `state` filled in.

@@ -13,9 +13,8 @@
 use super::kernel::Kernel;
 use crate::design::Design;
 use crate::dynamics::atoms::{region_atoms, Switch};
-use crate::dynamics::lie::gradient;
 use crate::dynamics::modes::specialise;
-use crate::expr::{ExprId, VarId};
+use crate::expr::{ExprId, ExprPool, Op1, Op2, VarId};
 use crate::tree::{Status, Tree};
 
 /// Above this many switching surfaces a leaf is not specialised per mode
@@ -434,5 +433,78 @@ fn mode_fields(
         field: Kernel::compile(pool, field, states),
         switches: Kernel::compile(pool, gs, states),
         switch_grads,
+    }
+}
+
+/// ∇g for the event locator and sliding. Symbolic, under the derivative
+/// size limit but not the run's deadline (what a seed gives must not
+/// depend on timing). Past the limit, central differences of g, with one
+/// warning per process: the simulator is evidence, never proof, and an
+/// approximate gradient only shifts the sliding motions it computes.
+fn gradient(pool: &ExprPool, g: ExprId, states: &[VarId]) -> Vec<ExprId> {
+    let symbolic: Result<Vec<ExprId>, _> = states
+        .iter()
+        .map(|&x| pool.try_derivative(g, x, &|| false))
+        .collect();
+    symbolic.unwrap_or_else(|stop| {
+        static WARNED: std::sync::Once = std::sync::Once::new();
+        WARNED.call_once(|| {
+            eprintln!("warning: the simulator approximates a surface's gradient by central differences: {stop}");
+        });
+        states
+            .iter()
+            .map(|&x| central_difference(pool, g, x))
+            .collect()
+    })
+}
+
+/// (g(x + h) − g(x − h)) / 2h with h = 6e-6·(1 + |x|) (about the cube
+/// root of the f64 epsilon, relative), as a term.
+fn central_difference(pool: &ExprPool, g: ExprId, x: VarId) -> ExprId {
+    let xe = pool.var_ref(x);
+    let size = pool.binary(Op2::Add, pool.num(1.0), pool.unary(Op1::Abs, xe));
+    let h = pool.binary(Op2::Mul, pool.num(6e-6), size);
+    let shifted = |sign: Op2| {
+        let moved = pool.binary(sign, xe, h);
+        pool.substitute(g, &|v| (v == x).then_some(moved))
+    };
+    let rise = pool.binary(Op2::Sub, shifted(Op2::Add), shifted(Op2::Sub));
+    let width = pool.binary(Op2::Mul, pool.num(2.0), h);
+    pool.binary(Op2::Div, rise, width)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::expr::{Program, VarKind};
+
+    /// The fallback gradient is close to the symbolic one on a smooth term
+    /// (relative 1e-6), so the sliding motions computed with it are close.
+    #[test]
+    fn central_differences_approximate_the_gradient() {
+        let mut pool = ExprPool::new();
+        let xv = pool.add_var("x", VarKind::State);
+        let yv = pool.add_var("y", VarKind::State);
+        let (x, y) = (pool.var_ref(xv), pool.var_ref(yv));
+        let x2 = pool.binary(Op2::Mul, x, x);
+        let x3 = pool.binary(Op2::Mul, x2, x);
+        let xy = pool.binary(Op2::Mul, x, y);
+        let wave = pool.unary(Op1::Sin, xy);
+        let grow = pool.unary(Op1::Exp, y);
+        let g = pool.binary(Op2::Sub, x3, wave);
+        let g = pool.binary(Op2::Add, g, grow);
+        let exact = [pool.derivative(g, xv), pool.derivative(g, yv)];
+        let approx = [
+            central_difference(&pool, g, xv),
+            central_difference(&pool, g, yv),
+        ];
+        let program = Program::compile(&pool, &[exact[0], exact[1], approx[0], approx[1]]);
+        for point in [[0.3, -1.2], [2.5, 0.7], [-40.0, 3.0]] {
+            let v = program.eval(&point);
+            for k in 0..2 {
+                let err = (v[k] - v[k + 2]).abs() / v[k].abs().max(1.0);
+                assert!(err < 1e-6, "at {point:?}: {} vs {}", v[k], v[k + 2]);
+            }
+        }
     }
 }
