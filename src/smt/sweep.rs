@@ -263,40 +263,100 @@ fn skeleton(problem: &Problem, formula: ExprId) -> Option<Skeleton> {
     if order.len() > MAX_NODES {
         return None;
     }
-    let n = problem.states.len();
-    let mut affine: HashMap<ExprId, Affine> = HashMap::default();
-    let mut gate_of: HashMap<ExprId, usize> = HashMap::default();
-    let mut gates = Vec::new();
-    let mut atoms = Vec::new();
-    let gates_of = |ts: &[ExprId], gate_of: &HashMap<ExprId, usize>| -> Option<Vec<usize>> {
-        ts.iter().map(|t| gate_of.get(t).copied()).collect()
-    };
-    for e in order {
-        let gate = match pool.node(e) {
-            Node::Bool(b) => Gate::Const(*b),
-            Node::Unary(Op1::Not, a) => Gate::Not(*gate_of.get(a)?),
-            Node::And(ts) => Gate::And(gates_of(ts, &gate_of)?),
-            Node::Or(ts) => Gate::Or(gates_of(ts, &gate_of)?),
-            Node::Binary(op, a, b) if is_comparison(*op) => {
-                let h = affine.get(a)?.plus(affine.get(b)?, &-Q::one())?;
-                atoms.push(Atom { op: *op, h });
-                Gate::Atom(atoms.len() - 1)
-            }
-            _ => {
-                let form = affine_of(problem, n, e, &affine)?;
-                affine.insert(e, form);
-                continue;
-            }
+    FORMS.with(|memo| {
+        let mut memo = memo.borrow_mut();
+        memo.reset_for(problem);
+        let n = problem.states.len();
+        let mut gate_of: HashMap<ExprId, usize> = HashMap::default();
+        let mut gates = Vec::new();
+        let mut atoms = Vec::new();
+        let gates_of = |ts: &[ExprId], gate_of: &HashMap<ExprId, usize>| -> Option<Vec<usize>> {
+            ts.iter().map(|t| gate_of.get(t).copied()).collect()
         };
-        gates.push(gate);
-        gate_of.insert(e, gates.len() - 1);
-    }
-    let roots = gates_of(&roots, &gate_of)?;
-    Some(Skeleton {
-        gates,
-        roots,
-        atoms,
+        for e in order {
+            let gate = match pool.node(e) {
+                Node::Bool(b) => Gate::Const(*b),
+                Node::Unary(Op1::Not, a) => Gate::Not(*gate_of.get(a)?),
+                Node::And(ts) => Gate::And(gates_of(ts, &gate_of)?),
+                Node::Or(ts) => Gate::Or(gates_of(ts, &gate_of)?),
+                Node::Binary(op, a, b) if is_comparison(*op) => {
+                    let h = memo.difference(e, *a, *b)?;
+                    atoms.push(Atom { op: *op, h });
+                    Gate::Atom(atoms.len() - 1)
+                }
+                _ => {
+                    memo.form(problem, n, e)?;
+                    continue;
+                }
+            };
+            gates.push(gate);
+            gate_of.insert(e, gates.len() - 1);
+        }
+        let roots = gates_of(&roots, &gate_of)?;
+        Some(Skeleton {
+            gates,
+            roots,
+            atoms,
+        })
     })
+}
+
+thread_local! {
+    /// Affine forms already computed on this thread (see [`Forms`]).
+    static FORMS: std::cell::RefCell<Forms> = std::cell::RefCell::new(Forms::default());
+}
+
+/// The affine forms of numeric terms and of comparisons' sides, kept
+/// across queries: a term's form depends only on the term (pool lineage
+/// and id: terms never change) and the order of the states, and the
+/// abstraction's queries share most of their atoms (rebuilding the exact
+/// forms of every query was a third of a 100-leaf design's run).
+#[derive(Default)]
+struct Forms {
+    lineage: u64,
+    states: Vec<crate::expr::VarId>,
+    /// Numeric term → its form (`None`: not affine).
+    numeric: HashMap<ExprId, Option<Affine>>,
+    /// Comparison a ⋈ b → a − b (`None`: not affine).
+    differences: HashMap<ExprId, Option<Affine>>,
+}
+
+impl Forms {
+    fn reset_for(&mut self, problem: &Problem) {
+        if self.lineage != problem.pool.lineage() || self.states != problem.states {
+            *self = Forms {
+                lineage: problem.pool.lineage(),
+                states: problem.states.clone(),
+                ..Forms::default()
+            };
+        }
+    }
+
+    /// The form of numeric term `e`, whose operands come before it in
+    /// topological order (so theirs are known).
+    fn form(&mut self, problem: &Problem, n: usize, e: ExprId) -> Option<()> {
+        if let Some(known) = self.numeric.get(&e) {
+            return known.as_ref().map(|_| ());
+        }
+        let form = affine_of(problem, n, e, &self.numeric);
+        let found = form.is_some();
+        self.numeric.insert(e, form);
+        found.then_some(())
+    }
+
+    /// a − b for the comparison `e` = a ⋈ b.
+    fn difference(&mut self, e: ExprId, a: ExprId, b: ExprId) -> Option<Affine> {
+        if let Some(known) = self.differences.get(&e) {
+            return known.clone();
+        }
+        let (fa, fb) = (
+            self.numeric.get(&a)?.as_ref()?,
+            self.numeric.get(&b)?.as_ref()?,
+        );
+        let h = fa.plus(fb, &-Q::one());
+        self.differences.insert(e, h.clone());
+        h
+    }
 }
 
 fn is_comparison(op: Op2) -> bool {
@@ -311,10 +371,10 @@ fn affine_of(
     problem: &Problem,
     n: usize,
     e: ExprId,
-    known: &HashMap<ExprId, Affine>,
+    known: &HashMap<ExprId, Option<Affine>>,
 ) -> Option<Affine> {
     let pool = problem.pool;
-    let get = |t: &ExprId| known.get(t);
+    let get = |t: &ExprId| known.get(t).and_then(Option::as_ref);
     match pool.node(e) {
         Node::Num(v) => Some(Affine::constant(n, literal(v.0)?)),
         Node::Var(v) => match problem.states.iter().position(|s| s == v) {
