@@ -248,15 +248,48 @@ impl Transition {
 }
 
 /// A possible move from an exit into a part, before the solver has seen it.
+///
+/// Its corner conjuncts are built only when a query without them cannot
+/// settle it: they only add conjuncts, so an unsat answer without them
+/// stands, and a crossing certified on a box is a move whatever they say.
 struct Candidate {
     from: usize,
     to: usize,
     surface: usize,
     transition: Transition,
+    /// Index of the exit (in the open exits) the move continues.
+    exit: usize,
+    /// The two parts' formulas folded near the exit, for the corners.
+    ends: (ExprId, ExprId),
+    /// A box holding every meeting point: the exit's box ∩ the target
+    /// part's outer box.
+    meeting_box: Vec<(f64, f64)>,
+    /// The meeting points of the two closures on the surface (∧ corners
+    /// once `cornered`).
+    meet: ExprId,
+    /// A strict first-order crossing (arrivals only).
+    strict: Option<ExprId>,
+    /// The full crossing condition.
+    cross: ExprId,
+    cornered: bool,
+}
+
+impl Candidate {
     /// meet ∧ a strict first-order crossing (arrivals only).
-    first_order: Option<ExprId>,
-    /// meet ∧ corners ∧ the full crossing condition.
-    full: ExprId,
+    fn first_order(&self, pool: &ExprPool) -> Option<ExprId> {
+        self.strict.map(|c| pool.and([self.meet, c]))
+    }
+
+    /// meet ∧ the full crossing condition.
+    fn full(&self, pool: &ExprPool) -> ExprId {
+        pool.and([self.meet, self.cross])
+    }
+
+    /// The first query asked: the strict first-order crossing, or the
+    /// full condition for a departure.
+    fn first(&self, pool: &ExprPool) -> ExprId {
+        self.first_order(pool).unwrap_or_else(|| self.full(pool))
+    }
 }
 
 /// One (part, surface, transition) whose exit the solver could not rule out.
@@ -848,7 +881,7 @@ impl Abstraction {
         closure: Option<ExprId>,
     ) {
         let mut candidates = Vec::new();
-        for e in open {
+        for (exit, e) in open.iter().enumerate() {
             if crate::smt::run_deadline_passed() {
                 self.mark_incomplete(RUN_OVER.into());
                 break;
@@ -861,23 +894,23 @@ impl Abstraction {
                 if q == e.part || !boxes_meet(&here, self.boxes[q].as_deref()) {
                     continue;
                 }
-                candidates.extend(self.candidate(design, e, q, &mut near, closure));
+                candidates.extend(self.candidate(design, (exit, e), q, &here, &mut near));
             }
         }
-        let rest = self.first_order_moves(design, candidates, settings, closure);
-        self.possible_moves(design, rest, settings, closure);
+        let rest = self.first_order_moves(design, open, candidates, settings, closure);
+        self.possible_moves(design, open, rest, settings, closure);
     }
 
     /// The move from exit e into part q, unless its formulas are literally
     /// false: the first-order and full crossing conditions at the meeting
-    /// points of the two closures (corners included).
+    /// points of the two closures (corners added later, where needed).
     fn candidate(
         &self,
         design: &Design,
-        e: &Exit,
+        (exit, e): (usize, &Exit),
         q: usize,
+        here: &[(f64, f64)],
         near: &mut Near,
-        closure: Option<ExprId>,
     ) -> Option<Candidate> {
         let g = self.surfaces.surfaces[e.surface].g;
         let from_leaf = self.parts[e.part].leaf;
@@ -897,34 +930,107 @@ impl Abstraction {
         if pool.as_bool(meet) == Some(false) {
             return None;
         }
-        let (first_order, cross) = match e.transition {
+        let (strict, cross) = match e.transition {
             Transition::Arrive { up } => (
                 Some(self.strict_first_order(design, from_leaf, g, up)),
                 self.arrival(design, from_leaf, g, up),
             ),
             Transition::Leave { up } => (None, self.weak(design, self.parts[q].leaf, g, up)),
         };
-        let ends = (near.formula(self, design, e.part), q_near);
-        let corners = self.corners(design, e, q, ends, meet, closure);
-        let meet = pool.and([meet, corners]);
-        if pool.as_bool(meet) == Some(false) {
-            return None;
-        }
         Some(Candidate {
             from: e.part,
             to: q,
             surface: e.surface,
             transition: e.transition,
-            first_order: first_order.map(|c| pool.and([meet, c])),
-            full: pool.and([meet, cross]),
+            exit,
+            ends: (near.formula(self, design, e.part), q_near),
+            meeting_box: intersection(here, self.boxes[q].as_deref()?)?,
+            meet,
+            strict,
+            cross,
+            cornered: false,
         })
+    }
+
+    /// The candidate with its corner conjuncts, unless they make it
+    /// literally false.
+    fn with_corners(
+        &self,
+        design: &Design,
+        open: &[Exit],
+        mut c: Candidate,
+        closure: Option<ExprId>,
+    ) -> Option<Candidate> {
+        let corners = self.corners(design, &open[c.exit], c.to, c.ends, &c.meeting_box, closure);
+        let pool = &design.model.pool;
+        c.meet = pool.and([c.meet, corners]);
+        c.cornered = true;
+        (pool.as_bool(c.meet) != Some(false)).then_some(c)
+    }
+
+    /// Asks each candidate's query (`which`), noting the answers.
+    fn ask_each(
+        &mut self,
+        design: &Design,
+        candidates: Vec<Candidate>,
+        which: fn(&Candidate, &ExprPool) -> ExprId,
+        settings: SolverSettings,
+        closure: Option<ExprId>,
+    ) -> Vec<(Candidate, Answer)> {
+        let pool = &design.model.pool;
+        let queries: Vec<Query> = candidates
+            .iter()
+            .map(|c| Query::from(which(c, pool)))
+            .collect();
+        let solved = Self::solver(design, settings, closure).ask_all(&queries);
+        self.note(&solved);
+        candidates
+            .into_iter()
+            .zip(solved)
+            .map(|(c, s)| (c, s.answer))
+            .collect()
+    }
+
+    /// Pushes the move of an arrival whose strict first-order crossing
+    /// holds at `w`: certain if `certified` (from `certify_move`).
+    fn push_crossing(
+        &mut self,
+        design: &Design,
+        c: &Candidate,
+        w: &[f64],
+        certified: (bool, bool),
+    ) {
+        let (certain, own) = certified;
+        let answer = if certain {
+            Answer::Yes(w.to_vec())
+        } else {
+            Answer::Maybe(Reason::Uncertain(format!(
+                "a crossing state was found near {} but the crossing could not be certified on a box around it",
+                crate::expr::decimal::tuple(w)
+            )))
+        };
+        self.push_move(
+            design,
+            c.from,
+            Target::Part(c.to),
+            c.surface,
+            answer,
+            c.transition,
+        );
+        if let (true, Some(m)) = (own, self.moves.last_mut()) {
+            m.escape = Some(w.to_vec());
+        }
     }
 
     /// Pushes the candidates whose strict first-order crossing is
     /// satisfiable (certain where a box certifies it); returns the rest.
+    /// First without corner conjuncts: a "no" there stands (for a
+    /// departure, whose first query is the full condition, it drops the
+    /// move), and a certified crossing is pushed as it is.
     fn first_order_moves(
         &mut self,
         design: &Design,
+        open: &[Exit],
         candidates: Vec<Candidate>,
         settings: SolverSettings,
         closure: Option<ExprId>,
@@ -933,37 +1039,34 @@ impl Abstraction {
             timeout: settings.timeout / QUICK_DIVISOR,
             ..settings
         };
-        let firsts: Vec<Query> = candidates
-            .iter()
-            .map(|c| Query::from(c.first_order.unwrap_or(c.full)))
-            .collect();
-        let solved = Self::solver(design, quick, closure).ask_all(&firsts);
-        self.note(&solved);
         let mut rest = Vec::new();
-        for (c, s) in candidates.into_iter().zip(solved) {
-            match (&s.answer, c.first_order) {
-                (Answer::Yes(w), Some(_)) => {
-                    let (certain, own) =
-                        self.certify_move(design, c.from, c.to, c.surface, c.transition, w);
-                    let answer = if certain {
-                        Answer::Yes(w.clone())
+        let mut unsettled = Vec::new();
+        for (c, answer) in self.ask_each(design, candidates, Candidate::first, quick, closure) {
+            match answer {
+                Answer::No if c.strict.is_none() => {}
+                Answer::No => rest.push(c),
+                Answer::Yes(w) if c.strict.is_some() => {
+                    let certified =
+                        self.certify_move(design, c.from, c.to, c.surface, c.transition, &w);
+                    if certified.0 {
+                        self.push_crossing(design, &c, &w, certified);
                     } else {
-                        Answer::Maybe(Reason::Uncertain(format!(
-                            "a crossing state was found near {} but the crossing could not be certified on a box around it",
-                            crate::expr::decimal::tuple(w)
-                        )))
-                    };
-                    self.push_move(
-                        design,
-                        c.from,
-                        Target::Part(c.to),
-                        c.surface,
-                        answer,
-                        c.transition,
-                    );
-                    if let (true, Some(m)) = (own, self.moves.last_mut()) {
-                        m.escape = Some(w.clone());
+                        unsettled.push(c);
                     }
+                }
+                _ => unsettled.push(c),
+            }
+        }
+        let cornered: Vec<Candidate> = unsettled
+            .into_iter()
+            .filter_map(|c| self.with_corners(design, open, c, closure))
+            .collect();
+        for (c, answer) in self.ask_each(design, cornered, Candidate::first, quick, closure) {
+            match answer {
+                Answer::Yes(w) if c.strict.is_some() => {
+                    let certified =
+                        self.certify_move(design, c.from, c.to, c.surface, c.transition, &w);
+                    self.push_crossing(design, &c, &w, certified);
                 }
                 _ => rest.push(c),
             }
@@ -976,15 +1079,21 @@ impl Abstraction {
     fn possible_moves(
         &mut self,
         design: &Design,
+        open: &[Exit],
         rest: Vec<Candidate>,
         settings: SolverSettings,
         closure: Option<ExprId>,
     ) {
-        let fulls: Vec<Query> = rest.iter().map(|c| Query::from(c.full)).collect();
-        let solved = Self::solver(design, settings, closure).ask_all(&fulls);
-        self.note(&solved);
-        for (c, s) in rest.into_iter().zip(solved) {
-            let answer = match s.answer {
+        // Those still without corners: a "no" without them stands.
+        let (mut cornered, bare): (Vec<Candidate>, Vec<Candidate>) =
+            rest.into_iter().partition(|c| c.cornered);
+        for (c, answer) in self.ask_each(design, bare, Candidate::full, settings, closure) {
+            if answer != Answer::No {
+                cornered.extend(self.with_corners(design, open, c, closure));
+            }
+        }
+        for (c, answer) in self.ask_each(design, cornered, Candidate::full, settings, closure) {
+            let answer = match answer {
                 Answer::No => continue,
                 Answer::Yes(w) => match c.transition {
                     Transition::Arrive { .. } => Answer::Maybe(Reason::Tangency(w)),
@@ -1020,7 +1129,7 @@ impl Abstraction {
         e: &Exit,
         q: usize,
         (p_near, q_near): (ExprId, ExprId),
-        meet: ExprId,
+        bx: &[(f64, f64)],
         closure: Option<ExprId>,
     ) -> ExprId {
         let (p, s) = (e.part, e.surface);
@@ -1031,15 +1140,8 @@ impl Abstraction {
             }
         }
         others.retain(|&r| r != s);
-        // Only surfaces that may vanish where the parts meet matter.
-        let bx = {
-            let solver = Self::solver(design, settings_for_certificates(), closure);
-            match solver.enclosing_box(meet) {
-                None => return design.model.pool.bool(false),
-                Some(bx) => bx,
-            }
-        };
-        // r vanishes at a meeting point only where it meets s = 0 in the
+        // Only surfaces that may vanish where the parts meet matter (bx
+        // holds every meeting point). r vanishes at a meeting point only where it meets s = 0 in the
         // box: on a long diagonal stretch of s, most surfaces that cross
         // the box miss the stretch itself.
         let vanishing: Vec<usize> = {
@@ -1051,9 +1153,9 @@ impl Abstraction {
                 .into_iter()
                 .filter(|&r| {
                     let g = self.surfaces.surfaces[r].g;
-                    solver.may_vanish(&bx, g) && {
+                    solver.may_vanish(bx, g) && {
                         let on_r = pool.binary(Op2::Eq, g, zero);
-                        solver.may_hold_on(&bx, pool.and([on_s, on_r]))
+                        solver.may_hold_on(bx, pool.and([on_s, on_r]))
                     }
                 })
                 .collect()
@@ -1726,6 +1828,17 @@ fn sliding_region(
 }
 
 /// Whether two outer boxes may intersect (closed intervals; no box: empty).
+/// a ∩ b, if they meet.
+fn intersection(a: &[(f64, f64)], b: &[(f64, f64)]) -> Option<Vec<(f64, f64)>> {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| {
+            let (lo, hi) = (x.0.max(y.0), x.1.min(y.1));
+            (lo <= hi).then_some((lo, hi))
+        })
+        .collect()
+}
+
 fn boxes_meet(a: &[(f64, f64)], b: Option<&[(f64, f64)]>) -> bool {
     b.is_some_and(|b| a.iter().zip(b).all(|(x, y)| x.0 <= y.1 && y.0 <= x.1))
 }
