@@ -28,7 +28,6 @@ pub(crate) fn contract(
         pool,
         states,
         memo: HashMap::default(),
-        tapes: HashMap::default(),
     };
     let mut bx = start;
     for _ in 0..ROUNDS {
@@ -60,8 +59,34 @@ struct Contractor<'a> {
     pool: &'a ExprPool,
     states: &'a [VarId],
     memo: HashMap<MemoKey, Option<Vec<Iv>>>,
-    /// Per comparison: its numeric subterms, children first.
-    tapes: HashMap<ExprId, std::rc::Rc<Tape>>,
+}
+
+thread_local! {
+    /// Per comparison: its numeric subterms, children first, kept across
+    /// contractions on this thread for one pool lineage (a tape depends
+    /// only on the term, and terms never change). Building them afresh
+    /// per call was most of a small contraction's cost.
+    static TAPES: std::cell::RefCell<(u64, HashMap<ExprId, std::rc::Rc<Tape>>)> =
+        std::cell::RefCell::new((0, HashMap::default()));
+}
+
+/// Most tapes kept per thread before the cache starts over.
+const TAPE_LIMIT: usize = 1 << 17;
+
+/// The tape of comparison `cmp` = a ⋈ b.
+fn tape_of(pool: &ExprPool, cmp: ExprId, a: ExprId, b: ExprId) -> std::rc::Rc<Tape> {
+    TAPES.with(|cache| {
+        let mut cache = cache.borrow_mut();
+        let (lineage, tapes) = &mut *cache;
+        if *lineage != pool.lineage() || tapes.len() >= TAPE_LIMIT {
+            *lineage = pool.lineage();
+            tapes.clear();
+        }
+        tapes
+            .entry(cmp)
+            .or_insert_with(|| Tape::new(pool, a, b).into())
+            .clone()
+    })
 }
 
 /// A memoised contraction: the subterm, its polarity and the box (as bits).
@@ -144,11 +169,7 @@ impl Contractor<'_> {
         b: ExprId,
     ) -> Option<Vec<Iv>> {
         let pool = self.pool;
-        let tape = self
-            .tapes
-            .entry(cmp)
-            .or_insert_with(|| Tape::new(pool, a, b).into())
-            .clone();
+        let tape = tape_of(pool, cmp, a, b);
         let revision = Revision {
             pool,
             states: self.states,

@@ -561,6 +561,19 @@ fn sign(v: &Q) -> i8 {
     }
 }
 
+/// The order of two rationals, from their f64 quotients where those are
+/// far enough apart to tell (each is within 3 ulps of the true value, so a
+/// relative gap past 1e-12 cannot be rounding), exactly otherwise: the
+/// same order as `Ord`, without its 128-bit divisions on most pairs.
+fn exact_order(x: &Q, y: &Q) -> std::cmp::Ordering {
+    let approx = |q: &Q| *q.numer() as f64 / *q.denom() as f64;
+    let (fx, fy) = (approx(x), approx(y));
+    if (fx - fy).abs() > 1e-12 * (fx.abs() + fy.abs()) {
+        return fx.total_cmp(&fy);
+    }
+    x.cmp(y)
+}
+
 impl AtomSigns {
     /// The distinct roots t = −v/s of the non-constant atoms, ascending,
     /// and each atom's sign pattern over the samples.
@@ -575,10 +588,13 @@ impl AtomSigns {
                 kind.push(SignKind::Crossing(sign(s), 0));
             }
         }
-        roots.sort();
+        roots.sort_by(|(x, a), (y, b)| exact_order(x, y).then(a.cmp(b)));
         let mut distinct: Vec<Q> = Vec::new();
         for (root, a) in roots {
-            if distinct.last() != Some(&root) {
+            let same = distinct
+                .last()
+                .is_some_and(|d| exact_order(d, &root).is_eq());
+            if !same {
                 distinct.push(root);
             }
             if let SignKind::Crossing(_, at) = &mut kind[a] {
@@ -717,5 +733,31 @@ impl<'a> Evaluation<'a> {
 
     fn roots_hold(&self) -> bool {
         self.skeleton.roots.iter().all(|&r| self.truth[r])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{exact_order, Q};
+
+    /// The f64 shortcut orders exactly as `Ord` does, on pairs far apart,
+    /// one ulp-scale step apart, equal in different spellings and huge.
+    #[test]
+    fn the_shortcut_order_is_the_exact_order() {
+        let big = 1i128 << 99;
+        let pairs = [
+            (Q::new(1, 3), Q::new(2, 3)),
+            (Q::new(big, big - 1), Q::new(big + 1, big)),
+            (Q::new(big - 1, big), Q::new(big - 2, big - 1)),
+            (Q::new(-7, 10), Q::new(-7, 10)),
+            (Q::new(2, 4), Q::new(1, 2)),
+            (Q::new(0, 1), Q::new(-1, big)),
+            (Q::new(1, big), Q::new(1, big - 1)),
+            (Q::new(-big, 3), Q::new(big, 3)),
+        ];
+        for (x, y) in pairs {
+            assert_eq!(exact_order(&x, &y), x.cmp(&y), "{x} vs {y}");
+            assert_eq!(exact_order(&y, &x), y.cmp(&x), "{y} vs {x}");
+        }
     }
 }
