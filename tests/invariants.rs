@@ -487,10 +487,7 @@ const MAX_FUNCTION_LINES: usize = 80;
 
 /// Parts of src/ still being split (the issue of long functions is open
 /// for them), each with why; drop an entry once its functions are short.
-const NOT_YET_SHORT: [(&str, &str); 1] = [(
-    "dynamics/",
-    "the abstraction's long builders are being split",
-)];
+const NOT_YET_SHORT: [(&str, &str); 0] = [];
 
 /// `text` with every comment, string and character literal blanked out
 /// (line breaks kept), so braces and `fn` are only the code's.
@@ -693,10 +690,7 @@ const MAX_TUPLE_FIELDS: usize = 2;
 
 /// Parts of src/ whose tuple returns are still to be named, each with why;
 /// drop an entry once they are.
-const NOT_YET_NAMED: [(&str, &str); 1] = [(
-    "dynamics/",
-    "the abstraction is being reworked (issue 11 item 4 there is the lead's)",
-)];
+const NOT_YET_NAMED: [(&str, &str); 0] = [];
 
 /// The return types in `code` (comments and literals blanked): each type
 /// after a `) ->` (a function's, or a `fn(…)`/`Fn(…)` type's; a closure's

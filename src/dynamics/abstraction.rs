@@ -292,6 +292,16 @@ impl Candidate {
     }
 }
 
+/// A possible exit of a part out of the analysed space (a box face or
+/// the constraint's surface), with the query that decides it.
+struct SpaceExit {
+    from: usize,
+    target: Target,
+    crossed: Crossed,
+    g: ExprId,
+    query: ExprId,
+}
+
 /// One (part, surface, transition) whose exit the solver could not rule out.
 struct Exit {
     part: usize,
@@ -1128,10 +1138,36 @@ impl Abstraction {
         design: &Design,
         e: &Exit,
         q: usize,
-        (p_near, q_near): (ExprId, ExprId),
+        ends: (ExprId, ExprId),
         bx: &[(f64, f64)],
         closure: Option<ExprId>,
     ) -> ExprId {
+        let vanishing = self.vanishing(design, e, q, bx, closure);
+        if vanishing.is_empty() {
+            return design.model.pool.bool(true);
+        }
+        if vanishing.len() <= JOINT_CORNERS {
+            return self.joint_corners(design, e, q, ends, &vanishing);
+        }
+        let each: Vec<ExprId> = vanishing
+            .iter()
+            .map(|&r| self.corner(design, e, q, ends, r))
+            .collect();
+        design.model.pool.and(each)
+    }
+
+    /// The surfaces of the two parts other than s that may vanish at a
+    /// meeting point: bx holds every meeting point, and r vanishes at one
+    /// only where it meets s = 0 in the box (on a long diagonal stretch of
+    /// s, most surfaces that cross the box miss the stretch itself).
+    fn vanishing(
+        &self,
+        design: &Design,
+        e: &Exit,
+        q: usize,
+        bx: &[(f64, f64)],
+        closure: Option<ExprId>,
+    ) -> Vec<usize> {
         let (p, s) = (e.part, e.surface);
         let mut others: Vec<usize> = self.parts[p].surfaces.clone();
         for &r in &self.parts[q].surfaces {
@@ -1140,81 +1176,81 @@ impl Abstraction {
             }
         }
         others.retain(|&r| r != s);
-        // Only surfaces that may vanish where the parts meet matter (bx
-        // holds every meeting point). r vanishes at a meeting point only where it meets s = 0 in the
-        // box: on a long diagonal stretch of s, most surfaces that cross
-        // the box miss the stretch itself.
-        let vanishing: Vec<usize> = {
-            let solver = Self::solver(design, settings_for_certificates(), closure);
-            let pool = &design.model.pool;
-            let zero = pool.num(0.0);
-            let on_s = pool.binary(Op2::Eq, self.surfaces.surfaces[s].g, zero);
-            others
-                .into_iter()
-                .filter(|&r| {
-                    let g = self.surfaces.surfaces[r].g;
-                    solver.may_vanish(bx, g) && {
-                        let on_r = pool.binary(Op2::Eq, g, zero);
-                        solver.may_hold_on(bx, pool.and([on_s, on_r]))
-                    }
-                })
-                .collect()
-        };
-        if vanishing.is_empty() {
-            return design.model.pool.bool(true);
-        }
-        if vanishing.len() <= JOINT_CORNERS {
-            return self.joint_corners(design, e, q, (p_near, q_near), &vanishing);
-        }
-        let (from_leaf, _to_leaf) = (self.parts[p].leaf, self.parts[q].leaf);
-        let mut each = Vec::new();
-        let zero = design.model.pool.num(0.0);
-        for &r in &vanishing {
-            let g = self.surfaces.surfaces[r].g;
-            let mut sides = Vec::new();
-            for before in Sign::ALL {
-                for after in Sign::ALL {
-                    let pool = &design.model.pool;
-                    let src = self.at_sign(pool, p_near, s, e.transition.before());
-                    let src = self.at_sign(pool, src, r, before);
-                    let src = self.closed(pool, src);
-                    if pool.as_bool(src) == Some(false) {
-                        continue;
-                    }
-                    let tgt: Vec<ExprId> = e
-                        .transition
-                        .after()
-                        .into_iter()
-                        .map(|a| {
-                            let f = self.at_sign(pool, q_near, s, a);
-                            let f = self.at_sign(pool, f, r, after);
-                            self.closed(pool, f)
-                        })
-                        .collect();
-                    let tgt = pool.or(tgt);
-                    if pool.as_bool(tgt) == Some(false) {
-                        continue;
-                    }
-                    let cross = match (before, after) {
-                        _ if before == after => pool.bool(true),
-                        // First order only at corners: every arrival or
-                        // departure condition implies it, and it keeps the
-                        // queries small.
-                        (Sign::Neg, _) => self.weak(design, from_leaf, g, true),
-                        (Sign::Pos, _) => self.weak(design, from_leaf, g, false),
-                        (Sign::Zero, a) => self.leave_condition(design, p, q, r, a == Sign::Pos),
-                    };
-                    sides.push(design.model.pool.and([src, tgt, cross]));
+        let solver = Self::solver(design, settings_for_certificates(), closure);
+        let pool = &design.model.pool;
+        let zero = pool.num(0.0);
+        let on_s = pool.binary(Op2::Eq, self.surfaces.surfaces[s].g, zero);
+        others
+            .into_iter()
+            .filter(|&r| {
+                let g = self.surfaces.surfaces[r].g;
+                solver.may_vanish(bx, g) && {
+                    let on_r = pool.binary(Op2::Eq, g, zero);
+                    solver.may_hold_on(bx, pool.and([on_s, on_r]))
                 }
+            })
+            .collect()
+    }
+
+    /// Surface r's corner conjunct: r ≠ 0 at x*, or r = 0 there with
+    /// one-sided signs before (consistent with p) and after (consistent
+    /// with q) that, where they differ, the source field crosses.
+    fn corner(
+        &self,
+        design: &Design,
+        e: &Exit,
+        q: usize,
+        (p_near, q_near): (ExprId, ExprId),
+        r: usize,
+    ) -> ExprId {
+        let (p, s) = (e.part, e.surface);
+        let from_leaf = self.parts[p].leaf;
+        let pool = &design.model.pool;
+        let g = self.surfaces.surfaces[r].g;
+        let source = self.at_sign(pool, p_near, s, e.transition.before());
+        let targets: Vec<ExprId> = e
+            .transition
+            .after()
+            .into_iter()
+            .map(|a| self.at_sign(pool, q_near, s, a))
+            .collect();
+        let mut sides = Vec::new();
+        for before in Sign::ALL {
+            let src = self.at_sign(pool, source, r, before);
+            let src = self.closed(pool, src);
+            if pool.as_bool(src) == Some(false) {
+                continue;
             }
-            let pool = &design.model.pool;
-            let off = pool.binary(Op2::Ne, g, zero);
-            let on = pool.binary(Op2::Eq, g, zero);
-            let sides = pool.or(sides);
-            let corner = pool.and([on, sides]);
-            each.push(pool.or([off, corner]));
+            for after in Sign::ALL {
+                let tgt: Vec<ExprId> = targets
+                    .iter()
+                    .map(|&f| {
+                        let f = self.at_sign(pool, f, r, after);
+                        self.closed(pool, f)
+                    })
+                    .collect();
+                let tgt = pool.or(tgt);
+                if pool.as_bool(tgt) == Some(false) {
+                    continue;
+                }
+                let cross = match (before, after) {
+                    _ if before == after => pool.bool(true),
+                    // First order only at corners: every arrival or
+                    // departure condition implies it, and it keeps the
+                    // queries small.
+                    (Sign::Neg, _) => self.weak(design, from_leaf, g, true),
+                    (Sign::Pos, _) => self.weak(design, from_leaf, g, false),
+                    (Sign::Zero, a) => self.leave_condition(design, p, q, r, a == Sign::Pos),
+                };
+                sides.push(pool.and([src, tgt, cross]));
+            }
         }
-        design.model.pool.and(each)
+        let zero = pool.num(0.0);
+        let off = pool.binary(Op2::Ne, g, zero);
+        let on = pool.binary(Op2::Eq, g, zero);
+        let sides = pool.or(sides);
+        let corner = pool.and([on, sides]);
+        pool.or([off, corner])
     }
 
     /// The corner condition with the signs of all vanishing surfaces chosen
@@ -1431,87 +1467,10 @@ impl Abstraction {
 
     /// Exits through box faces and the constraint's surfaces.
     fn space_exits(&mut self, design: &Design, settings: SolverSettings, closure: Option<ExprId>) {
-        struct Candidate {
-            from: usize,
-            target: Target,
-            crossed: Crossed,
-            g: ExprId,
-            query: ExprId,
-        }
-        let states = design.model.states.clone();
         let mut candidates = Vec::new();
         for p in 0..self.parts.len() {
-            let leaf = self.parts[p].leaf;
-            let region = super::closure::closure(&design.model.pool, self.parts[p].formula);
-            // Box faces of non-periodic states: g = x − lo (or hi − x) ≥ 0 inside.
-            for (j, bounds) in design.model.domain.clone().into_iter().enumerate() {
-                let (Some((lo, hi)), false) = (bounds, design.model.periodic[j]) else {
-                    continue;
-                };
-                let pool = &design.model.pool;
-                let x = pool.var_ref(states[j]);
-                let (lo_e, hi_e) = (pool.num(lo), pool.num(hi));
-                let above_lo = pool.binary(Op2::Sub, x, lo_e);
-                let below_hi = pool.binary(Op2::Sub, hi_e, x);
-                for (g, upper, bound) in [(above_lo, false, lo_e), (below_hi, true, hi_e)] {
-                    let cross = self.leaving(design, leaf, g);
-                    let pool = &design.model.pool;
-                    let query = surface_query(pool, g, &[region, cross]).exact;
-                    let term = pool.binary(if upper { Op2::Le } else { Op2::Ge }, x, bound);
-                    candidates.push(Candidate {
-                        from: p,
-                        target: Target::Face(j, upper),
-                        crossed: Crossed { g, term },
-                        g,
-                        query,
-                    });
-                }
-            }
-            // The constraint's surfaces: from inside (closure) to outside.
-            if let Some(c) = design.model.constraint {
-                let pool = &design.model.pool;
-                for s in self.surfaces.surfaces_of(pool, c) {
-                    let g = self.surfaces.surfaces[s].g;
-                    for up in [true, false] {
-                        let before = if up { Sign::Neg } else { Sign::Pos };
-                        let pool = &design.model.pool;
-                        let inside = self.at_sign(pool, c, s, before);
-                        let inside = self.closed(pool, inside);
-                        let outs: Vec<ExprId> =
-                            [Sign::Zero, if up { Sign::Pos } else { Sign::Neg }]
-                                .into_iter()
-                                .map(|a| {
-                                    let f = self.at_sign(pool, c, s, a);
-                                    let not = pool.not(f);
-                                    self.closed(pool, not)
-                                })
-                                .collect();
-                        let out = pool.or(outs);
-                        let src = self.at_sign(pool, self.parts[p].formula, s, before);
-                        let src = self.closed(pool, src);
-                        // A closed constraint keeps its surface: leaving
-                        // means crossing to the far side, not touching it.
-                        let surface_inside =
-                            self.surfaces
-                                .same_truth(&design.model.pool, c, s, Sign::Zero, before);
-                        let cross = if surface_inside {
-                            self.crossing(design, leaf, g, up)
-                        } else {
-                            self.arrival(design, leaf, g, up)
-                        };
-                        let pool = &design.model.pool;
-                        let query = surface_query(pool, g, &[src, inside, out, cross]).exact;
-                        let term = self.surfaces.surfaces[s].term;
-                        candidates.push(Candidate {
-                            from: p,
-                            target: Target::Constraint(s),
-                            crossed: Crossed { g, term },
-                            g,
-                            query,
-                        });
-                    }
-                }
-            }
+            candidates.extend(self.face_exits(design, p));
+            candidates.extend(self.constraint_exits(design, p));
         }
         // Barrier certificates first (pure band, then Grönwall), as for
         // moves between parts: the inside side is g ≥ 0 for faces.
@@ -1537,32 +1496,120 @@ impl Abstraction {
         let solved = Self::solver(design, settings, closure).ask_all(&queries);
         self.note(&solved);
         for (c, s) in candidates.into_iter().zip(solved) {
-            let answer = match s.answer {
-                Answer::No => continue,
-                Answer::Yes(w) => {
-                    if self.certify_exit(design, c.from, c.target, c.g, &w) {
-                        Answer::Yes(w)
-                    } else {
-                        Answer::Maybe(Reason::Uncertain(format!(
-                            "an exit state was found near {} but the exit could not be certified on a box around it",
-                            crate::expr::decimal::tuple(&w)
-                        )))
-                    }
-                }
-                other => other,
-            };
-            let escape = match &answer {
-                Answer::Yes(w) => Some(w.clone()),
-                _ => None,
-            };
-            self.moves.push(Move {
-                from: c.from,
-                target: c.target,
-                crossed: c.crossed,
-                answer,
-                escape,
-            });
+            self.push_space_exit(design, c, s.answer);
         }
+    }
+
+    /// Part p's exits across the box faces of non-periodic states:
+    /// g = x − lo (or hi − x) ≥ 0 inside.
+    fn face_exits(&self, design: &Design, p: usize) -> Vec<SpaceExit> {
+        let states = &design.model.states;
+        let leaf = self.parts[p].leaf;
+        let pool = &design.model.pool;
+        let region = super::closure::closure(pool, self.parts[p].formula);
+        let mut exits = Vec::new();
+        for (j, &bounds) in design.model.domain.iter().enumerate() {
+            let (Some((lo, hi)), false) = (bounds, design.model.periodic[j]) else {
+                continue;
+            };
+            let x = pool.var_ref(states[j]);
+            let (lo_e, hi_e) = (pool.num(lo), pool.num(hi));
+            let above_lo = pool.binary(Op2::Sub, x, lo_e);
+            let below_hi = pool.binary(Op2::Sub, hi_e, x);
+            for (g, upper, bound) in [(above_lo, false, lo_e), (below_hi, true, hi_e)] {
+                let cross = self.leaving(design, leaf, g);
+                let query = surface_query(pool, g, &[region, cross]).exact;
+                let term = pool.binary(if upper { Op2::Le } else { Op2::Ge }, x, bound);
+                exits.push(SpaceExit {
+                    from: p,
+                    target: Target::Face(j, upper),
+                    crossed: Crossed { g, term },
+                    g,
+                    query,
+                });
+            }
+        }
+        exits
+    }
+
+    /// Part p's exits across the constraint's surfaces: from inside
+    /// (closure) to outside, both directions.
+    fn constraint_exits(&self, design: &Design, p: usize) -> Vec<SpaceExit> {
+        let Some(c) = design.model.constraint else {
+            return Vec::new();
+        };
+        let leaf = self.parts[p].leaf;
+        let pool = &design.model.pool;
+        let mut exits = Vec::new();
+        for s in self.surfaces.surfaces_of(pool, c) {
+            let g = self.surfaces.surfaces[s].g;
+            for up in [true, false] {
+                let before = if up { Sign::Neg } else { Sign::Pos };
+                let inside = self.at_sign(pool, c, s, before);
+                let inside = self.closed(pool, inside);
+                let outs: Vec<ExprId> = [Sign::Zero, if up { Sign::Pos } else { Sign::Neg }]
+                    .into_iter()
+                    .map(|a| {
+                        let f = self.at_sign(pool, c, s, a);
+                        let not = pool.not(f);
+                        self.closed(pool, not)
+                    })
+                    .collect();
+                let out = pool.or(outs);
+                let src = self.at_sign(pool, self.parts[p].formula, s, before);
+                let src = self.closed(pool, src);
+                // A closed constraint keeps its surface: leaving means
+                // crossing to the far side, not touching it.
+                let surface_inside = self.surfaces.same_truth(pool, c, s, Sign::Zero, before);
+                let cross = if surface_inside {
+                    self.crossing(design, leaf, g, up)
+                } else {
+                    self.arrival(design, leaf, g, up)
+                };
+                let query = surface_query(pool, g, &[src, inside, out, cross]).exact;
+                exits.push(SpaceExit {
+                    from: p,
+                    target: Target::Constraint(s),
+                    crossed: Crossed {
+                        g,
+                        term: self.surfaces.surfaces[s].term,
+                    },
+                    g,
+                    query,
+                });
+            }
+        }
+        exits
+    }
+
+    /// Pushes the exit out of the space unless the solver ruled it out:
+    /// certain where a box around the witness certifies it.
+    fn push_space_exit(&mut self, design: &Design, c: SpaceExit, answer: Answer) {
+        let answer = match answer {
+            Answer::No => return,
+            Answer::Yes(w) => {
+                if self.certify_exit(design, c.from, c.target, c.g, &w) {
+                    Answer::Yes(w)
+                } else {
+                    Answer::Maybe(Reason::Uncertain(format!(
+                        "an exit state was found near {} but the exit could not be certified on a box around it",
+                        crate::expr::decimal::tuple(&w)
+                    )))
+                }
+            }
+            other => other,
+        };
+        let escape = match &answer {
+            Answer::Yes(w) => Some(w.clone()),
+            _ => None,
+        };
+        self.moves.push(Move {
+            from: c.from,
+            target: c.target,
+            crossed: c.crossed,
+            answer,
+            escape,
+        });
     }
 
     /// The barrier query for an exit: "some state of the part within the
