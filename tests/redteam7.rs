@@ -640,3 +640,83 @@ fn a_corner_move_in_a_proved_design() {
         "b never enters a (its field is (1, 0) on x ≥ 0)"
     );
 }
+
+/// Unbounded in both states, with nonlinear surfaces (x·y = 1 and
+/// x / (1 + y²) = 3): the exit and part boxes have infinite bounds. `a`
+/// (field (y, x), so d(xy)/dt = x² + y² > 0) reaches x·y = 1, owned by
+/// `b`, and `c` (field (1, 0)) does too where y > 0.
+#[test]
+fn unbounded_boxes_with_nonlinear_surfaces() {
+    let text = r#"{"ctbt": 1, "name": "hyp", "state": ["x", "y"], "input": ["vx", "vy"], "dynamics": {"x": "vx", "y": "vy"},
+      "tree": {"fallback": ["b", "c", "a"]},
+      "leaves": {
+        "b": {"control": {"vx": "0", "vy": "0"}, "success": "false", "failure": "not (x*y >= 1)", "exit_time": {"assume": 1}},
+        "c": {"control": {"vx": "1", "vy": "0"}, "success": "false", "failure": "not (x / (1 + y*y) > 3 and x*y < 1)", "exit_time": {"assume": 1}},
+        "a": {"control": {"vx": "y", "vy": "x"}, "success": "false", "failure": "false", "exit_time": {"assume": 1}}}}"#;
+    let (d, edges) = analyse_edges(text);
+    let mut ex = Exec::new(&d);
+    assert_eq!(ex.at(&[0.5, 0.5]), leaf(&d, "a"));
+    assert_eq!(ex.at(&[4.0, 0.1]), leaf(&d, "c"));
+    assert_eq!(ex.at(&[10.0, 0.1]), leaf(&d, "b"));
+    // a reaches b from (0.5, 0.5) along x = y; c reaches b from (4, 0.1)
+    // at x = 10.
+    assert_edges(&d, &edges, &[("a", "b"), ("c", "b")], text);
+}
+
+/// A corner on the wrap of a periodic state: `a` (x > 2 ∧ y < 0) drives
+/// along (1, 1) from (2.5, −0.5) to (3, 0) ≡ (−3, 0), where `b` (x < −2 ∧
+/// y ≥ 0) owns it: the wrap and y = 0 are crossed at the same instant.
+#[test]
+fn a_corner_on_the_wrap() {
+    let text = two_d(
+        r#""domain": {"x": [-3, 3], "y": [-2, 2]}, "periodic": ["x"],"#,
+        "",
+        r#"{"fallback": ["a", "b", "c"]}"#,
+        &[
+            ("a", "1", "1", "not (x > 2 and y < 0)"),
+            ("b", "0", "0", "not (x < -2 and y >= 0)"),
+            ("c", "0", "0", "false"),
+        ],
+    );
+    let (d, edges) = analyse_edges(&text);
+    let mut ex = Exec::new(&d);
+    assert_eq!(ex.at(&[2.5, -0.5]), leaf(&d, "a"));
+    assert_eq!(ex.at(&[-3.0, 0.0]), leaf(&d, "b"));
+    assert_edges(&d, &edges, &[("a", "b"), ("a", "c")], &text);
+}
+
+/// The graph as named edges.
+fn named(d: &Design, e: &Edges) -> BTreeSet<String> {
+    names(d, e).into_iter().collect()
+}
+
+/// One design analysed on one thread with its states in both orders,
+/// twice each (the sweep memo and the answer cache see both orders of
+/// one text, and equal ids in different pools): one graph.
+#[test]
+fn state_order_and_reanalysis_do_not_change_the_graph() {
+    let forward = two_d(
+        r#""domain": {"x": [-2, 2], "y": [-2, 2]},"#,
+        "",
+        r#"{"fallback": ["o", "g", "a", "b"]}"#,
+        &[
+            ("o", "-1", "2", "not (x == 0 and y == 0)"),
+            ("g", "1", "1", "not (x == y and x < 0)"),
+            ("a", "1", "1", "not (x < y and x < 0)"),
+            ("b", "0", "0", "false"),
+        ],
+    );
+    let backward = forward.replace(r#""state": ["x", "y"]"#, r#""state": ["y", "x"]"#);
+    assert_ne!(forward, backward);
+    let mut graphs = Vec::new();
+    for text in [&forward, &backward, &forward, &backward] {
+        let (d, e) = analyse_edges(text);
+        graphs.push(named(&d, &e));
+    }
+    for g in &graphs[1..] {
+        assert_eq!(g, &graphs[0]);
+    }
+    for want in ["g -> o", "a -> b"] {
+        assert!(graphs[0].contains(want), "{want} missing: {:?}", graphs[0]);
+    }
+}
