@@ -266,15 +266,30 @@ fn cone_oracle(d: &Design, cone: &Cone) -> Edges {
             out.insert((i, owner));
         }
     }
+    // The owner's field and l's own field point the same way, into l's
+    // cone: the departure the 1-D oracle of tests/soundness_fuzz.rs
+    // asserts (the owner's field and the side's own field both point
+    // away). Not asserted: fields that only meet in a nonconvex region of
+    // l (seed 8_200_006, see `pass_through_a_point_owned_for_an_instant`),
+    // or along a line part of l while the owner's field points into its
+    // open part (seed 8_200_910: Filippov sliding between two tangent
+    // fields, outside the module's completeness argument).
     let vo = &v[owner];
     if !still(vo) {
         let l = ex.at(&pt(1.0, vo));
-        if l != owner
-            && ex.at(&pt(0.25, vo)) == l
-            && !still(&v[l])
-            && ex.at(&pt(1.0, &v[l])) == l
-            && ex.at(&pt(0.25, &v[l])) == l
-        {
+        let w = &v[l];
+        let cross: f64 = if vo.len() == 2 {
+            vo[0] * w[1] - vo[1] * w[0]
+        } else {
+            let c = [
+                vo[1] * w[2] - vo[2] * w[1],
+                vo[2] * w[0] - vo[0] * w[2],
+                vo[0] * w[1] - vo[1] * w[0],
+            ];
+            c.iter().map(|x| x.abs()).sum()
+        };
+        let dot: f64 = vo.iter().zip(w).map(|(a, b)| a * b).sum();
+        if l != owner && cross == 0.0 && dot > 0.0 && ex.at(&pt(0.25, vo)) == l {
             out.insert((owner, l));
         }
     }
@@ -719,4 +734,51 @@ fn state_order_and_reanalysis_do_not_change_the_graph() {
     for want in ["g -> o", "a -> b"] {
         assert!(graphs[0].contains(want), "{want} missing: {:?}", graphs[0]);
     }
+}
+
+/// The 1-D pass-through: `o` owns x = 5 with its field pointing back
+/// (−1), `l` (x < 5) and `r` (x > 5) both drive right: the state passes
+/// x = 5 (o active for an instant) and the graph has l → o and o → r.
+#[test]
+fn pass_through_a_point_in_one_dimension() {
+    let text = r#"{"ctbt": 1, "name": "pass", "state": ["x"], "input": ["u"], "dynamics": {"x": "u"}, "domain": {"x": [0, 10]},
+      "tree": {"fallback": ["o", "l", "r"]},
+      "leaves": {
+        "o": {"control": {"u": "-1"}, "success": "false", "failure": "not (x == 5)", "exit_time": {"assume": 1}},
+        "l": {"control": {"u": "1"}, "success": "false", "failure": "not (x < 5)", "exit_time": {"assume": 1}},
+        "r": {"control": {"u": "1"}, "success": "false", "failure": "false", "exit_time": {"assume": 1}}}}"#;
+    let (d, edges) = analyse_edges(text);
+    assert_edges(&d, &edges, &[("l", "o"), ("o", "r")], text);
+}
+
+/// The same pass-through in 2-D (reduced from cone seed 8_200_006): `l1`
+/// owns the segment x = 0, x + y ≤ 0 (field (−1, −1)); `l2` owns x < 0 and
+/// x + y > 0 (field (0.5, 0)); `l0` owns x > 0 ∧ x + y ≤ 0 (field (0, −1)).
+/// x(t) = (0.5 (t − 2), 0) from (−1, 0) is a classical (Carathéodory and
+/// Filippov) solution: l2 on [0, 2), l1 at t = 2 only (the origin), l2
+/// after. The graph has l2 → l1 but no l1 → l2 (nor any move out of l1):
+/// `stayed_on` (l1's field pushes x + y < 0, into the part's side) rules
+/// the departure at the origin out, but l1 never "stayed" anywhere. The
+/// module's completeness argument assumes p active on an interval before
+/// t*, so this is outside its contract, yet the 1-D case above keeps
+/// o → r. Same graph at 2c4535a (before the attacked commits).
+#[test]
+#[ignore = "bug (pre-existing, also at 2c4535a): a departure after an instantaneous visit of a segment part's end point is pruned by stayed_on; see the doc comment"]
+fn pass_through_a_point_owned_for_an_instant() {
+    let text = two_d(
+        r#""domain": {"x": [-3, 3], "y": [-3, 3]},"#,
+        "",
+        r#"{"fallback": ["l0", "l1", "l2"]}"#,
+        &[
+            ("l0", "0", "-1", "not (x > 0 and x + y <= 0)"),
+            ("l1", "-1", "-1", "not (x == 0 and x + y <= 0)"),
+            ("l2", "0.5", "0", "false"),
+        ],
+    );
+    let (d, edges) = analyse_edges(&text);
+    let mut ex = Exec::new(&d);
+    assert_eq!(ex.at(&[-1.0, 0.0]), leaf(&d, "l2"));
+    assert_eq!(ex.at(&[0.0, 0.0]), leaf(&d, "l1"));
+    assert_eq!(ex.at(&[0.5, 0.0]), leaf(&d, "l2"));
+    assert_edges(&d, &edges, &[("l2", "l1"), ("l1", "l2")], &text);
 }
