@@ -339,18 +339,26 @@ fn moves_through_a_point_where_every_surface_meets_are_edges() {
     assert!(tally.incomplete * 4 <= tally.designs, "{tally:?}");
 }
 
+fn cone_run(dim: usize, seeds: u64) {
+    let mut tally = Tally::default();
+    for seed in 0..seeds {
+        check_cone(8_000_000 + 100_000 * dim as u64 + seed, dim, &mut tally);
+    }
+    eprintln!("{dim}-D cones: {tally:?}");
+    assert!(tally.moves > seeds as usize / 4, "{tally:?}");
+    assert!(tally.incomplete * 10 <= tally.designs, "{tally:?}");
+}
+
 #[test]
 #[ignore = "long run: cargo test --release --test redteam7 -- --ignored --nocapture"]
-fn cone_long_run() {
-    for (dim, seeds) in [(2, 1200), (3, 400)] {
-        let mut tally = Tally::default();
-        for seed in 0..seeds {
-            check_cone(8_000_000 + 100_000 * dim as u64 + seed, dim, &mut tally);
-        }
-        eprintln!("{dim}-D cones: {tally:?}");
-        assert!(tally.moves > seeds as usize / 4, "{tally:?}");
-        assert!(tally.incomplete * 10 <= tally.designs, "{tally:?}");
-    }
+fn cone_long_run_2d() {
+    cone_run(2, 1200);
+}
+
+#[test]
+#[ignore = "long run: cargo test --release --test redteam7 -- --ignored --nocapture"]
+fn cone_long_run_3d() {
+    cone_run(3, 400);
 }
 
 // ---------------------------------------------------------------------------
