@@ -42,6 +42,19 @@
 //! (targets outside the analysed space); a periodic state's wrap is a
 //! surface where parts mentioning the angle outside sin/cos may change.
 //!
+//! # A known gap: a part owned for an instant only
+//! The argument above needs p active on an interval before t*. A
+//! trajectory can also pass through a part p that it owns at t* alone: in
+//! q' before, at a point of p at t*, in q after (p a segment met at its
+//! end point, or p's boundary grazed from outside). The move q' → p is
+//! found (q' was active before), but p → q is dropped where `stayed_on`
+//! says p's own field pushes into p's interior, although p's field never
+//! acted. Dropping `stayed_on` altogether is sound but loses the proof of
+//! `specs/pendulum-repaired.json` (spurious departures from `balance`);
+//! the precise fix conditions the departure on an arrival into p at x*.
+//! Pinned by `tests/redteam7.rs` `pass_through_a_point_owned_for_an_instant`
+//! (ignored until fixed) and stated in docs/verdicts.md.
+//!
 //! # Certain moves
 //! A move is *certain* (Answer::Yes) only when a box B around a crossing
 //! state is certified by outward-rounded intervals: p[s := before] and the
