@@ -54,8 +54,10 @@ pub mod sim;
 // Reading a spec ([`load`], [`parse_str`], diagnostics) and the states `ctbt eval` reads.
 pub mod spec;
 
+mod deadline;
 mod design;
 mod dynamics;
+mod knob;
 mod regions;
 mod smt;
 mod tree;
@@ -64,13 +66,14 @@ pub use checks::{
     analyse, analyse_checked, apply_evidence, Analysis, Check, CheckKind, Settings, Severity,
     Verdict,
 };
+pub use deadline::set_run_deadline;
 pub use design::Design;
 pub use dynamics::abstraction::{Abstraction, Target};
 pub use dynamics::graph::Prepares;
 pub use dynamics::solve::SolverSettings;
 pub use regions::Regions;
 pub use report::Report;
-pub use smt::{queries_started, set_run_deadline};
+pub use smt::queries_started;
 pub use spec::{load, parse_str, Model, SpecError};
 pub use tree::{Status, Tree};
 
@@ -95,6 +98,10 @@ pub mod internals {
         pub use crate::dynamics::field_switches;
         pub use crate::dynamics::modes::{all_modes, specialise};
         pub use crate::dynamics::surface::{Sign, SignMemo, SurfaceTable};
+    }
+    /// The flags that messages name.
+    pub mod knob {
+        pub use crate::knob::Knob;
     }
     /// The f64 meaning of every operation.
     pub mod scalar {

@@ -20,7 +20,7 @@ struct Confined {
 const CONFINED: [Confined; 4] = [
     Confined {
         name: "serde_json",
-        allowed: &["spec/", "report/", "cli/"],
+        allowed: &["spec/", "report/"],
         why: "JSON in and out only in `spec` and `report` (the CLI asks them)",
     },
     Confined {
@@ -972,4 +972,128 @@ fn analysis_runs_on_a_shared_design() {
     });
     assert_eq!(together[0], alone);
     assert_eq!(together[1], alone);
+}
+
+/// Where the library may spell a command-line flag: the CLI itself, and
+/// `knob.rs`, the one table of flags that messages name.
+const FLAGS_ALLOWED: [&str; 3] = ["cli/", "main.rs", "knob.rs"];
+
+/// The text of `text`'s string literals only (code and comments blanked,
+/// line breaks kept).
+fn literals_only(text: &str) -> String {
+    // Comment lines first, so that what code_only blanks beyond them is
+    // literals (and trailing comments, which the scan then also reads).
+    let uncommented: String = text
+        .lines()
+        .map(|l| {
+            if l.trim_start().starts_with("//") {
+                ""
+            } else {
+                l
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let code = code_only(&uncommented);
+    uncommented
+        .chars()
+        .zip(code.chars())
+        .map(|(t, c)| if t == c && t != '\n' { ' ' } else { t })
+        .collect()
+}
+
+/// `--word` flags in `literal` (a long flag: two dashes and a letter, not
+/// inside a longer run of dashes).
+fn flags_in(literal: &str) -> Vec<String> {
+    let chars: Vec<char> = literal.chars().collect();
+    let mut found = Vec::new();
+    for i in 0..chars.len().saturating_sub(2) {
+        let starts = chars[i] == '-' && chars[i + 1] == '-' && chars[i + 2].is_ascii_lowercase();
+        if starts && (i == 0 || chars[i - 1] != '-') {
+            let word: String = chars[i..]
+                .iter()
+                .take_while(|c| c.is_ascii_lowercase() || **c == '-')
+                .collect();
+            found.push(word);
+        }
+    }
+    found
+}
+
+#[test]
+fn the_library_names_flags_only_through_its_knobs() {
+    let mut found = Vec::new();
+    for (relative, text) in sources() {
+        if FLAGS_ALLOWED.iter().any(|a| relative.starts_with(a)) {
+            continue;
+        }
+        for (i, line) in literals_only(&text).lines().enumerate() {
+            for flag in flags_in(line) {
+                found.push(format!("src/{relative}:{}: {flag}", i + 1));
+            }
+        }
+    }
+    assert!(
+        found.is_empty(),
+        "flags spelled in library strings (name a `knob::Knob` instead):\n{}",
+        found.join("\n")
+    );
+}
+
+#[test]
+fn the_flag_scan_reads_literals_not_code_or_comments() {
+    let text =
+        "/// see --doc\nlet a = b--c; // --trailing\nlet m = \"raise --time-limit or ---x\";\n";
+    let lits = literals_only(text);
+    let flags: Vec<String> = lits.lines().flat_map(flags_in).collect();
+    assert_eq!(flags, ["--trailing", "--time-limit"]);
+}
+
+/// ARCHITECTURE.md's codemap bullets: the text of each `- `dir/` …` item.
+fn codemap_bullets(text: &str) -> Vec<String> {
+    let map = text
+        .split("## Codemap")
+        .nth(1)
+        .and_then(|rest| rest.split("\n## ").next())
+        .expect("ARCHITECTURE.md has a Codemap section");
+    let mut bullets: Vec<String> = Vec::new();
+    for line in map.lines() {
+        if line.starts_with("- ") {
+            bullets.push(line.to_string());
+        } else if let Some(last) = bullets.last_mut() {
+            last.push(' ');
+            last.push_str(line.trim());
+        }
+    }
+    bullets
+}
+
+#[test]
+fn the_codemap_names_every_file() {
+    let arch =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("ARCHITECTURE.md"))
+            .expect("ARCHITECTURE.md");
+    let bullets = codemap_bullets(&arch);
+    let mut missing = Vec::new();
+    for (relative, _) in sources() {
+        let Some((dir, rest)) = relative.split_once('/') else {
+            if !arch.contains(&format!("`{relative}`"))
+                && !arch.contains(&format!("src/{relative}"))
+            {
+                missing.push(relative.clone());
+            }
+            continue;
+        };
+        let bullet = bullets
+            .iter()
+            .find(|b| b.starts_with(&format!("- `{dir}/`")));
+        let named = bullet.is_some_and(|b| rest == "mod.rs" || b.contains(&format!("`{rest}`")));
+        if !named {
+            missing.push(relative.clone());
+        }
+    }
+    assert!(
+        missing.is_empty(),
+        "ARCHITECTURE.md's codemap does not name (in its directory's bullet): {missing:?}"
+    );
 }

@@ -556,3 +556,82 @@ fn a_derivative_pass_looks_at_the_deadline_as_it_goes() {
     assert_eq!(again, Err(DerivativeStop::TooLarge));
     assert!(!asked.get(), "the too-large stop was recomputed");
 }
+
+/// `--time-limit` bounds Monte Carlo too: no chunk of runs starts after
+/// it, the runs made are reported (and the ones asked for), and a warning
+/// says so. 10⁸ runs would take hours.
+#[test]
+fn the_time_limit_ends_monte_carlo() {
+    let start = Instant::now();
+    let out = ctbt()
+        .args(["simulate"])
+        .arg(spec("thermostat.json"))
+        .args([
+            "--samples",
+            "100000000",
+            "--time-limit",
+            "1",
+            "--format",
+            "json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        start.elapsed() < Duration::from_secs(20),
+        "{:?}",
+        start.elapsed()
+    );
+    assert_eq!(out.status.code(), Some(0));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--time-limit passed after"), "{err}");
+    assert!(err.contains("of 100000000 runs"), "{err}");
+
+    let dir = tempfile::tempdir().unwrap();
+    let report = dir.path().join("r.json");
+    let start = Instant::now();
+    let out = ctbt()
+        .args(["check"])
+        .arg(spec("kitchen.json"))
+        .args([
+            "--simulate",
+            "100000000",
+            "--time-limit",
+            "2",
+            "--format",
+            "json",
+            "-o",
+        ])
+        .arg(&report)
+        .output()
+        .unwrap();
+    assert!(
+        start.elapsed() < Duration::from_secs(30),
+        "{:?}",
+        start.elapsed()
+    );
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let e = &r["evidence"];
+    assert_eq!(e["runs_asked"], 100_000_000, "{e}");
+    let runs = e["runs"].as_u64().unwrap();
+    assert!(runs > 0 && runs < 100_000_000, "{e}");
+    // A complete sample says nothing of it.
+    let out = ctbt()
+        .args(["check"])
+        .arg(spec("kitchen.json"))
+        .args(["--simulate", "20", "--format", "json"])
+        .output()
+        .unwrap();
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(
+        r["evidence"].get("runs_asked").is_none(),
+        "{}",
+        r["evidence"]
+    );
+}

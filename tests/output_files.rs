@@ -217,3 +217,50 @@ fn a_closed_pipe_ends_quietly() {
     assert!(matches!(code, Some(0) | Some(1)));
     assert!(!err.contains("panicked"), "{err}");
 }
+
+/// Standard error that cannot be written (full, or a pipe whose reader
+/// has gone) loses the messages, not the exit code: 2 for bad input, the
+/// verdict's code otherwise, never a panic (101).
+#[test]
+fn an_unwritable_standard_error_keeps_the_exit_code() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.json");
+    std::fs::write(&bad, "{\"ctbt\": 1,}").unwrap();
+    let bad = bad.to_str().unwrap().to_string();
+    let s = spec("thermostat.json");
+    let s = s.to_str().unwrap().to_string();
+    let expected = ctbt().args(["check", &s]).output().unwrap().status.code();
+    let cases: [(Vec<&str>, Option<i32>); 4] = [
+        (vec!["check", &bad], Some(2)),
+        (vec!["check", &s, "--jobs", "64"], expected),
+        (vec!["check", &s], expected),
+        (vec!["simulate", &s, "--horizon", "-1"], Some(2)),
+    ];
+    for (args, want) in &cases {
+        let full = std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap();
+        let bin = assert_cmd::cargo::cargo_bin("ctbt");
+        let out = StdCommand::new(&bin)
+            .args(args)
+            .stdout(Stdio::null())
+            .stderr(Stdio::from(full))
+            .status()
+            .unwrap();
+        assert_eq!(out.code(), *want, "{args:?} with standard error full");
+        // A pipe whose reader is gone before anything is written.
+        let mut child = StdCommand::new(&bin)
+            .args(args)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stderr.take());
+        assert_eq!(
+            child.wait().unwrap().code(),
+            *want,
+            "{args:?} with standard error closed"
+        );
+    }
+}

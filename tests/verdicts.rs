@@ -136,22 +136,45 @@ fn timeout_makes_solver_checks_unknown_and_names_the_flag() {
     assert_eq!(r["verdict"], "unknown");
     let checks = r["checks"].as_array().unwrap();
     assert!(!checks.is_empty());
+    // Each check either decides as at the default limit (a fast machine
+    // decides some queries within 1 ms) or is unknown: a short limit never
+    // turns a verdict into another.
+    let (_, full, _) = check_json(&spec("pendulum-repaired.json"), &[]);
+    let verdict_at_default = |c: &Value| {
+        full["checks"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|d| d["check"] == c["check"] && d["subject"] == c["subject"])
+            .map(|d| d["verdict"].clone())
+    };
+    // (A check the default run does not make — its premises were decided
+    // there — may only be unknown, proved or assumed.)
     for c in checks {
         let v = &c["verdict"];
-        assert!(v == "unknown" || v == "proved" || v == "assumed", "{c}");
+        let default = verdict_at_default(c);
+        let same = match &default {
+            Some(d) => d == v,
+            None => v == "proved" || v == "assumed",
+        };
+        assert!(
+            v == "unknown" || same,
+            "{c} (at the default limit: {:?})",
+            verdict_at_default(c)
+        );
     }
     assert!(checks.iter().filter(|c| c["verdict"] == "unknown").count() >= 3);
     assert!(
         checks.iter().any(|c| c["detail"]
             .as_str()
             .unwrap()
-            .contains("raise --timeout (now 0.001 s)")),
+            .contains("timeout after 0.001 s (raise --timeout)")),
         "{checks:?}"
     );
     for c in checks {
         let d = c["detail"].as_str().unwrap();
         if d.contains("timeout after") {
-            assert!(d.contains("raise --timeout (now 0.001 s)"), "{d}");
+            assert!(d.contains("timeout after 0.001 s (raise --timeout)"), "{d}");
         }
     }
     // Graph facts resting on undecided moves are unknown; undecided moves

@@ -71,10 +71,12 @@ pub(super) fn exit_time(
             None => Finding::new(Verdict::Unknown, None, None, format!("no exit-time certificate or assumption for `{name}`; add \"exit_time\" to the leaf")),
         },
     };
-    // An assumed τ is the spec's word (z3 only failed to refute it).
+    // An assumed τ is the spec's word (z3 only failed to refute it), and so
+    // is an unknown for want of any exit-time statement.
+    let unstated = ctx.design.model.leaves[leaf].exit_time.is_none();
     let engine = match verdict {
         Verdict::Assumed => Engine::Spec,
-        Verdict::Unknown => Engine::Z3,
+        Verdict::Unknown if unstated => Engine::Spec,
         _ => super::decided_by(ctx.z3_checks + abs.z3_checks, ctx.swept + abs.swept),
     };
     let check = Check::new(

@@ -292,8 +292,9 @@ pub struct Check {
 }
 
 impl Check {
-    /// A check decided by z3 in no measured time, without a witness; the
-    /// builders below set the rest.
+    /// A check in no measured time, without a witness, its engine z3 until
+    /// [`Check::engine`] says what decided it; the builders below set the
+    /// rest.
     pub fn new(
         kind: CheckKind,
         subject: Vec<String>,
@@ -395,7 +396,6 @@ pub fn analyse(design: &Design, settings: &Settings) -> Analysis {
     if let Some((reason, check)) = premise_failure(design, &analysis) {
         analysis.checks.extend(check);
         analysis.not_run = DOWNSTREAM.iter().map(|c| (*c, reason.clone())).collect();
-        timeout_hints(&mut analysis, settings);
         return analysis;
     }
     let solver = *settings;
@@ -429,14 +429,15 @@ pub fn analyse(design: &Design, settings: &Settings) -> Analysis {
     analysis
         .checks
         .extend(domain::analyse(design, &abs, &active));
-    // Facts over the abstraction's moves name what decided the moves.
+    // Facts over the abstraction's moves name what decided the moves (or,
+    // when unknown, what was deciding them).
     let moves_engine = decided_by(abs.z3_checks, abs.swept);
     for c in &mut analysis.checks {
         let over_moves = matches!(
             c.name,
             CheckKind::Theorem4Sinks | CheckKind::Theorem4Invariance | CheckKind::DomainInvariance
         );
-        if over_moves && c.engine == Engine::Z3 && c.verdict != Verdict::Unknown {
+        if over_moves {
             c.engine = moves_engine;
         }
     }
@@ -463,7 +464,6 @@ pub fn analyse(design: &Design, settings: &Settings) -> Analysis {
     analysis.tau = tau;
     analysis.prepares = Some(prepares);
     recompute_bounds(&mut analysis);
-    timeout_hints(&mut analysis, settings);
     analysis
 }
 
@@ -549,19 +549,6 @@ fn recompute_bounds(analysis: &mut Analysis) {
     ));
 }
 
-/// Unknowns caused by the solver's time limit say which flag to raise.
-fn timeout_hints(analysis: &mut Analysis, settings: &Settings) {
-    let hint = format!(
-        "; raise --timeout (now {} s)",
-        settings.timeout.as_secs_f64()
-    );
-    for c in &mut analysis.checks {
-        if c.verdict == Verdict::Unknown && c.detail.contains("timeout after") {
-            c.detail += &hint;
-        }
-    }
-}
-
 /// Only the Theorem 2 obligations (partitions, P, Lemma 3 per node).
 pub fn analyse_theorem2(design: &Design, settings: &Settings) -> Analysis {
     theorem2::analyse(design, settings)
@@ -588,17 +575,17 @@ enum Polarity {
 /// One query's answer through the one runner (`dynamics::solve`).
 type Answer = dynamics::solve::Solved;
 
-/// What decided an obligation from its queries: when none of them reached
-/// z3 (and the verdict is decided), exact arithmetic if the sweep decided
-/// any, else interval propagation; z3 otherwise.
-fn engine_of(verdict: Verdict, answers: &[&Answer]) -> Engine {
-    if verdict == Verdict::Unknown || answers.iter().any(|a| a.z3_checks > 0) {
-        Engine::Z3
-    } else if answers.iter().any(|a| a.swept) {
-        Engine::Exact
-    } else {
-        Engine::Intervals
+/// What decided an obligation from its queries (or, for an unknown, what
+/// was working when it stopped): z3 if any query reached it, else exact
+/// arithmetic if the sweep decided any, else interval propagation; the
+/// terms alone when no query was asked (a stopped derivative).
+fn engine_of(answers: &[&Answer]) -> Engine {
+    if answers.is_empty() {
+        return Engine::Syntax;
     }
+    let z3_checks = answers.iter().map(|a| u64::from(a.z3_checks)).sum();
+    let swept = answers.iter().filter(|a| a.swept).count() as u64;
+    decided_by(z3_checks, swept)
 }
 
 /// What decided a fact built from many queries (the abstraction's moves,

@@ -53,7 +53,7 @@ pub(super) fn analyse(design: &Design, settings: &Settings) -> Analysis {
         let combined = combine(ob.polarity, &mine);
         let verdict = combined.verdict;
         let millis = mine.iter().map(|a| a.millis).sum();
-        let engine = engine_of(verdict, &mine);
+        let engine = engine_of(&mine);
         if let Kind::Nonempty { leaf } = ob.kind {
             if verdict != Verdict::Refuted {
                 active.push(leaf);

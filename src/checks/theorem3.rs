@@ -255,10 +255,12 @@ fn check(
 ) -> (Check, usize) {
     let millis = solved.iter().map(|x| x.millis).sum();
     let calls = solved.iter().map(|x| x.calls).sum();
+    let answers: Vec<&Solved> = solved.iter().collect();
     (
         Check::new(kind, s.subject.clone(), verdict, detail, s.path.clone())
             .witness(witness)
-            .millis(millis),
+            .millis(millis)
+            .engine(super::engine_of(&answers)),
         calls,
     )
 }

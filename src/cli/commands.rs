@@ -174,7 +174,7 @@ fn check(
     // it reports unreadable specs as tool notifications).
     match &common.output {
         Some(path) if checked.bad_input && format != CheckFormat::Sarif => {
-            eprintln!(
+            say!(
                 "error: {} not written: a spec could not be read (see above)",
                 path.display()
             );
@@ -197,7 +197,7 @@ impl CheckRun<'_> {
         let mut design = match load(path) {
             Ok(design) => design,
             Err(e) => {
-                eprint!("{e}");
+                say_part!("{e}");
                 if let CliError::Spec(e) = &e {
                     checked.sarif.add_failure(&path.display().to_string(), e);
                 }
@@ -212,7 +212,7 @@ impl CheckRun<'_> {
         }) {
             Ok(a) => a,
             Err(e) => {
-                eprint!("{e}");
+                say_part!("{e}");
                 checked.sarif.add_failure(&path.display().to_string(), &e);
                 checked.bad_input = true;
                 return Ok(());
@@ -350,12 +350,19 @@ fn simulate_evidence(
         ))
     })?;
     if result.unexpected_transition_count > 0 {
-        eprintln!("error: SOUNDNESS BUG: {} simulated transition(s) that the derived prepares graph excludes (see the report); please report it", result.unexpected_transition_count);
+        say!("error: SOUNDNESS BUG: {} simulated transition(s) that the derived prepares graph excludes (see the report); please report it", result.unexpected_transition_count);
     }
     if result.contradicted_assumption_count > 0 {
-        eprintln!(
+        say!(
             "error: {} assumed exit time(s) contradicted by simulation (see the report)",
             result.contradicted_assumption_count
+        );
+    }
+    if result.runs < result.asked {
+        say!(
+            "warning: --time-limit passed after {} of {} simulated runs; the evidence covers those (raise --time-limit for all)",
+            result.runs,
+            result.asked
         );
     }
     Ok(result)

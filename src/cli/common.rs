@@ -61,7 +61,7 @@ fn cap_by_memory(jobs: usize) -> usize {
     let Some(bytes) = available else { return jobs };
     let fit = usize::try_from((bytes / MEMORY_PER_JOB).max(1)).unwrap_or(usize::MAX);
     if jobs > fit {
-        eprintln!(
+        say!(
             "warning: --jobs {jobs} needs more memory than is available ({} MiB); using {fit}",
             bytes / (1024 * 1024)
         );
@@ -76,9 +76,7 @@ fn cap_jobs(jobs: usize) -> usize {
     let jobs = cap_by_memory(jobs);
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     if jobs > cores {
-        eprintln!(
-            "warning: --jobs {jobs} is more than the {cores} available core(s); using {cores}"
-        );
+        say!("warning: --jobs {jobs} is more than the {cores} available core(s); using {cores}");
         cores
     } else {
         jobs
@@ -88,9 +86,13 @@ fn cap_jobs(jobs: usize) -> usize {
 pub(super) fn load(path: &Path) -> Result<Design, CliError> {
     let model = ctbt::spec::load(path)?;
     for w in &model.warnings {
-        eprintln!(
+        say!(
             "warning: {} ({}:{}:{} at {})",
-            w.message, w.file, w.pos.line, w.pos.column, w.path
+            w.message,
+            w.file,
+            w.pos.line,
+            w.pos.column,
+            w.path
         );
     }
     let design = Design::new(model);

@@ -128,7 +128,7 @@ pub fn import(c: &ImportCommand) -> Result<i32, CliError> {
     let imported = bt_cpp_limited(&xml, &file, &leaves, &opts, limits)
         .map_err(|e| CliError::Usage(e.to_string()))?;
     for w in &imported.warnings {
-        eprintln!("{w}");
+        say!("{w}");
     }
     write(&a.output, &imported.spec)?;
     Ok(0)
@@ -167,10 +167,10 @@ fn write_scaffold(
         ))
     })?;
     for w in &s.warnings {
-        eprintln!("{w}");
+        say!("{w}");
     }
     super::output::write_atomic(target, s.text.as_bytes())?;
-    eprintln!(
+    say!(
         "wrote {} with {} leaves: replace every \"TODO\" value, then run `ctbt import bt-cpp {file} --leaves {}`",
         target.display(),
         s.leaves,

@@ -2,6 +2,24 @@
 //! starts, and every failure becomes an exit code: 0 the gate passes, 1 a
 //! check is refuted or unknown, 2 bad input or usage.
 
+/// `eprintln!` that never panics: a closed or full standard error (a
+/// pipe into a program that exited, `2>/dev/full`) loses the message, and
+/// the exit code still tells the result.
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($arg)*);
+    }};
+}
+
+/// `eprint!` that never panics (see [`say!`]).
+macro_rules! say_part {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = write!(std::io::stderr(), $($arg)*);
+    }};
+}
+
 mod commands;
 mod common;
 mod eval;
@@ -244,9 +262,9 @@ pub fn run() -> i32 {
     match commands::dispatch(cli.command) {
         Ok(code) => code,
         Err(e) => {
-            eprint!("{e}");
+            say_part!("{e}");
             if !e.to_string().ends_with('\n') {
-                eprintln!();
+                say!();
             }
             2
         }
@@ -261,5 +279,31 @@ mod tests {
             super::DEFAULT_HORIZON,
             ctbt::sim::Settings::default().horizon
         );
+    }
+
+    /// Every long flag of the command and its subcommands, at any depth.
+    fn long_flags(cmd: &clap::Command, into: &mut Vec<String>) {
+        into.extend(
+            cmd.get_arguments()
+                .filter_map(|a| a.get_long())
+                .map(String::from),
+        );
+        for sub in cmd.get_subcommands() {
+            long_flags(sub, into);
+        }
+    }
+
+    /// The library's messages name flags through `Knob`: each must be one.
+    #[test]
+    fn every_knob_the_library_names_is_a_flag() {
+        let cmd = <super::Cli as clap::CommandFactory>::command();
+        let mut flags = Vec::new();
+        long_flags(&cmd, &mut flags);
+        for knob in ctbt::internals::knob::Knob::ALL {
+            assert!(
+                flags.iter().any(|f| f == knob.long()),
+                "{knob} is named in messages but is no flag of ctbt"
+            );
+        }
     }
 }

@@ -89,16 +89,20 @@ pub fn run(args: &PlotArgs) -> Result<i32, CliError> {
     };
     let model = ctbt::spec::load(&args.spec)?;
     for w in &model.warnings {
-        eprintln!(
+        say!(
             "warning: {} ({}:{}:{} at {})",
-            w.message, w.file, w.pos.line, w.pos.column, w.path
+            w.message,
+            w.file,
+            w.pos.line,
+            w.pos.column,
+            w.path
         );
     }
     let design = Design::new(model);
     let (svg, notes) = phase_portrait_with_notes(&design, &settings)
         .map_err(|e| CliError::Usage(format!("error: {}", message(&e))))?;
     for note in notes {
-        eprintln!("warning: {note}");
+        say!("warning: {note}");
     }
     write_picture(&args.output, &svg, png)?;
     Ok(0)

@@ -7,7 +7,8 @@ use ctbt::report::{
     trajectories_csv_header, trajectory_rows, JsonStream, RunReport, SummaryReport, TextReport,
 };
 use ctbt::sim::{
-    for_each_run, simulate, Run, Settings, Summariser, Summary, System, Tolerances, MAX_SAMPLES,
+    for_each_run, simulate, Run, RunsEnded, Settings, Summariser, Summary, System, Tolerances,
+    MAX_SAMPLES,
 };
 use ctbt::Design;
 use ctbt::{Abstraction, Prepares, SolverSettings};
@@ -150,7 +151,7 @@ pub fn run(args: &SimulateArgs) -> Result<i32, CliError> {
     // A simulated transition the derived graph rules out is a soundness
     // failure: it fails the command.
     if !summary.unexpected_transitions.is_empty() {
-        eprintln!("error: SOUNDNESS BUG: {} simulated transition(s) that the derived prepares graph excludes (see the output); please report it", summary.unexpected_transitions.len());
+        say!("error: SOUNDNESS BUG: {} simulated transition(s) that the derived prepares graph excludes (see the output); please report it", summary.unexpected_transitions.len());
         return Ok(1);
     }
     Ok(0)
@@ -324,7 +325,7 @@ fn same_file(a: &std::path::Path, b: &std::path::Path) -> bool {
 fn prepares_edges(design: &Design, solver: SolverSettings) -> Option<HashSet<(usize, usize)>> {
     let abs = Abstraction::build(design, solver);
     if let Some(why) = &abs.incomplete {
-        eprintln!("warning: transitions not checked: the abstraction is incomplete ({why})");
+        say!("warning: transitions not checked: the abstraction is incomplete ({why})");
         return None;
     }
     let leaves: Vec<usize> = (0..design.model.leaves.len()).collect();
@@ -384,10 +385,13 @@ fn many(
     });
     let tick = bar.clone().map(|b| move || b.inc(1));
     let progress: Option<&(dyn Fn() + Sync)> = tick.as_ref().map(|f| f as &(dyn Fn() + Sync));
-    for_each_run(sys, settings, n, seed, jobs, progress, each)
+    let ended = for_each_run(sys, settings, n, seed, jobs, progress, each)
         .map_err(|e| CliError::Usage(format!("error: {e}")))?;
     if let Some(b) = bar {
         b.finish_and_clear();
+    }
+    if let RunsEnded::TimeLimit(made) = ended {
+        say!("warning: --time-limit passed after {made} of {n} runs; the output covers those (raise --time-limit for all)");
     }
     Ok(())
 }

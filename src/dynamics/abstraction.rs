@@ -70,6 +70,7 @@ use super::solve::{surface_query, Answer, Query, Reason, Solved, Solver, SolverS
 use super::surface::{Sign, SignMemo, SurfaceTable};
 use crate::design::Design;
 use crate::expr::{DerivativeStop, ExprId, ExprPool, Op1, Op2, VarId};
+use crate::knob::Knob;
 use crate::tree::Status;
 use rustc_hash::FxHashMap;
 use std::cell::RefCell;
@@ -90,7 +91,12 @@ pub const JOINT_CORNERS: usize = 3;
 /// Why the moves stop being built when the run's deadline passes (the
 /// queries after it would all be unknown; the formulas for them can take
 /// seconds on huge terms, outside any query's limit).
-const RUN_OVER: &str = "the run's time limit (--time-limit) passed while the moves were being built; raise --time-limit";
+fn run_over() -> String {
+    format!(
+        "the run's time limit ({}) passed while the moves were being built; raise {0}",
+        Knob::TimeLimit
+    )
+}
 
 /// The quick attempts get this fraction of the per-query time limit.
 pub const QUICK_DIVISOR: u32 = 5;
@@ -618,8 +624,8 @@ impl Abstraction {
         let mut exits = Vec::new();
         let mut queries = Vec::new();
         for (p, s) in self.touching(design, quick, closure) {
-            if crate::smt::run_deadline_passed() {
-                self.mark_incomplete(RUN_OVER.into());
+            if crate::deadline::run_deadline_passed() {
+                self.mark_incomplete(run_over());
                 break;
             }
             {
@@ -905,8 +911,8 @@ impl Abstraction {
     ) {
         let mut candidates = Vec::new();
         for (exit, e) in open.iter().enumerate() {
-            if crate::smt::run_deadline_passed() {
-                self.mark_incomplete(RUN_OVER.into());
+            if crate::deadline::run_deadline_passed() {
+                self.mark_incomplete(run_over());
                 break;
             }
             let here =

@@ -9,7 +9,7 @@ use crate::expr::{DerivativeStop, ExprId, ExprPool, Op2, VarId};
 
 /// ∂g/∂x under the run's deadline (`--time-limit`).
 fn derivative(pool: &ExprPool, g: ExprId, x: VarId) -> Result<ExprId, DerivativeStop> {
-    pool.try_derivative(g, x, &crate::smt::run_deadline_passed)
+    pool.try_derivative(g, x, &crate::deadline::run_deadline_passed)
 }
 
 /// L_X g for the field `field` over `states` (same order).

@@ -352,9 +352,9 @@ mod cache {
         pub space: Vec<u64>,
     }
 
-    /// The answer and the z3 checks that decided it (so a cached answer
+    /// The answer with the z3 checks that decided it (so a cached answer
     /// names the same engine as the original).
-    type Entry = (Answer, u32, bool);
+    type Entry = Solved;
 
     fn map() -> &'static Mutex<FxHashMap<Key, Entry>> {
         static MAP: OnceLock<Mutex<FxHashMap<Key, Entry>>> = OnceLock::new();
@@ -364,12 +364,10 @@ mod cache {
     /// A cached answer costs no time and no solver call.
     pub(super) fn get(key: &Key) -> Option<Solved> {
         let map = map().lock().unwrap_or_else(|p| p.into_inner());
-        map.get(key).map(|(answer, z3_checks, swept)| Solved {
-            answer: answer.clone(),
+        map.get(key).map(|entry| Solved {
             millis: 0,
             calls: 0,
-            z3_checks: *z3_checks,
-            swept: *swept,
+            ..entry.clone()
         })
     }
 
@@ -385,6 +383,6 @@ mod cache {
         if map.len() >= LIMIT {
             map.clear();
         }
-        map.insert(key, (solved.answer.clone(), solved.z3_checks, solved.swept));
+        map.insert(key, solved.clone());
     }
 }

@@ -13,6 +13,7 @@
 //! [`DEADLINE_STRIDE`] subterms whether the run's deadline has passed.
 
 use super::{ExprId, ExprPool, Node, Op1, Op2, Op3};
+use crate::knob::Knob;
 use std::cell::Cell;
 use std::collections::HashMap;
 
@@ -45,8 +46,10 @@ impl std::fmt::Display for DerivativeStop {
                 f,
                 "a symbolic derivative needs more than {MAX_DERIVATIVE_TERMS} terms (the derivative size limit, docs/limits.md); it cannot be raised: simplify the design (shorter surfaces, certificates and dynamics, fewer nested defines)"
             ),
-            DerivativeStop::RunDeadline => f.write_str(
-                "the run's time limit (--time-limit) passed while a derivative was being taken; raise --time-limit",
+            DerivativeStop::RunDeadline => write!(
+                f,
+                "the run's time limit ({}) passed while a derivative was being taken; raise {0}",
+                Knob::TimeLimit
             ),
         }
     }

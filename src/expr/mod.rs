@@ -799,22 +799,20 @@ impl Folded {
 }
 
 fn fold_binary(op: Op2, x: f64, y: f64) -> Option<Folded> {
-    let v = match op {
-        Op2::Add => x + y,
-        Op2::Sub => x - y,
-        Op2::Mul => x * y,
-        Op2::Lt => return Some(Folded::Bool(x < y)),
-        Op2::Le => return Some(Folded::Bool(x <= y)),
-        Op2::Gt => return Some(Folded::Bool(x > y)),
-        Op2::Ge => return Some(Folded::Bool(x >= y)),
-        Op2::Eq => return Some(Folded::Bool(x == y)),
-        Op2::Ne => return Some(Folded::Bool(x != y)),
-        // Division, powers and the rest are kept symbolic: folding them in
-        // f64 would round, and the SMT layer reads literals as exact rationals.
-        _ => return None,
-    };
-    // Sums and products of literals are folded only when exact in f64:
-    // integers whose result stays below 2^53.
-    let exact = x.fract() == 0.0 && y.fract() == 0.0 && v.abs() < 9_007_199_254_740_992.0;
-    exact.then_some(Folded::Num(v))
+    // The value is the one meaning of `op` (`scalar`); what is folded is
+    // decided here: comparisons always, sums and products only when exact
+    // in f64 (integers whose result stays below 2^53). Division, powers and
+    // the rest are kept symbolic: folding them in f64 would round, and the
+    // SMT layer reads literals as exact rationals.
+    let v = scalar::apply_binary(op, x, y);
+    match op {
+        Op2::Lt | Op2::Le | Op2::Gt | Op2::Ge | Op2::Eq | Op2::Ne => {
+            Some(Folded::Bool(scalar::holds(v)))
+        }
+        Op2::Add | Op2::Sub | Op2::Mul => {
+            let exact = x.fract() == 0.0 && y.fract() == 0.0 && v.abs() < 9_007_199_254_740_992.0;
+            exact.then_some(Folded::Num(v))
+        }
+        _ => None,
+    }
 }

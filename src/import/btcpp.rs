@@ -5,6 +5,7 @@
 
 use super::xml::{self, Tolerant};
 use super::{script, ErrorKind, ImportError, ImportErrors, Warning};
+use crate::knob::Knob;
 use crate::spec::raw::{RawLeaf, RawNode};
 use crate::spec::MAX_TREE_DEPTH;
 use crate::spec::{CompositeKind, DecoratorKind, LeavesFile};
@@ -344,7 +345,8 @@ impl<'a, 'i> Ctx<'a, 'i> {
                     max + 1
                 ),
                 Some(format!(
-                    "raise the limit with --max-nodes N (default {DEFAULT_MAX_NODES}; docs/limits.md) if the tree really is this large"
+                    "raise the limit with {} N (default {DEFAULT_MAX_NODES}; docs/limits.md) if the tree really is this large",
+                    Knob::MaxNodes
                 )),
             );
             return false;
@@ -452,7 +454,10 @@ impl<'a, 'i> Ctx<'a, 'i> {
         if self.opts.treat_as_reactive {
             self.warn(
                 n,
-                format!("{shown} read as {reactive} (--treat-as-reactive): its memory between ticks is ignored"),
+                format!(
+                    "{shown} read as {reactive} ({}): its memory between ticks is ignored",
+                    Knob::TreatAsReactive
+                ),
             );
             return true;
         }
@@ -464,7 +469,8 @@ impl<'a, 'i> Ctx<'a, 'i> {
                 "{shown} at line {line} keeps memory between ticks (a running child is resumed without re-checking the earlier ones); a continuous-time tree re-evaluates every child at every instant"
             ),
             Some(format!(
-                "use <{reactive}> in the XML, or pass --treat-as-reactive to read it as {reactive}"
+                "use <{reactive}> in the XML, or pass {} to read it as {reactive}",
+                Knob::TreatAsReactive
             )),
         );
         false
@@ -490,8 +496,8 @@ impl<'a, 'i> Ctx<'a, 'i> {
                     m.what
                 ),
                 Some(format!(
-                    "pass --treat-as-reactive to read it as {}; what is lost: {} (docs/import.md)",
-                    m.reading, m.lost
+                    "pass {} to read it as {}; what is lost: {} (docs/import.md)",
+                    Knob::TreatAsReactive, m.reading, m.lost
                 )),
             );
             self.walk_children(&kids, stack, depth);
@@ -500,8 +506,10 @@ impl<'a, 'i> Ctx<'a, 'i> {
         self.warn(
             n,
             format!(
-                "{shown} read as {} (--treat-as-reactive); lost: {}",
-                m.reading, m.lost
+                "{shown} read as {} ({}); lost: {}",
+                m.reading,
+                Knob::TreatAsReactive,
+                m.lost
             ),
         );
         if id == "RateController" {
@@ -904,7 +912,10 @@ impl<'a, 'i> Ctx<'a, 'i> {
         let help = match suggestion {
             Some(s) => format!("did you mean `{s}`? known leaves: {known}"),
             None if self.known.is_empty() => {
-                "the leaves file has no leaves (write one with --scaffold)".into()
+                format!(
+                    "the leaves file has no leaves (write one with {})",
+                    Knob::Scaffold
+                )
             }
             None => format!("add a leaf {tried} to the leaves file; known leaves: {known}"),
         };

@@ -6,6 +6,7 @@
 
 use super::btcpp::check_structure;
 use super::{ErrorKind, ImportError, ImportErrors, LeafUse, Limits, Options, Walked, Warning};
+use crate::knob::Knob;
 use crate::spec::raw::{RawLeaf, RawNode, RawSpec};
 use indexmap::IndexMap;
 
@@ -82,8 +83,10 @@ fn leaves_file(walked: &Walked, file: &str) -> RawSpec {
         "a placeholder: rename it"
     };
     let description = format!(
-        "Leaves of {file} (BehaviorTree `{}`), written by `ctbt import bt-cpp --scaffold`. Replace every value that starts with {PLACEHOLDER} (ctbt refuses them), declare the states (here {origin}) and inputs, give each state its dynamics and a domain, then run `ctbt import bt-cpp {file} --leaves THIS_FILE`. See docs/import.md.",
-        walked.main
+        "Leaves of {file} (BehaviorTree `{}`), written by `ctbt import bt-cpp {scaffold}`. Replace every value that starts with {PLACEHOLDER} (ctbt refuses them), declare the states (here {origin}) and inputs, give each state its dynamics and a domain, then run `ctbt import bt-cpp {file} {leaves} THIS_FILE`. See docs/import.md.",
+        walked.main,
+        scaffold = Knob::Scaffold,
+        leaves = Knob::Leaves
     );
     RawSpec {
         schema: None,

@@ -80,8 +80,13 @@ pub struct ContradictedLeaf {
 /// What a Monte Carlo sample of the design shows.
 #[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
 pub struct Evidence {
-    /// How many runs (`--simulate N`).
+    /// How many runs were made (`--simulate N`).
     pub runs: usize,
+    /// Present only when the run's time limit (`--time-limit`) ended the
+    /// sample early: the runs asked for, of which only the first `runs`
+    /// were made.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub runs_asked: Option<usize>,
     /// The seed of the start states (`--seed`).
     pub seed: u64,
     /// The simulated time per run, in seconds (`--horizon`).
@@ -179,6 +184,7 @@ impl From<&sim::Evidence> for Evidence {
     fn from(e: &sim::Evidence) -> Self {
         Evidence {
             runs: e.runs,
+            runs_asked: (e.asked > e.runs).then_some(e.asked),
             seed: e.seed,
             horizon: e.horizon,
             reached_success: e.reached_success,

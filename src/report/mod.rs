@@ -16,6 +16,7 @@ mod text;
 
 use crate::checks::{Analysis, Check, CheckKind, Engine, Severity, Verdict};
 use crate::design::Design;
+use crate::knob::Knob;
 use indexmap::IndexMap;
 use schemars::JsonSchema;
 use serde::Serialize;
@@ -326,7 +327,7 @@ named!(OverallVerdict, CheckVerdict, BoundSource);
 /// `name()`, and its schema is the `enum` of every name (one list, in
 /// `checks`).
 macro_rules! string_enum {
-    ($t:ty, $schema:literal, $description:literal) => {
+    ($t:ty, $schema:literal, $description:expr) => {
         impl Serialize for $t {
             fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
                 s.serialize_str(self.name())
@@ -351,12 +352,15 @@ string_enum!(
 string_enum!(
     Engine,
     "Engine",
-    "What decided the verdict: `z3` (the solver), `intervals` (ctbt's interval arithmetic), `graph` (the prepares graph), `syntax` (the terms alone), `spec` (taken from the spec) or `simulation` (evidence refuting an assumption)."
+    "What decided the verdict (for an unknown, what was deciding it when it stopped): `z3` (the solver), `intervals` (ctbt's interval arithmetic), `exact` (exact rational arithmetic, the line sweep), `graph` (the prepares graph), `syntax` (the terms alone), `spec` (taken from the spec) or `simulation` (evidence refuting an assumption)."
 );
 string_enum!(
     Severity,
     "Severity",
-    "`error` fails the gate when not proved; `warning` only with `--strict`."
+    format!(
+        "`error` fails the gate when not proved; `warning` only with `{}`.",
+        Knob::Strict
+    )
 );
 
 /// How the gate treats unknowns and warnings.
@@ -628,14 +632,14 @@ pub fn report_schema() -> Result<String, JsonError> {
     root.insert("title".into(), json!("Report"));
     root.insert(
         "description".into(),
-        json!("The report of `ctbt check --format json` (docs/report-format.md): one object for one spec, an array of them, in the order given, for several."),
+        json!(format!("The report of `ctbt check {} json` (docs/report-format.md): one object for one spec, an array of them, in the order given, for several.", Knob::Format)),
     );
     root.insert(
         "oneOf".into(),
         json!([
             {"$ref": "#/$defs/Report"},
             {
-                "description": "Several specs (`ctbt check A B --format json`): one report per spec that could be read, in the order given.",
+                "description": format!("Several specs (`ctbt check A B {} json`): one report per spec that could be read, in the order given.", Knob::Format),
                 "type": "array",
                 "items": {"$ref": "#/$defs/Report"}
             }

@@ -5,6 +5,7 @@
 
 use super::rows::csv_field;
 use super::{pretty, pretty_piece, JsonError};
+use crate::knob::Knob;
 use crate::sim::montecarlo::Summary;
 use crate::sim::{Run, System};
 use indexmap::IndexMap;
@@ -244,8 +245,9 @@ impl TextReport {
         let mut out = self.shown;
         if self.runs > self.max_runs {
             out += &format!(
-                "... {} more runs (use --format json for all)\n",
-                self.runs - self.max_runs
+                "... {} more runs (use {} json for all)\n",
+                self.runs - self.max_runs,
+                Knob::Format
             );
         }
         out += &format!(

@@ -71,7 +71,10 @@ pub struct ContradictedLeaf {
 /// What a Monte Carlo sample of the design shows.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Evidence {
+    /// Runs made: fewer than asked only when the run's time limit passed.
     pub runs: usize,
+    /// Runs asked for.
+    pub asked: usize,
     pub seed: u64,
     pub horizon: f64,
     pub reached_success: usize,
@@ -118,7 +121,7 @@ pub fn evidence(
         condenser.add(i, &run);
         ControlFlow::Continue(())
     })?;
-    Ok(condenser.finish(seed, horizon))
+    Ok(condenser.finish(seed, horizon, samples))
 }
 
 /// [`evidence`] from runs already made.
@@ -134,7 +137,7 @@ pub fn condense(
     for (i, run) in runs.iter().enumerate() {
         condenser.add(i, run);
     }
-    condenser.finish(seed, horizon)
+    condenser.finish(seed, horizon, runs.len())
 }
 
 /// Exit-time statistics of one leaf, accumulated run by run.
@@ -273,7 +276,7 @@ impl<'a> Condenser<'a> {
         }
     }
 
-    pub fn finish(self, seed: u64, horizon: f64) -> Evidence {
+    pub fn finish(self, seed: u64, horizon: f64, asked: usize) -> Evidence {
         let names = self.sys.leaf_names();
         let summary = self.summary.finish();
         let unexpected = summary
@@ -291,6 +294,7 @@ impl<'a> Condenser<'a> {
         let runs = summary.runs;
         Evidence {
             runs,
+            asked,
             seed,
             horizon,
             reached_success: summary.reached_success,

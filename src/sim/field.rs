@@ -449,7 +449,9 @@ fn gradient(pool: &ExprPool, g: ExprId, states: &[VarId]) -> Vec<ExprId> {
     symbolic.unwrap_or_else(|stop| {
         static WARNED: std::sync::Once = std::sync::Once::new();
         WARNED.call_once(|| {
-            eprintln!("warning: the simulator approximates a surface's gradient by central differences: {stop}");
+            // A lost warning must not end the run (a closed standard error).
+            use std::io::Write as _;
+            let _ = writeln!(std::io::stderr(), "warning: the simulator approximates a surface's gradient by central differences: {stop}");
         });
         states
             .iter()

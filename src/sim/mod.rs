@@ -48,7 +48,7 @@ pub use evidence::{
 };
 pub use field::{Discrete, Registers, System};
 pub use montecarlo::{
-    for_each_run, monte_carlo, sample_state, summarise, SplitMix64, Summariser, Summary,
+    for_each_run, monte_carlo, sample_state, summarise, RunsEnded, SplitMix64, Summariser, Summary,
     Unexpected, MAX_SAMPLES,
 };
 pub use record::{Repulsion, Run, Sample, SlidingSpan, Transition, Visit};

@@ -94,10 +94,21 @@ pub const MAX_SAMPLES: usize = 1_000_000_000;
 const CHUNK_PER_THREAD: usize = 64;
 const CHUNK_PER_THREAD_RECORDING: usize = 2;
 
+/// How a batch of runs ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RunsEnded {
+    /// Every run asked for was made, or `each` stopped them.
+    Finished,
+    /// The whole run's deadline (`crate::deadline`) passed: only the first
+    /// this many runs were made (whole chunks, in index order).
+    TimeLimit(usize),
+}
+
 /// `samples` runs on `jobs` threads, handed to `each` one at a time in
 /// index order (so what `each` sees never depends on `jobs`); `each` may
 /// stop the runs with `Break`. `progress` is called after each run. Only a
-/// chunk of runs is held at a time.
+/// chunk of runs is held at a time, and no chunk starts after the run's
+/// deadline.
 pub fn for_each_run(
     sys: &System,
     settings: &Settings,
@@ -106,7 +117,7 @@ pub fn for_each_run(
     jobs: usize,
     progress: Option<&(dyn Fn() + Sync)>,
     mut each: impl FnMut(usize, Run) -> ControlFlow<()>,
-) -> Result<(), SimError> {
+) -> Result<RunsEnded, SimError> {
     settings.validate()?;
     let boxes = boxes(sys)?;
     let jobs = jobs.max(1);
@@ -122,6 +133,9 @@ pub fn for_each_run(
     let chunk = per_thread * jobs;
     let mut start = 0;
     while start < samples {
+        if crate::deadline::run_deadline_passed() {
+            return Ok(RunsEnded::TimeLimit(start));
+        }
         let end = samples.min(start + chunk);
         let runs: Vec<Run> = pool.install(|| {
             (start..end)
@@ -141,12 +155,12 @@ pub fn for_each_run(
         })?;
         for (i, run) in (start..end).zip(runs) {
             if each(i, run).is_break() {
-                return Ok(());
+                return Ok(RunsEnded::Finished);
             }
         }
         start = end;
     }
-    Ok(())
+    Ok(RunsEnded::Finished)
 }
 
 /// `samples` runs on `jobs` threads, all kept, in index order (for tests

@@ -88,6 +88,7 @@ mod translate;
 mod watchdog;
 mod witness;
 
+use crate::knob::Knob;
 use std::time::{Duration, Instant};
 
 use z3::{Config, Params, Tactic};
@@ -160,10 +161,21 @@ impl std::fmt::Display for Unknown {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Unknown::Timeout(limit) => {
-                write!(f, "timeout after {} s", fmt_secs(*limit))
+                write!(
+                    f,
+                    "timeout after {} s (raise {})",
+                    fmt_secs(*limit),
+                    Knob::Timeout
+                )
             }
             Unknown::Solver(why) => f.write_str(why),
-            Unknown::RunLimit => f.write_str("the run's time limit had passed"),
+            Unknown::RunLimit => {
+                write!(
+                    f,
+                    "the run's time limit had passed (raise {})",
+                    Knob::TimeLimit
+                )
+            }
             Unknown::NotCertified(why) => write!(f, "no certified witness: {why}"),
         }
     }
@@ -203,20 +215,9 @@ pub fn engine_name() -> &'static str {
     "z3"
 }
 
-/// The deadline of the whole run (the CLI's `--time-limit`): past it, every
-/// query is unknown at once. Set once per process; later calls are ignored.
-static RUN_DEADLINE: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
-
-/// Sets the deadline of the whole run (once per process).
-pub fn set_run_deadline(deadline: Instant) {
-    let _ = RUN_DEADLINE.set(deadline);
-}
-
-/// Whether the whole run's deadline has passed: work outside the queries
-/// (building the abstraction's formulas) stops there too.
-pub fn run_deadline_passed() -> bool {
-    RUN_DEADLINE.get().is_some_and(|d| Instant::now() >= *d)
-}
+// Past the whole run's deadline (`crate::deadline`), every query is
+// unknown at once.
+use crate::deadline::{run_deadline, run_deadline_passed};
 
 /// Decides whether some state in domain ∩ constraint satisfies `formula`
 /// (a boolean term over states and parameters).
@@ -296,7 +297,7 @@ fn decide(
                 )))
             }
             None => {
-                let run = RUN_DEADLINE.get().copied();
+                let run = run_deadline();
                 let bounds = Bounds::new(start, limits.timeout, run);
                 match watchdog::run_bounded(problem, formula, bounds, solve_query) {
                     Ran::Answer(outcome, n) => {
@@ -308,7 +309,7 @@ fn decide(
                         SatOutcome::Unknown(timed_out(limits.timeout))
                     }
                     Ran::Busy { running, cap } => SatOutcome::Unknown(Unknown::Solver(format!(
-                        "not started within its time limit: {running} solver threads that outlived their limit are still running (at most {cap}, one per core); shorten transcendental conditions or lower --jobs"
+                        "not started within its time limit: {running} solver threads that outlived their limit are still running (at most {cap}, one per core); shorten transcendental conditions or lower {}", Knob::Jobs
                     ))),
                     Ran::NoThread(why) => SatOutcome::Unknown(Unknown::Solver(why)),
                 }
@@ -486,8 +487,8 @@ fn solve_query(
 
 /// The reason for a query stopped by a limit: the run's, if it has passed.
 fn timed_out(limit: Duration) -> Unknown {
-    match RUN_DEADLINE.get() {
-        Some(run) if Instant::now() >= *run => Unknown::RunLimit,
+    match run_deadline() {
+        Some(run) if Instant::now() >= run => Unknown::RunLimit,
         _ => Unknown::Timeout(limit),
     }
 }

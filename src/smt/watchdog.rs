@@ -690,11 +690,11 @@ mod tests {
     fn reason_names_the_limit() {
         assert_eq!(
             Unknown::Timeout(Duration::from_secs(3)).to_string(),
-            "timeout after 3 s"
+            format!("timeout after 3 s (raise {})", crate::knob::Knob::Timeout)
         );
         assert_eq!(
             Unknown::Timeout(Duration::from_millis(1500)).to_string(),
-            "timeout after 1.5 s"
+            format!("timeout after 1.5 s (raise {})", crate::knob::Knob::Timeout)
         );
     }
 }

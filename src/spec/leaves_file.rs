@@ -6,6 +6,7 @@
 
 use super::raw::{RawLeaf, RawNode, RawSpec};
 use super::source::{index_path, key_path, scan, Pos, SourceError, SourceMap};
+use crate::knob::Knob;
 use serde_json::{Map, Value};
 use std::collections::HashSet;
 
@@ -39,7 +40,10 @@ impl LeavesFile {
             Ok(_) => {
                 return Err(whole(
                     "the leaves file is not a JSON object",
-                    "write a spec without `tree` (or make one with --scaffold)",
+                    &format!(
+                        "write a spec without `tree` (or make one with {})",
+                        Knob::Scaffold
+                    ),
                 ))
             }
             Err(e) => {

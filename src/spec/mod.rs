@@ -112,11 +112,7 @@ fn scan_errors(errors: Vec<source::SourceError>, file: &str) -> SpecError {
                 file: file.to_string(),
                 pos: e.pos,
                 path: e.path,
-                help: e.help.or_else(|| {
-                    e.message.contains("nests deeper").then(|| {
-                        "a behavior tree rarely needs more than a few dozen levels".to_string()
-                    })
-                }),
+                help: e.help,
                 message: e.message,
                 snippet: None,
             })

@@ -74,9 +74,10 @@ pub struct RawSpec {
     pub idle: IndexMap<String, String>,
     /// The tree: a leaf name, or an object with exactly one of `leaf`,
     /// `sequence`, `fallback`, `not`, `force_success`, `force_failure`.
-    /// Kept as JSON: the node forms are checked by hand for better messages.
+    /// Ill-formed nodes are reported by ctbt itself, with the node's
+    /// position and a fix, rather than as a schema error.
     // (Read into a typed `RawNode` that keeps ill-formed nodes for
-    // validation to report; the sentence above stays for the schema.)
+    // validation to report.)
     #[schemars(with = "NodeForm")]
     pub tree: RawNode,
     /// The leaves by name: action leaves (`control`, `success`, ...) or

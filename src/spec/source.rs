@@ -237,7 +237,7 @@ impl Scanner {
                 pos: here,
                 path,
                 message: format!("the JSON nests deeper than {MAX_JSON_DEPTH} levels"),
-                help: None,
+                help: Some("a behavior tree rarely needs more than a few dozen levels".into()),
             }]);
         }
         self.stack.push(if object {

@@ -19,6 +19,7 @@
 //! their reading is the reactive one (`--treat-as-reactive`).
 
 use super::*;
+use crate::knob::Knob;
 
 impl<'a, 'i> Ctx<'a, 'i> {
     /// The node with its preconditions applied, or `None` (with errors).
@@ -78,7 +79,7 @@ impl<'a, 'i> Ctx<'a, 'i> {
         if self.opts.treat_as_reactive {
             self.warn(
                 n,
-                format!("{list} of {shown} read as checked at every instant (--treat-as-reactive); BT.CPP checks it only when the node starts"),
+                format!("{list} of {shown} read as checked at every instant ({}); BT.CPP checks it only when the node starts", Knob::TreatAsReactive),
             );
             return true;
         }
@@ -86,7 +87,7 @@ impl<'a, 'i> Ctx<'a, 'i> {
             n,
             ErrorKind::Memory,
             format!("{shown} can be RUNNING, and BT.CPP checks {list} only when the node starts, not while it runs; a continuous-time tree checks it at every instant"),
-            Some(format!("pass --treat-as-reactive to read {list} as checked at every instant (the running node is interrupted as soon as the script decides), or use `_while`, which BT.CPP checks at every tick")),
+            Some(format!("pass {} to read {list} as checked at every instant (the running node is interrupted as soon as the script decides), or use `_while`, which BT.CPP checks at every tick", Knob::TreatAsReactive)),
         );
         false
     }
