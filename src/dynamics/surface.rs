@@ -181,6 +181,15 @@ impl SurfaceTable {
         s: Sign,
         memo: &mut SignMemo,
     ) -> ExprId {
+        self.note_surfaces(pool, e, memo);
+        // Only the subterms with a comparison on k change: the rest are
+        // neither visited nor stored, so the work per surface is the paths
+        // to its comparisons, not the whole formula (a K-child fallback's
+        // formulas mention K surfaces each).
+        let untouched = |memo: &SignMemo, t: ExprId| !memo.mentions(t, k);
+        if untouched(memo, e) {
+            return e;
+        }
         // Explicit stack: region formulas can be deep.
         let mut stack = vec![(e, false)];
         while let Some((t, expanded)) = stack.pop() {
@@ -194,17 +203,51 @@ impl SurfaceTable {
                 }
                 stack.push((t, true));
                 for c in pool.children(t) {
-                    if !memo.done.contains_key(&(c, k, s)) {
+                    if !untouched(memo, c) && !memo.done.contains_key(&(c, k, s)) {
                         stack.push((c, false));
                     }
                 }
                 continue;
             }
             let done = &memo.done;
-            let r = super::modes::rebuild_mapped(pool, t, |c| done[&(c, k, s)]);
+            let r = super::modes::rebuild_mapped(pool, t, |c| {
+                if untouched(memo, c) {
+                    c
+                } else {
+                    done[&(c, k, s)]
+                }
+            });
             memo.done.insert((t, k, s), r);
         }
         memo.done[&(e, k, s)]
+    }
+
+    /// Records, for `e` and every subterm not seen yet, the surfaces whose
+    /// comparisons occur inside it (bottom-up, explicit stack).
+    fn note_surfaces(&self, pool: &ExprPool, e: ExprId, memo: &mut SignMemo) {
+        let mut stack = vec![(e, false)];
+        while let Some((t, expanded)) = stack.pop() {
+            if memo.surfaces_inside.contains_key(&t) {
+                continue;
+            }
+            if !expanded {
+                stack.push((t, true));
+                for c in pool.children(t) {
+                    if !memo.surfaces_inside.contains_key(&c) {
+                        stack.push((c, false));
+                    }
+                }
+                continue;
+            }
+            let mut bits = SurfaceSet::default();
+            if let Some(&(surface, _)) = self.comparisons.get(&t) {
+                bits.insert(surface);
+            }
+            for c in pool.children(t) {
+                bits.union_with(&memo.surfaces_inside[&c]);
+            }
+            memo.surfaces_inside.insert(t, bits);
+        }
     }
 
     /// The result for `t` without looking at its children, where there is
@@ -241,9 +284,59 @@ impl SurfaceTable {
 pub struct SignMemo {
     done: FxHashMap<(ExprId, usize, Sign), ExprId>,
     comparisons_inside: FxHashMap<ExprId, bool>,
+    /// Per term seen: the surfaces with a comparison inside it.
+    surfaces_inside: FxHashMap<ExprId, SurfaceSet>,
+}
+
+/// A set of surface indices: a bitset, shared (`Rc`) between a term and
+/// its parents where they have the same surfaces (most unary and many
+/// binary nodes), so a chain of terms does not copy it.
+#[derive(Clone, Default)]
+struct SurfaceSet(std::rc::Rc<Vec<u64>>);
+
+impl SurfaceSet {
+    fn contains(&self, k: usize) -> bool {
+        self.0.get(k / 64).is_some_and(|w| w >> (k % 64) & 1 == 1)
+    }
+
+    fn insert(&mut self, k: usize) {
+        let words = std::rc::Rc::make_mut(&mut self.0);
+        if words.len() <= k / 64 {
+            words.resize(k / 64 + 1, 0);
+        }
+        words[k / 64] |= 1 << (k % 64);
+    }
+
+    /// Self ∪ other, sharing other's words when self is empty or a subset.
+    fn union_with(&mut self, other: &SurfaceSet) {
+        let subset = self
+            .0
+            .iter()
+            .enumerate()
+            .all(|(i, w)| other.0.get(i).is_some_and(|o| w & !o == 0));
+        if subset {
+            *self = other.clone();
+            return;
+        }
+        let words = std::rc::Rc::make_mut(&mut self.0);
+        if words.len() < other.0.len() {
+            words.resize(other.0.len(), 0);
+        }
+        for (w, o) in words.iter_mut().zip(other.0.iter()) {
+            *w |= o;
+        }
+    }
 }
 
 impl SignMemo {
+    /// Whether a comparison on surface `k` occurs inside `t` (noted by
+    /// `note_surfaces`).
+    fn mentions(&self, t: ExprId, k: usize) -> bool {
+        self.surfaces_inside
+            .get(&t)
+            .is_none_or(|set| set.contains(k))
+    }
+
     fn holds_comparison(&mut self, pool: &ExprPool, t: ExprId) -> bool {
         *self.comparisons_inside.entry(t).or_insert_with(|| {
             pool.topological(&[t])
