@@ -181,7 +181,9 @@ fn stream_active(design: &Design, input: &[u8], out: &mut impl std::io::Write) -
     let names = design.model.state_names();
     let mut states = StateReader::new(input, "bench.csv", &names).expect("valid CSV");
     let rows = RowWriter::new(design, RowFormat::Csv, &[Column::Active]);
-    stream(design, &mut states, &rows, out).expect("streams")
+    stream(design, &mut states, &rows, out)
+        .expect("streams")
+        .states
 }
 
 fn stream_throughput(c: &mut Criterion) {

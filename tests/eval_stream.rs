@@ -279,3 +279,46 @@ fn a_closed_pipe_ends_the_stream_quietly() {
     assert_eq!(out.status.code(), Some(0));
     assert_eq!(String::from_utf8_lossy(&out.stderr), "");
 }
+
+/// A value that is not a finite number (here `-exp(100 x)` overflowing) is
+/// written as the format allows and said once on standard error, with
+/// the first state and the value; finite output says nothing.
+#[test]
+fn non_finite_values_are_said_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(spec("thermostat.json"))
+        .unwrap()
+        .replace(r#""u": "-1""#, r#""u": "-exp(x*100)""#);
+    assert!(
+        text.contains("-exp(x*100)"),
+        "the thermostat's cool leaf drives u = -1"
+    );
+    let path = dir.path().join("overflow.json");
+    std::fs::write(&path, text).unwrap();
+    for format in ["json", "csv", "text"] {
+        let out = ctbt()
+            .arg("eval")
+            .arg(&path)
+            .args(["--states", "-", "--format", format])
+            .write_stdin(r#"[{"x": 25}, {"x": 10}, {"x": 30}]"#)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(0));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(err.matches("warning:").count(), 1, "{format}: {err}");
+        assert!(err.contains("2 of 3 states"), "{format}: {err}");
+        assert!(err.contains("first: state 1, u = -inf"), "{format}: {err}");
+    }
+    let out = ctbt()
+        .arg("eval")
+        .arg(&path)
+        .args(["--states", "-", "--format", "csv"])
+        .write_stdin(r#"[{"x": 10}]"#)
+        .output()
+        .unwrap();
+    assert!(
+        out.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

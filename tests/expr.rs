@@ -1351,3 +1351,34 @@ fn concurrent_interning_gives_one_id_per_term() {
     );
     assert_eq!(pool.len(), 1 + 2_000 + 1_999 + 2_000);
 }
+
+/// The pool counts the terms of each junction it interns once (the memory
+/// `MAX_JUNCTION_TERMS` bounds): asking for the same junction again adds
+/// nothing, a clone starts from the original's count.
+#[test]
+fn junction_terms_count_each_new_junction_once() {
+    let mut pool = ExprPool::new();
+    let x = pool.add_var("x", VarKind::State);
+    let x = pool.var_ref(x);
+    let before = pool.junction_terms();
+    let bounds: Vec<_> = (0..100)
+        .map(|i| {
+            let c = pool.num(f64::from(i));
+            let sq = pool.binary(Op2::Mul, x, x);
+            let shifted = pool.binary(Op2::Sub, sq, c);
+            let zero = pool.num(0.0);
+            pool.binary(Op2::Ne, shifted, zero)
+        })
+        .collect();
+    let all = pool.and(bounds.clone());
+    let after = pool.junction_terms();
+    assert_eq!(after - before, 100, "{}", pool.display(all));
+    assert_eq!(pool.and(bounds.clone()), all);
+    assert_eq!(pool.junction_terms(), after);
+    let clone = pool.clone();
+    assert_eq!(clone.junction_terms(), after);
+    let half = pool.or(bounds[..50].to_vec());
+    assert_ne!(half, all);
+    assert_eq!(pool.junction_terms(), after + 50);
+    assert!(ctbt::expr::MAX_JUNCTION_TERMS >= 1 << 28);
+}

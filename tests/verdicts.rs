@@ -296,6 +296,19 @@ fn jobs_beyond_the_memory_are_capped_with_a_warning() {
         err.contains("warning: --jobs 1024 needs more memory than is available ("),
         "{err}"
     );
+    // -q prints nothing but errors.
+    let out = ctbt()
+        .arg("check")
+        .arg(fixture("decay-proved.json"))
+        .args(["--jobs", "1024", "-q"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    assert!(
+        out.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 // ---- Bounds are upper bounds (9.4, 12.1) ---------------------------------

@@ -36,7 +36,7 @@ pub(super) fn settings(common: &Common) -> Result<Settings, CliError> {
             "error: --jobs {jobs} must be between 1 and 1024"
         )));
     }
-    let jobs = cap_jobs(jobs);
+    let jobs = cap_jobs(jobs, common.quiet);
     Ok(Settings {
         timeout: Duration::from_secs_f64(common.timeout),
         jobs,
@@ -47,8 +47,8 @@ pub(super) fn settings(common: &Common) -> Result<Settings, CliError> {
 const MEMORY_PER_JOB: u64 = 512 * 1024 * 1024;
 
 /// `--jobs` capped by the available memory (Linux: MemAvailable), with a
-/// warning: one z3 context per job.
-fn cap_by_memory(jobs: usize) -> usize {
+/// warning unless `quiet`: one z3 context per job.
+fn cap_by_memory(jobs: usize, quiet: bool) -> usize {
     let available = std::fs::read_to_string("/proc/meminfo")
         .ok()
         .and_then(|text| {
@@ -61,22 +61,29 @@ fn cap_by_memory(jobs: usize) -> usize {
     let Some(bytes) = available else { return jobs };
     let fit = usize::try_from((bytes / MEMORY_PER_JOB).max(1)).unwrap_or(usize::MAX);
     if jobs > fit {
-        say!(
-            "warning: --jobs {jobs} needs more memory than is available ({} MiB); using {fit}",
-            bytes / (1024 * 1024)
-        );
+        if !quiet {
+            say!(
+                "warning: --jobs {jobs} needs more memory than is available ({} MiB); using {fit}",
+                bytes / (1024 * 1024)
+            );
+        }
         fit
     } else {
         jobs
     }
 }
 
-/// `--jobs` above the available cores is capped, with a warning.
-fn cap_jobs(jobs: usize) -> usize {
-    let jobs = cap_by_memory(jobs);
+/// `--jobs` above the available cores is capped, with a warning unless
+/// `quiet` (`-q` prints nothing but errors).
+fn cap_jobs(jobs: usize, quiet: bool) -> usize {
+    let jobs = cap_by_memory(jobs, quiet);
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     if jobs > cores {
-        say!("warning: --jobs {jobs} is more than the {cores} available core(s); using {cores}");
+        if !quiet {
+            say!(
+                "warning: --jobs {jobs} is more than the {cores} available core(s); using {cores}"
+            );
+        }
         cores
     } else {
         jobs

@@ -6,7 +6,7 @@ use super::output::{cannot_write_stdout, stdout_closed, AtomicFile};
 use super::{CliError, Common};
 use ctbt::eval::{FieldEvaluator, Point, PointEvaluator};
 use ctbt::report::PointReport;
-use ctbt::report::{stream, Column, RowFormat, RowWriter, StreamError};
+use ctbt::report::{stream, Column, RowFormat, RowWriter, StreamError, Streamed};
 use ctbt::spec::StateReader;
 use ctbt::Design;
 use std::io::{BufRead, Write};
@@ -122,16 +122,35 @@ pub fn run(args: &EvalArgs) -> Result<i32, CliError> {
     let result = match rows {
         Some((format, columns)) => {
             let rows = RowWriter::new(&design, format, &columns);
-            stream(&design, &mut states, &rows, &mut sink).map(drop)
+            stream(&design, &mut states, &rows, &mut sink)
         }
         None => text(&design, &mut states, &mut sink),
     };
     match result {
-        Ok(()) => sink.finish()?,
+        Ok(streamed) => {
+            sink.finish()?;
+            warn_non_finite(&streamed);
+        }
         Err(StreamError::Input(e)) => return Err(CliError::Spec(e)),
         Err(StreamError::Output(e)) => sink.failed(e)?,
     }
     Ok(0)
+}
+
+/// Values that are not numbers are written as the format allows (`null`
+/// in JSON, `NaN`/`inf` in text and CSV) and said once on standard error.
+fn warn_non_finite(streamed: &Streamed) {
+    let Some(first) = &streamed.first_non_finite else {
+        return;
+    };
+    say!(
+        "warning: {} of {} states gave a value that is not a finite number (first: state {}, {} = {}); a term is undefined there (`ctbt check` reports where, as domain.defined) or overflows f64",
+        streamed.non_finite,
+        streamed.states,
+        first.state + 1,
+        first.name,
+        first.value
+    );
 }
 
 /// Every flag checked before the spec is read; the row format and columns
@@ -168,16 +187,20 @@ fn text<R: BufRead>(
     design: &Design,
     states: &mut StateReader<R>,
     out: &mut impl Write,
-) -> Result<(), StreamError> {
+) -> Result<Streamed, StreamError> {
     let mut evaluator = PointEvaluator::new(design);
     let fields = FieldEvaluator::new(design);
     let mut point = Point::new(design);
+    let mut streamed = Streamed::default();
     while let Some(state) = states.next_state().map_err(StreamError::Input)? {
         evaluator.evaluate(state, &mut point);
-        let line = PointReport::new(design, &fields, state, &point).to_text();
-        writeln!(out, "{line}").map_err(StreamError::Output)?;
+        let report = PointReport::new(design, &fields, state, &point);
+        writeln!(out, "{}", report.to_text()).map_err(StreamError::Output)?;
+        let control: Vec<f64> = report.control.values().copied().collect();
+        let flow: Vec<f64> = report.flow.values().copied().collect();
+        streamed.note(design, &control, &flow);
     }
-    Ok(())
+    Ok(streamed)
 }
 
 /// Where the output goes: a file written atomically, standard output, or

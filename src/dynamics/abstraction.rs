@@ -69,7 +69,7 @@ use super::modes::{all_modes, mode_closure, specialise, Mode};
 use super::solve::{surface_query, Answer, Query, Reason, Solved, Solver, SolverSettings};
 use super::surface::{Sign, SignMemo, SurfaceTable};
 use crate::design::Design;
-use crate::expr::{DerivativeStop, ExprId, ExprPool, Op1, Op2, VarId};
+use crate::expr::{DerivativeStop, ExprId, ExprPool, Op1, Op2, VarId, MAX_JUNCTION_TERMS};
 use crate::knob::Knob;
 use crate::tree::Status;
 use rustc_hash::FxHashMap;
@@ -91,6 +91,20 @@ pub const JOINT_CORNERS: usize = 3;
 /// Why the moves stop being built when the run's deadline passes (the
 /// queries after it would all be unknown; the formulas for them can take
 /// seconds on huge terms, outside any query's limit).
+/// Why building the moves must stop now, if it must: the run's deadline
+/// passed, or the formulas outgrew the pool's junction limit.
+fn stop_building(design: &Design) -> Option<String> {
+    if crate::deadline::run_deadline_passed() {
+        return Some(run_over());
+    }
+    let terms = design.model.pool.junction_terms();
+    (terms > MAX_JUNCTION_TERMS).then(|| {
+        format!(
+            "the moves' formulas passed {MAX_JUNCTION_TERMS} junction terms (the formula memory limit, docs/limits.md) while being built; nest wide composites (a fallback of K children as a fallback of fallbacks)"
+        )
+    })
+}
+
 fn run_over() -> String {
     format!(
         "the run's time limit ({}) passed while the moves were being built; raise {0}",
@@ -624,8 +638,8 @@ impl Abstraction {
         let mut exits = Vec::new();
         let mut queries = Vec::new();
         for (p, s) in self.touching(design, quick, closure) {
-            if crate::deadline::run_deadline_passed() {
-                self.mark_incomplete(run_over());
+            if let Some(why) = stop_building(design) {
+                self.mark_incomplete(why);
                 break;
             }
             {
@@ -911,8 +925,8 @@ impl Abstraction {
     ) {
         let mut candidates = Vec::new();
         for (exit, e) in open.iter().enumerate() {
-            if crate::deadline::run_deadline_passed() {
-                self.mark_incomplete(run_over());
+            if let Some(why) = stop_building(design) {
+                self.mark_incomplete(why);
                 break;
             }
             let here =

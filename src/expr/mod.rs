@@ -186,10 +186,12 @@ pub enum Node {
     Unary(Op1, ExprId),
     Binary(Op2, ExprId, ExprId),
     Ternary(Op3, ExprId, ExprId, ExprId),
-    /// Conjunction of at least two terms.
-    And(Box<[ExprId]>),
+    /// Conjunction of at least two terms. (Shared, not boxed: the node is
+    /// kept twice, in the term list and as its hash-consing key, and a
+    /// junction can have thousands of terms.)
+    And(std::sync::Arc<[ExprId]>),
     /// Disjunction of at least two terms.
-    Or(Box<[ExprId]>),
+    Or(std::sync::Arc<[ExprId]>),
 }
 
 /// A one-sided bound of a term by a literal (see `ExprPool::bound`).
@@ -279,7 +281,17 @@ pub struct ExprPool {
     vars: Vec<VarInfo>,
     /// Unique per pool and per clone (see [`ExprPool::lineage`]).
     lineage: u64,
+    /// Terms of all junctions interned so far: their memory, which a wide
+    /// junction rewritten once per surface makes quadratic.
+    junction_terms: std::sync::atomic::AtomicU64,
 }
+
+/// Most junction terms the pool holds before the abstraction stops
+/// building moves (`ExprPool::junction_terms`): 2²⁹ term ids, 2 GiB. A
+/// flat fallback of K condition children rewrites a K-term junction per
+/// surface, about 4K² terms in all: 8 000 children take 2.7·10⁸ (1.7 GB
+/// for the whole check), about 11 000 reach the limit.
+pub const MAX_JUNCTION_TERMS: u64 = 1 << 29;
 
 /// A fresh lineage number for every pool and clone.
 fn next_lineage() -> u64 {
@@ -296,6 +308,7 @@ impl Default for ExprPool {
             derivatives: Mutex::new(HashMap::default()),
             vars: Vec::new(),
             lineage: next_lineage(),
+            junction_terms: Default::default(),
         }
     }
 }
@@ -318,6 +331,7 @@ impl Clone for ExprPool {
             ),
             vars: self.vars.clone(),
             lineage: next_lineage(),
+            junction_terms: std::sync::atomic::AtomicU64::new(self.junction_terms()),
         }
     }
 }
@@ -334,6 +348,12 @@ impl ExprPool {
     /// keyed by (lineage, term) are therefore sound.
     pub fn lineage(&self) -> u64 {
         self.lineage
+    }
+
+    /// Terms of all junctions interned so far (see [`MAX_JUNCTION_TERMS`]).
+    pub fn junction_terms(&self) -> u64 {
+        self.junction_terms
+            .load(std::sync::atomic::Ordering::Relaxed)
     }
 
     /// Adds a variable to the symbol table. Names are not checked for
@@ -382,6 +402,10 @@ impl ExprPool {
         let mut interned = self.interned_map();
         if let Some(&id) = interned.get(&node) {
             return id;
+        }
+        if let Node::And(ts) | Node::Or(ts) = &node {
+            self.junction_terms
+                .fetch_add(ts.len() as u64, std::sync::atomic::Ordering::Relaxed);
         }
         let index = self.terms.push(Entry {
             node: node.clone(),

@@ -28,7 +28,7 @@ pub use graph::{longest_chain, prepares_graph, tree_graph, GraphNode, GraphRepor
 pub use html::{html_pictures, render_html, HtmlPictures};
 pub use points::PointReport;
 pub use regions::{NodeRegions, RegionsReport};
-pub use rows::{csv_field, stream, Column, RowFormat, RowWriter, StreamError};
+pub use rows::{csv_field, stream, Column, NonFinite, RowFormat, RowWriter, StreamError, Streamed};
 pub use sarif::{artifact_uri, SarifLog};
 pub use simulation::{
     trajectories_csv, trajectories_csv_header, trajectory_rows, JsonStream, RepulsiveReport,

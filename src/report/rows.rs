@@ -266,15 +266,58 @@ pub enum StreamError {
     Output(io::Error),
 }
 
+/// The first written value that is not a finite number (a control input
+/// or a rate: `-exp(100 x)` overflows, `log` of a negative is NaN).
+#[derive(Clone, Debug, PartialEq)]
+pub struct NonFinite {
+    /// The state's index in the input (0-based).
+    pub state: u64,
+    /// `u` or `d x/dt`.
+    pub name: String,
+    pub value: f64,
+}
+
+/// What a stream of evaluations wrote.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Streamed {
+    pub states: u64,
+    /// States with a non-finite control input or rate in the output.
+    pub non_finite: u64,
+    pub first_non_finite: Option<NonFinite>,
+}
+
+impl Streamed {
+    /// Counts the state if any written control or rate is not finite.
+    pub fn note(&mut self, design: &Design, control: &[f64], flow: &[f64]) {
+        let inputs = design.model.input_names();
+        let states = design.model.state_names();
+        let named = control
+            .iter()
+            .zip(inputs.iter().map(|n| n.to_string()))
+            .chain(flow.iter().zip(states.iter().map(|n| format!("d{n}/dt"))));
+        let mut bad = named.filter(|(v, _)| !v.is_finite());
+        if let Some((&value, name)) = bad.next() {
+            self.non_finite += 1;
+            self.first_non_finite.get_or_insert(NonFinite {
+                state: self.states,
+                name,
+                value,
+            });
+        }
+        self.states += 1;
+    }
+}
+
 /// Evaluates every state of `states` and writes a row each to `out`
-/// (after the header); returns the number of states. Memory does not grow
-/// with the number of states (beyond a JSON array input's own).
+/// (after the header); says how many states and which non-finite values
+/// were written. Memory does not grow with the number of states (beyond a
+/// JSON array input's own).
 pub fn stream<R: BufRead>(
     design: &Design,
     states: &mut StateReader<R>,
     rows: &RowWriter,
     out: &mut impl Write,
-) -> Result<u64, StreamError> {
+) -> Result<Streamed, StreamError> {
     let mut evaluator = PointEvaluator::new(design);
     let mut fields = rows.needs_fields().then(|| FieldEvaluator::new(design));
     let mut point = Point::new(design);
@@ -283,7 +326,11 @@ pub fn stream<R: BufRead>(
         vec![0.0; design.model.states.len()],
     );
     rows.header(out).map_err(StreamError::Output)?;
-    let mut count = 0;
+    let mut streamed = Streamed::default();
+    let writes_fields = rows
+        .columns()
+        .iter()
+        .any(|c| matches!(c, Column::Control | Column::Flow));
     while let Some(state) = states.next_state().map_err(StreamError::Input)? {
         if rows.needs_operating() {
             evaluator.evaluate(state, &mut point);
@@ -295,9 +342,13 @@ pub fn stream<R: BufRead>(
         }
         rows.row(out, state, &point, &control, &flow)
             .map_err(StreamError::Output)?;
-        count += 1;
+        if writes_fields {
+            streamed.note(design, &control, &flow);
+        } else {
+            streamed.states += 1;
+        }
     }
-    Ok(count)
+    Ok(streamed)
 }
 
 fn json_string(s: &str) -> String {
