@@ -107,24 +107,83 @@ impl Prepares {
             .collect()
     }
 
-    /// `reach[i][j]`: j is reachable from i (reflexive).
+    /// `reach[i][j]`: j is reachable from i (reflexive). A search from
+    /// each leaf, O(n·(n + edges)): Warshall's closure was O(n³) on a chain
+    /// (every earlier row reaches each k), 5·10⁸ steps for 1 000 leaves.
     pub fn reachability(&self, n: usize) -> Vec<Vec<bool>> {
+        let mut next = vec![Vec::new(); n];
+        for e in &self.edges {
+            next[e.from].push(e.to);
+        }
+        let mut stack = Vec::new();
+        (0..n)
+            .map(|i| {
+                let mut row = vec![false; n];
+                row[i] = true;
+                stack.push(i);
+                while let Some(k) = stack.pop() {
+                    for &j in &next[k] {
+                        if !row[j] {
+                            row[j] = true;
+                            stack.push(j);
+                        }
+                    }
+                }
+                row
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Edge, Prepares};
+
+    /// Warshall's closure, the definition the search must agree with.
+    fn closure(n: usize, edges: &[(usize, usize)]) -> Vec<Vec<bool>> {
         let mut reach = vec![vec![false; n]; n];
         for (i, row) in reach.iter_mut().enumerate() {
             row[i] = true;
         }
-        for e in &self.edges {
-            reach[e.from][e.to] = true;
+        for &(a, b) in edges {
+            reach[a][b] = true;
         }
-        // Warshall: after step k, paths through 0..=k are closed.
         for k in 0..n {
-            let via = reach[k].clone();
-            for row in reach.iter_mut().filter(|row| row[k]) {
-                for (cell, &through) in row.iter_mut().zip(&via) {
-                    *cell |= through;
+            for i in 0..n {
+                for j in 0..n {
+                    reach[i][j] |= reach[i][k] && reach[k][j];
                 }
             }
         }
         reach
+    }
+
+    #[test]
+    fn reachability_is_the_transitive_closure() {
+        let mut seed = 0x5EED_u64;
+        let mut next = |m: u64| {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 33) % m
+        };
+        for _ in 0..200 {
+            let n = 1 + next(12) as usize;
+            let edges: Vec<(usize, usize)> = (0..next(30))
+                .map(|_| (next(n as u64) as usize, next(n as u64) as usize))
+                .collect();
+            let graph = Prepares {
+                leaves: (0..n).collect(),
+                edges: edges
+                    .iter()
+                    .map(|&(from, to)| Edge {
+                        from,
+                        to,
+                        witness: None,
+                    })
+                    .collect(),
+            };
+            assert_eq!(graph.reachability(n), closure(n, &edges), "{edges:?}");
+        }
     }
 }
