@@ -35,7 +35,7 @@ pub struct GraphReport {
 pub struct GraphNode {
     pub id: String,
     pub label: String,
-    pub kind: String,
+    pub kind: super::NodeType,
     /// A second line (τ for prepares-graph nodes).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub detail: Option<String>,
@@ -71,7 +71,7 @@ pub fn tree_graph(design: &Design) -> GraphReport {
             GraphNode {
                 id: i.to_string(),
                 label: format!("{i}: {label}"),
-                kind: n.kind.name().into(),
+                kind: n.kind.into(),
                 detail: None,
             }
         })
@@ -124,7 +124,7 @@ pub fn prepares_graph(design: &Design, analysis: &Analysis) -> GraphReport {
             GraphNode {
                 id: name(k),
                 label: name(k),
-                kind: "leaf".into(),
+                kind: super::NodeType::Leaf,
                 detail: Some(tau),
             }
         })
@@ -185,14 +185,16 @@ pub(super) struct NodeStyle {
 }
 
 /// Shape, style and fill colour by node kind.
-pub(super) fn node_style(kind: &str) -> NodeStyle {
+pub(super) fn node_style(kind: super::NodeType) -> NodeStyle {
+    use super::NodeType;
     let (shape, style, fill) = match kind {
-        "sequence" => ("box", "filled", "#cfe2ff"),
-        "fallback" => ("box", "filled", "#ffe5b4"),
-        "not" | "force_success" | "force_failure" => ("diamond", "filled", "#e8d9ff"),
-        "condition" => ("ellipse", "filled", "#fff6b3"),
-        // actions and prepares-graph leaves
-        _ => ("box", "rounded,filled", "#d4f4dd"),
+        NodeType::Sequence => ("box", "filled", "#cfe2ff"),
+        NodeType::Fallback => ("box", "filled", "#ffe5b4"),
+        NodeType::Not | NodeType::ForceSuccess | NodeType::ForceFailure => {
+            ("diamond", "filled", "#e8d9ff")
+        }
+        NodeType::Condition => ("ellipse", "filled", "#fff6b3"),
+        NodeType::Action | NodeType::Leaf => ("box", "rounded,filled", "#d4f4dd"),
     };
     NodeStyle { shape, style, fill }
 }
@@ -219,7 +221,7 @@ impl GraphReport {
             );
         }
         for n in &self.nodes {
-            let NodeStyle { shape, style, fill } = node_style(&n.kind);
+            let NodeStyle { shape, style, fill } = node_style(n.kind);
             let label = match &n.detail {
                 Some(d) => quote(&format!("{}\n{}", n.label, d)),
                 None => quote(&n.label),

@@ -242,7 +242,7 @@ impl GraphReport {
     fn svg_nodes(&self, out: &mut String, geo: &Geometry) {
         for (i, n) in self.nodes.iter().enumerate() {
             let (x, y) = geo.centre(i);
-            let super::graph::NodeStyle { shape, style, fill } = super::graph::node_style(&n.kind);
+            let super::graph::NodeStyle { shape, style, fill } = super::graph::node_style(n.kind);
             let _ = writeln!(
                 out,
                 r##"<g class="node" data-id="{}" data-row="{}"><rect x="{:.1}" y="{:.1}" width="{NODE_W}" height="{NODE_H}" rx="{}" fill="{}" stroke="#2b5d8a"/>"##,
@@ -255,7 +255,11 @@ impl GraphReport {
                 } else {
                     2
                 },
-                if n.kind == "leaf" { "#dbe9f6" } else { fill },
+                if n.kind == super::NodeType::Leaf {
+                    "#dbe9f6"
+                } else {
+                    fill
+                },
             );
             let label_y = if n.detail.is_some() { y - 4.0 } else { y + 5.0 };
             let _ = writeln!(

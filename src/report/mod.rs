@@ -92,7 +92,7 @@ pub struct NodeReport {
     pub name: String,
     /// `sequence`, `fallback`, `not`, `force_success`, `force_failure`,
     /// `action` or `condition`.
-    pub kind: String,
+    pub kind: NodeType,
     /// The parent's id; null for the root.
     pub parent: Option<usize>,
     /// The children's ids, in order.
@@ -240,6 +240,52 @@ pub enum BoundSource {
     Unknown,
 }
 
+/// What a node is: a composite, a decorator or a leaf (`leaf` only in the
+/// prepares graph, whose nodes are the leaves that run).
+#[derive(Serialize, Debug, Clone, Copy, PartialEq, Eq, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum NodeType {
+    Sequence,
+    Fallback,
+    Not,
+    ForceSuccess,
+    ForceFailure,
+    Action,
+    Condition,
+    Leaf,
+}
+
+impl NodeType {
+    pub fn name(self) -> &'static str {
+        match self {
+            NodeType::Sequence => "sequence",
+            NodeType::Fallback => "fallback",
+            NodeType::Not => "not",
+            NodeType::ForceSuccess => "force_success",
+            NodeType::ForceFailure => "force_failure",
+            NodeType::Action => "action",
+            NodeType::Condition => "condition",
+            NodeType::Leaf => "leaf",
+        }
+    }
+}
+
+impl From<crate::tree::NodeKind> for NodeType {
+    fn from(kind: crate::tree::NodeKind) -> NodeType {
+        use crate::spec::{CompositeKind, DecoratorKind, LeafKind};
+        use crate::tree::NodeKind;
+        match kind {
+            NodeKind::Composite(CompositeKind::Sequence) => NodeType::Sequence,
+            NodeKind::Composite(CompositeKind::Fallback) => NodeType::Fallback,
+            NodeKind::Decorator(DecoratorKind::Not) => NodeType::Not,
+            NodeKind::Decorator(DecoratorKind::ForceSuccess) => NodeType::ForceSuccess,
+            NodeKind::Decorator(DecoratorKind::ForceFailure) => NodeType::ForceFailure,
+            NodeKind::Leaf(_, LeafKind::Action) => NodeType::Action,
+            NodeKind::Leaf(_, LeafKind::Condition) => NodeType::Condition,
+        }
+    }
+}
+
 impl OverallVerdict {
     pub fn name(self) -> &'static str {
         match self {
@@ -321,7 +367,7 @@ macro_rules! named {
         }
     )*};
 }
-named!(OverallVerdict, CheckVerdict, BoundSource);
+named!(OverallVerdict, CheckVerdict, BoundSource, NodeType);
 
 /// The internal names the report prints as strings: each serialises as its
 /// `name()`, and its schema is the `enum` of every name (one list, in
@@ -399,7 +445,7 @@ impl Report {
                 NodeReport {
                     id: i,
                     name: n.name.clone(),
-                    kind: n.kind.name().to_string(),
+                    kind: n.kind.into(),
                     parent: n.parent,
                     children: n.children.clone(),
                     success_pathway: tree.success_pathway(i),

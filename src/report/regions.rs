@@ -16,7 +16,7 @@ pub struct RegionsReport {
 pub struct NodeRegions {
     pub id: usize,
     pub name: String,
-    pub kind: String,
+    pub kind: super::NodeType,
     pub success_pathway: bool,
     pub failure_pathway: bool,
     pub running: String,
@@ -122,7 +122,7 @@ impl RegionsReport {
                 NodeRegions {
                     id: i,
                     name: n.name.clone(),
-                    kind: n.kind.name().into(),
+                    kind: n.kind.into(),
                     success_pathway: design.tree.success_pathway(i),
                     failure_pathway: design.tree.failure_pathway(i),
                     running: show(m.running),
