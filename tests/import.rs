@@ -555,3 +555,44 @@ fn fixture_counts() -> CorpusCounts {
         .collect(),
     }
 }
+
+/// Thousands of warnings would bury the result: the first 100 are printed,
+/// then how many more.
+#[test]
+fn many_warnings_are_counted_not_all_printed() {
+    let dir = tempfile::tempdir().unwrap();
+    let body = "<Sequence><too_cold/><heat/></Sequence>".repeat(150);
+    let xml_path = dir.path().join("wide.xml");
+    std::fs::write(
+        &xml_path,
+        format!(
+            r#"<root BTCPP_format="4"><BehaviorTree ID="Main"><Fallback>{body}<cool/></Fallback></BehaviorTree></root>"#
+        ),
+    )
+    .unwrap();
+    let out = Command::cargo_bin("ctbt")
+        .unwrap()
+        .args([
+            "import",
+            "bt-cpp",
+            "--treat-as-reactive",
+            "--copy-duplicate-leaves",
+        ])
+        .arg(&xml_path)
+        .arg("--leaves")
+        .arg(fixture("leaves.json"))
+        .args(["-o"])
+        .arg(dir.path().join("wide.json"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    let lines: Vec<&str> = err.lines().collect();
+    assert_eq!(lines.len(), 101, "{err}");
+    assert!(lines[..100].iter().all(|l| l.contains("warning:")), "{err}");
+    // 449 in all: the fallback, 150 sequences, and 2 × 149 copied leaves.
+    assert_eq!(
+        lines[100], "warning: 349 more warnings like these, not printed",
+        "{err}"
+    );
+}

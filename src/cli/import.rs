@@ -127,9 +127,7 @@ pub fn import(c: &ImportCommand) -> Result<i32, CliError> {
     };
     let imported = bt_cpp_limited(&xml, &file, &leaves, &opts, limits)
         .map_err(|e| CliError::Usage(e.to_string()))?;
-    for w in &imported.warnings {
-        say!("{w}");
-    }
+    print_warnings(&imported.warnings);
     write(&a.output, &imported.spec)?;
     Ok(0)
 }
@@ -166,9 +164,7 @@ fn write_scaffold(
             "{e}no scaffold written: fix the problems above (or pass the flags they name) and run again"
         ))
     })?;
-    for w in &s.warnings {
-        say!("{w}");
-    }
+    print_warnings(&s.warnings);
     super::output::write_atomic(target, s.text.as_bytes())?;
     say!(
         "wrote {} with {} leaves: replace every \"TODO\" value, then run `ctbt import bt-cpp {file} --leaves {}`",
@@ -186,4 +182,21 @@ pub fn export(c: &ExportCommand) -> Result<i32, CliError> {
         .map_err(|e| CliError::Usage(e.to_string()))?;
     write(&a.output, &xml)?;
     Ok(0)
+}
+
+/// Warnings printed in full before the rest are counted: an XML with tens
+/// of thousands of stateful nodes would otherwise bury the result.
+const MAX_PRINTED_WARNINGS: usize = 100;
+
+/// The first [`MAX_PRINTED_WARNINGS`] warnings, then how many more.
+fn print_warnings(warnings: &[impl std::fmt::Display]) {
+    for w in warnings.iter().take(MAX_PRINTED_WARNINGS) {
+        say!("{w}");
+    }
+    if warnings.len() > MAX_PRINTED_WARNINGS {
+        say!(
+            "warning: {} more warnings like these, not printed",
+            warnings.len() - MAX_PRINTED_WARNINGS
+        );
+    }
 }
