@@ -94,12 +94,14 @@ fn refuted_exits_1() {
 
 #[test]
 fn unknown_exits_1_and_allow_unknown_lets_it_pass() {
-    // Its queries are not affine: they need z3, which 1 ms does not allow.
+    // A run whose time limit has passed before its first query leaves
+    // every check that needs one unknown, on any machine (a 1 ms query
+    // limit did too, until a fast machine decided this fixture within it).
     let spec = fixture("decay-cubic.json");
-    let (code, r, _) = check_json(&spec, &["--timeout", "0.001"]);
+    let (code, r, _) = check_json(&spec, &["--time-limit", "0.001"]);
     assert_eq!(code, 1);
     assert_eq!(r["verdict"], "unknown");
-    let (code, r, _) = check_json(&spec, &["--timeout", "0.001", "--allow-unknown"]);
+    let (code, r, _) = check_json(&spec, &["--time-limit", "0.001", "--allow-unknown"]);
     assert_eq!(code, 0);
     assert_eq!(r["verdict"], "unknown");
     // --allow-unknown never lets a refutation through.
@@ -666,4 +668,63 @@ fn tau_is_not_below_the_decimal_bound() {
         .unwrap_or_else(|| panic!("{stderr}\n{r}"));
     assert!(tau >= 0.1, "τ = {tau}");
     assert!(tau < 0.1000001, "τ = {tau}");
+}
+
+// ---- Witnesses say how they are certified (issue 11) ----------------------
+
+/// Every witness of the analysis names its provenance (`point`, `box` with
+/// the box's size, or `exact`); simulation evidence names none.
+#[test]
+fn every_witness_says_how_it_is_certified() {
+    let mut specs: Vec<PathBuf> = ["thermostat.json", "pendulum-published.json", "kitchen.json"]
+        .iter()
+        .map(|s| spec(s))
+        .collect();
+    specs.extend(
+        std::fs::read_dir(fixture(""))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|x| x == "json")),
+    );
+    let mut witnessed = 0;
+    for path in &specs {
+        let (code, r, _) = check_json(path, &[]);
+        if code == 2 {
+            continue; // refused input: no report
+        }
+        for c in r["checks"].as_array().unwrap() {
+            if c.get("witness").is_none() {
+                assert!(c.get("witness_certified").is_none(), "{c}");
+                continue;
+            }
+            witnessed += 1;
+            let how = c["witness_certified"]
+                .as_str()
+                .unwrap_or_else(|| panic!("{c}"));
+            match how {
+                "box" => {
+                    let within = c["witness_within"].as_f64().unwrap();
+                    assert!(within > 0.0 && within <= 1e-3, "{c}");
+                }
+                "point" | "exact" => assert!(c.get("witness_within").is_none(), "{c}"),
+                other => panic!("{other}: {c}"),
+            }
+        }
+    }
+    assert!(witnessed >= 5, "{witnessed} witnesses");
+    // The thermostat's refuted H1 rests on a crossing certified on a box.
+    let (_, r, _) = check_json(&spec("thermostat.json"), &[]);
+    let h1: Vec<&Value> = r["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["verdict"] == "refuted")
+        .collect();
+    assert!(h1.iter().any(|c| c["witness_certified"] == "box"), "{h1:?}");
+    // Simulation evidence certifies nothing.
+    let (_, r, _) = check_json(&fixture("assumed-wrong.json"), &["--simulate", "200"]);
+    let exit = check_named(&r, "theorem4.exit_time");
+    assert_eq!(exit[0]["engine"], "simulation");
+    assert!(exit[0].get("witness").is_some());
+    assert!(exit[0].get("witness_certified").is_none(), "{}", exit[0]);
 }

@@ -108,7 +108,7 @@ fn check_group(
             detail,
             path.clone(),
         )
-        .witness(witness)
+        .witnessed(witness)
     };
     if conditions.is_empty() {
         return check(Verdict::Proved, None, "no partial operation (sqrt, log, division, tan, powers) occurs: every term is defined everywhere".into()).engine(Engine::Syntax);
@@ -125,7 +125,7 @@ fn check_group(
                     Some(w.clone()),
                     format!(
                         "at {}: {what} is undefined there (the analysed space must keep every field, predicate and certificate finite; restrict the domain or the constraint, or guard the term with if(...))",
-                        format_state(design, w)
+                        format_state(design, &w.state)
                     ),
                 )
             }

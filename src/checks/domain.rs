@@ -29,7 +29,7 @@ fn per_leaf(design: &Design, abs: &Abstraction, leaf: usize) -> Check {
             detail,
             "domain".into(),
         )
-        .witness(witness)
+        .witnessed(witness)
     };
     if let Some(m) = exits
         .iter()
@@ -49,8 +49,8 @@ fn per_leaf(design: &Design, abs: &Abstraction, leaf: usize) -> Check {
         };
         return match &m.answer {
             Answer::Yes(w) => {
-                let rate = super::theorem4::crossing_rate(design, leaf, m, w);
-                check(Verdict::Refuted, Some(w.clone()), format!("at {}: {rate}: the controller of `{name}` drives the state out of the analysed space through {through}; results outside it are void", format_state(design, w)))
+                let rate = super::theorem4::crossing_rate(design, leaf, m, &w.state);
+                check(Verdict::Refuted, Some(w.clone()), format!("at {}: {rate}: the controller of `{name}` drives the state out of the analysed space through {through}; results outside it are void", format_state(design, &w.state)))
             }
             Answer::Maybe(why) => check(
                 Verdict::Unknown,

@@ -8,7 +8,7 @@ use super::{format_state, Check, CheckKind, Engine, Verdict};
 use crate::design::Design;
 use crate::dynamics::abstraction::Abstraction;
 use crate::dynamics::lie::lie;
-use crate::dynamics::solve::{Answer, Query, Solver, SolverSettings};
+use crate::dynamics::solve::{Answer, Query, Solver, SolverSettings, Witness};
 use crate::expr::decimal::{
     lower_of_literal, lower_short, shortest, upper_of_literal, upper_short,
 };
@@ -63,11 +63,11 @@ pub(super) fn exit_time(
         Some(ExitTime::Progress(c)) => ctx.certificate(region, abs, leaf, &c, false),
         Some(ExitTime::Decay(c)) => ctx.certificate(region, abs, leaf, &c, true),
         Some(ExitTime::Assume(t)) => match ctx.equilibrium(set, leaf) {
-            Some(w) => Finding::new(Verdict::Refuted, None, Some(w.clone()), equilibrium_detail(ctx.design, &name, &w, Some(t))),
+            Some(w) => Finding::new(Verdict::Refuted, None, Some(w.clone()), equilibrium_detail(ctx.design, &name, &w.state, Some(t))),
             None => Finding::new(Verdict::Assumed, Some(t), None, format!("τ = {} assumed by the spec (no equilibrium of `{name}`'s field was found in Ω_{name} \\ S_0)", shortest(t))),
         },
         None => match ctx.equilibrium(set, leaf) {
-            Some(w) => Finding::new(Verdict::Refuted, None, Some(w.clone()), equilibrium_detail(ctx.design, &name, &w, None)),
+            Some(w) => Finding::new(Verdict::Refuted, None, Some(w.clone()), equilibrium_detail(ctx.design, &name, &w.state, None)),
             None => Finding::new(Verdict::Unknown, None, None, format!("no exit-time certificate or assumption for `{name}`; add \"exit_time\" to the leaf")),
         },
     };
@@ -86,7 +86,7 @@ pub(super) fn exit_time(
         detail,
         path,
     )
-    .witness(witness)
+    .witnessed(witness)
     .engine(engine)
     .millis(ctx.millis);
     LeafExitTime {
@@ -123,7 +123,7 @@ fn outside_success(design: &Design, leaf: usize) -> ExprId {
 struct Finding {
     verdict: Verdict,
     tau: Option<f64>,
-    witness: Option<Vec<f64>>,
+    witness: Option<Witness>,
     detail: String,
 }
 
@@ -131,7 +131,7 @@ impl Finding {
     fn new(
         verdict: Verdict,
         tau: Option<f64>,
-        witness: Option<Vec<f64>>,
+        witness: Option<Witness>,
         detail: String,
     ) -> Finding {
         Finding {
@@ -191,7 +191,7 @@ impl Ctx<'_> {
 
     /// A state of `set` where the leaf's field vanishes, certified over
     /// the reals (at the point, or by Miranda's theorem on a box around it).
-    fn equilibrium(&mut self, set: ExprId, leaf: usize) -> Option<Vec<f64>> {
+    fn equilibrium(&mut self, set: ExprId, leaf: usize) -> Option<Witness> {
         let field = self.design.closed_loop(leaf);
         let pool = &self.design.model.pool;
         let zero = pool.num(0.0);
@@ -302,8 +302,8 @@ impl Ctx<'_> {
             match self.ask(Query::from(q)) {
                 Answer::No => {}
                 Answer::Yes(w) => {
-                    let got = self.value(vdot, &w);
-                    let detail = format!("at {}: d/dt V = {} > {rate_text} (V = {v_text}), so the certificate fails on cl(Ω \\ S_0)", format_state(self.design, &w), shortest(got));
+                    let got = self.value(vdot, &w.state);
+                    let detail = format!("at {}: d/dt V = {} > {rate_text} (V = {v_text}), so the certificate fails on cl(Ω \\ S_0)", format_state(self.design, &w.state), shortest(got));
                     return Some(Finding::new(Verdict::Refuted, None, Some(w), detail));
                 }
                 Answer::Maybe(why) => {
@@ -412,7 +412,7 @@ impl Ctx<'_> {
             match self.ask(Query::from(q)) {
                 Answer::No => {}
                 Answer::Yes(w) => {
-                    let detail = format!("at {}: the fields of this leaf and of `{name_j}` can hold the state on their shared surface (Filippov sliding), and along the sliding motion d/dt V > {rate_text} (V = {v_text}), so the certificate fails there", format_state(self.design, &w));
+                    let detail = format!("at {}: the fields of this leaf and of `{name_j}` can hold the state on their shared surface (Filippov sliding), and along the sliding motion d/dt V > {rate_text} (V = {v_text}), so the certificate fails there", format_state(self.design, &w.state));
                     return Some(Finding::new(Verdict::Refuted, None, Some(w), detail));
                 }
                 Answer::Maybe(why) => {
@@ -504,14 +504,14 @@ impl Ctx<'_> {
                     "the given bounds [{}, {}] do not hold: V = {} at {}",
                     shortest(lo),
                     shortest(hi),
-                    shortest(self.value(c.v, &w)),
-                    format_state(self.design, &w)
+                    shortest(self.value(c.v, &w.state)),
+                    format_state(self.design, &w.state)
                 )),
                 Answer::Maybe(why) => Err(format!("could not check the given bounds: {why}")),
             };
         }
         let start = match self.ask(Query::from(region)) {
-            Answer::Yes(w) => self.value(c.v, &w),
+            Answer::Yes(w) => self.value(c.v, &w.state),
             Answer::No => return Ok((0.0, 0.0)),
             Answer::Maybe(why) => {
                 return Err(format!("could not find a state of cl(Ω \\ S_0): {why}"))

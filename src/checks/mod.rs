@@ -20,6 +20,7 @@ pub(crate) mod upward;
 
 use crate::design::Design;
 use crate::dynamics;
+use crate::dynamics::solve::Witness;
 use crate::expr::{ExprId, ExprPool, Program};
 
 pub use preflight::{analyse_checked, apply_evidence, claimed_order, preflight};
@@ -284,6 +285,9 @@ pub struct Check {
     pub verdict: Verdict,
     /// A state (model order) showing the refutation.
     pub witness: Option<Vec<f64>>,
+    /// How the witness is certified over the reals (none for simulation
+    /// evidence, which certifies nothing).
+    pub provenance: Option<Provenance>,
     pub detail: String,
     pub engine: Engine,
     pub millis: u64,
@@ -307,6 +311,7 @@ impl Check {
             subject,
             verdict,
             witness: None,
+            provenance: None,
             detail,
             engine: Engine::Z3,
             millis: 0,
@@ -319,9 +324,17 @@ impl Check {
         self.name.severity()
     }
 
-    /// The state that shows the verdict.
+    /// The state that shows the verdict, uncertified (simulation
+    /// evidence).
     pub fn witness(mut self, witness: Option<Vec<f64>>) -> Check {
         self.witness = witness;
+        self
+    }
+
+    /// The certified state that shows the verdict, with its provenance.
+    pub(crate) fn witnessed(mut self, witness: Option<Witness>) -> Check {
+        self.provenance = witness.as_ref().map(|w| w.certificate.into());
+        self.witness = witness.map(|w| w.state);
         self
     }
 
@@ -607,18 +620,42 @@ fn solve_all(design: &Design, formulas: &[ExprId], settings: &Settings) -> Vec<A
     dynamics::solve::Solver::new(&design.model, *settings).ask_all(&queries)
 }
 
+/// How a witness was certified over the reals: its provenance.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Provenance {
+    /// The condition holds at the printed state itself (outward-rounded
+    /// intervals).
+    Point,
+    /// A real state where it holds lies within this distance of the
+    /// printed one (per coordinate, relative to max(1, |x|)).
+    Box(f64),
+    /// Exact rational arithmetic at the printed state.
+    Exact,
+}
+
+impl From<dynamics::solve::Certificate> for Provenance {
+    fn from(c: dynamics::solve::Certificate) -> Provenance {
+        use dynamics::solve::Certificate as C;
+        match c {
+            C::Point => Provenance::Point,
+            C::Box(delta) => Provenance::Box(delta),
+            C::Exact => Provenance::Exact,
+        }
+    }
+}
+
 /// An obligation's verdict from its queries' answers.
 struct Combined {
     verdict: Verdict,
     /// A refuting state (a sat query of an unsat-proves obligation), or an
     /// example of a proved non-emptiness.
-    witness: Option<Vec<f64>>,
+    witness: Option<Witness>,
     /// Why the verdict is unknown.
     unknown: Option<String>,
 }
 
 impl Combined {
-    fn new(verdict: Verdict, witness: Option<Vec<f64>>, unknown: Option<String>) -> Combined {
+    fn new(verdict: Verdict, witness: Option<Witness>, unknown: Option<String>) -> Combined {
         Combined {
             verdict,
             witness,

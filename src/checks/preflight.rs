@@ -149,6 +149,8 @@ pub fn apply_evidence(design: &Design, analysis: &mut Analysis, evidence: &Evide
             evidence.seed,
         );
         check.witness = Some(witness);
+        // A simulated start state: evidence, certified by nothing.
+        check.provenance = None;
         if let Some(t) = analysis.tau.get_mut(leaf) {
             *t = (None, Verdict::Unknown);
         }

@@ -252,7 +252,7 @@ fn report(design: &Design, ob: &Obligation, combined: Combined, millis: u64) -> 
     };
     let detail = match (&why, &witness) {
         (Some(why), _) => format!("unknown: {why}"),
-        (None, w) => describe(design, ob, verdict, w.as_deref()),
+        (None, w) => describe(design, ob, verdict, w.as_ref().map(|w| w.state.as_slice())),
     };
     let witness = if verdict == Verdict::Refuted {
         witness
@@ -260,7 +260,7 @@ fn report(design: &Design, ob: &Obligation, combined: Combined, millis: u64) -> 
         None
     };
     Check::new(kind, subject, verdict, detail, path)
-        .witness(witness)
+        .witnessed(witness)
         .millis(millis)
 }
 

@@ -10,7 +10,7 @@ use crate::design::Design;
 use crate::dynamics::abstraction::Abstraction;
 use crate::dynamics::lie::{gradient, lie};
 use crate::dynamics::modes::{mode_closure, specialise};
-use crate::dynamics::solve::{surface_query, Answer, Solved, Solver, SolverSettings};
+use crate::dynamics::solve::{surface_query, Answer, Solved, Solver, SolverSettings, Witness};
 use crate::expr::{ExprId, Op2};
 
 /// One surface between two smooth fields: D1 is the side g·σ < 0.
@@ -153,7 +153,7 @@ fn manifold(design: &Design, s: &Surface, settings: SolverSettings) -> (Check, u
             Some(w.clone()),
             format!(
                 "at {}: ∇g vanishes on the surface, which is not a manifold there",
-                format_state(design, &w)
+                format_state(design, &w.state)
             ),
         ),
         Some(other) => (
@@ -215,7 +215,7 @@ fn repulsion(design: &Design, s: &Surface, settings: SolverSettings) -> (Check, 
     let solved = Solver::new(&design.model, settings).ask_all(&queries);
     let (verdict, witness, detail) = match first_decisive(&solved) {
         None => (Verdict::Proved, None, "at every surface point one field points across (crossing or attractive sliding): unique Filippov solutions".to_string()),
-        Some(Answer::Yes(w)) => (Verdict::Refuted, Some(w.clone()), format!("at {}: neither field points across the surface (repulsive or tangent), so solutions starting there need not be unique", format_state(design, &w))),
+        Some(Answer::Yes(w)) => (Verdict::Refuted, Some(w.clone()), format!("at {}: neither field points across the surface (repulsive or tangent), so solutions starting there need not be unique", format_state(design, &w.state))),
         Some(other) => (Verdict::Unknown, None, format!("could not rule out repulsive points: {}", reason(&other))),
     };
     check(
@@ -249,7 +249,7 @@ fn check(
     kind: CheckKind,
     s: &Surface,
     verdict: Verdict,
-    witness: Option<Vec<f64>>,
+    witness: Option<Witness>,
     detail: String,
     solved: &[Solved],
 ) -> (Check, usize) {
@@ -258,7 +258,7 @@ fn check(
     let answers: Vec<&Solved> = solved.iter().collect();
     (
         Check::new(kind, s.subject.clone(), verdict, detail, s.path.clone())
-            .witness(witness)
+            .witnessed(witness)
             .millis(millis)
             .engine(super::engine_of(&answers)),
         calls,

@@ -6,7 +6,7 @@ use super::{format_state, Check, CheckKind, Engine, Verdict};
 use crate::design::Design;
 use crate::dynamics::abstraction::{Abstraction, Move, Target};
 use crate::dynamics::graph::Prepares;
-use crate::dynamics::solve::{Answer, Query, Solver, SolverSettings};
+use crate::dynamics::solve::{Answer, Query, Solver, SolverSettings, Witness};
 use crate::tree::Status;
 
 /// Where ≤_f came from.
@@ -82,11 +82,11 @@ fn new_check(
     kind: CheckKind,
     subject: Vec<String>,
     verdict: Verdict,
-    witness: Option<Vec<f64>>,
+    witness: Option<Witness>,
     detail: String,
     path: String,
 ) -> Check {
-    Check::new(kind, subject, verdict, detail, path).witness(witness)
+    Check::new(kind, subject, verdict, detail, path).witnessed(witness)
 }
 
 /// The check as unknown when the abstraction may be missing cells or moves.
@@ -149,7 +149,7 @@ fn acyclic(
             " (e.g. {} → {} at {})",
             path[0],
             path[1],
-            format_state(design, w)
+            format_state(design, &w.state)
         );
     }
     detail += "; acyclicity is sufficient for Theorem 4, not necessary — cyclic switching can still converge";
@@ -276,7 +276,7 @@ fn sinks(
             Answer::Yes(w) => {
                 let detail = format!(
                     "at {} (leaf `{leaf}` active, root {}): no surface of this part of Ω_{leaf} can be crossed, so trajectories here never leave it and never reach S_0",
-                    format_state(design, w),
+                    format_state(design, &w.state),
                     part.root.name()
                 );
                 let (verdict, witness) = if abs.incomplete.is_some() {
@@ -393,7 +393,7 @@ fn violation<'a>(abs: &'a Abstraction, leaf: usize, le: &[Vec<bool>]) -> Option<
 /// with why the crossing could not be ruled out.
 struct ShownViolation {
     verdict: Verdict,
-    witness: Option<Vec<f64>>,
+    witness: Option<Witness>,
     detail: String,
 }
 
@@ -426,8 +426,8 @@ fn shown_violation(
     };
     match &answer {
         Answer::Yes(w) => {
-            let rate = crossing_rate(design, leaf, m, w);
-            let detail = format!("at {}: on the surface of `{surface}`, {rate}: the controller of `{name}` drives the state out of Λ_{name} into {into}", format_state(design, w));
+            let rate = crossing_rate(design, leaf, m, &w.state);
+            let detail = format!("at {}: on the surface of `{surface}`, {rate}: the controller of `{name}` drives the state out of Λ_{name} into {into}", format_state(design, &w.state));
             ShownViolation {
                 verdict: Verdict::Refuted,
                 witness: Some(w.clone()),

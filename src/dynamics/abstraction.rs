@@ -66,7 +66,9 @@
 use super::closure::Closures;
 use super::lie::{lie, lie_series};
 use super::modes::{all_modes, mode_closure, specialise, Mode};
-use super::solve::{surface_query, Answer, Query, Reason, Solved, Solver, SolverSettings};
+use super::solve::{
+    surface_query, Answer, Certificate, Query, Reason, Solved, Solver, SolverSettings, Witness,
+};
 use super::surface::{Sign, SignMemo, SurfaceTable};
 use crate::design::Design;
 use crate::expr::{DerivativeStop, ExprId, ExprPool, Op1, Op2, VarId, MAX_JUNCTION_TERMS};
@@ -91,6 +93,24 @@ pub const JOINT_CORNERS: usize = 3;
 /// Why the moves stop being built when the run's deadline passes (the
 /// queries after it would all be unknown; the formulas for them can take
 /// seconds on huge terms, outside any query's limit).
+/// The boxes (relative half-widths) on which `certify_move` certified a
+/// crossing: under the closed loop (a certain move) and under the source
+/// leaf's own field (an escape).
+#[derive(Clone, Copy, Debug, Default)]
+struct Certified {
+    closed_loop: Option<f64>,
+    own: Option<f64>,
+}
+
+/// A crossing state certified on the box of relative half-width `delta`
+/// around it: a real crossing lies in that box.
+fn on_box(state: &[f64], delta: f64) -> Witness {
+    Witness {
+        state: state.to_vec(),
+        certificate: Certificate::Box(delta),
+    }
+}
+
 /// Why building the moves must stop now, if it must: the run's deadline
 /// passed, or the formulas outgrew the pool's junction limit.
 fn stop_building(design: &Design) -> Option<String> {
@@ -158,7 +178,7 @@ pub struct Move {
     /// A certified state from which the source leaf's *own* field carries
     /// the state across (what H1 and domain invariance are about, even
     /// where the closed loop would slide instead).
-    pub escape: Option<Vec<f64>>,
+    pub escape: Option<Witness>,
 }
 
 /// One leaf's closed-loop field split into smooth modes.
@@ -1036,16 +1056,9 @@ impl Abstraction {
 
     /// Pushes the move of an arrival whose strict first-order crossing
     /// holds at `w`: certain if `certified` (from `certify_move`).
-    fn push_crossing(
-        &mut self,
-        design: &Design,
-        c: &Candidate,
-        w: &[f64],
-        certified: (bool, bool),
-    ) {
-        let (certain, own) = certified;
-        let answer = if certain {
-            Answer::Yes(w.to_vec())
+    fn push_crossing(&mut self, design: &Design, c: &Candidate, w: &[f64], certified: Certified) {
+        let answer = if let Some(delta) = certified.closed_loop {
+            Answer::Yes(on_box(w, delta))
         } else {
             Answer::Maybe(Reason::Uncertain(format!(
                 "a crossing state was found near {} but the crossing could not be certified on a box around it",
@@ -1060,8 +1073,8 @@ impl Abstraction {
             answer,
             c.transition,
         );
-        if let (true, Some(m)) = (own, self.moves.last_mut()) {
-            m.escape = Some(w.to_vec());
+        if let (Some(delta), Some(m)) = (certified.own, self.moves.last_mut()) {
+            m.escape = Some(on_box(w, delta));
         }
     }
 
@@ -1090,9 +1103,9 @@ impl Abstraction {
                 Answer::No => rest.push(c),
                 Answer::Yes(w) if c.strict.is_some() => {
                     let certified =
-                        self.certify_move(design, c.from, c.to, c.surface, c.transition, &w);
-                    if certified.0 {
-                        self.push_crossing(design, &c, &w, certified);
+                        self.certify_move(design, c.from, c.to, c.surface, c.transition, &w.state);
+                    if certified.closed_loop.is_some() {
+                        self.push_crossing(design, &c, &w.state, certified);
                     } else {
                         unsettled.push(c);
                     }
@@ -1108,8 +1121,8 @@ impl Abstraction {
             match answer {
                 Answer::Yes(w) if c.strict.is_some() => {
                     let certified =
-                        self.certify_move(design, c.from, c.to, c.surface, c.transition, &w);
-                    self.push_crossing(design, &c, &w, certified);
+                        self.certify_move(design, c.from, c.to, c.surface, c.transition, &w.state);
+                    self.push_crossing(design, &c, &w.state, certified);
                 }
                 _ => rest.push(c),
             }
@@ -1139,10 +1152,10 @@ impl Abstraction {
             let answer = match answer {
                 Answer::No => continue,
                 Answer::Yes(w) => match c.transition {
-                    Transition::Arrive { .. } => Answer::Maybe(Reason::Tangency(w)),
+                    Transition::Arrive { .. } => Answer::Maybe(Reason::Tangency(w.state)),
                     Transition::Leave { .. } => Answer::Maybe(Reason::Uncertain(format!(
                         "the state may leave the surface after moving along it near {}",
-                        crate::expr::decimal::tuple(&w)
+                        crate::expr::decimal::tuple(&w.state)
                     ))),
                 },
                 other => other,
@@ -1379,9 +1392,9 @@ impl Abstraction {
         s: usize,
         t: Transition,
         w: &[f64],
-    ) -> (bool, bool) {
+    ) -> Certified {
         let Transition::Arrive { up } = t else {
-            return (false, false);
+            return Certified::default();
         };
         let g = self.surfaces.surfaces[s].g;
         let (from_leaf, to_leaf) = (self.parts[p].leaf, self.parts[q].leaf);
@@ -1415,7 +1428,7 @@ impl Abstraction {
         let beyond = self.at_sign(pool, self.parts[q].formula, s, far);
         let solver = Solver::new(&design.model, settings_for_certificates());
         let deltas = [1e-9, 1e-7, 1e-5, 1e-3];
-        let closed_loop = deltas.into_iter().any(|delta| {
+        let closed_loop = deltas.into_iter().find(|&delta| {
             from_modes.iter().any(|[open, push]| {
                 let arrive = [before, *open, *push, owns];
                 if solver.certain_on_box(w, delta, &arrive, g) {
@@ -1428,14 +1441,15 @@ impl Abstraction {
             })
         });
         // The source leaf's own flow (whatever the target's field does).
-        let own = closed_loop
-            || deltas.into_iter().any(|delta| {
+        let own = closed_loop.or_else(|| {
+            deltas.into_iter().find(|&delta| {
                 from_modes.iter().any(|[open, push]| {
                     let across = [before, *open, *push, beyond];
                     solver.certain_on_box(w, delta, &across, g)
                 })
-            });
-        (closed_loop, own)
+            })
+        });
+        Certified { closed_loop, own }
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -1620,16 +1634,13 @@ impl Abstraction {
     fn push_space_exit(&mut self, design: &Design, c: SpaceExit, answer: Answer) {
         let answer = match answer {
             Answer::No => return,
-            Answer::Yes(w) => {
-                if self.certify_exit(design, c.from, c.target, c.g, &w) {
-                    Answer::Yes(w)
-                } else {
-                    Answer::Maybe(Reason::Uncertain(format!(
-                        "an exit state was found near {} but the exit could not be certified on a box around it",
-                        crate::expr::decimal::tuple(&w)
-                    )))
-                }
-            }
+            Answer::Yes(w) => match self.certify_exit(design, c.from, c.target, c.g, &w.state) {
+                Some(delta) => Answer::Yes(on_box(&w.state, delta)),
+                None => Answer::Maybe(Reason::Uncertain(format!(
+                    "an exit state was found near {} but the exit could not be certified on a box around it",
+                    crate::expr::decimal::tuple(&w.state)
+                ))),
+            },
             other => other,
         };
         let escape = match &answer {
@@ -1714,28 +1725,22 @@ impl Abstraction {
         target: Target,
         g: ExprId,
         w: &[f64],
-    ) -> bool {
+    ) -> Option<f64> {
         let leaf = self.parts[p].leaf;
         let lf = &self.fields[leaf];
-        let Some((_, _, field)) = lf.modes.first().filter(|_| lf.switches.is_empty()) else {
-            return false;
-        };
+        let (_, _, field) = lf.modes.first().filter(|_| lf.switches.is_empty())?;
         let field = field.clone();
         let states = design.model.states.clone();
         let pool = &design.model.pool;
-        let Some(l1) = self.derived(g, lie(pool, g, &field, &states)) else {
-            return false;
-        };
+        let l1 = self.derived(g, lie(pool, g, &field, &states))?;
         let zero = pool.num(0.0);
         let part = self.parts[p].formula;
         match target {
             Target::Face(j, upper) => {
                 let falls = pool.binary(Op2::Lt, l1, zero);
                 let solver = Solver::new(&design.model, settings_for_certificates());
-                let Some((lo, hi)) = design.model.domain[j] else {
-                    return false;
-                };
-                [1e-9, 1e-7, 1e-5, 1e-3].into_iter().any(|delta| {
+                let (lo, hi) = design.model.domain[j]?;
+                [1e-9, 1e-7, 1e-5, 1e-3].into_iter().find(|&delta| {
                     let bx: Vec<(f64, f64)> = w
                         .iter()
                         .enumerate()
@@ -1754,9 +1759,7 @@ impl Abstraction {
                 })
             }
             Target::Constraint(s) => {
-                let Some(c) = design.model.constraint else {
-                    return false;
-                };
+                let c = design.model.constraint?;
                 // Which side is inside: the witness came from an arrival query.
                 let sides: Vec<[ExprId; 4]> =
                     [(true, Sign::Neg, Sign::Pos), (false, Sign::Pos, Sign::Neg)]
@@ -1773,13 +1776,13 @@ impl Abstraction {
                         })
                         .collect();
                 let solver = Solver::over(&design.model, settings_for_certificates(), None);
-                sides.iter().any(|formulas| {
-                    [1e-9, 1e-7, 1e-5, 1e-3]
-                        .into_iter()
-                        .any(|delta| solver.certain_on_box(w, delta, formulas, g))
+                [1e-9, 1e-7, 1e-5, 1e-3].into_iter().find(|&delta| {
+                    sides
+                        .iter()
+                        .any(|formulas| solver.certain_on_box(w, delta, formulas, g))
                 })
             }
-            Target::Part(_) => false,
+            Target::Part(_) => None,
         }
     }
 
@@ -1833,7 +1836,7 @@ impl Abstraction {
                 Answer::No => continue,
                 Answer::Yes(w) => Answer::Maybe(Reason::Uncertain(format!(
                     "the state may wrap around near {}",
-                    crate::expr::decimal::tuple(&w)
+                    crate::expr::decimal::tuple(&w.state)
                 ))),
                 other => other,
             };

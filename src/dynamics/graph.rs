@@ -3,7 +3,7 @@
 //! reachability order, and longest chains (Theorem 4's N and t′).
 
 use super::abstraction::{Abstraction, Target};
-use super::solve::Answer;
+use super::solve::{Answer, Witness};
 use petgraph::algo::tarjan_scc;
 use petgraph::graph::{DiGraph, NodeIndex};
 
@@ -11,8 +11,8 @@ use petgraph::graph::{DiGraph, NodeIndex};
 pub struct Edge {
     pub from: usize,
     pub to: usize,
-    /// A crossing state, when the solver produced one.
-    pub witness: Option<Vec<f64>>,
+    /// A certified crossing state, when the move is certain.
+    pub witness: Option<Witness>,
 }
 
 /// Leaf-level transitions (model leaf indices).

@@ -8,6 +8,7 @@
 
 use crate::expr::{ExprId, ExprPool, Op2};
 use crate::smt::{self, SatOutcome};
+pub use crate::smt::{Certificate, Witness};
 use crate::spec::Model;
 use std::time::{Duration, Instant};
 
@@ -72,8 +73,9 @@ impl std::fmt::Display for Reason {
 pub enum Answer {
     /// Proved unsatisfiable.
     No,
-    /// Satisfied over the reals at (or within a certified box around) this state.
-    Yes(Vec<f64>),
+    /// Satisfied over the reals at (or within a certified box around) this
+    /// state; the witness says which (its provenance).
+    Yes(Witness),
     /// Not decided, with the reason.
     Maybe(Reason),
 }
@@ -190,7 +192,7 @@ impl<'a> Solver<'a> {
                 swept = stats.swept;
                 match outcome {
                     SatOutcome::Unsat => Answer::No,
-                    SatOutcome::Sat(w) => Answer::Yes(w.state),
+                    SatOutcome::Sat(w) => Answer::Yes(w),
                     SatOutcome::Unknown(why) => Answer::Maybe(Reason::Query(why)),
                 }
             }

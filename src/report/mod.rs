@@ -121,6 +121,17 @@ pub struct CheckReport {
     /// certified over the reals; only on refuted checks.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub witness: Option<IndexMap<String, f64>>,
+    /// How the witness is certified over the reals: `point` (the condition
+    /// holds at the printed state, by outward-rounded intervals), `box` (a
+    /// real state where it holds lies within `witness_within` of the
+    /// printed one) or `exact` (exact rational arithmetic at the printed
+    /// state). Absent for simulation evidence, which certifies nothing.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub witness_certified: Option<WitnessCertified>,
+    /// With `witness_certified: box`: the box's half-width per coordinate,
+    /// relative to max(1, |x|).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub witness_within: Option<f64>,
     /// What was shown, or why it failed, or why it is unknown.
     pub detail: String,
     /// `error` (fails the gate when refuted or unknown) or `warning`
@@ -229,6 +240,26 @@ pub enum CheckVerdict {
     Refuted,
     Unknown,
     Assumed,
+}
+
+/// How a witness is certified over the reals (see `CheckReport`).
+#[derive(Serialize, Debug, Clone, Copy, PartialEq, Eq, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum WitnessCertified {
+    Point,
+    Box,
+    Exact,
+}
+
+/// The report's provenance fields of a check's witness.
+fn provenance(c: &Check) -> (Option<WitnessCertified>, Option<f64>) {
+    use crate::checks::Provenance;
+    match c.provenance.filter(|_| c.witness.is_some()) {
+        None => (None, None),
+        Some(Provenance::Point) => (Some(WitnessCertified::Point), None),
+        Some(Provenance::Box(delta)) => (Some(WitnessCertified::Box), Some(delta)),
+        Some(Provenance::Exact) => (Some(WitnessCertified::Exact), None),
+    }
 }
 
 /// How a bound is known: `proved`, `assumed` or `unknown`.
@@ -468,6 +499,8 @@ impl Report {
                         .zip(w.iter().copied())
                         .collect()
                 }),
+                witness_certified: provenance(c).0,
+                witness_within: provenance(c).1,
                 detail: c.detail.clone(),
                 severity: c.severity(),
                 engine: c.engine,
