@@ -183,7 +183,7 @@ pub struct Move {
 
 /// One leaf's closed-loop field split into smooth modes.
 #[derive(Clone, Debug)]
-pub struct LeafField {
+pub(crate) struct LeafField {
     pub field: Vec<ExprId>,
     pub switches: Vec<super::atoms::Switch>,
     /// Realisable open modes: (mode, its closure, the smooth field there).
@@ -199,7 +199,7 @@ pub struct LeafField {
 
 /// A surface where two leaves' regions meet (for Theorem 3).
 #[derive(Clone, Debug)]
-pub struct Adjacency {
+pub(crate) struct Adjacency {
     pub from_leaf: usize,
     pub to_leaf: usize,
     pub crossed: Crossed,
@@ -214,18 +214,20 @@ pub struct Abstraction {
     pub surfaces: SurfaceTable,
     pub parts: Vec<Part>,
     pub moves: Vec<Move>,
-    pub fields: Vec<LeafField>,
-    pub adjacencies: Vec<Adjacency>,
+    /// Per leaf: its field in smooth modes (internal: the modes' tuples
+    /// are the abstraction's working form, not an API).
+    pub(crate) fields: Vec<LeafField>,
+    pub(crate) adjacencies: Vec<Adjacency>,
     /// Per part: an outer box of its closure (`None`: empty).
     pub boxes: Vec<Option<Vec<(f64, f64)>>>,
     /// Per leaf: its field mentions a periodic state outside sin/cos, so it
     /// may jump at the wrap (sliding there is not analysed).
-    pub wrap_discontinuous: Vec<bool>,
+    pub(crate) wrap_discontinuous: Vec<bool>,
     /// Why the abstraction may be missing moves (then nothing that relies
     /// on it may be called proved).
     pub incomplete: Option<String>,
     /// Per leaf: its parts are in this abstraction.
-    pub built_for: Vec<bool>,
+    pub(crate) built_for: Vec<bool>,
     pub queries: usize,
     pub millis: u64,
     /// z3 checks behind the moves (0: none reached z3).
