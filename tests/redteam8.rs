@@ -20,7 +20,7 @@ mod common;
 use common::random::Gen;
 use common::reference::{apply1, apply2, clamp, same, truth};
 use ctbt::expr::{
-    parse, ExprId, ExprPool, Node, Op2, Op3, Program, Resolve, Resolved, Type, VarId, VarKind,
+    parse, ExprId, ExprPool, Node, Op3, Program, Resolve, Resolved, Type, VarId, VarKind,
 };
 use ctbt::internals::dynamics::{Sign, SignMemo, SurfaceTable};
 use std::collections::HashMap;
@@ -160,12 +160,24 @@ const FAMILIES: &[Family] = &[
     },
     // 2: y = 1.5
     Family {
-        forms: &["y > 1.5", "2*y <= 3", "1.5 >= y", "not (y < 1.5)", "y - 1.5 != 0"],
+        forms: &[
+            "y > 1.5",
+            "2*y <= 3",
+            "1.5 >= y",
+            "not (y < 1.5)",
+            "y - 1.5 != 0",
+        ],
         inside: &[],
     },
     // 3: x = y
     Family {
-        forms: &["x < y", "y > x", "x - y >= 0", "not (y - x > 0)", "2*x == 2*y"],
+        forms: &[
+            "x < y",
+            "y > x",
+            "x - y >= 0",
+            "not (y - x > 0)",
+            "2*x == 2*y",
+        ],
         inside: &[],
     },
     // 4: xy = 2
@@ -185,7 +197,12 @@ const FAMILIES: &[Family] = &[
     },
     // 6: sin(x) = 0.5 (opaque, never exactly zero at a dyadic point)
     Family {
-        forms: &["sin(x) < 0.5", "0.5 <= sin(x)", "2*sin(x) > 1", "not (sin(x) >= 0.5)"],
+        forms: &[
+            "sin(x) < 0.5",
+            "0.5 <= sin(x)",
+            "2*sin(x) > 1",
+            "not (sin(x) >= 0.5)",
+        ],
         inside: &[],
     },
     // 7: a numeric `if` holding a comparison of family 0
@@ -195,7 +212,11 @@ const FAMILIES: &[Family] = &[
     },
     // 8: |x − y| = 1
     Family {
-        forms: &["abs(x - y) < 1", "not (abs(x - y) >= 1)", "2*abs(x - y) <= 2"],
+        forms: &[
+            "abs(x - y) < 1",
+            "not (abs(x - y) >= 1)",
+            "2*abs(x - y) <= 2",
+        ],
         inside: &[],
     },
     // 9: max(x, y) = 4
@@ -232,6 +253,31 @@ const FAMILIES: &[Family] = &[
     Family {
         forms: &["if(x < 3, y, 2*y) - 2 <= 0", "0 >= if(x < 3, y, 2*y) - 2"],
         inside: &[0],
+    },
+    // 14: a junction inside a numeric if
+    Family {
+        forms: &[
+            "if(x < 3 and y > 1.5, x, y) < 2",
+            "2 > if(x < 3 and y > 1.5, x, y)",
+        ],
+        inside: &[0, 2],
+    },
+    // 15: substituting x < 3 inside gives back x < 3 itself (family 0)
+    Family {
+        forms: &["if(x < 3, x, 0) < 3", "3 > if(x < 3, x, 0)"],
+        inside: &[0],
+    },
+    // 16 and 17: a comparison inside a comparison inside a numeric if
+    Family {
+        forms: &["if(x < 3, y, x) > 2", "2 < if(x < 3, y, x)"],
+        inside: &[0],
+    },
+    Family {
+        forms: &[
+            "if(if(x < 3, y, x) > 2, x, y) >= 1",
+            "1 <= if(if(x < 3, y, x) > 2, x, y)",
+        ],
+        inside: &[0, 16],
     },
 ];
 
@@ -285,6 +331,10 @@ fn sample_points(g: &mut Gen, random: usize) -> Vec<[f64; 2]> {
         // if(y > 5.5, x, y) = 1
         [1.0, 5.75],
         [2.0, 1.0],
+        // the nested ifs
+        [2.0, 3.0],
+        [4.0, 2.0],
+        [1.0, 1.0],
     ];
     for _ in 0..random {
         pts.push([g.below(97) as f64 / 16.0, g.below(97) as f64 / 16.0]);
@@ -519,7 +569,11 @@ fn substitution_preserves_the_value_wherever_the_surface_has_that_sign() {
         &mut memo,
         &mut tally,
     );
-    eprintln!("{tally:?} over {} roots, {} surfaces", roots.len(), table.surfaces.len());
+    eprintln!(
+        "{tally:?} over {} roots, {} surfaces",
+        roots.len(),
+        table.surfaces.len()
+    );
     assert!(tally.points.iter().all(|&n| n > 2_000), "{tally:?}");
     assert!(tally.changed * 4 > tally.substitutions, "{tally:?}");
 }
@@ -631,7 +685,11 @@ fn wide_deep_and_many_surface_formulas_substitute_exactly() {
     let roots = vec![wide_or, wide_and, blocks, deep, bounds];
     let mut table = SurfaceTable::default();
     table.extend(pool, &roots);
-    assert!(table.surfaces.len() > 80, "{} surfaces", table.surfaces.len());
+    assert!(
+        table.surfaces.len() > 80,
+        "{} surfaces",
+        table.surfaces.len()
+    );
     // Points on each surface (y = 0: x = i/8; y = 2: x = i/4) and between.
     let mut points: Vec<[f64; 2]> = (1..=80)
         .flat_map(|i| [[i as f64 / 8.0, 0.0], [i as f64 / 4.0, 2.0]])
@@ -706,7 +764,10 @@ fn one_shared_memo_in_random_order_answers_as_fresh_ones() {
             }
         }
     }
-    assert!(changed > 1_000, "{changed} of 4000 substitutions changed a term");
+    assert!(
+        changed > 1_000,
+        "{changed} of 4000 substitutions changed a term"
+    );
 }
 
 /// A formula with no comparison on surface k comes back as the very same
@@ -745,11 +806,21 @@ fn a_formula_without_a_comparison_on_k_is_returned_as_it_is() {
             let e = formula(&mut g, &lab, &allowed, depth, &mut bank);
             let before = pool.len();
             for s in Sign::ALL {
-                assert_eq!(table.at_sign(pool, e, k, s), e, "`{}` on {k}", short(pool, e));
+                assert_eq!(
+                    table.at_sign(pool, e, k, s),
+                    e,
+                    "`{}` on {k}",
+                    short(pool, e)
+                );
                 assert_eq!(table.at_sign_with(pool, e, k, s, &mut memo), e);
                 same_ids += 2;
             }
-            assert_eq!(pool.len(), before, "nothing interned for `{}`", short(pool, e));
+            assert_eq!(
+                pool.len(),
+                before,
+                "nothing interned for `{}`",
+                short(pool, e)
+            );
         }
         // And one that does hold one changes (for a strict form, at some sign).
         let with = pool.and([forms[f][0], bank[0]]);
@@ -801,7 +872,11 @@ fn design_leaf_predicates_substitute_soundly() {
     let roots = d.model.leaf_predicates();
     let mut table = SurfaceTable::default();
     table.extend(pool, &roots);
-    assert!(table.surfaces.len() >= 8, "{} surfaces", table.surfaces.len());
+    assert!(
+        table.surfaces.len() >= 8,
+        "{} surfaces",
+        table.surfaces.len()
+    );
     let points = sample_points(&mut g, 50);
     let mut tally = Tally::default();
     let mut memo = SignMemo::default();
@@ -954,7 +1029,14 @@ fn junctions_built_from_two_threads_count_once() {
         };
         for i in order {
             let ts = (0..widths[i]).map(|t| atoms[(i + 3 * t) % atoms.len()]);
-            ids.push((i, if i % 2 == 0 { pool.and(ts) } else { pool.or(ts) }));
+            ids.push((
+                i,
+                if i % 2 == 0 {
+                    pool.and(ts)
+                } else {
+                    pool.or(ts)
+                },
+            ));
         }
         ids.sort();
         ids
@@ -1087,7 +1169,13 @@ impl std::fmt::Display for Row {
         write!(
             f,
             "{}: {} {} {} engine {} ({} ms): {}",
-            self.file, self.check, self.subject, self.verdict, self.engine, self.millis, self.detail
+            self.file,
+            self.check,
+            self.subject,
+            self.verdict,
+            self.engine,
+            self.millis,
+            self.detail
         )
     }
 }
@@ -1184,7 +1272,10 @@ fn one_state_affine(g: &mut Gen) -> String {
     let exit = if g.below(2) == 0 {
         r#""exit_time": {"assume": 20}"#.to_string()
     } else {
-        format!(r#""exit_time": {{"progress": {{"V": "{t} - x", "rate": {}}}}}"#, a.min(b) / 4.0)
+        format!(
+            r#""exit_time": {{"progress": {{"V": "{t} - x", "rate": {}}}}}"#,
+            a.min(b) / 4.0
+        )
     };
     format!(
         r#"{{"ctbt": 1, "name": "one", "state": ["x"], "input": ["u"],
@@ -1216,7 +1307,10 @@ fn one_state_affine_designs_never_name_z3() {
         }
         all.extend(rs);
     }
-    assert!(theorem3_proved >= 6, "{theorem3_proved} proved theorem3 checks");
+    assert!(
+        theorem3_proved >= 6,
+        "{theorem3_proved} proved theorem3 checks"
+    );
     let bad = engine_violations(&all, &engines);
     assert!(bad.is_empty(), "{}", bad.join("\n"));
 }
@@ -1234,7 +1328,10 @@ fn theorem3_on_lines_of_a_planar_linear_design_is_not_z3() {
     let (_dir, path) = common::temp_spec(text);
     let r = check_json(&path, &[]).expect("a report");
     let rs = rows("lin2", &r);
-    let t3: Vec<&Row> = rs.iter().filter(|r| r.check.starts_with("theorem3")).collect();
+    let t3: Vec<&Row> = rs
+        .iter()
+        .filter(|r| r.check.starts_with("theorem3"))
+        .collect();
     assert!(t3.len() >= 4, "{} theorem3 checks", t3.len());
     for row in t3 {
         assert_eq!(row.verdict, "proved", "{row}");
@@ -1274,9 +1371,15 @@ fn an_incomplete_abstraction_leaves_acyclicity_without_z3() {
         .filter(|r| r.check == "theorem4.sinks" || r.check == "theorem4.invariance")
         .collect();
     assert!(!moves.is_empty());
-    assert!(moves.iter().all(|r| r.engine != "z3"), "the moves reached no z3");
+    assert!(
+        moves.iter().all(|r| r.engine != "z3"),
+        "the moves reached no z3"
+    );
     let acyclic = rs.iter().find(|r| r.check == "theorem4.acyclic").unwrap();
-    assert!(acyclic.detail.contains("the abstraction is incomplete"), "{acyclic}");
+    assert!(
+        acyclic.detail.contains("the abstraction is incomplete"),
+        "{acyclic}"
+    );
     assert_ne!(acyclic.engine, "z3", "{acyclic}");
 }
 
