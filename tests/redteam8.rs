@@ -386,6 +386,7 @@ fn short(pool: &ExprPool, e: ExprId) -> String {
 /// For every root, surface and sign: `at_sign` (fresh) equals
 /// `at_sign_with` (the shared `memo`), and at every point where g_k has
 /// that sign the substituted formula has the original's value.
+#[allow(clippy::needless_range_loop)] // k indexes surfaces, signs and values alike
 fn differential(
     pool: &ExprPool,
     states: &[VarId],
@@ -643,7 +644,7 @@ fn chained_substitutions_preserve_the_value_on_both_sides() {
 fn wide_deep_and_many_surface_formulas_substitute_exactly() {
     let lab = Lab::new();
     let pool = &lab.pool;
-    let mut g = Gen(0x64_64);
+    let mut g = Gen(0x6464);
     // Surface i: x − (i/16)·y = i/8, written as < or >=.
     let many: Vec<ExprId> = (1..=80)
         .map(|i| {
@@ -1414,4 +1415,43 @@ fn domain_defined_names_what_decided_it() {
         assert_eq!(row.verdict, "proved", "{row}");
         assert_ne!(row.engine, "z3", "{row}");
     }
+}
+
+/// Only the terms above a replaced comparison are rebuilt: one surface of
+/// an 80-term or inside blocks interns a handful of terms and one
+/// junction's worth of junction terms per level, not a copy of the rest.
+#[test]
+fn a_substitution_interns_only_the_path_to_its_comparison() {
+    let lab = Lab::new();
+    let pool = &lab.pool;
+    let many: Vec<ExprId> = (1..=80)
+        .map(|i| lab.f(&format!("x - {}*y < {}", i as f64 / 16.0, i as f64 / 8.0)))
+        .collect();
+    let wide_or = pool.or(many.clone());
+    let halves: Vec<ExprId> = many
+        .chunks(20)
+        .map(|c| pool.and(c.iter().copied()))
+        .collect();
+    let blocks = pool.and([wide_or, pool.or(halves)]);
+    let mut table = SurfaceTable::default();
+    table.extend(pool, &[blocks]);
+    assert_eq!(table.surfaces.len(), 80);
+    let mut memo = SignMemo::default();
+    let mut changed = 0;
+    for k in 0..80 {
+        // Zero makes the strict comparison false: the or loses a term,
+        // a quarter's and becomes false.
+        let (terms, junctions) = (pool.len(), pool.junction_terms());
+        let r = table.at_sign_with(pool, blocks, k, Sign::Zero, &mut memo);
+        assert_ne!(r, blocks);
+        changed += 1;
+        let new_terms = pool.len() - terms;
+        let new_junction_terms = pool.junction_terms() - junctions;
+        assert!(new_terms <= 4, "surface {k}: {new_terms} new terms");
+        assert!(
+            new_junction_terms <= 79 + 3 + 2,
+            "surface {k}: {new_junction_terms} new junction terms"
+        );
+    }
+    assert_eq!(changed, 80);
 }
