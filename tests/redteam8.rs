@@ -383,6 +383,45 @@ fn short(pool: &ExprPool, e: ExprId) -> String {
     }
 }
 
+/// The substitution the slow way, written here: every term rebuilt
+/// bottom-up through the pool's constructors, each comparison the table
+/// puts on surface k (`surfaces_of` of a comparison is its own surface)
+/// replaced by its truth at s. No skipping, so a substitution that skips
+/// too much (leaves a comparison on k in place) differs from it.
+fn slow_at_sign(pool: &ExprPool, table: &SurfaceTable, e: ExprId, k: usize, s: Sign) -> ExprId {
+    let mut map: HashMap<ExprId, ExprId> = HashMap::new();
+    for t in pool.topological(&[e]) {
+        let node = pool.node(t).clone();
+        let on_k = matches!(node, Node::Binary(op, _, _) if op.is_comparison())
+            && table.surfaces_of(pool, t) == [k];
+        let r = if on_k {
+            let truth = table.at_sign(pool, t, k, s);
+            assert!(
+                pool.as_bool(truth).is_some(),
+                "a comparison on {k} is a literal"
+            );
+            truth
+        } else {
+            let m = |c: &ExprId| map[c];
+            let kids = pool.children(t);
+            if kids.iter().all(|c| map[c] == *c) {
+                t
+            } else {
+                match &node {
+                    Node::Num(_) | Node::Bool(_) | Node::Var(_) => t,
+                    Node::Unary(op, a) => pool.unary(*op, m(a)),
+                    Node::Binary(op, a, b) => pool.binary(*op, m(a), m(b)),
+                    Node::Ternary(op, a, b, c) => pool.ternary(*op, m(a), m(b), m(c)),
+                    Node::And(ts) => pool.and(ts.iter().map(m).collect::<Vec<_>>()),
+                    Node::Or(ts) => pool.or(ts.iter().map(m).collect::<Vec<_>>()),
+                }
+            }
+        };
+        map.insert(t, r);
+    }
+    map[&e]
+}
+
 /// For every root, surface and sign: `at_sign` (fresh) equals
 /// `at_sign_with` (the shared `memo`), and at every point where g_k has
 /// that sign the substituted formula has the original's value.
@@ -419,6 +458,13 @@ fn differential(
                     shared,
                     "shared memo differs on surface {k} {s:?} of `{}`",
                     short(pool, root)
+                );
+                assert_eq!(
+                    fresh,
+                    slow_at_sign(pool, table, root, k, s),
+                    "surface {k} {s:?} of `{}`: `{}` differs from the slow substitution",
+                    short(pool, root),
+                    short(pool, fresh)
                 );
                 tally.substitutions += 1;
                 tally.changed += usize::from(fresh != root);
