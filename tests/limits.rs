@@ -113,11 +113,22 @@ fn flat_children_import_in_linear_time() {
     assert_eq!(code, Some(0), "{}", &err[..err.len().min(2000)]);
     // One warning per synthesised leaf, each with its own line and name:
     // the first 100 printed, the rest counted.
-    assert!(err.contains("tree.xml:101: warning"), "{}", &err[..err.len().min(2000)]);
-    assert!(err.contains("`AlwaysFailure_100`"), "{}", &err[..err.len().min(2000)]);
+    assert!(
+        err.contains("tree.xml:101: warning"),
+        "{}",
+        &err[..err.len().min(2000)]
+    );
+    assert!(
+        err.contains("`AlwaysFailure_100`"),
+        "{}",
+        &err[..err.len().min(2000)]
+    );
     assert!(!err.contains("tree.xml:102: warning"));
     assert!(
-        err.contains(&format!("warning: {} more warnings like these, not printed", n - 100)),
+        err.contains(&format!(
+            "warning: {} more warnings like these, not printed",
+            n - 100
+        )),
         "{}",
         &err[err.len().saturating_sub(500)..]
     );

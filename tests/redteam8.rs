@@ -942,13 +942,11 @@ fn design_leaf_predicates_substitute_soundly() {
 
 /// The memo's surface sets are taken from the table when a term is first
 /// seen; a table extended afterwards (a comparison reached only inside a
-/// numeric `if` becomes a surface) is not seen by a used memo, where a
-/// fresh one substitutes. Before the surface sets, a (term, surface, sign)
-/// never asked was computed afresh. No caller extends a table after
-/// substituting today (the abstraction builds its table once), so this is
-/// an API hazard, not a wrong verdict.
+/// numeric `if` becomes a surface) must not be answered from them. Found
+/// as an API hazard (no caller extends a table after substituting: the
+/// abstraction builds its table once); the memo now starts over when the
+/// table has grown.
 #[test]
-#[ignore = "bug (API hazard): a SignMemo used before SurfaceTable::extend answers stale for surfaces added later"]
 fn a_used_memo_sees_surfaces_added_to_the_table_later() {
     let lab = Lab::new();
     let pool = &lab.pool;
@@ -1389,7 +1387,6 @@ fn theorem3_on_lines_of_a_planar_linear_design_is_not_z3() {
 /// With the whole run's time limit already passed, no query reaches z3
 /// (each is unknown at once), so no check may name z3.
 #[test]
-#[ignore = "bug: theorem4.acyclic (abstraction incomplete) and domain.defined keep the default engine z3 though no query reached z3"]
 fn past_the_run_limit_nothing_names_z3() {
     let mut bad = Vec::new();
     for name in ["specs/thermostat.json", "specs/pendulum-published.json"] {
@@ -1408,7 +1405,6 @@ fn past_the_run_limit_nothing_names_z3() {
 /// acyclicity check, unknown for the same reason, should not name z3
 /// while they do not.
 #[test]
-#[ignore = "bug: theorem4.acyclic unknown from an incomplete abstraction names z3 (Check::new's default), not what built the moves"]
 fn an_incomplete_abstraction_leaves_acyclicity_without_z3() {
     let path = root().join("tests/fixtures/verdicts/too-many-switches.json");
     let r = check_json(&path, &[]).expect("a report");
@@ -1433,7 +1429,6 @@ fn an_incomplete_abstraction_leaves_acyclicity_without_z3() {
 /// `domain.defined` over partial operations whose conditions are 1-D
 /// affine (`x + 1 < 0` on [1, 4]): decided without z3, yet named z3.
 #[test]
-#[ignore = "bug: domain.defined with partial operations always names z3 (no .engine() on its query-decided verdicts)"]
 fn domain_defined_names_what_decided_it() {
     use common::space::{limits, Space};
     use ctbt::internals::smt::check_sat_with_stats;

@@ -13,7 +13,7 @@
 
 use super::{format_state, Check, CheckKind, Engine, Verdict};
 use crate::design::Design;
-use crate::dynamics::solve::{Answer, Query, Solver, SolverSettings};
+use crate::dynamics::solve::{Answer, Query, Solved, Solver, SolverSettings};
 use crate::expr::{ExprId, ExprPool, Node, Op1, Op2, Op3, Type};
 use crate::spec::ExitTime;
 use rustc_hash::FxHashSet as HashSet;
@@ -115,6 +115,9 @@ fn check_group(
     }
     let queries: Vec<Query> = conditions.iter().map(|(c, _)| Query::from(*c)).collect();
     let solved = Solver::new(&design.model, settings).ask_all(&queries);
+    let answers: Vec<&Solved> = solved.iter().collect();
+    let engine = super::engine_of(&answers);
+    let check = |verdict, witness, detail| check(verdict, witness, detail).engine(engine);
     let mut open = None;
     for ((_, what), s) in conditions.iter().zip(&solved) {
         match &s.answer {

@@ -100,6 +100,8 @@ fn unknown_if_incomplete(name: CheckKind, subject: &[String], abs: &Abstraction)
             note,
             "tree".into(),
         )
+        // Unknown for what building the moves met, not for a query.
+        .engine(super::decided_by(abs.z3_checks, abs.swept))
     })
 }
 

@@ -181,6 +181,15 @@ impl SurfaceTable {
         s: Sign,
         memo: &mut SignMemo,
     ) -> ExprId {
+        // A memo filled before the table grew (`extend`) may map a subterm
+        // to too few surfaces, or keep a comparison that is now on one:
+        // start it over.
+        if memo.table_size != self.comparisons.len() {
+            *memo = SignMemo {
+                table_size: self.comparisons.len(),
+                ..SignMemo::default()
+            };
+        }
         self.note_surfaces(pool, e, memo);
         // Only the subterms with a comparison on k change: the rest are
         // neither visited nor stored, so the work per surface is the paths
@@ -286,6 +295,8 @@ pub struct SignMemo {
     comparisons_inside: FxHashMap<ExprId, bool>,
     /// Per term seen: the surfaces with a comparison inside it.
     surfaces_inside: FxHashMap<ExprId, SurfaceSet>,
+    /// The table's number of surface comparisons the memo was filled for.
+    table_size: usize,
 }
 
 /// A set of surface indices: a bitset, shared (`Rc`) between a term and
