@@ -728,3 +728,23 @@ fn every_witness_says_how_it_is_certified() {
     assert!(exit[0].get("witness").is_some());
     assert!(exit[0].get("witness_certified").is_none(), "{}", exit[0]);
 }
+
+/// An incomplete abstraction may miss switching surfaces: Theorem 3 says
+/// so with an unknown check instead of passing on the surfaces it found.
+#[test]
+fn theorem3_is_unknown_where_the_abstraction_is_incomplete() {
+    let (_, r, _) = check_json(&fixture("too-many-switches.json"), &[]);
+    let t3 = check_named(&r, "theorem3.surface");
+    let missing: Vec<&&Value> = t3
+        .iter()
+        .filter(|c| c["detail"].as_str().unwrap().contains("may be missing"))
+        .collect();
+    assert_eq!(missing.len(), 1, "{t3:?}");
+    assert_eq!(missing[0]["verdict"], "unknown");
+    assert_eq!(missing[0]["severity"], "warning");
+    // A complete abstraction adds no such check.
+    let (_, r, _) = check_json(&spec("kitchen.json"), &[]);
+    assert!(check_named(&r, "theorem3.surface")
+        .iter()
+        .all(|c| !c["detail"].as_str().unwrap().contains("may be missing")));
+}

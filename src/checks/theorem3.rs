@@ -42,7 +42,32 @@ pub(super) fn analyse(
         checks.extend([manifold, surface]);
         queries += q1 + q2;
     }
+    checks.extend(missing_surfaces(design, abs));
     (checks, queries)
+}
+
+/// The surfaces between leaves are the abstraction's adjacencies: when it
+/// is incomplete some may be missing from the checks above, which must not
+/// pass for all of them.
+fn missing_surfaces(design: &Design, abs: &Abstraction) -> Option<Check> {
+    let why = abs.incomplete.as_ref()?;
+    let subject: Vec<String> = (0..design.model.leaves.len())
+        .filter(|&k| abs.built_for[k])
+        .map(|k| design.model.leaves[k].name.clone())
+        .collect();
+    let detail = format!(
+        "the abstraction is incomplete ({why}): switching surfaces (between leaves, or inside a controller) may be missing from the Theorem 3 checks, so solutions are not shown unique on them"
+    );
+    Some(
+        Check::new(
+            CheckKind::Theorem3Surface,
+            subject,
+            Verdict::Unknown,
+            detail,
+            "tree".into(),
+        )
+        .engine(super::decided_by(abs.z3_checks, abs.swept)),
+    )
 }
 
 fn region_surfaces(design: &Design, abs: &Abstraction) -> Vec<Surface> {
