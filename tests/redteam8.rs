@@ -18,30 +18,15 @@
 mod common;
 
 use common::random::Gen;
-use common::reference::{apply1, apply2, clamp, same, truth};
-use ctbt::expr::{
-    parse, ExprId, ExprPool, Node, Op3, Program, Resolve, Resolved, Type, VarId, VarKind,
-};
+use common::reference::{reference_all, same};
+use common::space::Names;
+use ctbt::expr::{parse, ExprId, ExprPool, Node, Op3, Program, Type, VarId, VarKind};
 use ctbt::internals::dynamics::{Sign, SignMemo, SurfaceTable};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 // ===========================================================================
 // Part 1: sign substitution, differentially.
-
-/// Names resolved to a pool's variables.
-struct Names<'a>(&'a HashMap<String, VarId>);
-
-impl Resolve for Names<'_> {
-    fn resolve(&self, name: &str) -> Resolved {
-        self.0
-            .get(name)
-            .map_or(Resolved::Unknown, |v| Resolved::Var(*v))
-    }
-    fn candidates(&self) -> Vec<String> {
-        self.0.keys().cloned().collect()
-    }
-}
 
 /// States x, y and a parameter T = 3 in one pool.
 struct Lab {
@@ -87,35 +72,6 @@ fn vars_at(pool: &ExprPool, states: &[VarId], p: &[f64]) -> Vec<f64> {
         vars[v.index()] = *x;
     }
     vars
-}
-
-/// A plain evaluator with a memo over the DAG (children before parents),
-/// written from the reference semantics of tests/common/reference.rs, so
-/// shared subterms cost once.
-fn eval_all(pool: &ExprPool, roots: &[ExprId], vars: &[f64]) -> Vec<f64> {
-    let mut val: HashMap<ExprId, f64> = HashMap::new();
-    for t in pool.topological(roots) {
-        let r = |c: &ExprId| val[c];
-        let v = match pool.node(t) {
-            Node::Num(n) => n.0,
-            Node::Bool(b) => truth(*b),
-            Node::Var(v) => vars[v.index()],
-            Node::Unary(op, a) => apply1(*op, r(a)),
-            Node::Binary(op, a, b) => apply2(*op, r(a), r(b)),
-            Node::Ternary(Op3::Clamp, x, lo, hi) => clamp(r(x), r(lo), r(hi)),
-            Node::Ternary(Op3::If, c, a, b) => {
-                if r(c) != 0.0 {
-                    r(a)
-                } else {
-                    r(b)
-                }
-            }
-            Node::And(ts) => truth(ts.iter().all(|t| r(t) != 0.0)),
-            Node::Or(ts) => truth(ts.iter().any(|t| r(t) != 0.0)),
-        };
-        val.insert(t, v);
-    }
-    roots.iter().map(|r| val[r]).collect()
 }
 
 /// One surface written many ways, and which other families' comparisons
@@ -442,7 +398,7 @@ fn differential(
     let gvals: Vec<Vec<f64>> = vars.iter().map(|v| gprog.eval(v)).collect();
     // The surfaces' g by the plain evaluator, at a few points.
     for (v, gv) in vars.iter().zip(&gvals).take(6) {
-        let plain = eval_all(pool, &gs, v);
+        let plain = reference_all(pool, &gs, v);
         for k in 0..k_count {
             assert!(same(plain[k], gv[k]), "g_{k} differs between evaluators");
         }
@@ -475,7 +431,7 @@ fn differential(
         for (pi, (p, v)) in points.iter().zip(&vars).enumerate() {
             let got = prog.eval(v);
             if pi % 16 == 0 {
-                let plain = eval_all(pool, &subs, v);
+                let plain = reference_all(pool, &subs, v);
                 for (i, (a, b)) in got.iter().zip(&plain).enumerate() {
                     assert!(
                         same(*a, *b),

@@ -4,6 +4,7 @@
 #![allow(dead_code)]
 
 use ctbt::expr::{ExprId, ExprPool, Node, Op1, Op2, Op3};
+use std::collections::HashMap;
 
 pub fn truth(b: bool) -> f64 {
     if b {
@@ -97,4 +98,32 @@ pub fn reference(pool: &ExprPool, e: ExprId, vars: &[f64]) -> f64 {
 /// Equal bit for bit, or both NaN.
 pub fn same(a: f64, b: f64) -> bool {
     (a.is_nan() && b.is_nan()) || a.to_bits() == b.to_bits()
+}
+
+/// [`reference`] at every root with a memo over the DAG (children before
+/// parents), so shared subterms cost once.
+pub fn reference_all(pool: &ExprPool, roots: &[ExprId], vars: &[f64]) -> Vec<f64> {
+    let mut val: HashMap<ExprId, f64> = HashMap::new();
+    for t in pool.topological(roots) {
+        let r = |c: &ExprId| val[c];
+        let v = match pool.node(t) {
+            Node::Num(n) => n.0,
+            Node::Bool(b) => truth(*b),
+            Node::Var(v) => vars[v.index()],
+            Node::Unary(op, a) => apply1(*op, r(a)),
+            Node::Binary(op, a, b) => apply2(*op, r(a), r(b)),
+            Node::Ternary(Op3::Clamp, x, lo, hi) => clamp(r(x), r(lo), r(hi)),
+            Node::Ternary(Op3::If, c, a, b) => {
+                if r(c) != 0.0 {
+                    r(a)
+                } else {
+                    r(b)
+                }
+            }
+            Node::And(ts) => truth(ts.iter().all(|t| r(t) != 0.0)),
+            Node::Or(ts) => truth(ts.iter().any(|t| r(t) != 0.0)),
+        };
+        val.insert(t, v);
+    }
+    roots.iter().map(|r| val[r]).collect()
 }

@@ -9,8 +9,8 @@ use std::time::Duration;
 use ctbt::expr::{parse, ExprId, ExprPool, Program, Resolve, Resolved, Type, VarId, VarKind};
 use ctbt::internals::smt::{check_sat, Limits, Problem, SatOutcome};
 
-/// Names resolved to the space's variables.
-struct Names<'a>(&'a HashMap<String, VarId>);
+/// Names resolved to a pool's variables.
+pub struct Names<'a>(pub &'a HashMap<String, VarId>);
 
 impl Resolve for Names<'_> {
     fn resolve(&self, name: &str) -> Resolved {
