@@ -73,26 +73,10 @@ pub fn apply2(op: Op2, a: f64, b: f64) -> f64 {
     }
 }
 
-/// A plain recursive evaluator over the pool's nodes.
+/// The value of `e` by the reference semantics ([`reference_all`] at one
+/// root).
 pub fn reference(pool: &ExprPool, e: ExprId, vars: &[f64]) -> f64 {
-    let r = |c: &ExprId| reference(pool, *c, vars);
-    match pool.node(e) {
-        Node::Num(n) => n.0,
-        Node::Bool(b) => truth(*b),
-        Node::Var(v) => vars[v.index()],
-        Node::Unary(op, a) => apply1(*op, r(a)),
-        Node::Binary(op, a, b) => apply2(*op, r(a), r(b)),
-        Node::Ternary(Op3::Clamp, x, lo, hi) => clamp(r(x), r(lo), r(hi)),
-        Node::Ternary(Op3::If, c, a, b) => {
-            if r(c) != 0.0 {
-                r(a)
-            } else {
-                r(b)
-            }
-        }
-        Node::And(ts) => truth(ts.iter().all(|t| r(t) != 0.0)),
-        Node::Or(ts) => truth(ts.iter().any(|t| r(t) != 0.0)),
-    }
+    reference_all(pool, &[e], vars)[0]
 }
 
 /// Equal bit for bit, or both NaN.
