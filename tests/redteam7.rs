@@ -270,7 +270,7 @@ fn cone_oracle(d: &Design, cone: &Cone) -> Edges {
     // cone: the departure the 1-D oracle of tests/soundness_fuzz.rs
     // asserts (the owner's field and the side's own field both point
     // away). Not asserted: fields that only meet in a nonconvex region of
-    // l (seed 8_200_006, see `pass_through_a_point_owned_for_an_instant`),
+    // l (seed 8_200_006, see `a_pass_through_an_instant_is_no_switch`),
     // or along a line part of l while the owner's field points into its
     // open part (seed 8_200_910: Filippov sliding between two tangent
     // fields, outside the module's completeness argument).
@@ -746,7 +746,9 @@ fn state_order_and_reanalysis_do_not_change_the_graph() {
 
 /// The 1-D pass-through: `o` owns x = 5 with its field pointing back
 /// (−1), `l` (x < 5) and `r` (x > 5) both drive right: the state passes
-/// x = 5 (o active for an instant) and the graph has l → o and o → r.
+/// x = 5 (o holds it for an instant and never acts). The switch is l → r;
+/// the graph also has the visit l → o and (the 1-D sweep decides the
+/// departure exactly) o → r.
 #[test]
 fn pass_through_a_point_in_one_dimension() {
     let text = r#"{"ctbt": 1, "name": "pass", "state": ["x"], "input": ["u"], "dynamics": {"x": "u"}, "domain": {"x": [0, 10]},
@@ -756,7 +758,18 @@ fn pass_through_a_point_in_one_dimension() {
         "l": {"control": {"u": "1"}, "success": "false", "failure": "not (x < 5)", "exit_time": {"assume": 1}},
         "r": {"control": {"u": "1"}, "success": "false", "failure": "false", "exit_time": {"assume": 1}}}}"#;
     let (d, edges) = analyse_edges(text);
-    assert_edges(&d, &edges, &[("l", "o"), ("o", "r")], text);
+    assert_edges(&d, &edges, &[("l", "r"), ("l", "o"), ("o", "r")], text);
+}
+
+/// The leaf at x0 + k·dt·v for k < steps (direct execution).
+fn leaves_on_line(d: &Design, x0: [f64; 2], v: [f64; 2], dt: f64, steps: usize) -> Vec<usize> {
+    let mut ex = Exec::new(d);
+    (0..steps)
+        .map(|k| {
+            let t = k as f64 * dt;
+            ex.at(&[x0[0] + t * v[0], x0[1] + t * v[1]])
+        })
+        .collect()
 }
 
 /// The same pass-through in 2-D (reduced from cone seed 8_200_006): `l1`
@@ -764,15 +777,12 @@ fn pass_through_a_point_in_one_dimension() {
 /// x + y > 0 (field (0.5, 0)); `l0` owns x > 0 ∧ x + y ≤ 0 (field (0, −1)).
 /// x(t) = (0.5 (t − 2), 0) from (−1, 0) is a classical (Carathéodory and
 /// Filippov) solution: l2 on [0, 2), l1 at t = 2 only (the origin), l2
-/// after. The graph has l2 → l1 but no l1 → l2 (nor any move out of l1):
-/// `stayed_on` (l1's field pushes x + y < 0, into the part's side) rules
-/// the departure at the origin out, but l1 never "stayed" anywhere. The
-/// module's completeness argument assumes p active on an interval before
-/// t*, so this is outside its contract, yet the 1-D case above keeps
-/// o → r. Same graph at 2c4535a (before the attacked commits).
+/// after. l1's field never acts, so this is no switch (module docs of
+/// src/dynamics/abstraction.rs): the graph needs no move out of l1, and
+/// has none (`stayed_on` rules out the departure at the origin). It has
+/// the move into l1, so an instant in a leaf is seen.
 #[test]
-#[ignore = "bug (pre-existing, also at 2c4535a): a departure after an instantaneous visit of a segment part's end point is pruned by stayed_on; see the doc comment"]
-fn pass_through_a_point_owned_for_an_instant() {
+fn a_pass_through_an_instant_is_no_switch() {
     let text = two_d(
         r#""domain": {"x": [-3, 3], "y": [-3, 3]},"#,
         "",
@@ -788,5 +798,49 @@ fn pass_through_a_point_owned_for_an_instant() {
     assert_eq!(ex.at(&[-1.0, 0.0]), leaf(&d, "l2"));
     assert_eq!(ex.at(&[0.0, 0.0]), leaf(&d, "l1"));
     assert_eq!(ex.at(&[0.5, 0.0]), leaf(&d, "l2"));
-    assert_edges(&d, &edges, &[("l2", "l1"), ("l1", "l2")], &text);
+    // The line (−1, 0) + t (0.5, 0) meets the origin at t = 2 (k = 8); l2
+    // holds every other point of it, and l2's field is (0.5, 0), so the
+    // line is the solution.
+    let run = leaves_on_line(&d, [-1.0, 0.0], [0.5, 0.0], 0.25, 16);
+    assert_eq!(
+        run[8],
+        leaf(&d, "l1"),
+        "the run meets l1 at the origin: {run:?}"
+    );
+    assert!(
+        run.iter()
+            .enumerate()
+            .all(|(k, &l)| k == 8 || l == leaf(&d, "l2")),
+        "{run:?}"
+    );
+    assert_edges(&d, &edges, &[("l2", "l1")], &text);
+}
+
+/// The switch around an instant: as above, but the leaf after the origin
+/// is `l3` (x ≥ 0 ∧ x + y > 0, field (0.5, 0)), not the one before. l2
+/// acts before t = 2 and l3 after, l1 holds the origin at t = 2 only: the
+/// switch l2 → l3 is an edge (found across x = 0 at the corner with
+/// x + y = 0, whatever holds the origin).
+#[test]
+fn the_leaves_acting_around_an_instant_are_an_edge() {
+    let text = two_d(
+        r#""domain": {"x": [-3, 3], "y": [-3, 3]},"#,
+        "",
+        r#"{"fallback": ["l0", "l1", "l2", "l3"]}"#,
+        &[
+            ("l0", "0", "-1", "not (x > 0 and x + y <= 0)"),
+            ("l1", "-1", "-1", "not (x == 0 and x + y <= 0)"),
+            ("l2", "0.5", "0", "not (x < 0)"),
+            ("l3", "0.5", "0", "false"),
+        ],
+    );
+    let (d, edges) = analyse_edges(&text);
+    // l2 and l3 both have the field (0.5, 0), so the line through the
+    // origin is the solution.
+    let run = leaves_on_line(&d, [-1.0, 0.0], [0.5, 0.0], 0.25, 16);
+    let (l1, l2, l3) = (leaf(&d, "l1"), leaf(&d, "l2"), leaf(&d, "l3"));
+    assert_eq!(run[..8], [l2; 8], "{run:?}");
+    assert_eq!(run[8], l1, "{run:?}");
+    assert_eq!(run[9..], [l3; 7], "{run:?}");
+    assert_edges(&d, &edges, &[("l2", "l3"), ("l2", "l1")], &text);
 }

@@ -214,7 +214,9 @@ struct OneD {
 
 /// A random 1-D design: x ∈ [0, 10] (or a periodic theta ∈ [-π, π] with
 /// constant fields), 2–5 leaves, thresholds from a few shared cut values.
-fn one_d(seed: u64, periodic: bool) -> OneD {
+/// `thin`: some leaves own a single point of the grid (`x == c`), with a
+/// field that is not zero there, so they hold the state at an instant.
+fn one_d(seed: u64, periodic: bool, thin: bool) -> OneD {
     let mut g = Gen(seed);
     let (v, lo, hi) = if periodic {
         ("theta", -PI, PI)
@@ -288,7 +290,19 @@ fn one_d(seed: u64, periodic: bool) -> OneD {
             field.0, field.1
         )
     };
-    let tree = tree_of(&mut g, n, &mut leaves, &mut leaf);
+    let mut tree = tree_of(&mut g, n, &mut leaves, &mut leaf);
+    if thin {
+        // First in a fallback, so it holds its point: one of the others'
+        // thresholds, where two of them meet.
+        let inside: Vec<f64> = cuts.iter().copied().filter(|&c| c > lo && c < hi).collect();
+        let c = inside[g.below(inside.len() as u64) as usize];
+        let u = ["1", "-1", "2", "-0.5"][g.below(4) as usize];
+        leaves.push(format!(
+            r#""point": {{"control": {{"u": "{u}"}}, "success": "false", "failure": "not ({v} == {})", "exit_time": {{"assume": 1}}}}"#,
+            num(c)
+        ));
+        tree = format!(r#"{{"fallback": ["point", {tree}]}}"#);
+    }
     cuts.retain(|&c| c > lo && c < hi);
     cuts.sort_by(f64::total_cmp);
     cuts.dedup();
@@ -420,7 +434,13 @@ impl Geom {
     /// interval's field (strictly toward it), leaving a cut point into an
     /// interval whose own field strictly points away from it, and (periodic)
     /// the wrap.
-    fn oracle(&self, sys: &mut Sys, zero: &mut Edges, instant: &mut Edges) -> Edges {
+    fn oracle(
+        &self,
+        sys: &mut Sys,
+        zero: &mut Edges,
+        instant: &mut Edges,
+        through: &mut Edges,
+    ) -> Edges {
         let mut out = Edges::new();
         let f = |sys: &mut Sys, k: usize, x: f64| sys.field(k, &[x])[0];
         for (k, &c) in self.cuts.iter().enumerate() {
@@ -440,6 +460,16 @@ impl Geom {
             // other side repels as well happens only at the start instant
             // (`instant`): neither is asserted.
             let own = f(sys, owner, c);
+            // Passing the point held by a third leaf whose field is not
+            // zero there: it holds the state for an instant only and never
+            // acts, so the switch is between the sides.
+            for (from, to, dir) in [(left, right, 1.0), (right, left, -1.0)] {
+                let third = from != to && from != owner && to != owner;
+                if third && own != 0.0 && f(sys, from, c) * dir > 0.0 && f(sys, to, c) * dir > 0.0 {
+                    out.insert((from, to));
+                    through.insert((from, to));
+                }
+            }
             for (side, other, dir) in [(left, right, -1.0), (right, left, 1.0)] {
                 if side == owner || f(sys, side, c) * dir <= 0.0 {
                     continue;
@@ -614,6 +644,9 @@ struct Tally {
     proved: usize,
     proved_runs: usize,
     third_leaf_lines: usize,
+    /// Runs through a line held by a third leaf for an instant (the
+    /// switch is between the leaves before and after; asserted).
+    pass_throughs: usize,
     /// Departures from a point whose owner's field vanishes there (real,
     /// non-unique solutions; not asserted: a known bug), and how many of
     /// them the graph misses.
@@ -672,14 +705,18 @@ fn check_convergence(d: &Design, a: &Analysis, run: &Run, start: &[f64], dt: f64
 /// One 1-D (or periodic) design: oracle ⊆ graph, simulation ⊆ oracle ⊆
 /// graph, and convergence when proved.
 fn check_one_d(seed: u64, periodic: bool, dt: f64, random_starts: usize, tally: &mut Tally) {
-    let s = one_d(seed, periodic);
+    check_one_d_of(one_d(seed, periodic, false), seed, dt, random_starts, tally)
+}
+
+fn check_one_d_of(s: OneD, seed: u64, dt: f64, random_starts: usize, tally: &mut Tally) {
     let d = from_text(&s.text);
     let a = checks::analyse(&d, &settings());
     tally.designs += 1;
     let mut sys = Sys::new(&d);
     let geom = Geom::new(&mut sys, &s);
-    let (mut zero, mut instant) = (Edges::new(), Edges::new());
-    let oracle = geom.oracle(&mut sys, &mut zero, &mut instant);
+    let (mut zero, mut instant, mut through) = (Edges::new(), Edges::new(), Edges::new());
+    let oracle = geom.oracle(&mut sys, &mut zero, &mut instant, &mut through);
+    tally.pass_throughs += through.len();
     assert!(
         sys.omega_mismatch.is_empty(),
         "seed {seed}: Ω formulas disagree with direct execution at {:?}:\n{}",
@@ -883,6 +920,37 @@ fn two_d(seed: u64) -> TwoD {
 /// the crossing (when one line is crossed).
 type Observed = (usize, usize, Option<usize>);
 
+/// Whether a run that meets line `l` at `p` under leaf `from` (on one
+/// side), held there by `owner`, goes on into `to` on the other side (at
+/// `beyond`) at once: both fields cross the line strictly toward `to`'s
+/// side, and the owner holds the line on both sides of p with a field
+/// that leaves it, so near p it can hold the state at an instant only
+/// (its field never acts). The switch is then from → to.
+fn passes_through(
+    sys: &mut Sys,
+    l: &Line,
+    p: [f64; 2],
+    (from, owner, to): (usize, usize, usize),
+    beyond: [f64; 2],
+) -> bool {
+    let side = l.value(beyond).signum();
+    let rate = |sys: &mut Sys, k: usize| {
+        let v = sys.field(k, &p);
+        l.a * v[0] + l.b * v[1]
+    };
+    let along = [-l.b, l.a];
+    let near = |s: f64| [p[0] + s * along[0], p[1] + s * along[1]];
+    let strict = 1e-6;
+    // A power-of-two step keeps the points exactly on the line.
+    let step = 1.0 / 1024.0;
+    rate(sys, from) * side > strict
+        && rate(sys, to) * side > strict
+        && rate(sys, owner).abs() > strict
+        && [near(step), near(-step)]
+            .iter()
+            .all(|q| l.a * q[0] + l.b * q[1] == l.c && sys.at(q) == owner)
+}
+
 /// RK4 from `start` until the box is left, an equilibrium, `steps`, or the
 /// first sliding chatter (a switch straight back).
 fn sim_2d(
@@ -940,18 +1008,25 @@ fn sim_2d(
                 .iter()
                 .filter(|l| sign(l.value(x)) != sign(l.value(xn)))
                 .collect();
-            let owner = match crossed.first() {
-                Some(l) if crossed.iter().all(|o| l.same(o)) => l.snap(x, xn).map(|p| sys.at(&p)),
+            let line = match crossed.first() {
+                Some(l) if crossed.iter().all(|o| l.same(o)) => l.snap(x, xn).map(|p| (**l, p)),
                 _ => None,
             };
+            let owner = line.map(|(_, p)| sys.at(&p));
             obs.push((leaf, next, owner));
-            run.switches.push((leaf, next));
-            let back =
-                run.switches.len() >= 2 && run.switches[run.switches.len() - 2] == (next, leaf);
+            let back = run.switches.last() == Some(&(next, leaf));
             if owner.is_some_and(|k| k != leaf && k != next) {
-                tally.third_leaf_lines += 1;
-                break; // the run would have stopped on the line first
+                let (l, p) = line.expect("an owner is found on a line");
+                if !passes_through(sys, &l, p, (leaf, owner.unwrap_or(leaf), next), xn) {
+                    tally.third_leaf_lines += 1;
+                    break; // the run would have stopped on the line first
+                }
+                // The owner holds the crossing for an instant only: no
+                // switch into it, the switch is leaf → next.
+                tally.pass_throughs += 1;
+                obs.push((leaf, next, None));
             }
+            run.switches.push((leaf, next));
             if back && step - last_switch < 50 {
                 tally.sliding_stops += 1;
                 break;
@@ -1040,6 +1115,30 @@ fn one_d_switches_are_edges() {
     assert!(tally.skipped < tally.designs / 4, "{tally:?}");
 }
 
+/// Points held by a leaf for an instant (`x == c` with a field that is
+/// not zero there): the switch between the leaves before and after it is
+/// an edge (src/dynamics/abstraction.rs, "A switch is a change of the leaf
+/// that acts").
+#[test]
+fn switches_around_an_instant_are_edges() {
+    let mut tally = Tally::default();
+    for seed in 0..40 {
+        let periodic = seed % 4 == 3;
+        check_one_d_of(
+            one_d(3000 + seed, periodic, true),
+            3000 + seed,
+            1e-2,
+            12,
+            &mut tally,
+        );
+    }
+    eprintln!("thin: {tally:?}");
+    assert!(
+        tally.pass_throughs >= 3,
+        "too few passes through an instant to test: {tally:?}"
+    );
+}
+
 #[test]
 fn periodic_switches_are_edges() {
     let mut tally = Tally::default();
@@ -1079,9 +1178,16 @@ fn long_run() {
         check_two_d(300_000 + seed, 1e-3, 30, &mut two);
     }
     eprintln!("2-D: {two:?}");
+    let mut thin = Tally::default();
+    for seed in 0..400 {
+        let seed = 400_000 + seed;
+        check_one_d_of(one_d(seed, seed % 4 == 3, true), seed, 1e-3, 30, &mut thin);
+    }
+    eprintln!("thin: {thin:?}");
     assert!(
         one.oracle_transitions > 0 && per.oracle_transitions > 0 && two.simulated_transitions > 0
     );
+    assert!(thin.pass_throughs > 20, "{thin:?}");
 }
 
 /// Item 4 on its own: enough random 1-D designs are `proved` that their

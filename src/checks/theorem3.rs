@@ -97,7 +97,11 @@ fn region_surfaces(design: &Design, abs: &Abstraction) -> Vec<Surface> {
 fn controller_surfaces(design: &Design, abs: &Abstraction) -> Vec<Surface> {
     let mut out = Vec::new();
     for (leaf, lf) in abs.fields.iter().enumerate() {
-        if !design.tree.is_empty() && abs.parts_of(leaf).next().is_none() {
+        // A smooth controller has no surface inside it: skip it before
+        // lowering its region (on a K-sequence that is O(K) per leaf).
+        if lf.switches.is_empty()
+            || (!design.tree.is_empty() && abs.parts_of(leaf).next().is_none())
+        {
             continue;
         }
         let omega = design.regions.operating[design.tree.leaf_node(leaf)];

@@ -42,19 +42,30 @@
 //! (targets outside the analysed space); a periodic state's wrap is a
 //! surface where parts mentioning the angle outside sin/cos may change.
 //!
-//! # A known gap: a part owned for an instant only
-//! The argument above needs p active on an interval before t*. A
-//! trajectory can also pass through a part p that it owns at t* alone: in
-//! q' before, at a point of p at t*, in q after (p a segment met at its
-//! end point, or p's boundary grazed from outside). The move q' → p is
-//! found (q' was active before), but p → q is dropped where `stayed_on`
-//! says p's own field pushes into p's interior, although p's field never
-//! acted. Dropping `stayed_on` altogether is sound but loses the proof of
-//! `specs/pendulum-repaired.json` (spurious departures from `balance`);
-//! the precise fix conditions the departure on an arrival into p at x*.
-//! Pinned by `tests/redteam7.rs` `pass_through_a_point_owned_for_an_instant`
-//! (ignored until fixed) and stated in docs/verdicts.md.
+//! # A switch is a change of the leaf that acts
+//! The argument above needs p active on an interval before t*. A leaf can
+//! also hold the state at an isolated instant only: a trajectory in q'
+//! before t*, at a point of p at t*, in q after (p a segment met at its
+//! end point, or p's closed boundary grazed from outside). Its field acts
+//! on a null set of times, so it does not change the solution
+//! (Carathéodory): the leaf never *acts*, and the visit is not a switch.
+//! The switches of a run are the changes of the leaf that acts on a time
+//! interval, and the graph holds every one of them: the argument above,
+//! applied to q' (active before) and q (active after), finds the move
+//! q' → q whatever holds the state at t*. It also finds q' → p (p holds
+//! x* at t*), so a run that meets S_0 or F_0 at an instant is seen. The
+//! move p → q may be missing: `stayed_on` applies p's own field, which
+//! never acted there.
 //!
+//! A run that *starts* at such a point begins with the leaf that acts
+//! first, a neighbour: a point where the start leaf's field pushes into
+//! its own region while the neighbour's carries the state away (solutions
+//! from there are not unique), or a lower-dimensional region that its
+//! leaf's field leaves at once. The per-start bounds are for the leaf that
+//! acts first; the global N and t′ cover every run (docs/verdicts.md).
+//! Pinned by `tests/redteam7.rs` (`a_pass_through_an_instant_is_no_switch`,
+//! `the_leaves_acting_around_an_instant_are_an_edge`).
+
 //! # Certain moves
 //! A move is *certain* (Answer::Yes) only when a box B around a crossing
 //! state is certified by outward-rounded intervals: p[s := before] and the

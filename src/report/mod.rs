@@ -188,7 +188,7 @@ pub struct BoundsReport {
     pub t_prime_verdict: BoundSource,
     /// The exit time τ of every active leaf.
     pub tau: IndexMap<String, TauReport>,
-    /// N and t′ for runs that start in each leaf (chains that start there).
+    /// N and t′ for runs in which each leaf acts first (chains that start there).
     pub per_leaf: IndexMap<String, LeafBounds>,
 }
 
@@ -201,7 +201,7 @@ pub struct TauReport {
     pub source: BoundSource,
 }
 
-/// N and t′ for runs that start in one leaf.
+/// N and t′ for runs in which one leaf acts first.
 #[derive(Serialize, Debug, Clone, JsonSchema)]
 pub struct LeafBounds {
     /// The most leaves on a chain that starts at this leaf.
