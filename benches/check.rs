@@ -7,6 +7,10 @@ use ctbt::checks::{analyse, Settings};
 use ctbt::Design;
 use std::time::Duration;
 
+/// The binary's allocator (Cargo.toml), so the figures are the command's.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 #[path = "../tests/common/random.rs"]
 mod random;
 #[path = "../tests/common/trees.rs"]
@@ -106,6 +110,35 @@ fn check_chain(c: &mut Criterion) {
         });
     }
     group.finish();
+    chain_ratio(&settings);
+}
+
+/// t(1000)/t(100) of the chain, pair by pair: the two are timed in turn,
+/// so a drift of the machine's speed (a shared machine) cancels in each
+/// pair; the median of 15 pairs is printed with its range.
+fn chain_ratio(settings: &Settings) {
+    let (small, large) = (waypoints(100), waypoints(1000));
+    let time = |d: &Design| {
+        let d = d.clone();
+        let start = std::time::Instant::now();
+        std::hint::black_box(analyse(&d, settings).checks.len());
+        start.elapsed().as_secs_f64()
+    };
+    // The small one runs twice and the second is timed: right after the
+    // large one its first run is cold (caches, allocator), which would
+    // flatter the ratio.
+    let mut ratios: Vec<f64> = (0..15)
+        .map(|_| {
+            time(&small);
+            let t_small = time(&small);
+            time(&large) / t_small
+        })
+        .collect();
+    ratios.sort_by(f64::total_cmp);
+    eprintln!(
+        "chain t(1000)/t(100), 15 pairs: median {:.2} (min {:.2}, max {:.2})",
+        ratios[7], ratios[0], ratios[14]
+    );
 }
 
 /// The full check of shipped specs at 1 and 2 solver threads (the 1-thread

@@ -2,6 +2,10 @@
 
 mod cli;
 
+/// See Cargo.toml: the analysis allocates millions of small terms.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn main() {
     std::process::exit(cli::run());
 }

@@ -418,3 +418,72 @@ fn every_simulated_transition_is_an_edge() {
         "the simulations should switch leaves ({seen} transitions)"
     );
 }
+
+/// Two running leaves that push away from the surface between them: no
+/// move crosses it, yet Theorem 3 must look at it (solutions that start
+/// on it are not unique, and a run from there may begin with either
+/// leaf). Once as `x <= 0 | x > 0` and once with the surface owned by the
+/// other side, written another way.
+#[test]
+fn a_repulsive_face_no_move_crosses_is_a_theorem3_finding() {
+    for (fa, fb) in [
+        ("x > 0", "false"),
+        ("not (x <= 0)", "false"),
+        ("x >= 0", "false"),
+    ] {
+        let text = format!(
+            r#"{{"ctbt": 1, "name": "rep", "state": ["x"], "input": ["v"], "dynamics": {{"x": "v"}},
+              "domain": {{"x": [-3, 3]}}, "tree": {{"fallback": ["a", "b"]}},
+              "leaves": {{
+                "a": {{"control": {{"v": "-1"}}, "success": "x <= -2", "failure": "{fa}", "exit_time": {{"assume": 3}}}},
+                "b": {{"control": {{"v": "1"}}, "success": "x >= 2", "failure": "{fb}", "exit_time": {{"assume": 3}}}}}}}}"#
+        );
+        let d = from_text(&text);
+        let a = checks::analyse(&d, &settings());
+        let surface = a
+            .checks
+            .iter()
+            .find(|c| c.name == "theorem3.surface")
+            .unwrap_or_else(|| panic!("no theorem3.surface for {fa}: {:#?}", a.checks));
+        assert_eq!(surface.verdict, Verdict::Refuted, "{fa}: {surface:#?}");
+        assert_eq!(
+            surface.witness.as_deref(),
+            Some(&[0.0][..]),
+            "{fa}: {surface:#?}"
+        );
+        let edges = a.prepares.as_ref().expect("a graph").graph.edges.len();
+        assert!(edges <= 1, "{fa}: {edges} edges");
+    }
+}
+
+/// Regions that touch only at a corner of two surfaces share no face:
+/// `a` (x < 0, y < 0) and `b` (x > 0, y > 0), both fields pointing away
+/// from the origin, and `c` elsewhere with a field along the axes' bisector
+/// away as well. a and b meet at the origin only, so no Theorem 3 check
+/// names the two of them; a and c share faces, and those are checked.
+#[test]
+fn regions_that_touch_at_a_corner_only_share_no_face() {
+    let text = r#"{"ctbt": 1, "name": "corner", "state": ["x", "y"], "input": ["vx", "vy"], "dynamics": {"x": "vx", "y": "vy"},
+      "domain": {"x": [-2, 2], "y": [-2, 2]}, "tree": {"fallback": ["a", "b", "c"]},
+      "leaves": {
+        "a": {"control": {"vx": "-1", "vy": "-1"}, "success": "false", "failure": "not (x < 0 and y < 0)", "exit_time": {"assume": 3}},
+        "b": {"control": {"vx": "1", "vy": "1"}, "success": "false", "failure": "not (x > 0 and y > 0)", "exit_time": {"assume": 3}},
+        "c": {"control": {"vx": "0", "vy": "0"}, "success": "false", "exit_time": {"assume": 3}}}}"#;
+    let d = from_text(text);
+    let a = checks::analyse(&d, &settings());
+    let named = |c: &Check, x: &str| c.subject.iter().any(|s| s == x);
+    let t3: Vec<&Check> = a
+        .checks
+        .iter()
+        .filter(|c| c.name.starts_with("theorem3."))
+        .collect();
+    assert!(
+        !t3.iter().any(|c| named(c, "a") && named(c, "b")),
+        "a and b touch at a corner only: {t3:#?}"
+    );
+    assert!(
+        t3.iter()
+            .any(|c| c.name == "theorem3.surface" && named(c, "a") && named(c, "c")),
+        "a and c share faces: {t3:#?}"
+    );
+}

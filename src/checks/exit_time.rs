@@ -378,7 +378,7 @@ impl Ctx<'_> {
         let (abs, leaf, region, c, decay) = (cert.abs, cert.leaf, cert.region, cert.c, cert.decay);
         let (rate_text, v_text) = (&cert.rate_text, &cert.v_text);
         let mut seen: Vec<(usize, ExprId)> = Vec::new();
-        for m in &abs.moves {
+        for m in abs.moves_from_leaf(leaf) {
             let Target::Part(q) = m.target else { continue };
             let (i, j) = (abs.parts[m.from].leaf, abs.parts[q].leaf);
             if i != leaf || j == leaf || seen.contains(&(q, m.crossed.g)) {

@@ -599,8 +599,14 @@ impl Chains {
                 .collect()
         };
         let starts: Vec<usize> = among.iter().copied().filter(|&i| i < n).collect();
+        // Each leaf's successors once: sorting by a key that recomputed
+        // them made this O(K² log K) on a K-sequence.
+        let mut succ: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for &i in &starts {
+            succ[i] = successors(i);
+        }
         let mut order = starts.clone();
-        order.sort_by_key(|&i| successors(i).len());
+        order.sort_by_key(|&i| succ[i].len());
         let mut chains = Chains {
             starts,
             count: vec![0; n],
@@ -611,7 +617,7 @@ impl Chains {
         for &i in &order {
             let (mut best_c, mut best_t) = (0usize, Some(0f64));
             let (mut top_w, mut top_next) = (0.0, None);
-            for j in successors(i) {
+            for &j in &succ[i] {
                 let c = chains.count[j];
                 if c > best_c || (c == best_c && chains.drawn[j] > top_w) {
                     (top_w, top_next) = (chains.drawn[j], Some(j));

@@ -31,6 +31,7 @@
 //!   weaker first-order L_1 g ≷ 0 of some mode;
 //! - leaving s (before = 0: the state moved along s) into a side: some
 //!   mode of i or of the target leaf has L_1 g ≷ 0 there (non-strict).
+//!
 //! Barrier certificates (L h + K h ≥ 0 in a band on the source side) rule
 //! arrivals out as well.
 //!
@@ -60,12 +61,14 @@
 //! A run that *starts* at such a point begins with the leaf that acts
 //! first, a neighbour: a point where the start leaf's field pushes into
 //! its own region while the neighbour's carries the state away (solutions
-//! from there are not unique), or a lower-dimensional region that its
-//! leaf's field leaves at once. The per-start bounds are for the leaf that
-//! acts first; the global N and t′ cover every run (docs/verdicts.md).
-//! Pinned by `tests/redteam7.rs` (`a_pass_through_an_instant_is_no_switch`,
+//! from there are not unique; Theorem 3 checks every face two running
+//! leaves share, `meeting_adjacencies`), or a lower-dimensional region
+//! that its leaf's field leaves at once. The per-start bounds are for the
+//! leaf that acts first; the global N and t′ cover every run
+//! (docs/verdicts.md). Pinned by `tests/redteam7.rs`
+//! (`a_pass_through_an_instant_is_no_switch`,
 //! `the_leaves_acting_around_an_instant_are_an_edge`).
-
+//!
 //! # Certain moves
 //! A move is *certain* (Answer::Yes) only when a box B around a crossing
 //! state is certified by outward-rounded intervals: p[s := before] and the
@@ -85,7 +88,7 @@ use crate::design::Design;
 use crate::expr::{DerivativeStop, ExprId, ExprPool, Op1, Op2, VarId, MAX_JUNCTION_TERMS};
 use crate::knob::Knob;
 use crate::tree::Status;
-use rustc_hash::FxHashMap;
+use rustc_hash::{FxHashMap, FxHashSet};
 use std::cell::RefCell;
 use std::collections::HashMap;
 
@@ -169,7 +172,7 @@ pub enum Target {
 }
 
 /// The surface a move crosses, for messages and rates.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct Crossed {
     pub g: ExprId,
     /// A comparison the user wrote on it (or the face's bound).
@@ -249,6 +252,16 @@ pub struct Abstraction {
     /// Surfaces g across which a derivative stopped while a formula was
     /// built: that formula excluded nothing (see [`Self::name_stops`]).
     derivative_stops: RefCell<FxHashMap<ExprId, DerivativeStop>>,
+    /// Per leaf its parts, per part its moves (indices), built once the
+    /// moves are: the checks ask per leaf and per part, and a scan of all
+    /// parts or moves each time made them quadratic on a K-sequence.
+    index: Index,
+}
+
+#[derive(Clone, Debug, Default)]
+struct Index {
+    parts_of_leaf: Vec<Vec<usize>>,
+    moves_of_part: Vec<Vec<usize>>,
 }
 
 /// Pure rewrites of part formulas, each done once: the corner conditions
@@ -404,6 +417,7 @@ impl Abstraction {
             swept: 0,
             memo: Memo::default(),
             derivative_stops: Default::default(),
+            index: Index::default(),
         };
         abs.make_parts(design, leaves);
         abs.localise_parts(design, settings);
@@ -414,7 +428,22 @@ impl Abstraction {
         abs.find_wrap_discontinuities(design, leaves);
         abs.find_moves(design, settings);
         abs.name_stops();
+        abs.index = abs.make_index(design.model.leaves.len());
         abs
+    }
+
+    fn make_index(&self, leaves: usize) -> Index {
+        let mut index = Index {
+            parts_of_leaf: vec![Vec::new(); leaves],
+            moves_of_part: vec![Vec::new(); self.parts.len()],
+        };
+        for (p, part) in self.parts.iter().enumerate() {
+            index.parts_of_leaf[part.leaf].push(p);
+        }
+        for (m, mv) in self.moves.iter().enumerate() {
+            index.moves_of_part[mv.from].push(m);
+        }
+        index
     }
 
     /// A derivative across surface g, or `None` after recording why it
@@ -670,7 +699,8 @@ impl Abstraction {
         // across surfaces that touch the part's closure.
         let mut exits = Vec::new();
         let mut queries = Vec::new();
-        for (p, s) in self.touching(design, quick, closure) {
+        let touching = self.touching(design, quick, closure);
+        for &(p, s) in &touching {
             if let Some(why) = stop_building(design) {
                 self.mark_incomplete(why);
                 break;
@@ -710,6 +740,129 @@ impl Abstraction {
         self.part_moves(design, &open, settings, closure);
         self.space_exits(design, settings, closure);
         self.wrap_moves(design, settings, closure);
+        // 4. Surfaces between leaves that no move crosses, for Theorem 3.
+        self.meeting_adjacencies(design, &touching, quick, closure);
+    }
+
+    /// Adjacencies where two running parts of different leaves share a
+    /// face of a surface that no move crosses (both fields push away from
+    /// it, or along it): Theorem 3 must see them too, since solutions that
+    /// start on a repulsive surface are not unique, and there a run may
+    /// begin with the neighbour (module docs). The moves' adjacencies come
+    /// from arrivals only (`push_move`). Faces of S_0 and F_0 are left to
+    /// those: once the root has succeeded or failed, nothing is claimed.
+    fn meeting_adjacencies(
+        &mut self,
+        design: &Design,
+        touching: &[(usize, usize)],
+        settings: SolverSettings,
+        closure: Option<ExprId>,
+    ) {
+        let pool = &design.model.pool;
+        let mut known: FxHashSet<(usize, usize, Crossed)> = self
+            .adjacencies
+            .iter()
+            .map(|a| {
+                (
+                    a.from_leaf.min(a.to_leaf),
+                    a.from_leaf.max(a.to_leaf),
+                    a.crossed,
+                )
+            })
+            .collect();
+        let mut mentioning: Vec<Vec<usize>> = vec![Vec::new(); self.surfaces.surfaces.len()];
+        for (q, part) in self.parts.iter().enumerate() {
+            for &s in &part.surfaces {
+                mentioning[s].push(q);
+            }
+        }
+        let mut found = Vec::new();
+        let mut queries = Vec::new();
+        for &(p, s) in touching {
+            let i = self.parts[p].leaf;
+            let crossed = self.crossed(s);
+            for &q in &mentioning[s] {
+                let j = self.parts[q].leaf;
+                let Some(bp) = self.boxes[p].as_deref() else {
+                    continue;
+                };
+                let running = |k: usize| self.parts[k].root == Status::Running;
+                if i == j
+                    || !running(p)
+                    || !running(q)
+                    || !boxes_meet(bp, self.boxes[q].as_deref())
+                    || known.contains(&(i.min(j), i.max(j), crossed))
+                {
+                    continue;
+                }
+                for up in [true, false] {
+                    if let Some(context) = self.face_context(pool, p, q, s, up) {
+                        let g = self.surfaces.surfaces[s].g;
+                        queries.push(surface_query(pool, g, &[context]));
+                        found.push((i, j, s, context, up));
+                    }
+                }
+            }
+        }
+        let solved = Self::solver(design, settings, closure).ask_all(&queries);
+        self.note(&solved);
+        for ((i, j, s, context, up), answer) in found.into_iter().zip(&solved) {
+            let crossed = self.crossed(s);
+            if !answer.answer.possible() || !known.insert((i.min(j), i.max(j), crossed)) {
+                continue;
+            }
+            self.adjacencies.push(Adjacency {
+                from_leaf: i,
+                to_leaf: j,
+                crossed,
+                context,
+                toward_positive: up,
+            });
+        }
+    }
+
+    /// Where part p (on the − side of s when `up`, else the + side) and
+    /// part q (on s or beyond) may meet on a face of s: off every other
+    /// surface of the two, so not at a corner where they only touch
+    /// (Theorem 3 is about the faces; corner moves are the moves'). `None`
+    /// when literally empty.
+    fn face_context(
+        &self,
+        pool: &ExprPool,
+        p: usize,
+        q: usize,
+        s: usize,
+        up: bool,
+    ) -> Option<ExprId> {
+        let t = Transition::Arrive { up };
+        let src = self.at_sign(pool, self.parts[p].formula, s, t.before());
+        let src = self.closed(pool, src);
+        let whole: Vec<ExprId> = t
+            .after()
+            .into_iter()
+            .map(|a| {
+                let f = self.at_sign(pool, self.parts[q].formula, s, a);
+                self.closed(pool, f)
+            })
+            .collect();
+        let zero = pool.num(0.0);
+        let off: Vec<ExprId> = self.parts[p]
+            .surfaces
+            .iter()
+            .chain(&self.parts[q].surfaces)
+            .filter(|&&r| r != s)
+            .map(|&r| pool.binary(Op2::Ne, self.surfaces.surfaces[r].g, zero))
+            .collect();
+        let context = pool.and([src, pool.or(whole), pool.and(off)]);
+        (pool.as_bool(context) != Some(false)).then_some(context)
+    }
+
+    fn crossed(&self, s: usize) -> Crossed {
+        let sf = &self.surfaces.surfaces[s];
+        Crossed {
+            g: sf.g,
+            term: sf.term,
+        }
     }
 
     /// The (part, surface) pairs where the surface may meet the part's
@@ -1880,15 +2033,23 @@ impl Abstraction {
 
     /// Moves out of part `p`.
     pub fn moves_from(&self, p: usize) -> impl Iterator<Item = &Move> {
-        self.moves.iter().filter(move |m| m.from == p)
+        let of_part = self.index.moves_of_part.get(p).map_or(&[][..], |m| &m[..]);
+        of_part.iter().map(|&m| &self.moves[m])
+    }
+
+    /// Moves out of the parts of leaf `leaf`.
+    pub fn moves_from_leaf(&self, leaf: usize) -> impl Iterator<Item = &Move> {
+        self.parts_of(leaf).flat_map(|(p, _)| self.moves_from(p))
     }
 
     /// The parts of a leaf.
     pub fn parts_of(&self, leaf: usize) -> impl Iterator<Item = (usize, &Part)> {
-        self.parts
-            .iter()
-            .enumerate()
-            .filter(move |(_, p)| p.leaf == leaf)
+        let of_leaf = self
+            .index
+            .parts_of_leaf
+            .get(leaf)
+            .map_or(&[][..], |p| &p[..]);
+        of_leaf.iter().map(|&p| (p, &self.parts[p]))
     }
 }
 
