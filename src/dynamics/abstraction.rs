@@ -834,7 +834,23 @@ impl Abstraction {
         s: usize,
         up: bool,
     ) -> Option<ExprId> {
-        let t = Transition::Arrive { up };
+        let meeting = self.meeting(pool, p, q, s, Transition::Arrive { up });
+        let zero = pool.num(0.0);
+        let off: Vec<ExprId> = self.parts[p]
+            .surfaces
+            .iter()
+            .chain(&self.parts[q].surfaces)
+            .filter(|&&r| r != s)
+            .map(|&r| pool.binary(Op2::Ne, self.surfaces.surfaces[r].g, zero))
+            .collect();
+        let context = pool.and([meeting, pool.and(off)]);
+        (pool.as_bool(context) != Some(false)).then_some(context)
+    }
+
+    /// Where the closures of part p (before transition t across s) and of
+    /// part q (after it) meet, a superset: relax(p[s := before]) ∧
+    /// relax(q[s := after]).
+    fn meeting(&self, pool: &ExprPool, p: usize, q: usize, s: usize, t: Transition) -> ExprId {
         let src = self.at_sign(pool, self.parts[p].formula, s, t.before());
         let src = self.closed(pool, src);
         let whole: Vec<ExprId> = t
@@ -845,16 +861,7 @@ impl Abstraction {
                 self.closed(pool, f)
             })
             .collect();
-        let zero = pool.num(0.0);
-        let off: Vec<ExprId> = self.parts[p]
-            .surfaces
-            .iter()
-            .chain(&self.parts[q].surfaces)
-            .filter(|&&r| r != s)
-            .map(|&r| pool.binary(Op2::Ne, self.surfaces.surfaces[r].g, zero))
-            .collect();
-        let context = pool.and([src, pool.or(whole), pool.and(off)]);
-        (pool.as_bool(context) != Some(false)).then_some(context)
+        pool.and([src, pool.or(whole)])
     }
 
     fn crossed(&self, s: usize) -> Crossed {
@@ -1641,21 +1648,9 @@ impl Abstraction {
                     && a.from_leaf.max(a.to_leaf) == i.max(j)
             });
             if i != j && !known && matches!(t, Transition::Arrive { .. }) {
-                let pool = &design.model.pool;
-                let src = self.at_sign(pool, self.parts[from].formula, surface, t.before());
-                let src = self.closed(pool, src);
                 // The whole target part, not the exit's neighbourhood of it:
                 // the context must cover every place the two leaves meet.
-                let whole: Vec<ExprId> = t
-                    .after()
-                    .into_iter()
-                    .map(|a| {
-                        let f = self.at_sign(pool, self.parts[q].formula, surface, a);
-                        self.closed(pool, f)
-                    })
-                    .collect();
-                let whole = pool.or(whole);
-                let context = pool.and([src, whole]);
+                let context = self.meeting(&design.model.pool, from, q, surface, t);
                 self.adjacencies.push(Adjacency {
                     from_leaf: i,
                     to_leaf: j,
