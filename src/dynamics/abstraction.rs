@@ -796,10 +796,13 @@ impl Abstraction {
                     continue;
                 }
                 for up in [true, false] {
-                    if let Some(context) = self.face_context(pool, p, q, s, up) {
+                    if let Some(face) = self.face_context(pool, p, q, s, up) {
                         let g = self.surfaces.surfaces[s].g;
-                        queries.push(surface_query(pool, g, &[context]));
-                        found.push((i, j, s, context, up));
+                        queries.push(surface_query(pool, g, &[face]));
+                        // Checked on all of the meeting set, corners too,
+                        // as the moves' adjacencies are.
+                        let t = Transition::Arrive { up };
+                        found.push((i, j, s, self.meeting(pool, p, q, s, t), up));
                     }
                 }
             }
@@ -823,9 +826,9 @@ impl Abstraction {
 
     /// Where part p (on the − side of s when `up`, else the + side) and
     /// part q (on s or beyond) may meet on a face of s: off every other
-    /// surface of the two, so not at a corner where they only touch
-    /// (Theorem 3 is about the faces; corner moves are the moves'). `None`
-    /// when literally empty.
+    /// surface of the two, so not only at a corner where they touch (a
+    /// corner is no switching surface of the two; its moves are the
+    /// moves'). `None` when literally empty.
     fn face_context(
         &self,
         pool: &ExprPool,
