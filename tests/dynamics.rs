@@ -487,3 +487,57 @@ fn regions_that_touch_at_a_corner_only_share_no_face() {
         "a and c share faces: {t3:#?}"
     );
 }
+
+/// Two leaves that meet on one line both ways round (a checkerboard): on
+/// x = 0, b crosses into a above the axis, and below it the two push away
+/// from each other. The crossing's adjacency must not hide the repulsive
+/// half (red team 9).
+#[test]
+fn a_checkerboard_repulsive_half_is_not_hidden_by_the_crossing_half() {
+    let text = r#"{"ctbt": 1, "name": "cb1", "state": ["x", "y"], "input": ["vx", "vy"], "dynamics": {"x": "vx", "y": "vy"},
+      "domain": {"x": [-2, 2], "y": [-2, 2]}, "tree": {"fallback": ["a", "b"]},
+      "leaves": {
+        "a": {"control": {"vx": "-1", "vy": "1"}, "success": "false", "failure": "not ((x < 0 and y < 0) or (x > 0 and y > 0))", "exit_time": {"assume": 3}},
+        "b": {"control": {"vx": "1", "vy": "1"}, "success": "false", "exit_time": {"assume": 3}}}}"#;
+    let a = checks::analyse(&from_text(text), &settings());
+    let refuted: Vec<&Check> = a
+        .checks
+        .iter()
+        .filter(|c| c.name == "theorem3.surface" && c.verdict == Verdict::Refuted)
+        .collect();
+    assert!(
+        refuted.iter().any(|c| c
+            .witness
+            .as_deref()
+            .is_some_and(|w| w[0] == 0.0 && w[1] < 0.0)),
+        "the repulsive half of x = 0 (y < 0) is not reported: {:#?}",
+        a.checks
+    );
+}
+
+/// A leaf that owns a single point on the line between two others is no
+/// side of that line: its field (−1) never acts there, and the run passes
+/// with +1 on both sides. No Theorem 3 finding (red team 9).
+#[test]
+fn a_point_held_for_an_instant_is_no_side_of_a_surface() {
+    let text = r#"{"ctbt": 1, "name": "thin5", "state": ["x"], "input": ["v"], "dynamics": {"x": "v"}, "domain": {"x": [-3, 3]}, "tree": {"fallback": ["a", "b", "c"]},
+      "leaves": {
+        "a": {"control": {"v": "1"}, "success": "false", "failure": "not (x < 0)", "exit_time": {"assume": 3}},
+        "b": {"control": {"v": "-1"}, "success": "false", "failure": "not (x == 0)", "exit_time": {"assume": 3}},
+        "c": {"control": {"v": "1"}, "success": "false", "failure": "false", "exit_time": {"assume": 3}}}}"#;
+    let a = checks::analyse(&from_text(text), &settings());
+    let t3: Vec<&Check> = a
+        .checks
+        .iter()
+        .filter(|c| c.name == "theorem3.surface")
+        .collect();
+    assert!(
+        !t3.is_empty(),
+        "the a–c surface is checked: {:#?}",
+        a.checks
+    );
+    assert!(
+        t3.iter().all(|c| c.verdict == Verdict::Proved),
+        "no repulsive point: {t3:#?}"
+    );
+}

@@ -613,8 +613,10 @@ fn the_time_limit_ends_monte_carlo() {
         .args([
             "--simulate",
             "100000000",
+            // The analysis takes about 1 s in a debug build; a loaded
+            // machine must not eat the whole limit before the runs start.
             "--time-limit",
-            "2",
+            "5",
             "--format",
             "json",
             "-o",

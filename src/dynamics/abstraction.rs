@@ -211,6 +211,29 @@ pub(crate) struct LeafField {
     pub sliding: ExprId,
 }
 
+/// Which two leaves an adjacency is between, across which surface, and
+/// on which side the lower-numbered leaf lies: the same pair of leaves
+/// can meet on one surface both ways round (a checkerboard), and each
+/// way is a meeting set of its own.
+type AdjacencyKey = (usize, usize, Crossed, bool);
+
+impl Adjacency {
+    /// Leaf i lies on the g < 0 side when `toward_positive`, leaf j beyond.
+    fn key_of(i: usize, j: usize, crossed: Crossed, toward_positive: bool) -> AdjacencyKey {
+        let low_on_negative = (i <= j) == toward_positive;
+        (i.min(j), i.max(j), crossed, low_on_negative)
+    }
+
+    fn key(&self) -> AdjacencyKey {
+        Adjacency::key_of(
+            self.from_leaf,
+            self.to_leaf,
+            self.crossed,
+            self.toward_positive,
+        )
+    }
+}
+
 /// A surface where two leaves' regions meet (for Theorem 3).
 #[derive(Clone, Debug)]
 pub(crate) struct Adjacency {
@@ -759,17 +782,8 @@ impl Abstraction {
         closure: Option<ExprId>,
     ) {
         let pool = &design.model.pool;
-        let mut known: FxHashSet<(usize, usize, Crossed)> = self
-            .adjacencies
-            .iter()
-            .map(|a| {
-                (
-                    a.from_leaf.min(a.to_leaf),
-                    a.from_leaf.max(a.to_leaf),
-                    a.crossed,
-                )
-            })
-            .collect();
+        let mut known: FxHashSet<AdjacencyKey> =
+            self.adjacencies.iter().map(Adjacency::key).collect();
         let mut mentioning: Vec<Vec<usize>> = vec![Vec::new(); self.surfaces.surfaces.len()];
         for (q, part) in self.parts.iter().enumerate() {
             for &s in &part.surfaces {
@@ -778,6 +792,7 @@ impl Abstraction {
         }
         let mut found = Vec::new();
         let mut queries = Vec::new();
+        let boxes = Self::solver(design, settings_for_certificates(), closure);
         for &(p, s) in touching {
             let i = self.parts[p].leaf;
             let crossed = self.crossed(s);
@@ -787,16 +802,15 @@ impl Abstraction {
                     continue;
                 };
                 let running = |k: usize| self.parts[k].root == Status::Running;
-                if i == j
-                    || !running(p)
-                    || !running(q)
-                    || !boxes_meet(bp, self.boxes[q].as_deref())
-                    || known.contains(&(i.min(j), i.max(j), crossed))
+                if i == j || !running(p) || !running(q) || !boxes_meet(bp, self.boxes[q].as_deref())
                 {
                     continue;
                 }
                 for up in [true, false] {
-                    if let Some(face) = self.face_context(pool, p, q, s, up) {
+                    if known.contains(&Adjacency::key_of(i, j, crossed, up)) {
+                        continue;
+                    }
+                    if let Some(face) = self.face_context(pool, &boxes, (p, q), s, up) {
                         let g = self.surfaces.surfaces[s].g;
                         queries.push(surface_query(pool, g, &[face]));
                         // Checked on all of the meeting set, corners too,
@@ -811,7 +825,7 @@ impl Abstraction {
         self.note(&solved);
         for ((i, j, s, context, up), answer) in found.into_iter().zip(&solved) {
             let crossed = self.crossed(s);
-            if !answer.answer.possible() || !known.insert((i.min(j), i.max(j), crossed)) {
+            if !answer.answer.possible() || !known.insert(Adjacency::key_of(i, j, crossed, up)) {
                 continue;
             }
             self.adjacencies.push(Adjacency {
@@ -832,19 +846,29 @@ impl Abstraction {
     fn face_context(
         &self,
         pool: &ExprPool,
-        p: usize,
-        q: usize,
+        boxes: &Solver,
+        (p, q): (usize, usize),
         s: usize,
         up: bool,
     ) -> Option<ExprId> {
-        let meeting = self.meeting(pool, p, q, s, Transition::Arrive { up });
+        // q on the open other side: a part that lies on s (a segment on a
+        // line) is no side of it, and its field never acts there.
+        let t = Transition::Arrive { up };
+        let other = if up { Sign::Pos } else { Sign::Neg };
+        let src = self.at_sign(pool, self.parts[p].formula, s, t.before());
+        let dst = self.at_sign(pool, self.parts[q].formula, s, other);
+        let meeting = pool.and([self.closed(pool, src), self.closed(pool, dst)]);
+        // Only the surfaces that may vanish where the two outer boxes meet:
+        // the others are non-zero on the whole meeting set already.
+        let bx = intersection(self.boxes[p].as_deref()?, self.boxes[q].as_deref()?)?;
         let zero = pool.num(0.0);
         let off: Vec<ExprId> = self.parts[p]
             .surfaces
             .iter()
             .chain(&self.parts[q].surfaces)
-            .filter(|&&r| r != s)
-            .map(|&r| pool.binary(Op2::Ne, self.surfaces.surfaces[r].g, zero))
+            .map(|&r| self.surfaces.surfaces[r].g)
+            .filter(|&g| g != self.surfaces.surfaces[s].g && boxes.may_vanish(&bx, g))
+            .map(|g| pool.binary(Op2::Ne, g, zero))
             .collect();
         let context = pool.and([meeting, pool.and(off)]);
         (pool.as_bool(context) != Some(false)).then_some(context)
@@ -1645,11 +1669,8 @@ impl Abstraction {
         };
         if let Target::Part(q) = target {
             let (i, j) = (self.parts[from].leaf, self.parts[q].leaf);
-            let known = self.adjacencies.iter().any(|a| {
-                a.crossed == crossed
-                    && a.from_leaf.min(a.to_leaf) == i.min(j)
-                    && a.from_leaf.max(a.to_leaf) == i.max(j)
-            });
+            let key = Adjacency::key_of(i, j, crossed, t.up());
+            let known = self.adjacencies.iter().any(|a| a.key() == key);
             if i != j && !known && matches!(t, Transition::Arrive { .. }) {
                 // The whole target part, not the exit's neighbourhood of it:
                 // the context must cover every place the two leaves meet.
