@@ -541,3 +541,47 @@ fn a_point_held_for_an_instant_is_no_side_of_a_surface() {
         "no repulsive point: {t3:#?}"
     );
 }
+
+/// The wrap of a periodic state is a switching surface for Theorem 3 like
+/// any other (issue 8, item 3): two leaves meeting at the seam ±π are
+/// compared at their own ends of it, and so is one leaf whose field jumps
+/// there.
+#[test]
+fn the_periodic_wrap_is_a_theorem3_surface() {
+    let seam = |text: &str| -> Verdict {
+        let a = checks::analyse(&from_text(text), &settings());
+        let at_seam: Vec<&Check> = a
+            .checks
+            .iter()
+            .filter(|c| {
+                c.name == "theorem3.surface" && c.subject.iter().any(|s| s.contains("3.14159"))
+            })
+            .collect();
+        assert_eq!(at_seam.len(), 1, "one check at the seam: {:#?}", a.checks);
+        at_seam[0].verdict
+    };
+    let two = |va: &str, vb: &str| {
+        format!(
+            r#"{{"ctbt": 1, "name": "per", "state": ["x"], "input": ["v"], "dynamics": {{"x": "v"}},
+              "domain": {{"x": [-3.141592653589793, 3.141592653589793]}}, "periodic": ["x"], "tree": {{"fallback": ["a", "b"]}},
+              "leaves": {{
+                "a": {{"control": {{"v": "{va}"}}, "success": "false", "failure": "x >= 0", "exit_time": {{"assume": 3}}}},
+                "b": {{"control": {{"v": "{vb}"}}, "success": "false", "exit_time": {{"assume": 3}}}}}}}}"#
+        )
+    };
+    // b (x ≥ 0) at +π and a (x < 0) at −π push away from the seam.
+    assert_eq!(seam(&two("1", "-1")), Verdict::Refuted);
+    // Both push across it (attractive), or both the same way (crossing).
+    assert_eq!(seam(&two("-1", "1")), Verdict::Proved);
+    assert_eq!(seam(&two("1", "1")), Verdict::Proved);
+    let one = |v: &str| {
+        format!(
+            r#"{{"ctbt": 1, "name": "self", "state": ["x"], "input": ["v"], "dynamics": {{"x": "v"}},
+              "domain": {{"x": [-3.141592653589793, 3.141592653589793]}}, "periodic": ["x"], "tree": "a",
+              "leaves": {{"a": {{"control": {{"v": "{v}"}}, "success": "false", "exit_time": {{"assume": 3}}}}}}}}"#
+        )
+    };
+    // ẋ = −x pushes away from ±π on both ends; ẋ = x toward them.
+    assert_eq!(seam(&one("-x")), Verdict::Refuted);
+    assert_eq!(seam(&one("x")), Verdict::Proved);
+}

@@ -74,10 +74,22 @@ fn region_surfaces(design: &Design, abs: &Abstraction) -> Vec<Surface> {
     let mut out = Vec::new();
     for a in &abs.adjacencies {
         let (i, j) = (a.from_leaf, a.to_leaf);
+        let pool = &design.model.pool;
+        // Across the wrap, j's side is the other end of the seam.
+        let there = |e: &[ExprId]| -> Vec<ExprId> {
+            match a.wrap {
+                Some((v, at)) => {
+                    let at = pool.num(at);
+                    pool.substitute_all(e, &|w| (w == v).then_some(at))
+                }
+                None => e.to_vec(),
+            }
+        };
         let mut fields = Vec::new();
         for (_, mi, fi) in &abs.fields[i].modes {
             for (_, mj, fj) in &abs.fields[j].modes {
-                fields.push((a.crossed.g, [*mi, *mj], [fi.clone(), fj.clone()]));
+                let mj = there(&[*mj])[0];
+                fields.push((a.crossed.g, [*mi, mj], [fi.clone(), there(fj)]));
             }
         }
         let (x, y) = (&design.model.leaves[i].name, &design.model.leaves[j].name);

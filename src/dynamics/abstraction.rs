@@ -244,6 +244,9 @@ pub(crate) struct Adjacency {
     pub context: ExprId,
     /// The `to` side is g > 0.
     pub toward_positive: bool,
+    /// Across a periodic state's wrap: the `to` side's field and modes are
+    /// those at the other end of the seam (this state at this value).
+    pub wrap: Option<(VarId, f64)>,
 }
 
 #[derive(Clone, Debug)]
@@ -765,6 +768,92 @@ impl Abstraction {
         self.wrap_moves(design, settings, closure);
         // 4. Surfaces between leaves that no move crosses, for Theorem 3.
         self.meeting_adjacencies(design, &touching, quick, closure);
+        self.wrap_adjacencies(design, quick, closure);
+    }
+
+    /// The wrap of a periodic state as a switching surface for Theorem 3,
+    /// like any other: where a running part at the upper end of the seam
+    /// meets one at the lower end (another leaf's, or its own when its
+    /// field may jump at the wrap). The two sides' fields are compared at
+    /// their own ends of the seam.
+    fn wrap_adjacencies(
+        &mut self,
+        design: &Design,
+        settings: SolverSettings,
+        closure: Option<ExprId>,
+    ) {
+        let pool = &design.model.pool;
+        let mut found = Vec::new();
+        let mut queries = Vec::new();
+        for (j, v) in periodic_states(design).collect::<Vec<_>>() {
+            let Some((lo, hi)) = design.model.domain[j] else {
+                continue;
+            };
+            let x = pool.var_ref(v);
+            let (hi_e, lo_e) = (pool.num(hi), pool.num(lo));
+            let g = pool.binary(Op2::Sub, x, hi_e);
+            let crossed = Crossed {
+                g,
+                term: pool.binary(Op2::Eq, x, hi_e),
+            };
+            let running: Vec<usize> = (0..self.parts.len())
+                .filter(|&p| self.parts[p].root == Status::Running)
+                .collect();
+            // Parts differ across the seam only where some part mentions
+            // the state outside sin/cos (as for the wrap's moves).
+            let mentions = self
+                .parts
+                .iter()
+                .any(|p| super::occurs_outside_trig(pool, p.formula, v));
+            let zero = pool.num(0.0);
+            let at_lo = |e: ExprId| pool.substitute_all(&[e], &|w| (w == v).then_some(lo_e))[0];
+            for &p in &running {
+                for &q in &running {
+                    let (i, k) = (self.parts[p].leaf, self.parts[q].leaf);
+                    let same = i == k && p == q && self.wrap_discontinuous[i];
+                    if !(same || (i != k && mentions)) {
+                        continue;
+                    }
+                    let src = self.closed(pool, self.parts[p].formula);
+                    let moved = at_lo(self.parts[q].formula);
+                    let context = pool.and([src, self.closed(pool, moved)]);
+                    if pool.as_bool(context) == Some(false) {
+                        continue;
+                    }
+                    // On a face of the seam, not where the two only touch
+                    // along another surface of theirs.
+                    let off: Vec<ExprId> = self.parts[p]
+                        .surfaces
+                        .iter()
+                        .map(|&r| self.surfaces.surfaces[r].g)
+                        .chain(
+                            self.parts[q]
+                                .surfaces
+                                .iter()
+                                .map(|&r| at_lo(self.surfaces.surfaces[r].g)),
+                        )
+                        .filter(|&h| h != g)
+                        .map(|h| pool.binary(Op2::Ne, h, zero))
+                        .collect();
+                    queries.push(surface_query(pool, g, &[context, pool.and(off)]));
+                    found.push(Adjacency {
+                        from_leaf: i,
+                        to_leaf: k,
+                        crossed,
+                        context,
+                        toward_positive: true,
+                        wrap: Some((v, lo)),
+                    });
+                }
+            }
+        }
+        let solved = Self::solver(design, settings, closure).ask_all(&queries);
+        self.note(&solved);
+        let possible = found
+            .into_iter()
+            .zip(&solved)
+            .filter(|(_, s)| s.answer.possible());
+        self.adjacencies.extend(possible.map(|(a, _)| a));
     }
 
     /// Adjacencies where two running parts of different leaves share a
@@ -834,6 +923,7 @@ impl Abstraction {
                 crossed,
                 context,
                 toward_positive: up,
+                wrap: None,
             });
         }
     }
@@ -1681,6 +1771,7 @@ impl Abstraction {
                     crossed,
                     context,
                     toward_positive: t.up(),
+                    wrap: None,
                 });
             }
         }
