@@ -811,7 +811,9 @@ impl Abstraction {
                 for &q in &running {
                     let (i, k) = (self.parts[p].leaf, self.parts[q].leaf);
                     let same = i == k && p == q && self.wrap_discontinuous[i];
-                    if !(same || (i != k && mentions)) {
+                    if !(same || (i != k && mentions))
+                        || !self.boxes_meet_at_seam(p, q, j, (lo, hi))
+                    {
                         continue;
                     }
                     let src = self.closed(pool, self.parts[p].formula);
@@ -854,6 +856,23 @@ impl Abstraction {
             .zip(&solved)
             .filter(|(_, s)| s.answer.possible());
         self.adjacencies.extend(possible.map(|(a, _)| a));
+    }
+
+    /// Whether part p's outer box reaches the upper end of state j's seam
+    /// and q's the lower end, overlapping in every other state: otherwise
+    /// they cannot meet across the wrap (without this, every pair of the
+    /// running parts would be asked).
+    fn boxes_meet_at_seam(&self, p: usize, q: usize, j: usize, (lo, hi): (f64, f64)) -> bool {
+        let (Some(bp), Some(bq)) = (self.boxes[p].as_deref(), self.boxes[q].as_deref()) else {
+            return false;
+        };
+        bp[j].1 >= hi
+            && bq[j].0 <= lo
+            && bp
+                .iter()
+                .zip(bq)
+                .enumerate()
+                .all(|(d, (a, b))| d == j || (a.0 <= b.1 && b.0 <= a.1))
     }
 
     /// Adjacencies where two running parts of different leaves share a
