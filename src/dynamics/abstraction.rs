@@ -805,7 +805,6 @@ impl Abstraction {
                 .parts
                 .iter()
                 .any(|p| super::occurs_outside_trig(pool, p.formula, v));
-            let zero = pool.num(0.0);
             let at_lo = |e: ExprId| pool.substitute_all(&[e], &|w| (w == v).then_some(lo_e))[0];
             for &p in &running {
                 for &q in &running {
@@ -822,22 +821,8 @@ impl Abstraction {
                     if pool.as_bool(context) == Some(false) {
                         continue;
                     }
-                    // On a face of the seam, not where the two only touch
-                    // along another surface of theirs.
-                    let off: Vec<ExprId> = self.parts[p]
-                        .surfaces
-                        .iter()
-                        .map(|&r| self.surfaces.surfaces[r].g)
-                        .chain(
-                            self.parts[q]
-                                .surfaces
-                                .iter()
-                                .map(|&r| at_lo(self.surfaces.surfaces[r].g)),
-                        )
-                        .filter(|&h| h != g)
-                        .map(|h| pool.binary(Op2::Ne, h, zero))
-                        .collect();
-                    queries.push(surface_query(pool, g, &[context, pool.and(off)]));
+                    let off = self.off_at_seam(pool, (p, q), g, &at_lo);
+                    queries.push(surface_query(pool, g, &[context, off]));
                     found.push(Adjacency {
                         from_leaf: i,
                         to_leaf: k,
@@ -856,6 +841,33 @@ impl Abstraction {
             .zip(&solved)
             .filter(|(_, s)| s.answer.possible());
         self.adjacencies.extend(possible.map(|(a, _)| a));
+    }
+
+    /// On a face of the seam g = 0, not where p (at its upper end) and q
+    /// (at its lower end, `at_lo`) only touch along another surface of
+    /// theirs: every other surface non-zero.
+    fn off_at_seam(
+        &self,
+        pool: &ExprPool,
+        (p, q): (usize, usize),
+        g: ExprId,
+        at_lo: &dyn Fn(ExprId) -> ExprId,
+    ) -> ExprId {
+        let zero = pool.num(0.0);
+        let off: Vec<ExprId> = self.parts[p]
+            .surfaces
+            .iter()
+            .map(|&r| self.surfaces.surfaces[r].g)
+            .chain(
+                self.parts[q]
+                    .surfaces
+                    .iter()
+                    .map(|&r| at_lo(self.surfaces.surfaces[r].g)),
+            )
+            .filter(|&h| h != g)
+            .map(|h| pool.binary(Op2::Ne, h, zero))
+            .collect();
+        pool.and(off)
     }
 
     /// Whether part p's outer box reaches the upper end of state j's seam
